@@ -1,0 +1,597 @@
+//! The Gymnasium-style environment: `reset(seed)` / `step(action)`.
+
+use std::sync::Arc;
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::geometry::{wrap_angle, Mover, Pose, Primitives, StaticGeometry, Vec2};
+use crate::laser::{Laser, LaserConfig};
+use crate::map::{Map, RobotOverrides, TaskSpec};
+
+/// The robot: a disc driven as a unicycle. Defaults are the paper's limits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobotConfig {
+    /// Radius (m). 0.15 m is a TurtleBot-sized base.
+    pub radius: f32,
+    /// Maximum linear speed v (m/s); v is clipped to `[0, max_linear]`.
+    pub max_linear: f32,
+    /// Maximum angular speed |w| (rad/s); w is clipped to `[−max_angular, max_angular]`.
+    pub max_angular: f32,
+}
+
+impl Default for RobotConfig {
+    fn default() -> Self {
+        RobotConfig { radius: 0.15, max_linear: 0.8, max_angular: 0.5 }
+    }
+}
+
+impl RobotConfig {
+    /// Applies a map's overrides.
+    pub fn with_overrides(mut self, o: Option<&RobotOverrides>) -> RobotConfig {
+        if let Some(o) = o {
+            self.radius = o.radius.unwrap_or(self.radius);
+            self.max_linear = o.max_linear.unwrap_or(self.max_linear);
+            self.max_angular = o.max_angular.unwrap_or(self.max_angular);
+        }
+        self
+    }
+}
+
+/// Environment configuration. [`EnvConfig::for_map`] applies a map's overrides to the defaults,
+/// which are the paper's: 0.5 s steps, 200 steps, goal radius 0.5 m, collision at a laser
+/// reading below 0.2 m.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnvConfig {
+    /// Robot geometry and limits.
+    pub robot: RobotConfig,
+    /// Laser.
+    pub laser: LaserConfig,
+    /// Control period (s).
+    pub dt: f32,
+    /// Substeps per control period for motion and contact tests. 10 keeps the relative motion of
+    /// the robot and a 1.3 m/s obstacle under 11 cm per substep, well inside the 0.35 m band in
+    /// which a 0.15 m robot overlaps a 5 cm wall.
+    pub substeps: u32,
+    /// Step limit; reaching it truncates the episode.
+    pub max_steps: u32,
+    /// Arrival when the goal distance is below this (m).
+    pub goal_radius: f32,
+    /// Collision when the smallest laser reading is below this (m), as in the paper.
+    pub collision_range: f32,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        EnvConfig {
+            robot: RobotConfig::default(),
+            laser: LaserConfig::default(),
+            dt: 0.5,
+            substeps: 10,
+            max_steps: 200,
+            goal_radius: 0.5,
+            collision_range: 0.2,
+        }
+    }
+}
+
+impl EnvConfig {
+    /// The defaults with `map`'s robot and laser overrides applied.
+    pub fn for_map(map: &Map) -> EnvConfig {
+        let spec = map.spec();
+        EnvConfig {
+            robot: RobotConfig::default().with_overrides(spec.robot.as_ref()),
+            laser: LaserConfig::default().with_overrides(spec.laser.as_ref()),
+            ..EnvConfig::default()
+        }
+    }
+
+    /// Builder: number of laser beams.
+    pub fn with_beams(mut self, beams: usize) -> Self {
+        self.laser.beams = beams;
+        self
+    }
+
+    /// Builder: Gaussian laser noise (m).
+    pub fn with_noise(mut self, std: f32) -> Self {
+        self.laser.noise_std = std;
+        self
+    }
+
+    /// Builder: step limit.
+    pub fn with_max_steps(mut self, steps: u32) -> Self {
+        self.max_steps = steps;
+        self
+    }
+
+    /// Builder: substeps per control step.
+    pub fn with_substeps(mut self, substeps: u32) -> Self {
+        self.substeps = substeps;
+        self
+    }
+
+    /// Checks every field.
+    pub fn validate(&self) -> Result<()> {
+        self.laser.validate()?;
+        let bad = |field, reason: String| Err(Error::InvalidConfig { field, reason });
+        let pos = |v: f32| v.is_finite() && v > 0.0;
+        if !pos(self.robot.radius) {
+            return bad("robot.radius", format!("must be > 0, got {}", self.robot.radius));
+        }
+        if !pos(self.robot.max_linear) {
+            return bad("robot.max_linear", format!("must be > 0, got {}", self.robot.max_linear));
+        }
+        if !pos(self.robot.max_angular) {
+            return bad("robot.max_angular", format!("must be > 0, got {}", self.robot.max_angular));
+        }
+        if !pos(self.dt) {
+            return bad("dt", format!("must be > 0, got {}", self.dt));
+        }
+        if self.substeps == 0 {
+            return bad("substeps", "must be at least 1".into());
+        }
+        if self.max_steps == 0 {
+            return bad("max_steps", "must be at least 1".into());
+        }
+        if !pos(self.goal_radius) {
+            return bad("goal_radius", format!("must be > 0, got {}", self.goal_radius));
+        }
+        if !(self.collision_range.is_finite() && self.collision_range >= 0.0) {
+            return bad("collision_range", format!("must be ≥ 0, got {}", self.collision_range));
+        }
+        Ok(())
+    }
+}
+
+/// A velocity command: linear `v` (m/s) and angular `w` (rad/s).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Action {
+    /// Linear velocity (m/s).
+    pub v: f32,
+    /// Angular velocity (rad/s), counter-clockwise positive.
+    pub w: f32,
+}
+
+impl Action {
+    /// Builds an action.
+    pub const fn new(v: f32, w: f32) -> Action {
+        Action { v, w }
+    }
+}
+
+/// What the robot observes: the paper's state `⟨o_t, d_t⟩` plus the goal bearing and the previous
+/// action (the policy input of Fig. 7).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Observation {
+    /// Laser ranges (m), beam 0 on the right.
+    pub scan: Vec<f32>,
+    /// Euclidean distance to the goal (m).
+    pub goal_distance: f32,
+    /// Bearing of the goal in the robot frame (rad, (−π, π], positive = to the left).
+    pub goal_bearing: f32,
+    /// The action applied in the previous step (after clipping); zero after reset.
+    pub prev_action: Action,
+}
+
+impl Observation {
+    /// Length of the flat vector for `beams` beams: scan, distance, bearing, v, w.
+    pub const fn flat_len(beams: usize) -> usize {
+        beams + 4
+    }
+
+    /// Writes `[scan…, goal_distance, goal_bearing, prev_v, prev_w]` into `out`.
+    pub fn write_flat(&self, out: &mut [f32]) {
+        let n = self.scan.len();
+        out[..n].copy_from_slice(&self.scan);
+        out[n] = self.goal_distance;
+        out[n + 1] = self.goal_bearing;
+        out[n + 2] = self.prev_action.v;
+        out[n + 3] = self.prev_action.w;
+    }
+
+    /// The flat vector (see [`Observation::write_flat`]).
+    pub fn to_flat(&self) -> Vec<f32> {
+        let mut v = vec![0.0; Self::flat_len(self.scan.len())];
+        self.write_flat(&mut v);
+        v
+    }
+}
+
+/// How a step ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Outcome {
+    /// The episode goes on.
+    Running,
+    /// Goal distance below the goal radius: terminated.
+    Arrived,
+    /// Contact with an obstacle, or a laser reading below the collision range: terminated.
+    Collided,
+    /// Step limit reached: truncated, not terminated.
+    TimedOut,
+}
+
+impl Outcome {
+    /// Arrived or Collided.
+    pub fn is_terminal(self) -> bool {
+        matches!(self, Outcome::Arrived | Outcome::Collided)
+    }
+    /// Anything but Running.
+    pub fn is_done(self) -> bool {
+        self != Outcome::Running
+    }
+}
+
+/// Why a collision was declared.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum CollisionKind {
+    /// The robot's disc touched an obstacle during a substep.
+    Contact,
+    /// The smallest laser reading fell below the collision range (the paper's rule).
+    Laser,
+}
+
+/// Diagnostics of one step. navsim computes no reward; these are what rewards are built from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepInfo {
+    /// Goal distance before the step, d_{t−1}.
+    pub prev_goal_distance: f32,
+    /// Goal distance after the step, d_t.
+    pub goal_distance: f32,
+    /// Pose after the step.
+    pub pose: Pose,
+    /// Simulated time after the step (s).
+    pub time: f32,
+    /// Steps taken in this episode, this one included.
+    pub steps: u32,
+    /// Smallest laser reading after the step.
+    pub min_range: f32,
+    /// Set when the outcome is Collided.
+    pub collision: Option<CollisionKind>,
+    /// The action actually applied (after clipping).
+    pub applied_action: Action,
+}
+
+/// The result of [`Env::step`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Step {
+    /// Observation after the step.
+    pub observation: Observation,
+    /// How the step ended.
+    pub outcome: Outcome,
+    /// Goal reached or collision: do not bootstrap.
+    pub terminated: bool,
+    /// Step limit: bootstrap from `observation`.
+    pub truncated: bool,
+    /// Diagnostics.
+    pub info: StepInfo,
+}
+
+/// One robot in one map. Cheap to clone (the map and its compiled geometry are shared).
+#[derive(Debug, Clone)]
+pub struct Env {
+    map: Arc<Map>,
+    config: EnvConfig,
+    geometry: Arc<StaticGeometry>,
+    movers: Arc<Vec<Mover>>,
+    laser: Laser,
+    noise: Option<Normal<f32>>,
+    moving: Primitives,
+    rng: ChaCha8Rng,
+    pose: Pose,
+    start: Pose,
+    goal: Vec2,
+    time: f32,
+    steps: u32,
+    prev_action: Action,
+    scan: Vec<f32>,
+    ended: Option<Outcome>,
+}
+
+impl Env {
+    /// Builds an environment; `config` usually comes from [`EnvConfig::for_map`].
+    pub fn new(map: Arc<Map>, config: EnvConfig) -> Result<Env> {
+        config.validate()?;
+        let geometry = Arc::new(StaticGeometry::build(&map));
+        let movers = Arc::new(map.spec().moving_obstacles.iter().map(Mover::new).collect());
+        let laser = Laser::new(config.laser.clone())?;
+        let noise = (config.laser.noise_std > 0.0).then(|| Normal::new(0.0, config.laser.noise_std).expect("validated"));
+        let beams = config.laser.beams;
+        let mut env = Env {
+            map,
+            config,
+            geometry,
+            movers,
+            laser,
+            noise,
+            moving: Primitives::default(),
+            rng: ChaCha8Rng::seed_from_u64(0),
+            pose: Pose::default(),
+            start: Pose::default(),
+            goal: Vec2::default(),
+            time: 0.0,
+            steps: 0,
+            prev_action: Action::default(),
+            scan: vec![0.0; beams],
+            ended: None,
+        };
+        // Until the first reset the env sits at a valid task of seed 0.
+        env.reset(Some(0))?;
+        Ok(env)
+    }
+
+    /// Convenience: an env on `map` with [`EnvConfig::for_map`].
+    pub fn for_map(map: Map) -> Result<Env> {
+        let config = EnvConfig::for_map(&map);
+        Env::new(Arc::new(map), config)
+    }
+
+    /// Starts an episode. With `Some(seed)` the env's random generator (random tasks, laser
+    /// noise) is re-seeded; with `None` it continues, so a sequence of resets after one seed is
+    /// reproducible.
+    pub fn reset(&mut self, seed: Option<u64>) -> Result<Observation> {
+        if let Some(seed) = seed {
+            self.rng = ChaCha8Rng::seed_from_u64(seed);
+        }
+        let (start, goal) = match self.map.task().clone() {
+            TaskSpec::Fixed { start, goal, .. } => {
+                (Pose::new(start.x, start.y, wrap_angle(start.heading_deg.to_radians())), Vec2::new(goal.x, goal.y))
+            }
+            TaskSpec::Random { min_distance, clearance } => self.sample_task(min_distance, clearance)?,
+        };
+        self.begin(start, goal);
+        Ok(self.observation())
+    }
+
+    /// Starts an episode from an explicit start pose and goal (e.g. a planner benchmark's task).
+    /// Fails when either is outside the map or nearer than the robot radius to an obstacle.
+    pub fn reset_to(&mut self, start: Pose, goal: Vec2) -> Result<Observation> {
+        for (field, p) in [("start", start.position()), ("goal", goal)] {
+            if !(p.x.is_finite() && p.y.is_finite()) {
+                return Err(Error::InvalidConfig { field, reason: "not finite".into() });
+            }
+            let clearance = self.free_clearance(p, 0.0);
+            if clearance < self.config.robot.radius {
+                return Err(Error::InvalidConfig {
+                    field,
+                    reason: format!("({:.3}, {:.3}) has clearance {clearance:.3} m < robot radius", p.x, p.y),
+                });
+            }
+        }
+        if !start.theta.is_finite() {
+            return Err(Error::InvalidConfig { field: "start", reason: "heading not finite".into() });
+        }
+        self.begin(start, goal);
+        Ok(self.observation())
+    }
+
+    fn begin(&mut self, start: Pose, goal: Vec2) {
+        self.start = start;
+        self.pose = start;
+        self.goal = goal;
+        self.time = 0.0;
+        self.steps = 0;
+        self.prev_action = Action::default();
+        self.ended = None;
+        self.update_scan();
+    }
+
+    /// Signed clearance of a point from static and moving obstacles at time `t`.
+    fn free_clearance(&self, p: Vec2, t: f32) -> f32 {
+        let mut d = self.geometry.clearance(p);
+        for m in self.movers.iter() {
+            d = d.min(m.distance_at(p, t));
+        }
+        d
+    }
+
+    fn sample_task(&mut self, min_distance: f32, clearance: f32) -> Result<(Pose, Vec2)> {
+        // Bounded rejection sampling: an over-constrained map gives an error, never a hang.
+        const ATTEMPTS: usize = 100_000;
+        let (lo, hi) = self.map.bounds();
+        let mut start = None;
+        for _ in 0..ATTEMPTS {
+            let p = Vec2::new(self.rng.random_range(lo.x..hi.x), self.rng.random_range(lo.y..hi.y));
+            if self.free_clearance(p, 0.0) < clearance {
+                continue;
+            }
+            match start {
+                None => start = Some(p),
+                Some(s) if s.distance(p) >= min_distance => {
+                    let heading = self.rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
+                    return Ok((Pose::new(s.x, s.y, heading), p));
+                }
+                Some(_) => {}
+            }
+        }
+        Err(Error::TaskSampling { map: self.map.name().to_string(), attempts: ATTEMPTS, min_distance, clearance })
+    }
+
+    fn update_scan(&mut self) {
+        self.moving.clear();
+        for m in self.movers.iter() {
+            m.push_primitives(self.time, &mut self.moving);
+        }
+        self.laser.scan(self.pose, &[&self.geometry.primitives, &self.moving], &mut self.scan);
+        if let Some(noise) = self.noise {
+            let (lo, hi) = (self.config.laser.range_min, self.config.laser.range_max);
+            for r in self.scan.iter_mut() {
+                *r = (*r + noise.sample(&mut self.rng)).clamp(lo, hi);
+            }
+        }
+    }
+
+    /// Applies `action` for one control period. Out-of-range commands are clipped to the robot's
+    /// limits (the clipped one is reported in `info.applied_action`); NaN or infinite ones are
+    /// an error, as is stepping an episode that has ended.
+    pub fn step(&mut self, action: Action) -> Result<Step> {
+        if !action.v.is_finite() {
+            return Err(Error::InvalidAction { field: "v", value: action.v });
+        }
+        if !action.w.is_finite() {
+            return Err(Error::InvalidAction { field: "w", value: action.w });
+        }
+        if let Some(outcome) = self.ended {
+            return Err(Error::EpisodeOver { outcome });
+        }
+        let robot = &self.config.robot;
+        let applied = Action::new(action.v.clamp(0.0, robot.max_linear), action.w.clamp(-robot.max_angular, robot.max_angular));
+        let prev_goal_distance = self.pose.position().distance(self.goal);
+        let radius = robot.radius;
+
+        // Static contact is possible this step only if the robot can travel its clearance.
+        let h = self.config.dt / self.config.substeps as f32;
+        let travel = applied.v * self.config.dt;
+        let check_static = self.geometry.distance(self.pose.position()) - radius <= travel + 1e-4;
+
+        let mut collision = None;
+        for _ in 0..self.config.substeps {
+            self.pose = integrate_unicycle(self.pose, applied, h);
+            self.time += h;
+            let p = self.pose.position();
+            let hit_static = check_static && self.geometry.distance(p) < radius;
+            let hit_moving = self.movers.iter().any(|m| m.distance_at(p, self.time) < radius);
+            if hit_static || hit_moving {
+                collision = Some(crate::CollisionKind::Contact);
+                break;
+            }
+        }
+        // Keep the clock on the control grid even when a contact stopped the substeps early.
+        self.steps += 1;
+        self.time = self.steps as f32 * self.config.dt;
+        self.prev_action = applied;
+        self.update_scan();
+
+        let min_range = self.scan.iter().copied().fold(f32::INFINITY, f32::min);
+        if collision.is_none() && min_range < self.config.collision_range {
+            collision = Some(crate::CollisionKind::Laser);
+        }
+        let goal_distance = self.pose.position().distance(self.goal);
+        let outcome = if collision.is_some() {
+            Outcome::Collided
+        } else if goal_distance < self.config.goal_radius {
+            Outcome::Arrived
+        } else if self.steps >= self.config.max_steps {
+            Outcome::TimedOut
+        } else {
+            Outcome::Running
+        };
+        if outcome.is_done() {
+            self.ended = Some(outcome);
+        }
+        Ok(Step {
+            observation: self.observation(),
+            outcome,
+            terminated: outcome.is_terminal(),
+            truncated: outcome == Outcome::TimedOut,
+            info: StepInfo {
+                prev_goal_distance,
+                goal_distance,
+                pose: self.pose,
+                time: self.time,
+                steps: self.steps,
+                min_range,
+                collision,
+                applied_action: applied,
+            },
+        })
+    }
+
+    /// The current observation.
+    pub fn observation(&self) -> Observation {
+        let mut out = Observation { scan: Vec::new(), goal_distance: 0.0, goal_bearing: 0.0, prev_action: self.prev_action };
+        self.fill_observation(&mut out);
+        out
+    }
+
+    /// Writes the current observation into `out`, reusing its scan allocation.
+    pub fn fill_observation(&self, out: &mut Observation) {
+        out.scan.clear();
+        out.scan.extend_from_slice(&self.scan);
+        let to_goal = self.goal - self.pose.position();
+        out.goal_distance = to_goal.length();
+        out.goal_bearing = wrap_angle(to_goal.y.atan2(to_goal.x) - self.pose.theta);
+        out.prev_action = self.prev_action;
+    }
+
+    /// Writes the current observation as a flat vector (see [`Observation::write_flat`]).
+    pub fn write_flat_observation(&self, out: &mut [f32]) {
+        let n = self.scan.len();
+        out[..n].copy_from_slice(&self.scan);
+        let to_goal = self.goal - self.pose.position();
+        out[n] = to_goal.length();
+        out[n + 1] = wrap_angle(to_goal.y.atan2(to_goal.x) - self.pose.theta);
+        out[n + 2] = self.prev_action.v;
+        out[n + 3] = self.prev_action.w;
+    }
+
+    /// The map.
+    pub fn map(&self) -> &Arc<Map> {
+        &self.map
+    }
+    /// The configuration.
+    pub fn config(&self) -> &EnvConfig {
+        &self.config
+    }
+    /// The laser.
+    pub fn laser(&self) -> &Laser {
+        &self.laser
+    }
+    /// The compiled static geometry.
+    pub fn geometry(&self) -> &StaticGeometry {
+        &self.geometry
+    }
+    /// The moving obstacles.
+    pub fn movers(&self) -> &[Mover] {
+        &self.movers
+    }
+    /// Current pose.
+    pub fn pose(&self) -> Pose {
+        self.pose
+    }
+    /// This episode's start pose.
+    pub fn start(&self) -> Pose {
+        self.start
+    }
+    /// This episode's goal.
+    pub fn goal(&self) -> Vec2 {
+        self.goal
+    }
+    /// Simulated time (s).
+    pub fn time(&self) -> f32 {
+        self.time
+    }
+    /// Steps taken this episode.
+    pub fn steps(&self) -> u32 {
+        self.steps
+    }
+    /// The current (possibly noisy) scan.
+    pub fn scan(&self) -> &[f32] {
+        &self.scan
+    }
+    /// How the episode ended, if it has.
+    pub fn ended(&self) -> Option<Outcome> {
+        self.ended
+    }
+    /// Length of the flat observation vector.
+    pub fn observation_len(&self) -> usize {
+        Observation::flat_len(self.config.laser.beams)
+    }
+}
+
+/// The exact unicycle motion over `dt` at constant `(v, w)`: a circular arc (a line when w = 0).
+pub fn integrate_unicycle(pose: Pose, a: Action, dt: f32) -> Pose {
+    let theta1 = pose.theta + a.w * dt;
+    let (x, y) = if a.w.abs() < 1e-6 {
+        let (s, c) = pose.theta.sin_cos();
+        (pose.x + a.v * dt * c, pose.y + a.v * dt * s)
+    } else {
+        let r = a.v / a.w;
+        (pose.x + r * (theta1.sin() - pose.theta.sin()), pose.y - r * (theta1.cos() - pose.theta.cos()))
+    };
+    Pose::new(x, y, wrap_angle(theta1))
+}

@@ -1,0 +1,59 @@
+//! # navsim — a fast 2-D simulator for mapless navigation
+//!
+//! The world of *Learning Reward Function with Matching Network for Mapless Navigation*
+//! (Sensors 2020) without ROS and Gazebo: a disc robot driven as a unicycle
+//! (v ∈ [0, 0.8] m/s, w ∈ [−0.5, 0.5] rad/s, 0.5 s per step, 200 steps), a 270° laser
+//! (0.1–10 m), static and moving obstacles, and the paper's ten maps as RON files.
+//!
+//! * [`Map`] — RON map files ([`map`] has the schema), validated with errors that name the file
+//!   and the field; [`builtin`] embeds the paper's maps.
+//! * [`Env`] — Gymnasium-style `reset(seed)` / `step(action)`; each [`Step`] says whether the
+//!   episode is *terminated* (arrived, collided) or *truncated* (step limit).
+//! * [`VecEnv`] — N envs with autoreset, one contiguous `f32` observation buffer, optional
+//!   parallel stepping with identical results.
+//! * [`laser`] — the angular-sweep scan kernel; [`reference`] — the rapier2d world it is tested
+//!   against; [`render`] — PNG/SVG/GIF figures.
+//!
+//! navsim computes no learning reward: each step reports d_{t−1} and d_t, and rewards belong to
+//! the `shaping` crate.
+//!
+//! ```
+//! use navsim::{builtin, Action, Env, Outcome};
+//!
+//! let mut env = Env::for_map(builtin::map("t_map_1")?)?;
+//! let mut obs = env.reset(Some(7))?;
+//! assert_eq!(obs.scan.len(), 90);
+//! let mut steps = 0;
+//! loop {
+//!     // Drive straight at the goal: the T-MAPs block the straight line, so this fails.
+//!     let w = obs.goal_bearing.clamp(-0.5, 0.5);
+//!     let step = env.step(Action::new(0.5, w))?;
+//!     obs = step.observation.clone();
+//!     steps += 1;
+//!     if step.outcome != Outcome::Running {
+//!         assert!(step.terminated || step.truncated);
+//!         break;
+//!     }
+//! }
+//! assert!(steps <= 200);
+//! # Ok::<(), navsim::Error>(())
+//! ```
+
+#![warn(missing_docs)]
+
+pub mod builtin;
+mod env;
+mod error;
+pub mod geometry;
+pub mod laser;
+pub mod map;
+pub mod reference;
+pub mod render;
+mod vec_env;
+
+pub use env::{integrate_unicycle, Action, CollisionKind, Env, EnvConfig, Observation, Outcome, RobotConfig, Step, StepInfo};
+pub use error::{Error, Result};
+pub use geometry::{Pose, Vec2};
+pub use laser::{Laser, LaserConfig};
+pub use map::{Map, MapSpec};
+pub use vec_env::{EnvStepResult, VecEnv, VecStep};

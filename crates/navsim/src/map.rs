@@ -1,0 +1,516 @@
+//! Map files: the RON schema, parsing and validation.
+//!
+//! The schema is documented in `docs/maps.md`. Coordinates are metres in the world frame,
+//! angles are degrees in files (radians everywhere in the API). Unknown fields are rejected.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::geometry::{self, Vec2};
+
+/// A 2-D point `(x, y)` in metres, as written in map files.
+pub type Point = (f32, f32);
+
+/// A static obstacle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum Obstacle {
+    /// A box (rectangle) rotated about its centre.
+    Box {
+        /// Centre of the box.
+        center: Point,
+        /// Half width and half height before rotation.
+        half_extents: Point,
+        /// Counter-clockwise rotation in degrees.
+        #[serde(default)]
+        rotation_deg: f32,
+    },
+    /// A disc.
+    Circle {
+        /// Centre.
+        center: Point,
+        /// Radius (> 0).
+        radius: f32,
+    },
+    /// A strictly convex polygon, vertices in either winding order.
+    Polygon {
+        /// Vertices (at least three).
+        points: Vec<Point>,
+    },
+    /// A straight wall of some thickness between two points (a thin rotated box).
+    Wall {
+        /// One end of the wall's centre line.
+        from: Point,
+        /// The other end.
+        to: Point,
+        /// Thickness (> 0).
+        thickness: f32,
+    },
+}
+
+/// The shape of a moving obstacle (centred on its path point).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum MovingShape {
+    /// A disc of this radius.
+    Circle {
+        /// Radius (> 0).
+        radius: f32,
+    },
+    /// A box with these half extents and a fixed rotation.
+    Box {
+        /// Half width and half height.
+        half_extents: Point,
+        /// Counter-clockwise rotation in degrees (constant along the path).
+        #[serde(default)]
+        rotation_deg: f32,
+    },
+}
+
+/// How a moving obstacle traverses its waypoint path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PathMode {
+    /// Last waypoint back to the first, round and round.
+    Loop,
+    /// First to last, then back, and so on.
+    PingPong,
+}
+
+/// An obstacle moving at constant speed along a waypoint path.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MovingObstacle {
+    /// Its shape.
+    pub shape: MovingShape,
+    /// Waypoints (at least two).
+    pub path: Vec<Point>,
+    /// Speed along the path in m/s (> 0). The paper's obstacle moves at 1.3 m/s.
+    pub speed: f32,
+    /// Loop or ping-pong.
+    pub mode: PathMode,
+    /// Distance along the path (m) at which the obstacle is at time 0.
+    #[serde(default)]
+    pub phase: f32,
+}
+
+/// A robot pose in a map file.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StartPose {
+    /// x (m).
+    pub x: f32,
+    /// y (m).
+    pub y: f32,
+    /// Heading in degrees, counter-clockwise from +x.
+    #[serde(default)]
+    pub heading_deg: f32,
+}
+
+/// A goal position in a map file.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GoalPoint {
+    /// x (m).
+    pub x: f32,
+    /// y (m).
+    pub y: f32,
+}
+
+fn default_clearance() -> f32 {
+    0.3
+}
+
+/// The navigation task of a map.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum TaskSpec {
+    /// The same start and goal every episode (T-, GT- and dynamic maps).
+    Fixed {
+        /// Start pose.
+        start: StartPose,
+        /// Goal position.
+        goal: GoalPoint,
+        /// Minimum distance from start and goal to any obstacle, checked at load time.
+        #[serde(default = "default_clearance")]
+        clearance: f32,
+    },
+    /// A fresh random start pose and goal every episode (Pre-MAPs).
+    Random {
+        /// Minimum straight-line start–goal distance (m).
+        min_distance: f32,
+        /// Minimum distance from start and goal to any obstacle (m).
+        #[serde(default = "default_clearance")]
+        clearance: f32,
+    },
+}
+
+impl TaskSpec {
+    /// The clearance required around start and goal.
+    pub fn clearance(&self) -> f32 {
+        match self {
+            TaskSpec::Fixed { clearance, .. } | TaskSpec::Random { clearance, .. } => *clearance,
+        }
+    }
+}
+
+/// Per-map robot overrides; absent fields keep [`RobotConfig`](crate::RobotConfig)'s defaults.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobotOverrides {
+    /// Robot radius (m).
+    pub radius: Option<f32>,
+    /// Maximum linear speed (m/s).
+    pub max_linear: Option<f32>,
+    /// Maximum angular speed (rad/s).
+    pub max_angular: Option<f32>,
+}
+
+/// Per-map laser overrides; absent fields keep [`LaserConfig`](crate::LaserConfig)'s defaults.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LaserOverrides {
+    /// Number of beams.
+    pub beams: Option<usize>,
+    /// Field of view in degrees.
+    pub fov_deg: Option<f32>,
+    /// Minimum range (m).
+    pub range_min: Option<f32>,
+    /// Maximum range (m).
+    pub range_max: Option<f32>,
+    /// Standard deviation of Gaussian range noise (m).
+    pub noise_std: Option<f32>,
+}
+
+/// A map as written in a RON file. Build a validated [`Map`] from it with [`Map::from_spec`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MapSpec {
+    /// Short identifier, e.g. `t_map_1`.
+    pub name: String,
+    /// One line saying what the map is for.
+    #[serde(default)]
+    pub description: String,
+    /// The outer wall: a simple polygon, either winding.
+    pub boundary: Vec<Point>,
+    /// Static obstacles.
+    #[serde(default)]
+    pub obstacles: Vec<Obstacle>,
+    /// Moving obstacles.
+    #[serde(default)]
+    pub moving_obstacles: Vec<MovingObstacle>,
+    /// The task.
+    pub task: TaskSpec,
+    /// Optional robot overrides.
+    #[serde(default)]
+    pub robot: Option<RobotOverrides>,
+    /// Optional laser overrides.
+    #[serde(default)]
+    pub laser: Option<LaserOverrides>,
+}
+
+/// A validated map: the spec plus its origin (file name or label) for error messages.
+///
+/// Construct with [`Map::load`], [`Map::from_ron_str`], [`Map::from_spec`] or
+/// [`builtin`](crate::builtin::map).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Map {
+    spec: MapSpec,
+    origin: String,
+    /// Boundary, normalised to counter-clockwise winding.
+    boundary_ccw: Vec<Vec2>,
+}
+
+fn ron_options() -> ron::Options {
+    // `implicit_some` lets files write `robot: (radius: 0.2)` instead of `Some((radius: Some(0.2)))`.
+    ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
+}
+
+impl Map {
+    /// Reads and validates a RON map file.
+    pub fn load(path: impl AsRef<Path>) -> Result<Map> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            file: path.to_path_buf(),
+            source,
+        })?;
+        Map::from_ron_str(&text, &path.display().to_string())
+    }
+
+    /// Parses and validates a RON map; `origin` names the source in error messages.
+    pub fn from_ron_str(text: &str, origin: &str) -> Result<Map> {
+        let spec: MapSpec = ron_options().from_str(text).map_err(|e| Error::Parse {
+            file: origin.to_string(),
+            line: e.position.line,
+            column: e.position.col,
+            message: e.code.to_string(),
+        })?;
+        Map::from_spec(spec, origin)
+    }
+
+    /// Validates a spec built in code.
+    pub fn from_spec(spec: MapSpec, origin: &str) -> Result<Map> {
+        let boundary_ccw = validate(&spec, origin)?;
+        Ok(Map {
+            spec,
+            origin: origin.to_string(),
+            boundary_ccw,
+        })
+    }
+
+    /// Serialises the spec back to pretty RON.
+    pub fn to_ron_string(&self) -> String {
+        ron_options()
+            .to_string_pretty(&self.spec, ron::ser::PrettyConfig::default())
+            .expect("map specs always serialise")
+    }
+
+    /// The spec as parsed.
+    pub fn spec(&self) -> &MapSpec {
+        &self.spec
+    }
+
+    /// The map's name.
+    pub fn name(&self) -> &str {
+        &self.spec.name
+    }
+
+    /// Where the map came from (file path or label).
+    pub fn origin(&self) -> &str {
+        &self.origin
+    }
+
+    /// The boundary polygon, counter-clockwise.
+    pub fn boundary(&self) -> &[Vec2] {
+        &self.boundary_ccw
+    }
+
+    /// Axis-aligned bounds of the boundary: `(min, max)`.
+    pub fn bounds(&self) -> (Vec2, Vec2) {
+        geometry::bounds(&self.boundary_ccw)
+    }
+
+    /// The task.
+    pub fn task(&self) -> &TaskSpec {
+        &self.spec.task
+    }
+}
+
+struct Validator<'a> {
+    origin: &'a str,
+}
+
+impl Validator<'_> {
+    fn err(&self, field: impl Into<String>, reason: impl Into<String>) -> Error {
+        Error::InvalidMap {
+            file: self.origin.to_string(),
+            field: field.into(),
+            reason: reason.into(),
+        }
+    }
+
+    fn finite(&self, field: &str, values: &[f32]) -> Result<()> {
+        if values.iter().all(|v| v.is_finite()) {
+            Ok(())
+        } else {
+            Err(self.err(field, "contains a NaN or infinite number"))
+        }
+    }
+
+    fn positive(&self, field: &str, value: f32) -> Result<()> {
+        if value.is_finite() && value > 0.0 {
+            Ok(())
+        } else {
+            Err(self.err(field, format!("must be a finite number > 0, got {value}")))
+        }
+    }
+}
+
+const INSIDE_TOLERANCE: f32 = 1e-3;
+
+fn validate(spec: &MapSpec, origin: &str) -> Result<Vec<Vec2>> {
+    let v = Validator { origin };
+    if spec.name.trim().is_empty() {
+        return Err(v.err("name", "must not be empty"));
+    }
+
+    // Boundary: a simple polygon with positive area.
+    if spec.boundary.len() < 3 {
+        return Err(v.err("boundary", format!("needs at least 3 points, got {}", spec.boundary.len())));
+    }
+    let flat: Vec<f32> = spec.boundary.iter().flat_map(|&(x, y)| [x, y]).collect();
+    v.finite("boundary", &flat)?;
+    let mut boundary: Vec<Vec2> = spec.boundary.iter().map(|&p| Vec2::from(p)).collect();
+    let area = geometry::signed_area(&boundary);
+    if area.abs() < 1e-6 {
+        return Err(v.err("boundary", "has zero area"));
+    }
+    if let Some((i, j)) = geometry::self_intersection(&boundary) {
+        return Err(v.err("boundary", format!("is not a simple polygon: edge {i} crosses edge {j}")));
+    }
+    if area < 0.0 {
+        boundary.reverse();
+    }
+
+    let inside = |p: Vec2| {
+        geometry::point_in_polygon(p, &boundary)
+            || geometry::distance_to_polyline_closed(p, &boundary) <= INSIDE_TOLERANCE
+    };
+    let crosses_boundary = |a: Vec2, b: Vec2| geometry::segment_crosses_polygon(a, b, &boundary, INSIDE_TOLERANCE);
+
+    // Static obstacles.
+    for (i, obstacle) in spec.obstacles.iter().enumerate() {
+        let field = |name: &str| format!("obstacles[{i}].{name}");
+        match obstacle {
+            Obstacle::Box { center, half_extents, rotation_deg } => {
+                v.finite(&field("center"), &[center.0, center.1, *rotation_deg])?;
+                v.positive(&field("half_extents.0"), half_extents.0)?;
+                v.positive(&field("half_extents.1"), half_extents.1)?;
+            }
+            Obstacle::Circle { center, radius } => {
+                v.finite(&field("center"), &[center.0, center.1])?;
+                v.positive(&field("radius"), *radius)?;
+            }
+            Obstacle::Polygon { points } => {
+                if points.len() < 3 {
+                    return Err(v.err(field("points"), format!("needs at least 3 points, got {}", points.len())));
+                }
+                let flat: Vec<f32> = points.iter().flat_map(|&(x, y)| [x, y]).collect();
+                v.finite(&field("points"), &flat)?;
+                let pts: Vec<Vec2> = points.iter().map(|&p| Vec2::from(p)).collect();
+                if !geometry::is_strictly_convex(&pts) {
+                    return Err(v.err(field("points"), "polygon is not strictly convex (or has repeated/collinear vertices)"));
+                }
+            }
+            Obstacle::Wall { from, to, thickness } => {
+                v.finite(&field("from"), &[from.0, from.1, to.0, to.1])?;
+                v.positive(&field("thickness"), *thickness)?;
+                if Vec2::from(*from).distance(Vec2::from(*to)) < 1e-6 {
+                    return Err(v.err(field("to"), "wall has zero length (from == to)"));
+                }
+            }
+        }
+        match geometry::StaticShape::from_obstacle(obstacle) {
+            geometry::StaticShape::Circle { center, radius } => {
+                if !geometry::point_in_polygon(center, &boundary)
+                    || geometry::distance_to_polyline_closed(center, &boundary) + INSIDE_TOLERANCE < radius
+                {
+                    return Err(v.err(field("center"), "circle is not inside the boundary"));
+                }
+            }
+            geometry::StaticShape::Polygon(pts) => {
+                for (k, &p) in pts.iter().enumerate() {
+                    if !inside(p) {
+                        return Err(v.err(
+                            field("shape"),
+                            format!("vertex {k} at ({:.3}, {:.3}) is outside the boundary", p.x, p.y),
+                        ));
+                    }
+                }
+                for k in 0..pts.len() {
+                    if crosses_boundary(pts[k], pts[(k + 1) % pts.len()]) {
+                        return Err(v.err(field("shape"), "crosses the boundary"));
+                    }
+                }
+            }
+        }
+    }
+
+    // Moving obstacles.
+    for (i, mover) in spec.moving_obstacles.iter().enumerate() {
+        let field = |name: &str| format!("moving_obstacles[{i}].{name}");
+        match &mover.shape {
+            MovingShape::Circle { radius } => v.positive(&field("shape.radius"), *radius)?,
+            MovingShape::Box { half_extents, rotation_deg } => {
+                v.positive(&field("shape.half_extents.0"), half_extents.0)?;
+                v.positive(&field("shape.half_extents.1"), half_extents.1)?;
+                v.finite(&field("shape.rotation_deg"), &[*rotation_deg])?;
+            }
+        }
+        v.positive(&field("speed"), mover.speed)?;
+        v.finite(&field("phase"), &[mover.phase])?;
+        if mover.path.len() < 2 {
+            return Err(v.err(field("path"), format!("needs at least 2 waypoints, got {}", mover.path.len())));
+        }
+        let flat: Vec<f32> = mover.path.iter().flat_map(|&(x, y)| [x, y]).collect();
+        v.finite(&field("path"), &flat)?;
+        for (k, &p) in mover.path.iter().enumerate() {
+            if !inside(Vec2::from(p)) {
+                return Err(v.err(field("path"), format!("waypoint {k} ({:.3}, {:.3}) is outside the boundary", p.0, p.1)));
+            }
+        }
+        let length: f32 = mover.path.windows(2).map(|w| Vec2::from(w[0]).distance(Vec2::from(w[1]))).sum();
+        if length < 1e-6 {
+            return Err(v.err(field("path"), "has zero length"));
+        }
+    }
+
+    // Overrides.
+    let robot_radius = crate::RobotConfig::default().with_overrides(spec.robot.as_ref()).radius;
+    if let Some(robot) = &spec.robot {
+        for (name, value) in [("radius", robot.radius), ("max_linear", robot.max_linear), ("max_angular", robot.max_angular)] {
+            if let Some(value) = value {
+                v.positive(&format!("robot.{name}"), value)?;
+            }
+        }
+    }
+    if let Some(laser) = &spec.laser {
+        if laser.beams == Some(0) {
+            return Err(v.err("laser.beams", "must be at least 1"));
+        }
+        let cfg = crate::LaserConfig::default().with_overrides(Some(laser));
+        cfg.validate().map_err(|e| match e {
+            Error::InvalidConfig { field, reason } => v.err(field, reason),
+            other => other,
+        })?;
+    }
+
+    // Task: start and goal must be free with the required clearance.
+    let world = geometry::StaticGeometry::build_with_boundary(spec, &boundary);
+    let movers: Vec<geometry::Mover> = spec.moving_obstacles.iter().map(geometry::Mover::new).collect();
+    let clearance_at = |p: Vec2| {
+        let mut d = world.distance(p);
+        for m in &movers {
+            d = d.min(m.distance_at(p, 0.0));
+        }
+        d
+    };
+    match &spec.task {
+        TaskSpec::Fixed { start, goal, clearance } => {
+            v.finite("task.start", &[start.x, start.y, start.heading_deg])?;
+            v.finite("task.goal", &[goal.x, goal.y])?;
+            v.positive("task.clearance", *clearance)?;
+            if *clearance < robot_radius {
+                return Err(v.err("task.clearance", format!("{clearance} m is less than the robot radius {robot_radius} m")));
+            }
+            for (name, p) in [("task.start", Vec2::new(start.x, start.y)), ("task.goal", Vec2::new(goal.x, goal.y))] {
+                if !geometry::point_in_polygon(p, &boundary) {
+                    return Err(v.err(name, format!("({:.3}, {:.3}) is outside the boundary", p.x, p.y)));
+                }
+                if world.contains(p) {
+                    return Err(v.err(name, format!("({:.3}, {:.3}) is inside an obstacle", p.x, p.y)));
+                }
+                let d = clearance_at(p);
+                if d < *clearance {
+                    return Err(v.err(
+                        name,
+                        format!("({:.3}, {:.3}) is {d:.3} m from the nearest obstacle, nearer than the clearance {clearance} m", p.x, p.y),
+                    ));
+                }
+            }
+        }
+        TaskSpec::Random { min_distance, clearance } => {
+            v.positive("task.min_distance", *min_distance)?;
+            v.positive("task.clearance", *clearance)?;
+            if *clearance < robot_radius {
+                return Err(v.err("task.clearance", format!("{clearance} m is less than the robot radius {robot_radius} m")));
+            }
+            let (lo, hi) = geometry::bounds(&boundary);
+            if lo.distance(hi) < *min_distance {
+                return Err(v.err("task.min_distance", format!("{min_distance} m is longer than the map's diagonal")));
+            }
+        }
+    }
+    Ok(boundary)
+}
