@@ -34,10 +34,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut env = Env::for_map(map.clone())?;
     let angles = env.laser().angles();
     let mut obs = env.reset(Some(seed))?;
-    let mut frames = vec![Frame { pose: env.pose(), scan: obs.scan.clone(), time: 0.0 }];
+    let mut frames = vec![Frame { pose: env.pose(), scan: obs.scan.clone(), time: 0.0, obstacle_clock: env.obstacle_clock() }];
     let outcome = loop {
         let step = env.step(reactive(&obs, &angles))?;
-        frames.push(Frame { pose: step.info.pose, scan: step.observation.scan.clone(), time: step.info.time });
+        frames.push(Frame { pose: step.info.pose, scan: step.observation.scan.clone(), time: step.info.time, obstacle_clock: env.obstacle_clock() });
         obs = step.observation;
         if step.outcome != Outcome::Running {
             break step.outcome;
@@ -50,7 +50,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .start(env.start())
         .goal(env.goal())
         .trajectory(&poses, "reactive controller")
-        .movers_at(Some(env.time()))
+        .movers_at(Some(env.obstacle_clock()))
         .save(format!("{out}/{name}.png"))?;
     episode_gif(format!("{out}/{name}.gif"), &map, &env.config().laser, &frames, 100, &format!("{name}, seed {seed}"))?;
     println!("wrote {out}/{name}.png and {out}/{name}.gif");

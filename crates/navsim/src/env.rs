@@ -12,6 +12,9 @@ use crate::geometry::{wrap_angle, Mover, Pose, Primitives, StaticGeometry, Vec2}
 use crate::laser::{Laser, LaserConfig};
 use crate::map::{Map, RobotOverrides, TaskSpec};
 
+/// Range (s) of the random obstacle phase drawn at reset on maps with `random_obstacle_phase`.
+const OBSTACLE_CLOCK_RANGE: f32 = 100.0;
+
 /// The robot: a disc driven as a unicycle. Defaults are the paper's limits.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -286,6 +289,8 @@ pub struct Env {
     start: Pose,
     goal: Vec2,
     time: f32,
+    /// Added to `time` to place the moving obstacles (random per episode when the map asks).
+    clock_offset: f32,
     steps: u32,
     prev_action: Action,
     scan: Vec<f32>,
@@ -314,6 +319,7 @@ impl Env {
             start: Pose::default(),
             goal: Vec2::default(),
             time: 0.0,
+            clock_offset: 0.0,
             steps: 0,
             prev_action: Action::default(),
             scan: vec![0.0; beams],
@@ -337,6 +343,11 @@ impl Env {
         if let Some(seed) = seed {
             self.rng = ChaCha8Rng::seed_from_u64(seed);
         }
+        self.clock_offset = if self.map.spec().random_obstacle_phase {
+            self.rng.random_range(0.0..OBSTACLE_CLOCK_RANGE)
+        } else {
+            0.0
+        };
         let (start, goal) = match self.map.task().clone() {
             TaskSpec::Fixed { start, goal, .. } => {
                 (Pose::new(start.x, start.y, wrap_angle(start.heading_deg.to_radians())), Vec2::new(goal.x, goal.y))
@@ -354,7 +365,7 @@ impl Env {
             if !(p.x.is_finite() && p.y.is_finite()) {
                 return Err(Error::InvalidConfig { field, reason: "not finite".into() });
             }
-            let clearance = self.free_clearance(p, 0.0);
+            let clearance = self.free_clearance(p, self.clock_offset);
             if clearance < self.config.robot.radius {
                 return Err(Error::InvalidConfig {
                     field,
@@ -396,7 +407,7 @@ impl Env {
         let mut start = None;
         for _ in 0..ATTEMPTS {
             let p = Vec2::new(self.rng.random_range(lo.x..hi.x), self.rng.random_range(lo.y..hi.y));
-            if self.free_clearance(p, 0.0) < clearance {
+            if self.free_clearance(p, self.clock_offset) < clearance {
                 continue;
             }
             match start {
@@ -414,7 +425,7 @@ impl Env {
     fn update_scan(&mut self) {
         self.moving.clear();
         for m in self.movers.iter() {
-            m.push_primitives(self.time, &mut self.moving);
+            m.push_primitives(self.time + self.clock_offset, &mut self.moving);
         }
         self.laser.scan(self.pose, &[&self.geometry.primitives, &self.moving], &mut self.scan);
         if let Some(noise) = self.noise {
@@ -454,7 +465,8 @@ impl Env {
             self.time += h;
             let p = self.pose.position();
             let hit_static = check_static && self.geometry.distance(p) < radius;
-            let hit_moving = self.movers.iter().any(|m| m.distance_at(p, self.time) < radius);
+            let clock = self.time + self.clock_offset;
+            let hit_moving = self.movers.iter().any(|m| m.distance_at(p, clock) < radius);
             if hit_static || hit_moving {
                 collision = Some(crate::CollisionKind::Contact);
                 break;
@@ -564,6 +576,12 @@ impl Env {
     /// Simulated time (s).
     pub fn time(&self) -> f32 {
         self.time
+    }
+    /// The clock that places the moving obstacles: `time()` plus this episode's random phase
+    /// (0 unless the map sets `random_obstacle_phase`). Use it with [`Mover::position_at`] and
+    /// for rendering.
+    pub fn obstacle_clock(&self) -> f32 {
+        self.time + self.clock_offset
     }
     /// Steps taken this episode.
     pub fn steps(&self) -> u32 {

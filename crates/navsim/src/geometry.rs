@@ -509,6 +509,21 @@ impl Mover {
         self.points[k - 1] + (self.points[k] - self.points[k - 1]) * f
     }
 
+    /// A lower bound of the distance from `p` to the obstacle anywhere along its path (path
+    /// distance minus the shape's bounding radius).
+    pub fn distance_to_swept_path(&self, p: Vec2) -> f32 {
+        let bounding = match &self.shape {
+            MovingShape::Circle { radius } => *radius,
+            MovingShape::Box { half_extents, .. } => Vec2::from(*half_extents).length(),
+        };
+        let path = self
+            .points
+            .windows(2)
+            .map(|w| point_segment_distance(p, w[0], w[1]))
+            .fold(f32::INFINITY, f32::min);
+        path - bounding
+    }
+
     /// Adds the obstacle's surface at time `t` to `out`.
     pub fn push_primitives(&self, t: f32, out: &mut Primitives) {
         let c = self.position_at(t);

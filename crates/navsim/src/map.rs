@@ -202,6 +202,10 @@ pub struct MapSpec {
     pub moving_obstacles: Vec<MovingObstacle>,
     /// The task.
     pub task: TaskSpec,
+    /// Start every episode at a random phase of the moving obstacles (a random offset of their
+    /// clock), instead of all at their `phase`. Start and goal must then clear their whole paths.
+    #[serde(default)]
+    pub random_obstacle_phase: bool,
     /// Optional robot overrides.
     #[serde(default)]
     pub robot: Option<RobotOverrides>,
@@ -472,7 +476,9 @@ fn validate(spec: &MapSpec, origin: &str) -> Result<Vec<Vec2>> {
     let clearance_at = |p: Vec2| {
         let mut d = world.distance(p);
         for m in &movers {
-            d = d.min(m.distance_at(p, 0.0));
+            // With a random phase the obstacle may be anywhere on its path at t = 0.
+            let dm = if spec.random_obstacle_phase { m.distance_to_swept_path(p) } else { m.distance_at(p, 0.0) };
+            d = d.min(dm);
         }
         d
     };

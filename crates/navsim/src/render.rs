@@ -340,8 +340,10 @@ pub struct Frame {
     pub pose: Pose,
     /// Scan at this pose.
     pub scan: Vec<f32>,
-    /// Simulated time (s), which places the moving obstacles.
+    /// Simulated time (s) since the episode started.
     pub time: f32,
+    /// The clock that places the moving obstacles ([`crate::Env::obstacle_clock`]).
+    pub obstacle_clock: f32,
 }
 
 /// Writes an animated GIF of an episode: map, moving obstacles, the path so far, robot and scan.
@@ -362,7 +364,7 @@ pub fn episode_gif(path: impl AsRef<Path>, map: &Map, laser: &LaserConfig, frame
                 .trajectory(&so_far, format!("t = {:.1} s", frame.time))
                 .robot(frame.pose)
                 .scan(frame.pose, &frame.scan, laser)
-                .movers_at(Some(frame.time));
+                .movers_at(Some(frame.obstacle_clock));
             fig.draw(&root, path)?;
             root.present().map_err(|e| render_err(path, e))?;
         }

@@ -236,3 +236,20 @@ fn vec_env_rejects_wrong_action_count() {
     let mut venv = VecEnv::new(m.clone(), EnvConfig::for_map(&m), 3).unwrap();
     assert!(matches!(venv.step(&[Action::default()]), Err(navsim::Error::ActionCount { expected: 3, got: 1 })));
 }
+
+#[test]
+fn random_obstacle_phase_is_seeded_per_episode() {
+    let m = builtin::map("dynamic_map").unwrap();
+    assert!(m.spec().random_obstacle_phase);
+    let mut env = Env::for_map(m).unwrap();
+    let mover_at_reset = |env: &mut Env, seed: Option<u64>| {
+        env.reset(seed).unwrap();
+        env.movers()[0].position_at(env.obstacle_clock())
+    };
+    let a = mover_at_reset(&mut env, Some(1));
+    let b = mover_at_reset(&mut env, None);
+    assert_ne!(a, b, "consecutive episodes start at different phases");
+    assert_eq!(a, mover_at_reset(&mut env, Some(1)), "the same seed gives the same phase");
+    // The scan sees the obstacle where the clock puts it.
+    assert_eq!(env.time(), 0.0);
+}

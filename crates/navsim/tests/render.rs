@@ -14,10 +14,10 @@ fn png_svg_and_gif_of_an_episode() {
     let map = builtin::map("dynamic_map").unwrap();
     let mut env = Env::for_map(map.clone()).unwrap();
     let obs = env.reset(Some(0)).unwrap();
-    let mut frames = vec![Frame { pose: env.pose(), scan: obs.scan.clone(), time: 0.0 }];
+    let mut frames = vec![Frame { pose: env.pose(), scan: obs.scan.clone(), time: 0.0, obstacle_clock: env.obstacle_clock() }];
     for _ in 0..12 {
         let step = env.step(Action::new(0.6, 0.2)).unwrap();
-        frames.push(Frame { pose: step.info.pose, scan: step.observation.scan.clone(), time: step.info.time });
+        frames.push(Frame { pose: step.info.pose, scan: step.observation.scan.clone(), time: step.info.time, obstacle_clock: env.obstacle_clock() });
         if step.outcome != Outcome::Running {
             break;
         }
