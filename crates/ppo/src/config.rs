@@ -1,0 +1,197 @@
+//! Serde configuration for the PPO learner.
+
+use serde::{Deserialize, Serialize};
+
+use crate::{Error, Result};
+
+/// Learning-rate schedule.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum LrSchedule {
+    /// Keep `learning_rate` fixed.
+    Constant,
+    /// Decay linearly from `learning_rate` to 0 over `total_updates` calls of `update` (CleanRL's `anneal_lr`).
+    Linear {
+        /// Number of updates after which the rate reaches 0.
+        total_updates: usize,
+    },
+}
+
+/// Hyper-parameters of the PPO learner. Every field has a default (CleanRL's `ppo_continuous_action`,
+/// except that observation normalisation is off by default), so a RON file only lists what it changes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PpoConfig {
+    /// Hidden-layer widths of both the actor and the critic MLP (ReLU, Fig. 7 of the paper).
+    pub hidden: Vec<usize>,
+    /// Discount factor γ.
+    pub gamma: f32,
+    /// GAE λ.
+    pub gae_lambda: f32,
+    /// Adam learning rate.
+    pub learning_rate: f64,
+    /// Learning-rate schedule.
+    pub lr_schedule: LrSchedule,
+    /// Adam ε (1e-5 as in CleanRL/SB3, not PyTorch's 1e-8).
+    pub adam_eps: f64,
+    /// Number of passes (K epochs) over the buffer per update.
+    pub epochs: usize,
+    /// Samples per minibatch; the last minibatch of an epoch may be smaller.
+    pub minibatch_size: usize,
+    /// Surrogate clipping ε.
+    pub clip_coef: f32,
+    /// Clip the value loss around the old value estimate with this range (None: plain MSE).
+    pub clip_vloss: Option<f32>,
+    /// Weight of the value loss.
+    pub vf_coef: f32,
+    /// Weight of the entropy bonus.
+    pub ent_coef: f32,
+    /// Global gradient-norm clip.
+    pub max_grad_norm: f32,
+    /// Stop the epochs of one update early once the approximate KL exceeds this (None: never).
+    pub target_kl: Option<f32>,
+    /// Normalise advantages per minibatch.
+    pub norm_adv: bool,
+    /// Running observation normalisation (stats are saved with the checkpoint).
+    pub normalize_obs: bool,
+    /// Clip normalised observations to ±this.
+    pub obs_clip: f32,
+    /// Initial log σ of the Gaussian policy in the normalised [-1, 1] action space.
+    pub log_std_init: f32,
+    /// Seed of the weight initialisation and of the minibatch shuffling.
+    pub seed: u64,
+    /// Compute minibatch gradients with candle autograd instead of the hand-written backward pass
+    /// (same loss and gradient up to float rounding, ~4× slower at width 64; the reference the fast path is tested against).
+    pub candle_autograd: bool,
+}
+
+impl Default for PpoConfig {
+    fn default() -> Self {
+        Self {
+            hidden: vec![64, 64],
+            gamma: 0.99,
+            gae_lambda: 0.95,
+            learning_rate: 3e-4,
+            lr_schedule: LrSchedule::Constant,
+            adam_eps: 1e-5,
+            epochs: 10,
+            minibatch_size: 64,
+            clip_coef: 0.2,
+            clip_vloss: None,
+            vf_coef: 0.5,
+            ent_coef: 0.0,
+            max_grad_norm: 0.5,
+            target_kl: None,
+            norm_adv: true,
+            normalize_obs: false,
+            obs_clip: 10.0,
+            log_std_init: 0.0,
+            seed: 0,
+            candle_autograd: false,
+        }
+    }
+}
+
+macro_rules! setters {
+    ($($(#[$m:meta])* $name:ident : $ty:ty),* $(,)?) => {
+        impl PpoConfig {
+            $(
+                $(#[$m])*
+                pub fn $name(mut self, v: $ty) -> Self { self.$name = v; self }
+            )*
+        }
+    };
+}
+
+setters! {
+    /// Sets [`PpoConfig::hidden`].
+    hidden: Vec<usize>,
+    /// Sets [`PpoConfig::gamma`].
+    gamma: f32,
+    /// Sets [`PpoConfig::gae_lambda`].
+    gae_lambda: f32,
+    /// Sets [`PpoConfig::learning_rate`].
+    learning_rate: f64,
+    /// Sets [`PpoConfig::lr_schedule`].
+    lr_schedule: LrSchedule,
+    /// Sets [`PpoConfig::adam_eps`].
+    adam_eps: f64,
+    /// Sets [`PpoConfig::epochs`].
+    epochs: usize,
+    /// Sets [`PpoConfig::minibatch_size`].
+    minibatch_size: usize,
+    /// Sets [`PpoConfig::clip_coef`].
+    clip_coef: f32,
+    /// Sets [`PpoConfig::clip_vloss`].
+    clip_vloss: Option<f32>,
+    /// Sets [`PpoConfig::vf_coef`].
+    vf_coef: f32,
+    /// Sets [`PpoConfig::ent_coef`].
+    ent_coef: f32,
+    /// Sets [`PpoConfig::max_grad_norm`].
+    max_grad_norm: f32,
+    /// Sets [`PpoConfig::target_kl`].
+    target_kl: Option<f32>,
+    /// Sets [`PpoConfig::norm_adv`].
+    norm_adv: bool,
+    /// Sets [`PpoConfig::normalize_obs`].
+    normalize_obs: bool,
+    /// Sets [`PpoConfig::obs_clip`].
+    obs_clip: f32,
+    /// Sets [`PpoConfig::log_std_init`].
+    log_std_init: f32,
+    /// Sets [`PpoConfig::seed`].
+    seed: u64,
+    /// Sets [`PpoConfig::candle_autograd`].
+    candle_autograd: bool,
+}
+
+impl PpoConfig {
+    /// rl-zoo's tuned Pendulum-v1 settings (γ 0.9, λ 0.95, lr 1e-3, 10 epochs, minibatch 64, clip 0.2),
+    /// with σ₀ = 1 N·m as in SB3 (log σ = ln ½ in the normalised action space of a ±2 N·m torque).
+    pub fn pendulum() -> Self {
+        Self::default()
+            .gamma(0.9)
+            .gae_lambda(0.95)
+            .learning_rate(1e-3)
+            .epochs(10)
+            .minibatch_size(64)
+            .clip_coef(0.2)
+            .log_std_init(-std::f32::consts::LN_2)
+    }
+
+    /// Checks the values for consistency.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |m: &str| Err(Error::Config(m.to_string()));
+        if self.hidden.is_empty() || self.hidden.contains(&0) {
+            return bad("hidden must list at least one non-zero width");
+        }
+        if !(0.0..=1.0).contains(&self.gamma) || !(0.0..=1.0).contains(&self.gae_lambda) {
+            return bad("gamma and gae_lambda must lie in [0, 1]");
+        }
+        if !positive(self.learning_rate) || !positive(self.adam_eps) {
+            return bad("learning_rate and adam_eps must be positive");
+        }
+        if self.epochs == 0 || self.minibatch_size == 0 {
+            return bad("epochs and minibatch_size must be positive");
+        }
+        if ![self.clip_coef, self.max_grad_norm, self.obs_clip].iter().all(|&x| positive(x as f64)) {
+            return bad("clip_coef, max_grad_norm and obs_clip must be positive");
+        }
+        if matches!(self.clip_vloss, Some(c) if !positive(c as f64)) || matches!(self.target_kl, Some(k) if !positive(k as f64)) {
+            return bad("clip_vloss and target_kl must be positive when set");
+        }
+        if matches!(self.lr_schedule, LrSchedule::Linear { total_updates: 0 }) {
+            return bad("LrSchedule::Linear needs total_updates > 0");
+        }
+        if !self.log_std_init.is_finite() || !self.vf_coef.is_finite() || !self.ent_coef.is_finite() {
+            return bad("log_std_init, vf_coef and ent_coef must be finite");
+        }
+        Ok(())
+    }
+}
+
+/// Finite and > 0 (false for NaN).
+fn positive(x: f64) -> bool {
+    x.is_finite() && x > 0.0
+}

@@ -1,0 +1,180 @@
+//! The actor-critic MLPs (candle-nn style) and their deterministic orthogonal initialisation.
+//!
+//! Fig. 7 of the paper: fully connected layers with ReLU; the input is s_t (plus a_{t−1}, see
+//! [`crate::env::WithPrevAction`]), the output the Gaussian mean of (v, ω). As in CleanRL the
+//! actor and the critic are separate MLPs and log σ is a state-independent parameter.
+
+use candle_core::{DType, Device, Tensor, Var};
+use candle_nn::{Linear, Module, VarBuilder, VarMap};
+use rand::Rng;
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+
+use crate::Result;
+
+/// Widths of the networks.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelDims {
+    /// Input width (observation features).
+    pub obs_dim: usize,
+    /// Number of action dimensions.
+    pub act_dim: usize,
+    /// Hidden widths, shared by actor and critic.
+    pub hidden: Vec<usize>,
+}
+
+impl ModelDims {
+    /// Every parameter tensor: (name, shape, init gain), in the canonical (flattening) order.
+    /// Gain `None` marks log σ.
+    pub fn param_specs(&self) -> Vec<(String, Vec<usize>, Option<f64>)> {
+        let mut v = Vec::new();
+        let sqrt2 = std::f64::consts::SQRT_2;
+        for (net, head, out, head_gain) in [("actor", "mean", self.act_dim, 0.01), ("critic", "value", 1, 1.0)] {
+            let mut inp = self.obs_dim;
+            for (i, &h) in self.hidden.iter().enumerate() {
+                v.push((format!("{net}.{i}.weight"), vec![h, inp], Some(sqrt2)));
+                v.push((format!("{net}.{i}.bias"), vec![h], Some(0.0)));
+                inp = h;
+            }
+            v.push((format!("{net}.{head}.weight"), vec![out, inp], Some(head_gain)));
+            v.push((format!("{net}.{head}.bias"), vec![out], Some(0.0)));
+        }
+        v.push(("actor.log_std".to_string(), vec![1, self.act_dim], None));
+        v
+    }
+
+    /// Total number of scalar parameters.
+    pub fn num_params(&self) -> usize {
+        self.param_specs().iter().map(|(_, s, _)| s.iter().product::<usize>()).sum()
+    }
+}
+
+/// A `rows × cols` (row-major) matrix with orthonormal rows or columns, times `gain`
+/// (`torch.nn.init.orthogonal_`: QR of a Gaussian matrix with the sign of diag(R) folded in).
+/// Drawn from `rng`, so the same seed gives the same weights.
+pub fn orthogonal<R: Rng + ?Sized>(rows: usize, cols: usize, gain: f64, rng: &mut R) -> Vec<f32> {
+    // Orthonormalise the k = min(rows, cols) vectors of length m = max(rows, cols) (modified Gram-Schmidt
+    // gives R with a positive diagonal, i.e. torch's sign correction).
+    let (m, k) = (rows.max(cols), rows.min(cols));
+    let mut q: Vec<Vec<f64>> = (0..k).map(|_| (0..m).map(|_| rng.sample::<f64, _>(StandardNormal)).collect()).collect();
+    for j in 0..k {
+        for p in 0..j {
+            let d: f64 = q[j].iter().zip(&q[p]).map(|(a, b)| a * b).sum();
+            let (head, tail) = q.split_at_mut(j);
+            tail[0].iter_mut().zip(&head[p]).for_each(|(a, b)| *a -= d * b);
+        }
+        let n = q[j].iter().map(|a| a * a).sum::<f64>().sqrt().max(1e-12);
+        q[j].iter_mut().for_each(|a| *a /= n);
+    }
+    let mut w = vec![0.0f32; rows * cols];
+    for r in 0..rows {
+        for c in 0..cols {
+            // rows <= cols: row r is vector r; otherwise column c is vector c.
+            let x = if rows <= cols { q[r][c] } else { q[c][r] };
+            w[r * cols + c] = (gain * x) as f32;
+        }
+    }
+    w
+}
+
+/// Initial parameter values in canonical order, flattened: orthogonal weights (√2 hidden, 0.01 policy
+/// head, 1.0 value head), zero biases, log σ = `log_std_init`.
+pub fn init_params<R: Rng + ?Sized>(dims: &ModelDims, log_std_init: f32, rng: &mut R) -> Vec<f32> {
+    let mut flat = Vec::with_capacity(dims.num_params());
+    for (_, shape, gain) in dims.param_specs() {
+        match (gain, shape.as_slice()) {
+            (Some(g), [r, c]) => flat.extend(orthogonal(*r, *c, g, rng)),
+            (Some(_), [n]) => flat.resize(flat.len() + n, 0.0),
+            (None, s) => flat.resize(flat.len() + s.iter().product::<usize>(), log_std_init),
+            _ => unreachable!("param_specs yields rank-1/2 tensors"),
+        }
+    }
+    flat
+}
+
+/// Builds a [`VarMap`] holding `flat` (canonical order) and returns it with its variables in that order.
+pub fn varmap_from_flat(dims: &ModelDims, flat: &[f32]) -> Result<(VarMap, Vec<Var>)> {
+    let vm = VarMap::new();
+    let mut vars = Vec::new();
+    let mut off = 0;
+    {
+        let mut data = vm.data().lock().expect("fresh VarMap mutex");
+        for (name, shape, _) in dims.param_specs() {
+            let n: usize = shape.iter().product();
+            let t = Tensor::from_slice(&flat[off..off + n], shape.as_slice(), &Device::Cpu)?;
+            let var = Var::from_tensor(&t)?;
+            data.insert(name, var.clone());
+            vars.push(var);
+            off += n;
+        }
+    }
+    Ok((vm, vars))
+}
+
+/// Actor-critic in candle-nn style: build it with [`ActorCritic::new`] from a [`VarBuilder`].
+#[derive(Clone, Debug)]
+pub struct ActorCritic {
+    actor: Vec<Linear>,
+    mean: Linear,
+    log_std: Tensor,
+    critic: Vec<Linear>,
+    value: Linear,
+}
+
+fn linear(inp: usize, out: usize, vb: VarBuilder) -> candle_core::Result<Linear> {
+    let w = vb.get((out, inp), "weight")?;
+    let b = vb.get(out, "bias")?;
+    Ok(Linear::new(w, Some(b)))
+}
+
+impl ActorCritic {
+    /// Fetches (or, on an empty builder, creates with candle's default init) every tensor of
+    /// [`ModelDims::param_specs`]. Use [`varmap_from_flat`] first for the seeded orthogonal init.
+    pub fn new(vb: VarBuilder, dims: &ModelDims) -> candle_core::Result<Self> {
+        let mlp = |vb: VarBuilder| -> candle_core::Result<Vec<Linear>> {
+            let mut inp = dims.obs_dim;
+            let mut layers = Vec::new();
+            for (i, &h) in dims.hidden.iter().enumerate() {
+                layers.push(linear(inp, h, vb.pp(i.to_string()))?);
+                inp = h;
+            }
+            Ok(layers)
+        };
+        let last = *dims.hidden.last().unwrap_or(&dims.obs_dim);
+        let va = vb.pp("actor");
+        let vc = vb.pp("critic");
+        Ok(Self {
+            actor: mlp(va.clone())?,
+            mean: linear(last, dims.act_dim, va.pp("mean"))?,
+            log_std: va.get((1, dims.act_dim), "log_std")?,
+            critic: mlp(vc.clone())?,
+            value: linear(last, 1, vc.pp("value"))?,
+        })
+    }
+
+    /// Gaussian means `(b, act_dim)` and values `(b,)` for observations `(b, obs_dim)`.
+    pub fn forward(&self, obs: &Tensor) -> candle_core::Result<(Tensor, Tensor)> {
+        let mut h = obs.clone();
+        for l in &self.actor {
+            h = l.forward(&h)?.relu()?;
+        }
+        let mean = self.mean.forward(&h)?;
+        let mut h = obs.clone();
+        for l in &self.critic {
+            h = l.forward(&h)?.relu()?;
+        }
+        let value = self.value.forward(&h)?.squeeze(1)?;
+        Ok((mean, value))
+    }
+
+    /// The state-independent log σ, shape `(1, act_dim)`.
+    pub fn log_std(&self) -> &Tensor {
+        &self.log_std
+    }
+}
+
+/// Convenience: a [`VarBuilder`] over `vm` in f32 on the CPU.
+pub fn var_builder(vm: &VarMap) -> VarBuilder<'static> {
+    VarBuilder::from_varmap(vm, DType::F32, &Device::Cpu)
+}
