@@ -1,0 +1,377 @@
+//! Experiment configs (RON, under `assets/experiments/`) and the runs they expand to.
+//!
+//! An experiment is a grid of runs: every map × every reward method × every seed, with one set of
+//! training settings. Unknown fields are rejected; every field but `name`, `maps`, `methods` and
+//! `seeds` has a default (the paper's value where it gives one).
+
+use std::path::{Path, PathBuf};
+
+use mnreward::{CamlTrainConfig, ScorerConfig};
+use ppo::PpoConfig;
+use serde::{Deserialize, Serialize};
+use shaping::{RewardConfig, RewardKind};
+
+use crate::error::{io_err, Error, Result};
+
+/// The reward terms of eq. 7 and their scales (the method is chosen per run).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RewardTermsConfig {
+    /// r_arrival (+100).
+    pub arrival_reward: f32,
+    /// r_collision (−50).
+    pub collision_reward: f32,
+    /// α of r_ER = α·(d_{t−1} − d_t) (100).
+    pub euclidean_scale: f32,
+    /// Factor on the shaping term r_MN or r_CAML (100).
+    pub potential_scale: f32,
+}
+
+impl Default for RewardTermsConfig {
+    fn default() -> Self {
+        let d = RewardConfig::default();
+        RewardTermsConfig {
+            arrival_reward: d.arrival_reward,
+            collision_reward: d.collision_reward,
+            euclidean_scale: d.euclidean_scale,
+            potential_scale: d.potential_scale,
+        }
+    }
+}
+
+impl RewardTermsConfig {
+    /// The shaping crate's config for `kind`.
+    pub fn for_kind(&self, kind: RewardKind) -> RewardConfig {
+        RewardConfig {
+            kind,
+            arrival_reward: self.arrival_reward,
+            collision_reward: self.collision_reward,
+            euclidean_scale: self.euclidean_scale,
+            potential_scale: self.potential_scale,
+        }
+    }
+}
+
+/// The matching network used by MNR and ER+MNR.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MnSettings {
+    /// Pre-trained weights (safetensors; the RON config beside them), from `pretrain_mn`.
+    pub checkpoint: PathBuf,
+    /// Fine-tune every this many iterations (3 in Algorithm 2).
+    pub update_every: usize,
+    /// Online scorer and fine-tuning settings.
+    pub scorer: ScorerConfig,
+}
+
+impl Default for MnSettings {
+    fn default() -> Self {
+        MnSettings { checkpoint: PathBuf::from("results/pretrain/mn.safetensors"), update_every: 3, scorer: ScorerConfig::default() }
+    }
+}
+
+/// The CAML classifier used by ER+CAML.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CamlSettings {
+    /// Meta-trained weights (safetensors; the RON config beside them), from `pretrain_mn`.
+    pub checkpoint: PathBuf,
+    /// Adapt every this many iterations.
+    pub update_every: usize,
+    /// Expert (A* + DWA) successes on the training map given to CAML before training: the paper
+    /// "artificially provided positive samples" to CAML; the MN gets none.
+    pub expert_positives: usize,
+    /// Adaptation settings (`k_shot`, `support_negatives`, `adapt_steps`, `inner_lr`, `seed`).
+    pub adapt: CamlTrainConfig,
+}
+
+impl Default for CamlSettings {
+    fn default() -> Self {
+        CamlSettings {
+            checkpoint: PathBuf::from("results/pretrain/caml.safetensors"),
+            update_every: 3,
+            expert_positives: 5,
+            adapt: CamlTrainConfig::default(),
+        }
+    }
+}
+
+/// How a trained policy is evaluated after training.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EvalSettings {
+    /// Number of episodes.
+    pub episodes: usize,
+    /// Sample actions from the policy instead of taking its mean.
+    pub stochastic: bool,
+    /// Seed of the first evaluation episode (episode i uses `seed + i`).
+    pub seed: u64,
+}
+
+impl Default for EvalSettings {
+    fn default() -> Self {
+        EvalSettings { episodes: 20, stochastic: false, seed: 1_000_000 }
+    }
+}
+
+/// Settings shared by every run of an experiment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainSettings {
+    /// Iteration (episode) budget: 1500 in the paper.
+    pub max_iterations: usize,
+    /// Stop a run once it records a 100 % success rate, as the paper does.
+    pub stop_when_solved: bool,
+    /// Episodes collected in parallel per PPO update. 1 is the paper's "update after every
+    /// episode"; with more, every episode still counts as one iteration.
+    pub episodes_per_update: usize,
+    /// The discount: PPO's γ *and* the shaping γ, so that they cannot disagree (0.96 in the paper).
+    pub gamma: f32,
+    /// Multiplies the reward PPO learns from (the logged terms stay in the paper's units). A positive
+    /// constant factor leaves the optimal policy unchanged; it keeps value targets near ±1.
+    pub reward_scale: f32,
+    /// PPO hyper-parameters (`gamma` comes from the field above).
+    pub ppo: PpoConfig,
+    /// Reward terms.
+    pub reward: RewardTermsConfig,
+    /// Matching network (MNR, ER+MNR).
+    pub mn: MnSettings,
+    /// CAML (ER+CAML).
+    pub caml: CamlSettings,
+    /// Evaluation after training.
+    pub eval: EvalSettings,
+    /// Record every step's φ and reward terms in memory (tests and figures; costs memory).
+    pub record_steps: bool,
+}
+
+impl Default for TrainSettings {
+    fn default() -> Self {
+        TrainSettings {
+            max_iterations: 1500,
+            stop_when_solved: true,
+            episodes_per_update: 1,
+            gamma: 0.96,
+            reward_scale: 0.01,
+            ppo: PpoConfig::default().hidden(vec![64, 64]).learning_rate(3e-4).epochs(10).minibatch_size(64).ent_coef(0.0),
+            reward: RewardTermsConfig::default(),
+            mn: MnSettings::default(),
+            caml: CamlSettings::default(),
+            eval: EvalSettings::default(),
+            record_steps: false,
+        }
+    }
+}
+
+/// Where the Pre-data set lives.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DataSettings {
+    /// Path prefix of the Pre-data set (`PREFIX.safetensors` + `PREFIX.ron`).
+    pub pre_dataset: PathBuf,
+}
+
+impl Default for DataSettings {
+    fn default() -> Self {
+        DataSettings { pre_dataset: PathBuf::from("data/pre_dataset") }
+    }
+}
+
+/// An experiment: maps × methods × seeds with shared settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentConfig {
+    /// Name; runs are written under `output/`.
+    pub name: String,
+    /// Built-in map names or paths to RON map files.
+    pub maps: Vec<String>,
+    /// Reward methods (`Er`, `Mnr`, `ErCaml`, `ErMnr`).
+    pub methods: Vec<RewardKind>,
+    /// One run per seed.
+    pub seeds: Vec<u64>,
+    /// Output directory (default `results/NAME`).
+    #[serde(default)]
+    pub output: Option<PathBuf>,
+    /// Runs in parallel (default: 2, one per core of the reference machine).
+    #[serde(default = "default_jobs")]
+    pub jobs: usize,
+    /// Data paths.
+    #[serde(default)]
+    pub data: DataSettings,
+    /// Training settings.
+    #[serde(default)]
+    pub train: TrainSettings,
+}
+
+fn default_jobs() -> usize {
+    2
+}
+
+/// One run of an experiment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunSpec {
+    /// Map name or path.
+    pub map: String,
+    /// Reward method.
+    pub method: RewardKind,
+    /// Seed of everything in the run.
+    pub seed: u64,
+    /// Where the run writes.
+    pub dir: PathBuf,
+}
+
+/// Directory-safe name of a method (`er`, `mnr`, `er_caml`, `er_mnr`).
+pub fn method_slug(kind: RewardKind) -> &'static str {
+    match kind {
+        RewardKind::Er => "er",
+        RewardKind::Mnr => "mnr",
+        RewardKind::ErCaml => "er_caml",
+        RewardKind::ErMnr => "er_mnr",
+    }
+}
+
+/// Loads a navsim map: a built-in name, or a path to a RON file.
+pub fn load_map(name_or_path: &str) -> Result<navsim::Map> {
+    if navsim::builtin::NAMES.contains(&name_or_path) {
+        Ok(navsim::builtin::map(name_or_path)?)
+    } else {
+        Ok(navsim::Map::load(name_or_path)?)
+    }
+}
+
+/// Short name of a map argument (file stem for paths).
+pub fn map_label(name_or_path: &str) -> String {
+    Path::new(name_or_path).file_stem().and_then(|s| s.to_str()).unwrap_or(name_or_path).to_string()
+}
+
+impl ExperimentConfig {
+    /// Reads and validates an experiment file.
+    pub fn load(path: impl AsRef<Path>) -> Result<ExperimentConfig> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(io_err(path))?;
+        ExperimentConfig::from_ron_str(&text, &path.display().to_string())
+    }
+
+    /// Parses and validates RON; `origin` names the source in errors.
+    pub fn from_ron_str(text: &str, origin: &str) -> Result<ExperimentConfig> {
+        let config: ExperimentConfig = ron::Options::default()
+            .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
+            .from_str(text)
+            .map_err(|e| Error::Config {
+                file: origin.to_string(),
+                message: format!("{}:{}: {}", e.position.line, e.position.col, e.code),
+            })?;
+        config.validate(origin)?;
+        Ok(config)
+    }
+
+    /// Checks the fields that serde cannot.
+    pub fn validate(&self, origin: &str) -> Result<()> {
+        let bad = |message: String| Err(Error::Config { file: origin.to_string(), message });
+        if self.name.trim().is_empty() {
+            return bad("field `name` must not be empty".into());
+        }
+        if self.maps.is_empty() || self.methods.is_empty() || self.seeds.is_empty() {
+            return bad("fields `maps`, `methods` and `seeds` must each list at least one entry".into());
+        }
+        for (i, m) in self.maps.iter().enumerate() {
+            if let Err(e) = load_map(m) {
+                return bad(format!("field `maps[{i}]`: {e}"));
+            }
+        }
+        if self.jobs == 0 {
+            return bad("field `jobs` must be at least 1".into());
+        }
+        self.train.validate().or_else(|m| bad(m))
+    }
+
+    /// The output directory.
+    pub fn output_dir(&self) -> PathBuf {
+        self.output.clone().unwrap_or_else(|| PathBuf::from("results").join(&self.name))
+    }
+
+    /// Every run, in a fixed order: map, then method, then seed.
+    pub fn runs(&self) -> Vec<RunSpec> {
+        let out = self.output_dir();
+        let mut runs = Vec::new();
+        for map in &self.maps {
+            for &method in &self.methods {
+                for &seed in &self.seeds {
+                    let dir = out.join(map_label(map)).join(method_slug(method)).join(format!("seed_{seed}"));
+                    runs.push(RunSpec { map: map.clone(), method, seed, dir });
+                }
+            }
+        }
+        runs
+    }
+}
+
+impl TrainSettings {
+    /// Checks ranges and the one-discount rule; the message names the field.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        if !(self.gamma > 0.0 && self.gamma <= 1.0) {
+            return Err(format!("field `train.gamma` must be in (0, 1], got {}", self.gamma));
+        }
+        let default_gamma = PpoConfig::default().gamma;
+        if self.ppo.gamma != default_gamma && self.ppo.gamma != self.gamma {
+            return Err(format!(
+                "field `train.ppo.gamma` ({}) disagrees with `train.gamma` ({}): set the discount once, in `train.gamma`, \
+                 which feeds both PPO and the shaping term",
+                self.ppo.gamma, self.gamma
+            ));
+        }
+        if self.max_iterations == 0 {
+            return Err("field `train.max_iterations` must be at least 1".into());
+        }
+        if self.episodes_per_update == 0 {
+            return Err("field `train.episodes_per_update` must be at least 1".into());
+        }
+        if !(self.reward_scale.is_finite() && self.reward_scale > 0.0) {
+            return Err(format!("field `train.reward_scale` must be > 0, got {}", self.reward_scale));
+        }
+        if self.mn.update_every == 0 || self.caml.update_every == 0 {
+            return Err("fields `train.mn.update_every` and `train.caml.update_every` must be at least 1".into());
+        }
+        self.ppo.clone().gamma(self.gamma).validate().map_err(|e| format!("field `train.ppo`: {e}"))?;
+        RewardTermsConfig::for_kind(&self.reward, RewardKind::ErMnr).validate().map_err(|e| format!("field `train.reward`: {e}"))
+    }
+
+    /// The PPO config of a run: the shared discount and the run's seed filled in.
+    pub fn ppo_for(&self, seed: u64) -> PpoConfig {
+        self.ppo.clone().gamma(self.gamma).seed(seed)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MIN: &str = r#"(name: "x", maps: ["t_map_1"], methods: [Er, ErMnr], seeds: [0, 1])"#;
+
+    #[test]
+    fn minimal_config_uses_the_papers_defaults() {
+        let c = ExperimentConfig::from_ron_str(MIN, "test").unwrap();
+        assert_eq!(c.train.gamma, 0.96);
+        assert_eq!(c.train.max_iterations, 1500);
+        assert_eq!(c.train.mn.update_every, 3);
+        assert_eq!(c.train.ppo_for(7).gamma, 0.96);
+        let runs = c.runs();
+        assert_eq!(runs.len(), 4);
+        assert_eq!(runs[3].dir, PathBuf::from("results/x/t_map_1/er_mnr/seed_1"));
+    }
+
+    #[test]
+    fn unknown_fields_and_conflicting_discounts_are_rejected() {
+        let err = ExperimentConfig::from_ron_str(r#"(name: "x", maps: ["t_map_1"], methods: [Er], seeds: [0], colour: 1)"#, "e.ron").unwrap_err();
+        assert!(err.to_string().contains("e.ron") && err.to_string().contains("colour"), "{err}");
+        let err = ExperimentConfig::from_ron_str(
+            r#"(name: "x", maps: ["t_map_1"], methods: [Er], seeds: [0], train: (ppo: (gamma: 0.9)))"#,
+            "e.ron",
+        )
+        .unwrap_err();
+        assert!(err.to_string().contains("train.ppo.gamma"), "{err}");
+        let err = ExperimentConfig::from_ron_str(r#"(name: "x", maps: ["no_such_map"], methods: [Er], seeds: [0])"#, "e.ron").unwrap_err();
+        assert!(err.to_string().contains("maps[0]"), "{err}");
+        let err = ExperimentConfig::from_ron_str(r#"(name: "x", maps: ["t_map_1"], methods: [], seeds: [0])"#, "e.ron").unwrap_err();
+        assert!(err.to_string().contains("methods"), "{err}");
+    }
+}

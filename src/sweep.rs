@@ -1,0 +1,230 @@
+//! Running experiments: building each run's potential network, training, evaluating, writing the
+//! run directory atomically, skipping runs that already finished, and running independent runs
+//! in parallel with progress bars.
+//!
+//! A run directory holds `config.ron` (the run and its settings, seed included), `metrics.csv`
+//! (the recorded success-rate curve), `iterations.csv` (one row per episode), `policy/` (the PPO
+//! checkpoint), `potential.safetensors` (the fine-tuned MN or adapted CAML, if any), `eval.ron`
+//! and, written last, `summary.ron`: a directory with `summary.ron` is finished and is skipped
+//! when the experiment is run again.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use mnreward::{Caml, CamlScorer, Dataset, MatchingNetwork, MnScorer, OnlinePotential};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use shaping::PotentialSource;
+
+use crate::atomic;
+use crate::error::{io_err, Error, Result};
+use crate::experiment::{ExperimentConfig, RunSpec, TrainSettings};
+use crate::trainer::{evaluate, train_run, BoxedPotential, Evaluation, IterationLog, TrainedRun};
+
+/// What a finished run reports (`summary.ron`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunSummary {
+    /// The run.
+    pub spec: RunSpec,
+    /// Maximum recorded success rate.
+    pub max_success_rate: f64,
+    /// Iteration of the first maximum (None: never succeeded).
+    pub training_iterations: Option<usize>,
+    /// Iterations run.
+    pub iterations: usize,
+    /// Whether it reached 100 %.
+    pub solved: bool,
+    /// Environment steps.
+    pub env_steps: u64,
+    /// Wall time of training (s).
+    pub wall_seconds: f64,
+    /// The recorded curve: (iteration, success rate).
+    pub curve: Vec<(usize, f64)>,
+    /// Evaluation after training.
+    pub eval: Evaluation,
+}
+
+/// The Pre-data set, loaded once per experiment when a method needs it.
+pub fn load_pre_data(prefix: &Path) -> Result<Dataset> {
+    let data = crate::dataset::PreDataset::load(prefix)?;
+    Ok(crate::bridge::to_mn_dataset(&data))
+}
+
+/// Builds the potential network a run's method needs (or `None` for ER): the pre-trained MN or
+/// CAML from the configured checkpoint, scoring `episodes_per_update` envs, seeded by the run.
+/// For ER+CAML the classifier is first adapted on `expert_positives` expert successes on the
+/// run's map, the paper's "artificially provided positive samples".
+pub fn build_potential(spec: &RunSpec, settings: &TrainSettings, pre_data: Option<&Dataset>) -> Result<Option<BoxedPotential>> {
+    let Some(source) = spec.method.potential_source() else { return Ok(None) };
+    let pre = pre_data.ok_or_else(|| Error::Config {
+        file: spec.dir.display().to_string(),
+        message: format!("method {} needs the Pre-data set", spec.method),
+    })?;
+    let n = settings.episodes_per_update;
+    match source {
+        PotentialSource::MatchingNetwork => {
+            let model = MatchingNetwork::load(&settings.mn.checkpoint)?;
+            let mut cfg = settings.mn.scorer.clone();
+            cfg.seed = spec.seed;
+            Ok(Some(Box::new(MnScorer::new(model, pre.clone(), n, cfg)?)))
+        }
+        PotentialSource::Caml => {
+            let meta = Caml::load(&settings.caml.checkpoint)?;
+            let mut cfg = settings.caml.adapt.clone();
+            cfg.seed = spec.seed;
+            let mut scorer = CamlScorer::new(meta, pre.clone(), n, cfg)?;
+            for trajectory in crate::bridge::expert_demonstrations(&spec.map, settings.caml.expert_positives, spec.seed)? {
+                scorer.add_trajectory(trajectory)?;
+            }
+            scorer.update()?;
+            Ok(Some(Box::new(scorer)))
+        }
+    }
+}
+
+fn write_text(path: &Path, text: &str) -> Result<()> {
+    atomic::write(path, text.as_bytes()).map_err(io_err(path))
+}
+
+fn to_ron<T: Serialize>(value: &T) -> String {
+    ron::ser::to_string_pretty(value, ron::ser::PrettyConfig::default()).expect("plain data serialises")
+}
+
+/// CSV of the recorded success-rate curve.
+pub fn metrics_csv(run: &TrainedRun) -> String {
+    let mut s = String::from("iteration,success_rate\n");
+    for p in run.tracker.curve() {
+        s.push_str(&format!("{},{}\n", p.iteration, p.success_rate));
+    }
+    s
+}
+
+/// CSV with one row per iteration.
+pub fn iterations_csv(logs: &[IterationLog]) -> String {
+    let mut s = String::from(
+        "iteration,outcome,steps,return,arrival,collision,euclidean,potential,phi_first,phi_mean,phi_last,success_rate,policy_loss,value_loss,entropy,approx_kl,potential_updated\n",
+    );
+    for l in logs {
+        s.push_str(&format!(
+            "{},{:?},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            l.iteration,
+            l.outcome,
+            l.steps,
+            l.episode_return,
+            l.terms.arrival,
+            l.terms.collision,
+            l.terms.euclidean,
+            l.terms.potential,
+            l.phi_first,
+            l.phi_mean,
+            l.phi_last,
+            l.success_rate.map(|r| r.to_string()).unwrap_or_default(),
+            l.policy_loss,
+            l.value_loss,
+            l.entropy,
+            l.approx_kl,
+            l.potential_updated
+        ));
+    }
+    s
+}
+
+/// The summary of a finished run directory, if it has one.
+pub fn finished_run(dir: &Path) -> Result<Option<RunSummary>> {
+    let path = dir.join("summary.ron");
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(&path).map_err(io_err(&path))?;
+    ron::from_str(&text).map(Some).map_err(|e| Error::Config { file: path.display().to_string(), message: e.to_string() })
+}
+
+/// Trains, evaluates and writes one run (or returns its summary if it already finished).
+pub fn run_one(
+    spec: &RunSpec,
+    settings: &TrainSettings,
+    pre_data: Option<&Dataset>,
+    observer: &mut dyn FnMut(&IterationLog),
+) -> Result<RunSummary> {
+    if let Some(done) = finished_run(&spec.dir)? {
+        return Ok(done);
+    }
+    std::fs::create_dir_all(&spec.dir).map_err(io_err(&spec.dir))?;
+    tracing::info!(map = %spec.map, method = %spec.method, seed = spec.seed, dir = %spec.dir.display(), "run starts");
+    write_text(&spec.dir.join("config.ron"), &to_ron(&(spec, settings)))?;
+    let potential = build_potential(spec, settings, pre_data)?;
+    let run = train_run(spec, settings, potential, observer)?;
+    write_text(&spec.dir.join("metrics.csv"), &metrics_csv(&run))?;
+    write_text(&spec.dir.join("iterations.csv"), &iterations_csv(&run.iterations))?;
+    run.agent.save(spec.dir.join("policy"))?;
+    if let Some(p) = &run.potential {
+        p.save(&spec.dir.join("potential.safetensors"))?;
+    }
+    let eval = evaluate(&run.agent, &spec.map, settings.eval.episodes, settings.eval.stochastic, settings.eval.seed)?;
+    write_text(&spec.dir.join("eval.ron"), &to_ron(&eval))?;
+    let summary = RunSummary {
+        spec: spec.clone(),
+        max_success_rate: run.tracker.max_success_rate(),
+        training_iterations: run.tracker.training_iterations(),
+        iterations: run.tracker.iterations(),
+        solved: run.tracker.solved(),
+        env_steps: run.env_steps,
+        wall_seconds: run.wall_seconds,
+        curve: run.tracker.curve().iter().map(|p| (p.iteration, p.success_rate)).collect(),
+        eval,
+    };
+    write_text(&spec.dir.join("summary.ron"), &to_ron(&summary))?;
+    tracing::info!(
+        map = %spec.map, method = %spec.method, seed = spec.seed,
+        max_success_rate = summary.max_success_rate, training_iterations = ?summary.training_iterations,
+        wall_s = summary.wall_seconds, "run finished"
+    );
+    Ok(summary)
+}
+
+/// Runs every run of an experiment (skipping finished ones) on `config.jobs` threads, with
+/// progress bars on a terminal. Returns the summaries in [`ExperimentConfig::runs`] order.
+pub fn run_experiment(config: &ExperimentConfig) -> Result<Vec<RunSummary>> {
+    let runs = config.runs();
+    let needs_data = config.methods.iter().any(|m| m.needs_potential());
+    let pre_data = if needs_data { Some(Arc::new(load_pre_data(&config.data.pre_dataset)?)) } else { None };
+    let out = config.output_dir();
+    std::fs::create_dir_all(&out).map_err(io_err(&out))?;
+    write_text(&out.join("experiment.ron"), &to_ron(config))?;
+
+    let multi = MultiProgress::with_draw_target(ProgressDrawTarget::stderr_with_hz(4));
+    let overall = multi.add(ProgressBar::new(runs.len() as u64));
+    overall.set_style(ProgressStyle::with_template("{prefix:>12} [{bar:30}] {pos}/{len} runs, {elapsed} elapsed").unwrap().progress_chars("=> "));
+    overall.set_prefix(config.name.clone());
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(config.jobs)
+        .build()
+        .map_err(|e| Error::Config { file: config.name.clone(), message: format!("cannot start {} worker threads: {e}", config.jobs) })?;
+    let style = ProgressStyle::with_template("{prefix:>28} [{bar:30}] {pos}/{len} it {msg}").unwrap().progress_chars("=> ");
+    let results: Vec<Result<RunSummary>> = pool.install(|| {
+        runs.par_iter()
+            .map(|spec| {
+                let bar = multi.add(ProgressBar::new(config.train.max_iterations as u64));
+                bar.set_style(style.clone());
+                bar.set_prefix(format!("{} {} s{}", crate::experiment::map_label(&spec.map), spec.method, spec.seed));
+                let result = run_one(spec, &config.train, pre_data.as_deref(), &mut |log| {
+                    bar.set_position(log.iteration as u64);
+                    if let Some(rate) = log.success_rate {
+                        bar.set_message(format!("success {:.0} %", rate * 100.0));
+                    }
+                });
+                bar.finish_and_clear();
+                overall.inc(1);
+                result
+            })
+            .collect()
+    });
+    overall.finish();
+    results.into_iter().collect()
+}
+
+/// The run directories of an experiment (for reports).
+pub fn run_dirs(config: &ExperimentConfig) -> Vec<PathBuf> {
+    config.runs().into_iter().map(|r| r.dir).collect()
+}

@@ -1,0 +1,420 @@
+//! The training loop of Algorithm 2: PPO on navsim with the ER, MNR, ER+CAML or ER+MNR reward,
+//! and online fine-tuning of the potential network on the agent's own labelled trajectories.
+//!
+//! One *iteration* is one episode. `episodes_per_update` envs each run one whole episode in
+//! lockstep, then PPO updates on all of them (1 = the paper's update after every episode). After
+//! each episode its trajectory, labelled by its outcome, joins the new map's set L′; every
+//! `update_every` iterations the potential network learns from L′ (MN fine-tuning, CAML
+//! adaptation). All of a transition's φ values come from the network snapshot that collected it:
+//! updates happen only between episodes, and φ is stored with the step, never recomputed.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use mnreward::{OnlinePotential, Trajectory};
+use navsim::{Action, Env, EnvConfig, Outcome};
+use ppo::{ActionSpace, PpoAgent, RolloutBuffer, Transition as PpoTransition, UpdateStats};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use shaping::{RewardFunction, RewardKind, RewardTerms, StepOutcome, Transition};
+
+use crate::error::{Error, Result};
+use crate::experiment::{load_map, RunSpec, TrainSettings};
+use crate::features::{mn_inputs, policy_input, policy_input_len};
+use crate::metrics::SuccessTracker;
+
+/// An online potential that can also save its weights (the MN and CAML scorers).
+pub trait SavablePotential: OnlinePotential {
+    /// Writes the network's weights (safetensors, its config RON beside them).
+    fn save(&self, path: &std::path::Path) -> mnreward::Result<()>;
+}
+
+impl SavablePotential for mnreward::MnScorer {
+    fn save(&self, path: &std::path::Path) -> mnreward::Result<()> {
+        self.model().save(path)
+    }
+}
+
+impl SavablePotential for mnreward::CamlScorer {
+    fn save(&self, path: &std::path::Path) -> mnreward::Result<()> {
+        self.adapted().save(path)
+    }
+}
+
+/// The potential network of a run, if its method uses one.
+pub type BoxedPotential = Box<dyn SavablePotential + Send>;
+
+/// One step as the trainer saw it (kept only with `record_steps`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StepRecord {
+    /// φ(s_{t−1}) as stored with the transition.
+    pub phi_prev: f32,
+    /// φ(s_t) from the same network snapshot (the network's value; the shaping term uses 0 on
+    /// terminal steps).
+    pub phi_next: f32,
+    /// Version of the potential network that produced both.
+    pub potential_version: u64,
+    /// The decomposed reward, in the paper's units.
+    pub terms: RewardTerms,
+    /// What PPO was given: `terms.total × reward_scale`.
+    pub learner_reward: f32,
+}
+
+/// What happened in one iteration (episode).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IterationLog {
+    /// 1-based iteration number.
+    pub iteration: usize,
+    /// How the episode ended.
+    pub outcome: Outcome,
+    /// Steps in the episode.
+    pub steps: usize,
+    /// Undiscounted return in the paper's units.
+    pub episode_return: f32,
+    /// Sums of each reward term over the episode.
+    pub terms: RewardTerms,
+    /// φ at the first state, the mean over the episode and at the last state (NaN without a potential).
+    pub phi_first: f32,
+    /// Mean φ over the episode's states.
+    pub phi_mean: f32,
+    /// φ at the last state.
+    pub phi_last: f32,
+    /// Success rate over the last 25 iterations when this iteration is a recording one (30, 40, …).
+    pub success_rate: Option<f64>,
+    /// Statistics of the PPO update this episode fed.
+    pub policy_loss: f32,
+    /// Value loss of that update.
+    pub value_loss: f32,
+    /// Policy entropy after that update.
+    pub entropy: f32,
+    /// Approximate KL of that update.
+    pub approx_kl: f32,
+    /// Whether the potential network was updated after this iteration.
+    pub potential_updated: bool,
+    /// Poses of the episode (start included), for figures.
+    #[serde(skip)]
+    pub poses: Vec<navsim::Pose>,
+    /// Every step, with `record_steps`.
+    #[serde(skip)]
+    pub step_records: Vec<StepRecord>,
+}
+
+/// The result of a training run.
+pub struct TrainedRun {
+    /// The success-rate curve and outcomes.
+    pub tracker: SuccessTracker,
+    /// One log per iteration.
+    pub iterations: Vec<IterationLog>,
+    /// The trained policy.
+    pub agent: PpoAgent,
+    /// The potential network as fine-tuned by the run.
+    pub potential: Option<BoxedPotential>,
+    /// Environment steps taken.
+    pub env_steps: u64,
+    /// Wall time of the run (s).
+    pub wall_seconds: f64,
+}
+
+fn step_outcome(o: Outcome) -> StepOutcome {
+    match o {
+        Outcome::Running => StepOutcome::Running,
+        Outcome::Arrived => StepOutcome::Arrived,
+        Outcome::Collided => StepOutcome::Collided,
+        Outcome::TimedOut => StepOutcome::TimedOut,
+    }
+}
+
+/// A labelled trajectory of navsim flat observations as the potential networks take it.
+pub fn mn_trajectory(flats: &[Vec<f32>], beams: usize, success: bool, map: &str) -> Trajectory {
+    let mut scans = Vec::with_capacity(flats.len() * beams);
+    let mut extras = Vec::with_capacity(flats.len() * 2);
+    for f in flats {
+        let (scan, extra) = mn_inputs(f, beams);
+        scans.extend_from_slice(scan);
+        extras.extend_from_slice(&extra);
+    }
+    Trajectory { scans, extras, len: flats.len(), success, map: map.to_string() }
+}
+
+/// Feeds every env's current observation to the potential and returns φ per env.
+fn potential_step(potential: &mut BoxedPotential, flats: &[Vec<f32>], beams: usize) -> Result<Vec<f32>> {
+    let mut scans = Vec::with_capacity(flats.len() * beams);
+    let mut extras = Vec::with_capacity(flats.len() * 2);
+    for f in flats {
+        let (scan, extra) = mn_inputs(f, beams);
+        scans.extend_from_slice(scan);
+        extras.extend_from_slice(&extra);
+    }
+    Ok(potential.step(&scans, &extras)?)
+}
+
+/// An episode in progress in one of the lockstep envs.
+struct EpisodeInProgress {
+    flats: Vec<Vec<f32>>,
+    poses: Vec<navsim::Pose>,
+    phis: Vec<f32>,
+    terms: RewardTerms,
+    records: Vec<StepRecord>,
+    outcome: Outcome,
+}
+
+/// Trains one run. `potential` must be given when the run's method uses one (see
+/// [`crate::resources`] to build it from checkpoints); `observer` sees every iteration.
+pub fn train_run(
+    spec: &RunSpec,
+    settings: &TrainSettings,
+    mut potential: Option<BoxedPotential>,
+    observer: &mut dyn FnMut(&IterationLog),
+) -> Result<TrainedRun> {
+    let started = Instant::now();
+    let map = Arc::new(load_map(&spec.map)?);
+    let map_name = map.name().to_string();
+    let env_config = EnvConfig::for_map(&map);
+    let beams = env_config.laser.beams;
+    let n_envs = settings.episodes_per_update;
+    let needs_potential = spec.method.needs_potential();
+    if needs_potential != potential.is_some() {
+        return Err(Error::Config {
+            file: spec.dir.display().to_string(),
+            message: format!("method {} {} a potential network", spec.method, if needs_potential { "needs" } else { "takes no" }),
+        });
+    }
+    if let Some(p) = &potential {
+        if p.n_envs() != n_envs {
+            return Err(Error::Config {
+                file: spec.dir.display().to_string(),
+                message: format!("the potential scores {} envs, episodes_per_update is {n_envs}", p.n_envs()),
+            });
+        }
+    }
+    let update_every = match spec.method {
+        RewardKind::ErCaml => settings.caml.update_every,
+        _ => settings.mn.update_every,
+    };
+
+    let mut envs: Vec<Env> = (0..n_envs).map(|_| Env::new(map.clone(), env_config.clone())).collect::<navsim::Result<_>>()?;
+    let reward = RewardFunction::new(settings.reward.for_kind(spec.method), settings.gamma)?;
+    let obs_len = policy_input_len(&env_config);
+    let mut agent = PpoAgent::new(obs_len, ActionSpace::diff_drive(), settings.ppo_for(spec.seed))?;
+    let mut buffer = RolloutBuffer::new(n_envs, obs_len, 2)?;
+    // Separate streams for action sampling and for episode seeds, both from the run's seed.
+    let mut action_rng = ChaCha8Rng::seed_from_u64(spec.seed);
+    let mut next_episode_seed = spec.seed.wrapping_mul(1_000_003);
+
+    let mut tracker = SuccessTracker::new();
+    let mut logs: Vec<IterationLog> = Vec::new();
+    let mut env_steps = 0u64;
+    let mut input = vec![0.0f32; obs_len];
+
+    while tracker.iterations() < settings.max_iterations && !(settings.stop_when_solved && tracker.solved()) {
+        // --- Collect one whole episode in each env (lockstep) ---
+        let mut flats: Vec<Vec<f32>> = Vec::with_capacity(n_envs);
+        for env in envs.iter_mut() {
+            flats.push(env.reset(Some(next_episode_seed))?.to_flat());
+            next_episode_seed = next_episode_seed.wrapping_add(1);
+        }
+        let mut phi = match potential.as_mut() {
+            Some(p) => {
+                (0..n_envs).try_for_each(|i| p.reset_env(i))?;
+                potential_step(p, &flats, beams)?
+            }
+            None => vec![f32::NAN; n_envs],
+        };
+        let version = potential.as_ref().map_or(0, |p| p.version());
+        let mut episodes: Vec<EpisodeInProgress> = (0..n_envs)
+            .map(|i| EpisodeInProgress {
+                flats: vec![flats[i].clone()],
+                poses: vec![envs[i].pose()],
+                phis: vec![phi[i]],
+                terms: RewardTerms::default(),
+                records: Vec::new(),
+                outcome: Outcome::Running,
+            })
+            .collect();
+
+        while episodes.iter().any(|e| e.outcome == Outcome::Running) {
+            let active: Vec<usize> = (0..n_envs).filter(|&i| episodes[i].outcome == Outcome::Running).collect();
+            let mut batch = Vec::with_capacity(active.len() * obs_len);
+            for &i in &active {
+                policy_input(&flats[i], &env_config, &mut input);
+                batch.extend_from_slice(&input);
+            }
+            let act = agent.act(&batch, &mut action_rng)?;
+            let mut steps = Vec::with_capacity(active.len());
+            for (k, &i) in active.iter().enumerate() {
+                let step = envs[i].step(Action::new(act.actions[2 * k], act.actions[2 * k + 1]))?;
+                flats[i] = step.observation.to_flat();
+                steps.push(step);
+            }
+            env_steps += active.len() as u64;
+            // φ(s_t) from the same snapshot as φ(s_{t−1}); finished envs just repeat their last state.
+            let phi_next = match potential.as_mut() {
+                Some(p) => potential_step(p, &flats, beams)?,
+                None => vec![f32::NAN; n_envs],
+            };
+            for (k, (&i, step)) in active.iter().zip(&steps).enumerate() {
+                let mut transition = Transition::new(step_outcome(step.outcome), step.info.prev_goal_distance, step.info.goal_distance);
+                if needs_potential {
+                    transition = transition.with_potential(phi[i], phi_next[i]);
+                }
+                let terms = reward.reward(&transition)?;
+                let learner_reward = terms.total * settings.reward_scale;
+                // Truncation is not termination: bootstrap from V of the real last state.
+                let final_value = if step.truncated {
+                    policy_input(&flats[i], &env_config, &mut input);
+                    Some(agent.value(&input)?[0])
+                } else {
+                    None
+                };
+                buffer.push(
+                    i,
+                    PpoTransition {
+                        obs: &batch[k * obs_len..(k + 1) * obs_len],
+                        raw_action: &act.raw_actions[2 * k..2 * k + 2],
+                        log_prob: act.log_probs[k],
+                        value: act.values[k],
+                        reward: learner_reward,
+                        terminated: step.terminated,
+                        truncated: step.truncated,
+                        final_value,
+                    },
+                )?;
+                let ep = &mut episodes[i];
+                ep.flats.push(flats[i].clone());
+                ep.poses.push(step.info.pose);
+                ep.phis.push(phi_next[i]);
+                add_terms(&mut ep.terms, &terms);
+                if settings.record_steps {
+                    ep.records.push(StepRecord { phi_prev: phi[i], phi_next: phi_next[i], potential_version: version, terms, learner_reward });
+                }
+                ep.outcome = step.outcome;
+            }
+            phi = phi_next;
+        }
+
+        // --- PPO update on the collected episodes ---
+        let stats: UpdateStats = agent.update(&buffer)?;
+        buffer.clear();
+
+        // --- Label the episodes, grow L′, update the potential network every `update_every` ---
+        for ep in episodes {
+            let success = ep.outcome == Outcome::Arrived;
+            let point = tracker.push(success);
+            let iteration = tracker.iterations();
+            let mut potential_updated = false;
+            if let Some(p) = potential.as_mut() {
+                p.add_trajectory(mn_trajectory(&ep.flats, beams, success, &map_name))?;
+                if iteration % update_every == 0 {
+                    // Only between episodes: no transition mixes two snapshots.
+                    p.update()?;
+                    potential_updated = true;
+                }
+            }
+            let phis: Vec<f32> = ep.phis.clone();
+            let log = IterationLog {
+                iteration,
+                outcome: ep.outcome,
+                steps: ep.flats.len() - 1,
+                episode_return: ep.terms.total,
+                terms: ep.terms,
+                phi_first: phis[0],
+                phi_mean: phis.iter().sum::<f32>() / phis.len() as f32,
+                phi_last: *phis.last().unwrap(),
+                success_rate: point.map(|p| p.success_rate),
+                policy_loss: stats.policy_loss,
+                value_loss: stats.value_loss,
+                entropy: stats.entropy,
+                approx_kl: stats.approx_kl,
+                potential_updated,
+                poses: ep.poses,
+                step_records: ep.records,
+            };
+            observer(&log);
+            logs.push(log);
+            if tracker.iterations() >= settings.max_iterations || (settings.stop_when_solved && tracker.solved()) {
+                break;
+            }
+        }
+    }
+    Ok(TrainedRun { tracker, iterations: logs, agent, potential, env_steps, wall_seconds: started.elapsed().as_secs_f64() })
+}
+
+fn add_terms(sum: &mut RewardTerms, t: &RewardTerms) {
+    sum.arrival += t.arrival;
+    sum.collision += t.collision;
+    sum.euclidean += t.euclidean;
+    sum.potential += t.potential;
+    sum.total += t.total;
+}
+
+/// The outcome of evaluation episodes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    /// Map evaluated on.
+    pub map: String,
+    /// Episodes run.
+    pub episodes: usize,
+    /// Fraction that arrived.
+    pub success_rate: f64,
+    /// Fraction that collided.
+    pub collision_rate: f64,
+    /// Fraction that timed out.
+    pub timeout_rate: f64,
+    /// Mean steps of the successful episodes (NaN if none).
+    pub mean_success_steps: f64,
+    /// Whether actions were sampled (else the policy mean).
+    pub stochastic: bool,
+    /// Seed of the first episode.
+    pub seed: u64,
+    /// Per-episode outcomes.
+    pub outcomes: Vec<Outcome>,
+    /// Poses of each episode, for figures.
+    #[serde(skip)]
+    pub paths: Vec<Vec<navsim::Pose>>,
+}
+
+/// Runs `episodes` episodes of `agent` on `map` without learning. Episode i is reset with
+/// `seed + i` (random tasks, laser noise and obstacle phase follow it).
+pub fn evaluate(agent: &PpoAgent, map_name_or_path: &str, episodes: usize, stochastic: bool, seed: u64) -> Result<Evaluation> {
+    let map = Arc::new(load_map(map_name_or_path)?);
+    let config = EnvConfig::for_map(&map);
+    let mut env = Env::new(map.clone(), config.clone())?;
+    let mut input = vec![0.0f32; policy_input_len(&config)];
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut outcomes = Vec::with_capacity(episodes);
+    let mut paths = Vec::with_capacity(episodes);
+    let mut success_steps = Vec::new();
+    for e in 0..episodes {
+        let mut flat = env.reset(Some(seed.wrapping_add(e as u64)))?.to_flat();
+        let mut path = vec![env.pose()];
+        let outcome = loop {
+            policy_input(&flat, &config, &mut input);
+            let a = if stochastic { agent.act(&input, &mut rng)?.actions } else { agent.act_deterministic(&input)? };
+            let step = env.step(Action::new(a[0], a[1]))?;
+            flat = step.observation.to_flat();
+            path.push(step.info.pose);
+            if step.outcome != Outcome::Running {
+                if step.outcome == Outcome::Arrived {
+                    success_steps.push(step.info.steps as f64);
+                }
+                break step.outcome;
+            }
+        };
+        outcomes.push(outcome);
+        paths.push(path);
+    }
+    let rate = |o: Outcome| outcomes.iter().filter(|&&x| x == o).count() as f64 / episodes.max(1) as f64;
+    Ok(Evaluation {
+        map: map.name().to_string(),
+        episodes,
+        success_rate: rate(Outcome::Arrived),
+        collision_rate: rate(Outcome::Collided),
+        timeout_rate: rate(Outcome::TimedOut),
+        mean_success_steps: if success_steps.is_empty() { f64::NAN } else { success_steps.iter().sum::<f64>() / success_steps.len() as f64 },
+        stochastic,
+        seed,
+        outcomes,
+        paths,
+    })
+}

@@ -1,0 +1,100 @@
+//! The training loop of Algorithm 2 on a small budget: it runs, the logged reward terms add up to
+//! the reward, φ is stored per step from one network snapshot, and the MN is fine-tuned every
+//! third iteration.
+
+use mapless::experiment::{RunSpec, TrainSettings};
+use mapless::trainer::{train_run, BoxedPotential};
+use mnreward::{synthetic_dataset, MatchingNetwork, MnConfig, MnScorer, ScorerConfig};
+use shaping::RewardKind;
+
+fn small_settings() -> TrainSettings {
+    let mut s = TrainSettings::default();
+    s.max_iterations = 36;
+    s.record_steps = true;
+    s.ppo = s.ppo.hidden(vec![32, 32]).epochs(2);
+    s.mn.scorer = ScorerConfig { epochs: 1, queries_per_class: 2, episodes_per_batch: 1, ..ScorerConfig::default() };
+    s
+}
+
+fn mn_potential(n_envs: usize) -> BoxedPotential {
+    // An untrained (seeded) network and a synthetic Pre-data set: this test is about the loop.
+    let model = MatchingNetwork::seeded(&MnConfig::default()).unwrap();
+    let pre = synthetic_dataset(2, 20, (10, 30), 90, 1);
+    Box::new(MnScorer::new(model, pre, n_envs, ScorerConfig { epochs: 1, queries_per_class: 2, episodes_per_batch: 1, ..ScorerConfig::default() }).unwrap())
+}
+
+fn spec(method: RewardKind) -> RunSpec {
+    RunSpec { map: "t_map_1".into(), method, seed: 3, dir: std::env::temp_dir().join("mapless-trainer-test") }
+}
+
+#[test]
+fn er_mnr_loop_runs_stores_phi_and_decomposes_the_reward() {
+    let settings = small_settings();
+    let mut seen = 0;
+    let run = train_run(&spec(RewardKind::ErMnr), &settings, Some(mn_potential(1)), &mut |_| seen += 1).unwrap();
+    assert_eq!(run.iterations.len(), 36);
+    assert_eq!(seen, 36);
+    assert_eq!(run.tracker.curve().len(), 1, "one record, at iteration 30");
+    let mut steps = 0;
+    for log in &run.iterations {
+        assert_eq!(log.step_records.len(), log.steps);
+        assert_eq!(log.potential_updated, log.iteration % 3 == 0, "fine-tuned every third iteration");
+        let mut prev_next = None;
+        for (t, r) in log.step_records.iter().enumerate() {
+            steps += 1;
+            // The logged terms add up to the reward, and PPO got the scaled reward.
+            let sum = r.terms.arrival + r.terms.collision + r.terms.euclidean + r.terms.potential;
+            assert_eq!(sum, r.terms.total);
+            assert_eq!(r.learner_reward, r.terms.total * settings.reward_scale);
+            // φ stored per step, in (0, 1), chained: this step's φ(s_{t−1}) is the last step's φ(s_t).
+            assert!(r.phi_prev > 0.0 && r.phi_prev < 1.0 && r.phi_next > 0.0 && r.phi_next < 1.0);
+            if let Some(p) = prev_next {
+                assert_eq!(r.phi_prev, p);
+            }
+            prev_next = Some(r.phi_next);
+            // One snapshot per episode.
+            assert_eq!(r.potential_version, log.step_records[0].potential_version);
+            // ER+MNR: the shaping term is 100·(γ φ' − φ), with φ' = 0 on the terminal step.
+            let terminal = t + 1 == log.steps && log.outcome.is_terminal();
+            let phi_next = if terminal { 0.0 } else { r.phi_next };
+            let expected = 100.0 * (settings.gamma * phi_next - r.phi_prev);
+            assert!((r.terms.potential - expected).abs() < 1e-3, "{} vs {expected}", r.terms.potential);
+            if !terminal {
+                assert_eq!(r.terms.arrival + r.terms.collision, 0.0);
+            }
+        }
+        let total: f32 = log.step_records.iter().map(|r| r.terms.total).sum();
+        assert!((total - log.episode_return).abs() < 1e-2);
+    }
+    assert!(steps > 36);
+    // Fine-tuning changed the network between episodes.
+    let versions: std::collections::BTreeSet<u64> = run.iterations.iter().map(|l| l.step_records[0].potential_version).collect();
+    assert!(versions.len() > 1, "the MN was never updated: {versions:?}");
+}
+
+#[test]
+fn er_has_no_potential_and_parallel_episodes_count_as_iterations() {
+    let mut settings = small_settings();
+    settings.episodes_per_update = 4;
+    settings.max_iterations = 12;
+    let run = train_run(&spec(RewardKind::Er), &settings, None, &mut |_| {}).unwrap();
+    assert_eq!(run.iterations.len(), 12, "4 envs × 3 updates = 12 iterations");
+    for log in &run.iterations {
+        for r in &log.step_records {
+            assert_eq!(r.terms.potential, 0.0);
+            assert!(r.phi_prev.is_nan());
+        }
+    }
+    // The method/potential pairing is checked.
+    assert!(train_run(&spec(RewardKind::ErMnr), &settings, None, &mut |_| {}).is_err());
+}
+
+#[test]
+fn same_seed_same_run() {
+    let mut settings = small_settings();
+    settings.max_iterations = 8;
+    let a = train_run(&spec(RewardKind::ErMnr), &settings, Some(mn_potential(1)), &mut |_| {}).unwrap();
+    let b = train_run(&spec(RewardKind::ErMnr), &settings, Some(mn_potential(1)), &mut |_| {}).unwrap();
+    let key = |r: &mapless::trainer::TrainedRun| r.iterations.iter().map(|l| (l.steps, l.episode_return.to_bits(), l.phi_mean.to_bits())).collect::<Vec<_>>();
+    assert_eq!(key(&a), key(&b));
+}
