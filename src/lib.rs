@@ -19,6 +19,7 @@ pub mod dataset;
 mod error;
 pub mod experiment;
 pub mod features;
+pub mod figures;
 pub mod metrics;
 pub mod sweep;
 pub mod trainer;
