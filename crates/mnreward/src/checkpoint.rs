@@ -1,0 +1,85 @@
+//! Checkpoints: weights as safetensors + config as RON, written atomically (temp file in the same directory,
+//! then rename).
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use candle_core::{Device, Tensor, Var};
+use serde::{de::DeserializeOwned, Serialize};
+
+use crate::error::{Error, Result};
+use crate::nn::Params;
+
+/// The config file that accompanies a weights file: same path with the extension `ron`.
+pub fn config_path(weights: &Path) -> PathBuf {
+    weights.with_extension("ron")
+}
+
+fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().ok_or_else(|| Error::Invalid(format!("not a file path: {}", path.display())))?;
+    let tmp = dir.join(format!(".{}.tmp{}", name.to_string_lossy(), std::process::id()));
+    let io = |e| Error::Io { file: path.to_path_buf(), source: e };
+    std::fs::write(&tmp, bytes).map_err(io)?;
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io(e)
+    })
+}
+
+/// Writes `params` to `weights` (safetensors) and `config` to [`config_path`]`(weights)` (RON), both atomically.
+pub(crate) fn save<C: Serialize>(weights: &Path, params: &Params, config: &C) -> Result<()> {
+    let map: HashMap<String, Tensor> = params.iter().map(|(n, t)| (n.clone(), t.clone())).collect();
+    let ron_s = ron::ser::to_string_pretty(config, ron::ser::PrettyConfig::default())
+        .map_err(|e| Error::Checkpoint { file: config_path(weights), msg: format!("serialise config: {e}") })?;
+    let dir = weights.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = weights.file_name().ok_or_else(|| Error::Invalid(format!("not a file path: {}", weights.display())))?;
+    let tmp = dir.join(format!(".{}.tmp{}", name.to_string_lossy(), std::process::id()));
+    candle_core::safetensors::save(&map, &tmp)
+        .map_err(|e| Error::Checkpoint { file: weights.to_path_buf(), msg: format!("write: {e}") })?;
+    std::fs::rename(&tmp, weights).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        Error::Io { file: weights.to_path_buf(), source: e }
+    })?;
+    atomic_write(&config_path(weights), ron_s.as_bytes())
+}
+
+/// Reads the RON config next to `weights`.
+pub(crate) fn load_config<C: DeserializeOwned>(weights: &Path) -> Result<C> {
+    let cp = config_path(weights);
+    let s = std::fs::read_to_string(&cp).map_err(|e| Error::Io { file: cp.clone(), source: e })?;
+    ron::from_str(&s).map_err(|e| Error::Checkpoint { file: cp, msg: format!("config: {e}") })
+}
+
+/// Loads `weights` into the (already built) `params`, checking names, shapes and finiteness.
+pub(crate) fn load_into(weights: &Path, params: &Params) -> Result<()> {
+    let file = weights.to_path_buf();
+    let bytes = std::fs::read(weights).map_err(|e| Error::Io { file: file.clone(), source: e })?;
+    let ck = |msg: String| Error::Checkpoint { file: file.clone(), msg };
+    let mut found = candle_core::safetensors::load_buffer(&bytes, &Device::Cpu)
+        .map_err(|e| ck(format!("corrupt safetensors: {e}")))?;
+    let mut names: Vec<&String> = found.keys().collect();
+    names.sort();
+    for name in names {
+        let t = &found[name];
+        if t.dtype() != candle_core::DType::F32 {
+            return Err(ck(format!("tensor `{name}` has dtype {:?}, expected F32", t.dtype())));
+        }
+        let data = t.flatten_all()?.to_vec1::<f32>()?;
+        if let Some(i) = data.iter().position(|x| !x.is_finite()) {
+            return Err(ck(format!("tensor `{name}` has a non-finite value at index {i}")));
+        }
+    }
+    for (name, t) in params {
+        let src = found.remove(name).ok_or_else(|| ck(format!("missing tensor `{name}`")))?;
+        if src.dims() != t.dims() {
+            return Err(ck(format!("tensor `{name}` has shape {:?}, model expects {:?} (config mismatch?)", src.dims(), t.dims())));
+        }
+        let v = Var::from_tensor(t)?;
+        v.set(&src)?;
+    }
+    if let Some(extra) = found.keys().next() {
+        return Err(ck(format!("unexpected tensor `{extra}` (config mismatch?)")));
+    }
+    Ok(())
+}

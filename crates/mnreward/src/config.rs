@@ -1,0 +1,317 @@
+//! Serde configuration structs (`deny_unknown_fields`, every field defaulted) so that an experiment RON file can
+//! embed them.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// One 1-D convolution layer over the laser beams (channels-last, no padding, ReLU).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ConvLayer {
+    /// Output channels.
+    pub channels: usize,
+    /// Kernel size (beams).
+    pub kernel: usize,
+    /// Stride (beams).
+    pub stride: usize,
+}
+
+impl Default for ConvLayer {
+    fn default() -> Self {
+        Self { channels: 8, kernel: 5, stride: 2 }
+    }
+}
+
+/// What history the encoder (and therefore φ) sees at step `t`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum HistoryMode {
+    /// The last `window` states `s_{t-window+1..=t}`, run through the LSTM from a zero state (the paper's "step
+    /// size 25"). Before the episode has `window` states the window is left-padded by repeating the first state.
+    /// Online cost: one encoder feature step plus `window` LSTM recurrences per env step.
+    #[default]
+    Window,
+    /// The whole prefix `s_1..=s_t` (the paper's `R_MN(s_1, …, s_t)`, Algorithm 2's queue): the LSTM state is
+    /// carried from the episode start. Online cost: one encoder step (O(1)).
+    Episode,
+}
+
+/// Encoder (Fig. 3 of the paper, our choice of sizes): per-state scan CNN + goal MLP → LSTM.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EncoderConfig {
+    /// Laser beams per scan.
+    pub n_beams: usize,
+    /// Extra per-step features: `[goal distance (m), goal bearing (rad), …]`.
+    pub n_extra: usize,
+    /// Window length (states) in [`HistoryMode::Window`] mode.
+    pub window: usize,
+    /// Window or whole-episode history.
+    pub history: HistoryMode,
+    /// Convolutions over the scan, applied in order.
+    pub conv: Vec<ConvLayer>,
+    /// Width of the dense layer after the convolutions.
+    pub scan_features: usize,
+    /// Width of the goal (distance/bearing) branch.
+    pub goal_features: usize,
+    /// LSTM units (the embedding width).
+    pub lstm_hidden: usize,
+    /// Ranges are clamped to `[min_range, max_range]` metres before normalisation.
+    pub min_range: f32,
+    /// See `min_range`.
+    pub max_range: f32,
+    /// Goal distance is divided by this (metres).
+    pub goal_scale: f32,
+}
+
+impl Default for EncoderConfig {
+    fn default() -> Self {
+        Self {
+            n_beams: 90,
+            n_extra: 2,
+            window: 25,
+            history: HistoryMode::Window,
+            conv: vec![
+                ConvLayer { channels: 8, kernel: 5, stride: 2 },
+                ConvLayer { channels: 16, kernel: 5, stride: 2 },
+            ],
+            scan_features: 64,
+            goal_features: 16,
+            lstm_hidden: 128,
+            min_range: 0.1,
+            max_range: 10.0,
+            goal_scale: 10.0,
+        }
+    }
+}
+
+impl EncoderConfig {
+    /// Checks sizes; returns the beam count after each convolution.
+    pub fn validate(&self) -> Result<Vec<usize>> {
+        let bad = |field: &str, msg: String| Err(Error::Config { field: field.into(), msg });
+        if self.n_beams == 0 {
+            return bad("n_beams", "must be > 0".into());
+        }
+        if self.n_extra == 0 {
+            return bad("n_extra", "must be > 0 (goal distance, bearing, …)".into());
+        }
+        if self.window == 0 {
+            return bad("window", "must be > 0".into());
+        }
+        if self.lstm_hidden == 0 || self.scan_features == 0 || self.goal_features == 0 {
+            return bad("lstm_hidden/scan_features/goal_features", "must be > 0".into());
+        }
+        if !(self.min_range > 0.0 && self.max_range > self.min_range) {
+            return bad("min_range/max_range", format!("need 0 < min < max, got {} {}", self.min_range, self.max_range));
+        }
+        if self.goal_scale.is_nan() || self.goal_scale <= 0.0 {
+            return bad("goal_scale", "must be > 0".into());
+        }
+        let mut lens = Vec::new();
+        let mut l = self.n_beams;
+        for (i, c) in self.conv.iter().enumerate() {
+            if c.channels == 0 || c.kernel == 0 || c.stride == 0 || c.kernel > l {
+                return bad(&format!("conv[{i}]"), format!("channels/kernel/stride must be > 0 and kernel ≤ input width {l}"));
+            }
+            l = (l - c.kernel) / c.stride + 1;
+            lens.push(l);
+        }
+        Ok(lens)
+    }
+
+    /// Width of the normalised goal-branch input: `[d/goal_scale, sin b, cos b, extras[2..]]` when `n_extra ≥ 2`,
+    /// else `extras / goal_scale`.
+    pub fn goal_inputs(&self) -> usize {
+        if self.n_extra >= 2 {
+            self.n_extra + 1
+        } else {
+            self.n_extra
+        }
+    }
+}
+
+/// Matching-network model configuration (what a checkpoint's `.ron` holds).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MnConfig {
+    /// The encoder.
+    pub encoder: EncoderConfig,
+    /// Support examples per class (the paper: 20, i.e. 2-way 20-shot).
+    pub n_shot: usize,
+    /// Optional softmax temperature multiplying the cosine (None = the paper's plain cosine; φ then stays in
+    /// ≈ [1/(1+e²), e²/(1+e²)] ≈ [0.12, 0.88]).
+    pub temperature: Option<f32>,
+    /// Seed of the weight initialisation.
+    pub seed: u64,
+}
+
+impl Default for MnConfig {
+    fn default() -> Self {
+        Self { encoder: EncoderConfig::default(), n_shot: 20, temperature: None, seed: 0 }
+    }
+}
+
+impl MnConfig {
+    /// Validates the configuration.
+    pub fn validate(&self) -> Result<()> {
+        self.encoder.validate()?;
+        if self.n_shot == 0 {
+            return Err(Error::Config { field: "n_shot".into(), msg: "must be > 0".into() });
+        }
+        if let Some(t) = self.temperature {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(Error::Config { field: "temperature".into(), msg: format!("must be finite and > 0, got {t}") });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Pre-training configuration (Algorithm 1, §4.4).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PretrainConfig {
+    /// The model to build and train.
+    pub model: MnConfig,
+    /// Adam steps.
+    pub iterations: usize,
+    /// Adam learning rate (paper: 1e-4).
+    pub lr: f64,
+    /// 2-way n-shot episodes per Adam step (paper: batch size 20).
+    pub episodes_per_batch: usize,
+    /// Query windows per class per episode.
+    pub queries_per_class: usize,
+    /// Each iteration draws a fresh pool of this many trajectories per class, one window each, and forms its
+    /// `episodes_per_batch` episodes as random support/query splits of the pool, so an iteration costs one
+    /// encoder pass over `2·pool_per_class` windows instead of `episodes_per_batch·2·(n_shot+queries)`.
+    /// 0 = independent episodes drawn from all trajectories.
+    pub pool_per_class: usize,
+    /// Log (and validate) every this many iterations (and after the last).
+    pub log_every: usize,
+    /// Held-out Pre-MAP for validation (leave-one-map-out); `None` = no validation.
+    pub val_map: Option<String>,
+    /// Fixed validation episodes evaluated at each log point.
+    pub val_episodes: usize,
+    /// Clip the global gradient norm to this value (`None` = no clipping).
+    pub grad_clip: Option<f32>,
+    /// Seed of episode sampling.
+    pub seed: u64,
+}
+
+impl Default for PretrainConfig {
+    fn default() -> Self {
+        Self {
+            model: MnConfig::default(),
+            iterations: 200,
+            lr: 1e-4,
+            episodes_per_batch: 20,
+            queries_per_class: 5,
+            pool_per_class: 32,
+            log_every: 10,
+            val_map: None,
+            val_episodes: 8,
+            grad_clip: Some(5.0),
+            seed: 0,
+        }
+    }
+}
+
+/// Online scorer configuration (support policy of §5.1 and fine-tuning on L′, Algorithm 2 line 13).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ScorerConfig {
+    /// Fine-tuning Adam learning rate.
+    pub lr: f64,
+    /// Epochs run by [`crate::OnlinePotential::update`] (MN fine-tuning).
+    pub epochs: usize,
+    /// Query windows per class per fine-tuning episode (queries come from the new-map trajectories).
+    pub queries_per_class: usize,
+    /// Episodes per fine-tuning Adam step.
+    pub episodes_per_batch: usize,
+    /// Gradient-norm clip during fine-tuning.
+    pub grad_clip: Option<f32>,
+    /// Cap on the new-map trajectories used as queries per epoch (a random subset; 0 = all of L′), to bound
+    /// the cost of an update as L′ grows.
+    pub max_queries_per_epoch: usize,
+    /// Seed of support sampling and fine-tuning.
+    pub seed: u64,
+}
+
+impl Default for ScorerConfig {
+    fn default() -> Self {
+        Self {
+            lr: 1e-4,
+            epochs: 3,
+            queries_per_class: 5,
+            episodes_per_batch: 4,
+            grad_clip: Some(5.0),
+            max_queries_per_epoch: 0,
+            seed: 0,
+        }
+    }
+}
+
+/// CAML baseline model configuration.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CamlConfig {
+    /// The encoder (same architecture as the MN's).
+    pub encoder: EncoderConfig,
+    /// Seed of the weight initialisation.
+    pub seed: u64,
+}
+
+/// CAML meta-training (first-order MAML over per-Pre-MAP tasks) and adaptation configuration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CamlTrainConfig {
+    /// The model to build and meta-train.
+    pub model: CamlConfig,
+    /// Meta (outer) Adam steps.
+    pub iterations: usize,
+    /// Tasks per meta step.
+    pub meta_batch: usize,
+    /// Positive windows in an inner-loop support set (CAML: K = 5); queries use K more per class.
+    pub k_shot: usize,
+    /// Negative windows subsampled into the inner-loop support (0 = positives only).
+    pub support_negatives: usize,
+    /// Inner SGD steps during meta-training (1–5).
+    pub inner_steps: usize,
+    /// Inner SGD learning rate.
+    pub inner_lr: f64,
+    /// Outer Adam learning rate.
+    pub meta_lr: f64,
+    /// SGD steps when adapting to a new map.
+    pub adapt_steps: usize,
+    /// Log every this many meta steps.
+    pub log_every: usize,
+    /// Held-out Pre-MAP for validation (`None` = none).
+    pub val_map: Option<String>,
+    /// Validation tasks per log point.
+    pub val_tasks: usize,
+    /// Outer gradient-norm clip.
+    pub grad_clip: Option<f32>,
+    /// Seed of task sampling.
+    pub seed: u64,
+}
+
+impl Default for CamlTrainConfig {
+    fn default() -> Self {
+        Self {
+            model: CamlConfig::default(),
+            iterations: 200,
+            meta_batch: 8,
+            k_shot: 5,
+            support_negatives: 5,
+            inner_steps: 1,
+            inner_lr: 0.01,
+            meta_lr: 1e-3,
+            adapt_steps: 10,
+            log_every: 10,
+            val_map: None,
+            val_tasks: 8,
+            grad_clip: Some(5.0),
+            seed: 0,
+        }
+    }
+}

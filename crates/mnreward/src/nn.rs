@@ -1,0 +1,304 @@
+//! Small neural-network utilities: seeded initialisation, parameter lists, optimiser helpers.
+
+use std::sync::Mutex;
+
+use candle_core::{DType, Device, Shape, Tensor, Var};
+use candle_nn::{Init, VarBuilder, VarMap};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::error::{Error, Result};
+
+/// A named list of a model's parameters, in construction order.
+pub type Params = Vec<(String, Tensor)>;
+
+/// A `VarBuilder` backend that creates every requested tensor as a fresh [`Var`] drawn from a ChaCha8 RNG,
+/// in request order, so that the same seed gives bit-identical weights (candle's own init is not seedable).
+/// Created variables are also recorded in a [`VarMap`].
+struct SeededBackend {
+    rng: Mutex<ChaCha8Rng>,
+    varmap: VarMap,
+}
+
+impl candle_nn::var_builder::SimpleBackend for SeededBackend {
+    fn get(&self, s: Shape, name: &str, h: Init, dtype: DType, dev: &Device) -> candle_core::Result<Tensor> {
+        if let Some(v) = self.varmap.data().lock().unwrap().get(name) {
+            if v.shape() != &s {
+                candle_core::bail!("shape mismatch on {name}: {s:?} vs {:?}", v.shape());
+            }
+            return Ok(v.as_tensor().clone());
+        }
+        let n = s.elem_count();
+        let mut rng = self.rng.lock().unwrap();
+        let data: Vec<f32> = match h {
+            Init::Const(c) => vec![c as f32; n],
+            Init::Uniform { lo, up } => (0..n).map(|_| rng.random_range(lo as f32..up as f32)).collect(),
+            Init::Randn { mean, stdev } => (0..n)
+                .map(|_| {
+                    // Box–Muller
+                    let u1: f32 = rng.random_range(1e-7f32..1.0);
+                    let u2: f32 = rng.random::<f32>();
+                    mean as f32 + stdev as f32 * (-2.0 * u1.ln()).sqrt() * (std::f32::consts::TAU * u2).cos()
+                })
+                .collect(),
+            _ => candle_core::bail!("unsupported init for {name}"),
+        };
+        let t = Tensor::from_vec(data, s, dev)?.to_dtype(dtype)?;
+        let v = Var::from_tensor(&t)?;
+        self.varmap.data().lock().unwrap().insert(name.to_string(), v.clone());
+        Ok(v.as_tensor().clone())
+    }
+
+    fn get_unchecked(&self, name: &str, _dtype: DType, _dev: &Device) -> candle_core::Result<Tensor> {
+        match self.varmap.data().lock().unwrap().get(name) {
+            Some(v) => Ok(v.as_tensor().clone()),
+            None => candle_core::bail!("no tensor {name}"),
+        }
+    }
+
+    fn contains_tensor(&self, name: &str) -> bool {
+        self.varmap.data().lock().unwrap().contains_key(name)
+    }
+}
+
+/// A CPU/f32 [`VarBuilder`] whose tensors are trainable variables initialised from `ChaCha8Rng::seed_from_u64(seed)`.
+pub fn seeded_var_builder(seed: u64) -> VarBuilder<'static> {
+    let backend = SeededBackend { rng: Mutex::new(ChaCha8Rng::seed_from_u64(seed)), varmap: VarMap::new() };
+    VarBuilder::from_backend(Box::new(backend), DType::F32, Device::Cpu)
+}
+
+/// Fetches a parameter `prefix.name` and records it in `params`.
+pub(crate) fn param(
+    vb: &VarBuilder,
+    params: &mut Params,
+    name: &str,
+    shape: &[usize],
+    init: Init,
+) -> Result<Tensor> {
+    let t = vb.get_with_hints(shape, name, init)?;
+    let full = if vb.prefix().is_empty() { name.to_string() } else { format!("{}.{name}", vb.prefix()) };
+    params.push((full, t.clone()));
+    Ok(t)
+}
+
+/// PyTorch-style `U(-1/√fan_in, 1/√fan_in)`.
+pub(crate) fn uniform_fan_in(fan_in: usize) -> Init {
+    let b = 1.0 / (fan_in.max(1) as f64).sqrt();
+    Init::Uniform { lo: -b, up: b }
+}
+
+/// The variables behind `params` (error if a tensor is not a variable, e.g. built from a plain `VarBuilder`).
+pub(crate) fn vars_of(params: &Params) -> Result<Vec<Var>> {
+    params
+        .iter()
+        .map(|(n, t)| {
+            if t.is_variable() {
+                Ok(Var::from_tensor(t)?)
+            } else {
+                Err(Error::Invalid(format!("parameter {n} is not trainable (model not built from a VarMap)")))
+            }
+        })
+        .collect()
+}
+
+/// Global gradient norm over `vars`; if `clip` is set and the norm exceeds it, scales the stored gradients.
+/// A non-finite norm is an error (the step is not taken).
+pub(crate) fn clip_grads(grads: &mut candle_core::backprop::GradStore, vars: &[Var], clip: Option<f32>) -> Result<f32> {
+    let mut sq = 0f32;
+    for v in vars {
+        if let Some(g) = grads.get(v.as_tensor()) {
+            sq += g.sqr()?.sum_all()?.to_scalar::<f32>()?;
+        }
+    }
+    let norm = sq.sqrt();
+    if !norm.is_finite() {
+        return Err(Error::NonFinite { what: "gradient norm".into(), index: 0 });
+    }
+    if let Some(c) = clip {
+        if norm > c {
+            let s = (c / norm) as f64;
+            for v in vars {
+                if let Some(g) = grads.get(v.as_tensor()) {
+                    let g2 = g.affine(s, 0.0)?;
+                    grads.insert(v.as_tensor(), g2);
+                }
+            }
+        }
+    }
+    Ok(norm)
+}
+
+/// Plain Adam (candle's AdamW with `weight_decay = 0`).
+pub(crate) fn adam(vars: Vec<Var>, lr: f64) -> Result<candle_nn::AdamW> {
+    use candle_nn::Optimizer;
+    Ok(candle_nn::AdamW::new(vars, candle_nn::ParamsAdamW { lr, weight_decay: 0.0, ..Default::default() })?)
+}
+
+/// L2-normalises the last dimension.
+pub(crate) fn l2_normalize(x: &Tensor) -> Result<Tensor> {
+    let n = (x.sqr()?.sum_keepdim(candle_core::D::Minus1)? + 1e-12)?.sqrt()?;
+    Ok(x.broadcast_div(&n)?)
+}
+
+/// Fast `tanh(x) = 2σ(2x) − 1` (candle's CPU tanh is scalar).
+pub(crate) fn fast_tanh(x: &Tensor) -> Result<Tensor> {
+    Ok(sigmoid(&x.affine(2.0, 0.0)?)?.affine(2.0, -1.0)?)
+}
+
+/// `eˣ` for f32: Cody–Waite range reduction `x = n·ln2 + r`, `|r| ≤ ln2/2`, a degree-7 Taylor polynomial for
+/// `eʳ` (relative error < 3e-7) and `2ⁿ` built from the exponent bits. Branch-free so that loops over it
+/// vectorise (libm's `expf`, which candle's sigmoid calls, is scalar).
+#[inline(always)]
+fn exp_f32(x: f32) -> f32 {
+    const LN2_HI: f32 = 0.693_145_75;
+    const LN2_LO: f32 = 1.428_606_8e-6;
+    let x = x.clamp(-87.0, 88.0);
+    let n = (x * std::f32::consts::LOG2_E + 12_582_912.0) - 12_582_912.0; // round to nearest
+    let r = (x - n * LN2_HI) - n * LN2_LO;
+    let p = 1.0
+        + r * (1.0
+            + r * (0.5
+                + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
+    // SAFETY: after the clamp n is an integer in [-126, 127] (never NaN/∞), so the conversion is exact and
+    // the biased exponent is in 1..=254.
+    let bits = ((unsafe { n.to_int_unchecked::<i32>() } + 127) as u32) << 23;
+    f32::from_bits(bits) * p
+}
+
+/// Scalar logistic sigmoid used by every sigmoid in this crate (tensor op and fused inference cell).
+#[inline(always)]
+pub(crate) fn sigmoid_f32(x: f32) -> f32 {
+    1.0 / (1.0 + exp_f32(-x))
+}
+
+struct Sigmoid;
+
+impl candle_core::CustomOp1 for Sigmoid {
+    fn name(&self) -> &'static str {
+        "mnreward-sigmoid"
+    }
+
+    fn cpu_fwd(
+        &self,
+        storage: &candle_core::CpuStorage,
+        layout: &candle_core::Layout,
+    ) -> candle_core::Result<(candle_core::CpuStorage, Shape)> {
+        let Some((a, b)) = layout.contiguous_offsets() else {
+            candle_core::bail!("mnreward-sigmoid: non-contiguous input")
+        };
+        match storage {
+            candle_core::CpuStorage::F32(v) => {
+                let out: Vec<f32> = v[a..b].iter().map(|&x| sigmoid_f32(x)).collect();
+                Ok((candle_core::CpuStorage::F32(out), layout.shape().clone()))
+            }
+            _ => candle_core::bail!("mnreward-sigmoid: f32 only"),
+        }
+    }
+
+    fn bwd(&self, _arg: &Tensor, res: &Tensor, grad_res: &Tensor) -> candle_core::Result<Option<Tensor>> {
+        let d = (res.ones_like()? - res)?.mul(res)?;
+        Ok(Some(grad_res.mul(&d)?))
+    }
+}
+
+/// Differentiable logistic sigmoid with a vectorised exp (used by the LSTM gates and the CAML output).
+pub fn sigmoid(x: &Tensor) -> Result<Tensor> {
+    Ok(x.contiguous()?.apply_op1(Sigmoid)?)
+}
+
+/// Raises glibc's mmap/trim thresholds once per process (candle allocates a fresh buffer per op; above the
+/// default 128 KiB threshold every large buffer is a fresh mmap with page faults and zeroing, ≈ 2× slower
+/// training here). Called by [`crate::pretrain`], [`crate::meta_train`] and the scorers' constructors;
+/// set `MNREWARD_NO_MALLOPT=1` to opt out. No-op on non-glibc targets.
+pub fn tune_allocator() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        if std::env::var_os("MNREWARD_NO_MALLOPT").is_some() {
+            return;
+        }
+        #[cfg(all(target_os = "linux", target_env = "gnu"))]
+        unsafe {
+            libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 30);
+            libc::mallopt(libc::M_TRIM_THRESHOLD, 1 << 30);
+            libc::mallopt(libc::M_TOP_PAD, 64 << 20);
+        }
+    });
+}
+
+
+/// Inference-only fused LSTM gate update: inputs `proj [n,4H]`, `hw [n,4H]` (`W_hh h`, ignored when
+/// `has_hw` is false, i.e. h = 0), `c [n,H]`; output `[2, n, H]` = (h', c'). Performs the same f32 operations
+/// in the same order as the differentiable path ([`crate::Encoder::cell`]), so results are identical.
+pub(crate) struct LstmGates {
+    pub hidden: usize,
+    pub has_hw: bool,
+}
+
+impl candle_core::CustomOp3 for LstmGates {
+    fn name(&self) -> &'static str {
+        "mnreward-lstm-gates"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &candle_core::CpuStorage,
+        l1: &candle_core::Layout,
+        s2: &candle_core::CpuStorage,
+        l2: &candle_core::Layout,
+        s3: &candle_core::CpuStorage,
+        l3: &candle_core::Layout,
+    ) -> candle_core::Result<(candle_core::CpuStorage, Shape)> {
+        use candle_core::CpuStorage::F32;
+        let (F32(p), F32(hw), F32(c)) = (s1, s2, s3) else { candle_core::bail!("lstm-gates: f32 only") };
+        let (Some((p0, p1)), Some((w0, w1)), Some((c0, c1))) =
+            (l1.contiguous_offsets(), l2.contiguous_offsets(), l3.contiguous_offsets())
+        else {
+            candle_core::bail!("lstm-gates: non-contiguous input")
+        };
+        let (p, hw, c) = (&p[p0..p1], &hw[w0..w1], &c[c0..c1]);
+        let h = self.hidden;
+        let n = c.len() / h;
+        if p.len() != n * 4 * h || (self.has_hw && hw.len() != p.len()) {
+            candle_core::bail!("lstm-gates: shape mismatch");
+        }
+        let mut out = vec![0f32; 2 * n * h];
+        let (oh, oc) = out.split_at_mut(n * h);
+        let mut z = vec![0f32; 4 * h];
+        for r in 0..n {
+            let pr = &p[r * 4 * h..(r + 1) * 4 * h];
+            if self.has_hw {
+                let wr = &hw[r * 4 * h..(r + 1) * 4 * h];
+                for ((z, &a), &b) in z.iter_mut().zip(pr).zip(wr) {
+                    *z = sigmoid_f32(a + b);
+                }
+            } else {
+                for (z, &a) in z.iter_mut().zip(pr) {
+                    *z = sigmoid_f32(a);
+                }
+            }
+            for j in 0..h {
+                let (i, f, g, o) = (z[j], z[h + j], z[2 * h + j] * 2.0 + -1.0, z[3 * h + j]);
+                let c2 = f * c[r * h + j] + i * g;
+                let t = sigmoid_f32(c2 * 2.0 + 0.0) * 2.0 + -1.0;
+                oc[r * h + j] = c2;
+                oh[r * h + j] = o * t;
+            }
+        }
+        Ok((F32(out), Shape::from((2, n, h))))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn exp_f32_is_accurate() {
+        let mut worst = 0f64;
+        let mut x = -86.0f32;
+        while x < 87.0 {
+            let (a, b) = (super::exp_f32(x) as f64, (x as f64).exp());
+            worst = worst.max(((a - b) / b).abs());
+            x += 0.00731;
+        }
+        assert!(worst < 1e-6, "relative error {worst}");
+    }
+}
