@@ -60,3 +60,93 @@ pub fn expert_demonstrations(map: &str, count: usize, seed: u64) -> Result<Vec<T
         message: format!("the expert succeeded only {} times in {} attempts; {count} demonstrations were asked for", out.len(), 20 * count),
     })
 }
+
+/// φ along a trajectory, state by state, from a fresh episode of env 0 of `potential` (which must
+/// score one env): the potential curve of Figs. 6, 9 and 13.
+pub fn phi_along(potential: &mut dyn mnreward::OnlinePotential, trajectory: &Trajectory) -> Result<Vec<f32>> {
+    let beams = trajectory.scans.len() / trajectory.len.max(1);
+    let extra = trajectory.extras.len() / trajectory.len.max(1);
+    potential.reset_env(0)?;
+    let mut out = Vec::with_capacity(trajectory.len);
+    for t in 0..trajectory.len {
+        let phi = potential.step(&trajectory.scans[t * beams..(t + 1) * beams], &trajectory.extras[t * extra..(t + 1) * extra])?;
+        out.push(phi[0]);
+    }
+    Ok(out)
+}
+
+/// One recorded episode: flat observations `s_0 … s_T`, poses, and how it ended.
+#[derive(Debug, Clone)]
+pub struct RecordedEpisode {
+    /// Flat navsim observations, the first and last included.
+    pub flats: Vec<Vec<f32>>,
+    /// Poses, start included.
+    pub poses: Vec<navsim::Pose>,
+    /// The outcome.
+    pub outcome: Outcome,
+    /// The map's name.
+    pub map: String,
+}
+
+impl RecordedEpisode {
+    /// As a labelled trajectory for the potential networks.
+    pub fn trajectory(&self, beams: usize) -> Trajectory {
+        mn_trajectory(&self.flats, beams, self.outcome == Outcome::Arrived, &self.map)
+    }
+}
+
+/// Drives one episode on `map` (reset with `seed`) with any controller of the env state.
+pub fn record_episode(map: &str, seed: u64, mut controller: impl FnMut(&Env, &[f32]) -> Result<navsim::Action>) -> Result<RecordedEpisode> {
+    let map = Arc::new(load_map(map)?);
+    let mut env = Env::new(map.clone(), EnvConfig::for_map(&map))?;
+    let mut flats = vec![env.reset(Some(seed))?.to_flat()];
+    let mut poses = vec![env.pose()];
+    let outcome = loop {
+        let action = controller(&env, flats.last().unwrap())?;
+        let step = env.step(action)?;
+        flats.push(step.observation.to_flat());
+        poses.push(step.info.pose);
+        if step.outcome != Outcome::Running {
+            break step.outcome;
+        }
+    };
+    Ok(RecordedEpisode { flats, poses, outcome, map: map.name().to_string() })
+}
+
+/// The A* + DWA expert as a [`record_episode`] controller for `map`.
+pub fn expert_controller(map: &str) -> Result<impl FnMut(&Env, &[f32]) -> Result<navsim::Action>> {
+    let map = load_map(map)?;
+    let mut expert = Expert::for_map(&map, ExpertConfig::default())?;
+    let mut started = false;
+    Ok(move |env: &Env, _flat: &[f32]| {
+        if !started || env.steps() == 0 {
+            expert.begin(env)?;
+            started = true;
+        }
+        Ok(expert.act(env)?)
+    })
+}
+
+/// A controller that turns toward the goal and drives at full speed: on maps whose straight line
+/// is blocked it collides, which makes the "colliding path" of Fig. 6.
+pub fn straight_to_goal(_env: &Env, flat: &[f32]) -> Result<navsim::Action> {
+    let bearing = flat[flat.len() - 3];
+    Ok(navsim::Action::new(0.8, (2.0 * bearing).clamp(-0.5, 0.5)))
+}
+
+/// The trained policy as a [`record_episode`] controller (policy mean, or sampled with `rng`).
+pub fn policy_controller<'a>(
+    agent: &'a ppo::PpoAgent,
+    config: &'a EnvConfig,
+    mut rng: Option<rand_chacha::ChaCha8Rng>,
+) -> impl FnMut(&Env, &[f32]) -> Result<navsim::Action> + 'a {
+    let mut input = vec![0.0; crate::features::policy_input_len(config)];
+    move |_env: &Env, flat: &[f32]| {
+        crate::features::policy_input(flat, config, &mut input);
+        let a = match rng.as_mut() {
+            Some(r) => agent.act(&input, r)?.actions,
+            None => agent.act_deterministic(&input)?,
+        };
+        Ok(navsim::Action::new(a[0], a[1]))
+    }
+}

@@ -100,6 +100,23 @@ pub struct IterationLog {
     pub step_records: Vec<StepRecord>,
 }
 
+/// Where a run's wall time went (seconds).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Timings {
+    /// navsim resets and steps.
+    pub sim: f64,
+    /// Policy inference (act, and V(s_T) on truncation).
+    pub policy: f64,
+    /// Online potential: φ of every state.
+    pub potential: f64,
+    /// Reward terms and buffer pushes.
+    pub bookkeeping: f64,
+    /// PPO updates.
+    pub ppo_update: f64,
+    /// Potential-network fine-tuning / adaptation.
+    pub potential_update: f64,
+}
+
 /// The result of a training run.
 pub struct TrainedRun {
     /// The success-rate curve and outcomes.
@@ -114,6 +131,8 @@ pub struct TrainedRun {
     pub env_steps: u64,
     /// Wall time of the run (s).
     pub wall_seconds: f64,
+    /// How the wall time splits.
+    pub timings: Timings,
 }
 
 fn step_outcome(o: Outcome) -> StepOutcome {
@@ -206,6 +225,14 @@ pub fn train_run(
     let mut logs: Vec<IterationLog> = Vec::new();
     let mut env_steps = 0u64;
     let mut input = vec![0.0f32; obs_len];
+    let mut timings = Timings::default();
+    let mut clock = Instant::now();
+    // Adds the time since the last lap to one bucket.
+    let mut lap = |bucket: &mut f64| {
+        let now = Instant::now();
+        *bucket += (now - clock).as_secs_f64();
+        clock = now;
+    };
 
     while tracker.iterations() < settings.max_iterations && !(settings.stop_when_solved && tracker.solved()) {
         // --- Collect one whole episode in each env (lockstep) ---
@@ -214,6 +241,7 @@ pub fn train_run(
             flats.push(env.reset(Some(next_episode_seed))?.to_flat());
             next_episode_seed = next_episode_seed.wrapping_add(1);
         }
+        lap(&mut timings.sim);
         let mut phi = match potential.as_mut() {
             Some(p) => {
                 (0..n_envs).try_for_each(|i| p.reset_env(i))?;
@@ -221,6 +249,7 @@ pub fn train_run(
             }
             None => vec![f32::NAN; n_envs],
         };
+        lap(&mut timings.potential);
         let version = potential.as_ref().map_or(0, |p| p.version());
         let mut episodes: Vec<EpisodeInProgress> = (0..n_envs)
             .map(|i| EpisodeInProgress {
@@ -241,6 +270,7 @@ pub fn train_run(
                 batch.extend_from_slice(&input);
             }
             let act = agent.act(&batch, &mut action_rng)?;
+            lap(&mut timings.policy);
             let mut steps = Vec::with_capacity(active.len());
             for (k, &i) in active.iter().enumerate() {
                 let step = envs[i].step(Action::new(act.actions[2 * k], act.actions[2 * k + 1]))?;
@@ -248,11 +278,13 @@ pub fn train_run(
                 steps.push(step);
             }
             env_steps += active.len() as u64;
+            lap(&mut timings.sim);
             // φ(s_t) from the same snapshot as φ(s_{t−1}); finished envs just repeat their last state.
             let phi_next = match potential.as_mut() {
                 Some(p) => potential_step(p, &flats, beams)?,
                 None => vec![f32::NAN; n_envs],
             };
+            lap(&mut timings.potential);
             for (k, (&i, step)) in active.iter().zip(&steps).enumerate() {
                 let mut transition = Transition::new(step_outcome(step.outcome), step.info.prev_goal_distance, step.info.goal_distance);
                 if needs_potential {
@@ -291,11 +323,13 @@ pub fn train_run(
                 ep.outcome = step.outcome;
             }
             phi = phi_next;
+            lap(&mut timings.bookkeeping);
         }
 
         // --- PPO update on the collected episodes ---
         let stats: UpdateStats = agent.update(&buffer)?;
         buffer.clear();
+        lap(&mut timings.ppo_update);
 
         // --- Label the episodes, grow L′, update the potential network every `update_every` ---
         for ep in episodes {
@@ -310,6 +344,7 @@ pub fn train_run(
                     p.update()?;
                     potential_updated = true;
                 }
+                lap(&mut timings.potential_update);
             }
             let phis: Vec<f32> = ep.phis.clone();
             let log = IterationLog {
@@ -337,7 +372,7 @@ pub fn train_run(
             }
         }
     }
-    Ok(TrainedRun { tracker, iterations: logs, agent, potential, env_steps, wall_seconds: started.elapsed().as_secs_f64() })
+    Ok(TrainedRun { tracker, iterations: logs, agent, potential, env_steps, wall_seconds: started.elapsed().as_secs_f64(), timings })
 }
 
 fn add_terms(sum: &mut RewardTerms, t: &RewardTerms) {

@@ -1,0 +1,107 @@
+//! Throughput of the whole training loop on `t_map_1` — simulation, policy, MN potential, PPO
+//! updates and MN fine-tuning — for ER and ER+MNR, and where the time goes.
+//!
+//! ```text
+//! cargo run --release --example bench_trainer [-- --iterations 300 --repeats 3]
+//! ```
+//!
+//! Each configuration runs `--iterations` iterations without stopping at 100 % (so the episode
+//! mix is the same as in a long run), `--repeats` times; the median is printed. "2 cores" runs two
+//! independent seeds at once, as an experiment sweep does. The MN is the pre-trained one from
+//! `results/pretrain/` when present, otherwise an untrained network of the same architecture on a
+//! synthetic support pool (the cost per step is the same).
+
+use std::time::Instant;
+
+use mapless::experiment::{RunSpec, TrainSettings};
+use mapless::trainer::{train_run, BoxedPotential, Timings};
+use mnreward::{synthetic_dataset, Dataset, MatchingNetwork, MnConfig, MnScorer};
+use shaping::RewardKind;
+
+fn potential(settings: &TrainSettings, data: &Dataset, seed: u64) -> BoxedPotential {
+    let model = MatchingNetwork::load(&settings.mn.checkpoint).unwrap_or_else(|_| MatchingNetwork::seeded(&MnConfig::default()).unwrap());
+    let mut cfg = settings.mn.scorer.clone();
+    cfg.seed = seed;
+    Box::new(MnScorer::new(model, data.clone(), settings.episodes_per_update, cfg).unwrap())
+}
+
+struct Measured {
+    steps: u64,
+    seconds: f64,
+    timings: Timings,
+}
+
+fn one_run(method: RewardKind, settings: &TrainSettings, data: &Dataset, seed: u64) -> Measured {
+    let spec = RunSpec { map: "t_map_1".into(), method, seed, dir: std::env::temp_dir().join("mapless-bench") };
+    let p = method.needs_potential().then(|| potential(settings, data, seed));
+    let t0 = Instant::now();
+    let run = train_run(&spec, settings, p, &mut |_| {}).unwrap();
+    Measured { steps: run.env_steps, seconds: t0.elapsed().as_secs_f64(), timings: run.timings }
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    v[v.len() / 2]
+}
+
+fn main() {
+    let mut iterations = 300usize;
+    let mut repeats = 3usize;
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--iterations" => iterations = args.next().unwrap().parse().unwrap(),
+            "--repeats" => repeats = args.next().unwrap().parse().unwrap(),
+            other => panic!("unknown argument {other}"),
+        }
+    }
+    let data = mapless::sweep::load_pre_data("data/pre_dataset".as_ref()).unwrap_or_else(|_| synthetic_dataset(5, 60, (20, 120), 90, 0));
+    println!("t_map_1, {iterations} iterations per run, median of {repeats}; RAYON_NUM_THREADS={:?}", std::env::var("RAYON_NUM_THREADS").ok());
+    println!("{:<8} {:>5} {:>6} {:>12} | {:>5} {:>6} {:>6} {:>6} {:>6} {:>6}", "method", "envs", "cores", "steps/s", "sim", "policy", "phi", "books", "ppo", "mn-ft");
+    for method in [RewardKind::Er, RewardKind::ErMnr] {
+        for envs in [1usize, 8] {
+            let mut settings = TrainSettings::default();
+            settings.max_iterations = iterations;
+            settings.stop_when_solved = false;
+            settings.episodes_per_update = envs;
+            for cores in [1usize, 2] {
+                let mut rates = Vec::new();
+                let mut split = Timings::default();
+                for r in 0..repeats {
+                    let runs: Vec<Measured> = if cores == 1 {
+                        vec![one_run(method, &settings, &data, r as u64)]
+                    } else {
+                        let t0 = Instant::now();
+                        let both: Vec<Measured> = std::thread::scope(|s| {
+                            let hs: Vec<_> = (0..2).map(|k| {
+                                let (settings, data) = (&settings, &data);
+                                s.spawn(move || one_run(method, settings, data, (10 * r + k) as u64))
+                            }).collect();
+                            hs.into_iter().map(|h| h.join().unwrap()).collect()
+                        });
+                        let wall = t0.elapsed().as_secs_f64();
+                        vec![Measured { steps: both.iter().map(|m| m.steps).sum(), seconds: wall, timings: both[0].timings }]
+                    };
+                    let m = &runs[0];
+                    rates.push(m.steps as f64 / m.seconds);
+                    split = m.timings;
+                }
+                let total = split.sim + split.policy + split.potential + split.bookkeeping + split.ppo_update + split.potential_update;
+                let pct = |x: f64| 100.0 * x / total.max(1e-12);
+                println!(
+                    "{:<8} {:>5} {:>6} {:>12.0} | {:>4.0}% {:>5.0}% {:>5.0}% {:>5.0}% {:>5.0}% {:>5.0}%",
+                    method.label(),
+                    envs,
+                    cores,
+                    median(rates),
+                    pct(split.sim),
+                    pct(split.policy),
+                    pct(split.potential),
+                    pct(split.bookkeeping),
+                    pct(split.ppo_update),
+                    pct(split.potential_update)
+                );
+            }
+        }
+    }
+}

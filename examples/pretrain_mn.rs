@@ -1,0 +1,158 @@
+//! Pre-trains the matching network (Algorithm 1) and meta-trains the CAML baseline on the
+//! Pre-data set, saves both, and draws Fig. 5 (training curves) and Fig. 6 (φ along an expert
+//! path and a colliding path, on a held-out Pre-MAP and on the unseen T-MAP 2).
+//!
+//! ```text
+//! cargo run --release --example pretrain_mn [-- --seed 0 --iterations 300 --out results/pretrain --figures docs/figures]
+//! ```
+//!
+//! Validation is leave-one-map-out: `pre_map_5` is held out of training and its episodes are the
+//! validation set. The Pre-data set is read from `data/pre_dataset.*` (collected first if absent).
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use mapless::bridge::{expert_controller, phi_along, record_episode, straight_to_goal, to_mn_dataset};
+use mapless::dataset::{self, CollectConfig, PreDataset};
+use mapless::figures::{save_panels, LineChart, Series};
+use mnreward::{meta_train, pretrain, CamlScorer, CamlTrainConfig, MnScorer, PretrainConfig, ScorerConfig};
+
+const HELD_OUT: &str = "pre_map_5";
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut seed = 0u64;
+    let mut iterations: Option<usize> = None;
+    let mut out = PathBuf::from("results/pretrain");
+    let mut figures = PathBuf::from("docs/figures");
+    let mut data_prefix = PathBuf::from("data/pre_dataset");
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        let mut value = || args.next().ok_or_else(|| format!("{a} needs a value"));
+        match a.as_str() {
+            "--seed" => seed = value()?.parse()?,
+            "--iterations" => iterations = Some(value()?.parse()?),
+            "--out" => out = value()?.into(),
+            "--figures" => figures = value()?.into(),
+            "--data" => data_prefix = value()?.into(),
+            other => return Err(format!("unknown argument `{other}` (try --seed, --iterations, --out, --figures, --data)").into()),
+        }
+    }
+    println!("pretrain_mn: seed {seed}, held-out map {HELD_OUT}");
+
+    let pre = match PreDataset::load(&data_prefix) {
+        Ok(d) => d,
+        Err(e) => {
+            println!("no Pre-data set at {} ({e}); collecting it", data_prefix.display());
+            let mut d = dataset::collect(&CollectConfig::default(), &|_| {})?;
+            d.save(&data_prefix)?;
+            d
+        }
+    };
+    let data = to_mn_dataset(&pre);
+    println!("Pre-data set: {} trajectories ({} successes) on {:?}", data.len(), data.trajectories.iter().filter(|t| t.success).count(), data.maps());
+
+    // --- Matching network (Algorithm 1) ---
+    let mut cfg = PretrainConfig { val_map: Some(HELD_OUT.into()), seed, ..PretrainConfig::default() };
+    cfg.model.seed = seed;
+    if let Some(n) = iterations {
+        cfg.iterations = n;
+    }
+    let t0 = Instant::now();
+    let (mn, history) = pretrain(&data, &cfg, |e| {
+        println!(
+            "  MN it {:4}: loss {:.3} acc {:.3} | held-out loss {} acc {}",
+            e.iteration,
+            e.loss,
+            e.accuracy,
+            e.val_loss.map_or("-".into(), |v| format!("{v:.3}")),
+            e.val_accuracy.map_or("-".into(), |v| format!("{v:.3}"))
+        )
+    })?;
+    let mn_seconds = t0.elapsed().as_secs_f64();
+    std::fs::create_dir_all(&out)?;
+    mn.save(out.join("mn.safetensors"))?;
+    mapless::atomic::write(out.join("mn_history.csv"), history.to_csv().as_bytes())?;
+    println!("MN: {} parameters, {} iterations in {mn_seconds:.1} s -> {}", mn.num_parameters(), cfg.iterations, out.join("mn.safetensors").display());
+
+    // --- CAML (first-order MAML over per-Pre-MAP tasks) ---
+    let caml_cfg = CamlTrainConfig { val_map: Some(HELD_OUT.into()), seed, ..CamlTrainConfig::default() };
+    let t0 = Instant::now();
+    let (caml, caml_history) = meta_train(&data, &caml_cfg, |e| {
+        println!("  CAML it {:4}: loss {:.3} acc {:.3} | held-out acc {}", e.iteration, e.loss, e.accuracy, e.val_accuracy.map_or("-".into(), |v| format!("{v:.3}")))
+    })?;
+    caml.save(out.join("caml.safetensors"))?;
+    mapless::atomic::write(out.join("caml_history.csv"), caml_history.to_csv().as_bytes())?;
+    println!("CAML: {} iterations in {:.1} s -> {}", caml_cfg.iterations, t0.elapsed().as_secs_f64(), out.join("caml.safetensors").display());
+
+    // --- Fig. 5: loss and accuracy curves ---
+    let pts = |f: &dyn Fn(&mnreward::LogEntry) -> Option<f32>| -> Vec<(f64, f64)> {
+        history.entries.iter().filter_map(|e| f(e).map(|v| (e.iteration as f64, v as f64))).collect()
+    };
+    let loss = LineChart::new(format!("Fig. 5a: MN loss (seed {seed})"), "iteration", "NLL")
+        .series(Series::new("train (Pre-MAPs 1-4)", pts(&|e| Some(e.loss))))
+        .series(Series::new(format!("held out ({HELD_OUT})"), pts(&|e| e.val_loss)));
+    let acc = LineChart::new(format!("Fig. 5b: MN accuracy (seed {seed})"), "iteration", "query accuracy")
+        .y_range(0.0, 1.0)
+        .series(Series::new("train (Pre-MAPs 1-4)", pts(&|e| Some(e.accuracy))))
+        .series(Series::new(format!("held out ({HELD_OUT})"), pts(&|e| e.val_accuracy)));
+    save_panels(figures.join("fig5_mn_pretraining.png"), &[loss, acc], 520, 380)?;
+
+    // --- Fig. 6: φ along a successful and a colliding path ---
+    let beams = 90;
+    // A fresh scorer over the saved network (support drawn from the Pre-data set).
+    let scorer = |_: &mnreward::MatchingNetwork| -> Result<MnScorer, mnreward::Error> {
+        MnScorer::new(mnreward::MatchingNetwork::load(out.join("mn.safetensors"))?, data.clone(), 1, ScorerConfig { seed, ..ScorerConfig::default() })
+    };
+    let mut panels = Vec::new();
+    // The held-out Pre-MAP: one expert success and one collision from its part of the data set.
+    let success = pre.trajectories.iter().find(|t| t.meta.map == HELD_OUT && t.success()).ok_or("no held-out success")?;
+    let failure = pre
+        .trajectories
+        .iter()
+        .find(|t| t.meta.map == HELD_OUT && t.meta.outcome == navsim::Outcome::Collided)
+        .ok_or("no held-out collision")?;
+    let as_traj = |t: &mapless::dataset::RecordedTrajectory| {
+        let (scans, extras, len) = t.features(true);
+        mnreward::Trajectory { scans, extras, len, success: t.success(), map: t.meta.map.clone() }
+    };
+    let mut phi_mn = scorer(&mn)?;
+    let a = phi_along(&mut phi_mn, &as_traj(success))?;
+    let b = phi_along(&mut phi_mn, &as_traj(failure))?;
+    let mut caml_scorer = CamlScorer::new(caml.duplicate()?, data.clone(), 1, CamlTrainConfig { seed, ..CamlTrainConfig::default() })?;
+    let c = phi_along(&mut caml_scorer, &as_traj(success))?;
+    let d = phi_along(&mut caml_scorer, &as_traj(failure))?;
+    panels.push(phi_chart(format!("Fig. 6a: {HELD_OUT} (held out)"), &[("MN, expert success", &a), ("MN, collision", &b), ("CAML, expert success", &c), ("CAML, collision", &d)]));
+    report("held-out", &a, &b);
+    // T-MAP 2, never seen: the expert's path and a straight-at-the-goal run into the wall.
+    let expert = record_episode("t_map_2", seed, expert_controller("t_map_2")?)?;
+    let crash = record_episode("t_map_2", seed, straight_to_goal)?;
+    println!("t_map_2: expert {:?} in {} steps, straight-to-goal {:?} in {} steps", expert.outcome, expert.poses.len() - 1, crash.outcome, crash.poses.len() - 1);
+    let a = phi_along(&mut phi_mn, &expert.trajectory(beams))?;
+    let b = phi_along(&mut phi_mn, &crash.trajectory(beams))?;
+    let c = phi_along(&mut caml_scorer, &expert.trajectory(beams))?;
+    let d = phi_along(&mut caml_scorer, &crash.trajectory(beams))?;
+    panels.push(phi_chart("Fig. 6b: t_map_2 (unseen)".into(), &[("MN, expert", &a), ("MN, straight to goal (collides)", &b), ("CAML, expert", &c), ("CAML, straight to goal", &d)]));
+    report("t_map_2", &a, &b);
+    save_panels(figures.join("fig6_phi_along_paths.png"), &panels, 560, 400)?;
+    println!("wrote {} and {}", figures.join("fig5_mn_pretraining.png").display(), figures.join("fig6_phi_along_paths.png").display());
+    Ok(())
+}
+
+fn phi_chart(title: String, curves: &[(&str, &Vec<f32>)]) -> LineChart {
+    curves.iter().fold(LineChart::new(title, "step", "φ").y_range(0.0, 1.0), |chart, (label, phi)| {
+        chart.series(Series::new(*label, phi.iter().enumerate().map(|(t, &p)| (t as f64, p as f64)).collect()))
+    })
+}
+
+/// Prints the three observations the paper makes about φ.
+fn report(label: &str, success: &[f32], failure: &[f32]) {
+    let last = |v: &[f32]| *v.last().unwrap_or(&f32::NAN);
+    println!(
+        "{label}: success path φ start {:.3} -> end {:.3}; collision path φ start {:.3} -> end {:.3} (min {:.3})",
+        success[0],
+        last(success),
+        failure[0],
+        last(failure),
+        failure.iter().copied().fold(f32::INFINITY, f32::min)
+    );
+}
