@@ -52,6 +52,13 @@ impl RewardTermsConfig {
     }
 }
 
+/// One fine-tuning update = one Adam step on one 2-way 20-shot episode whose 10 queries are
+/// drawn from L′. Algorithm 2 says "a few epochs" over L′; a full epoch over L′ grows to 150
+/// episodes by iteration 1500 and would make fine-tuning cost grow with the run.
+fn fine_tune_defaults() -> ScorerConfig {
+    ScorerConfig { epochs: 1, queries_per_class: 5, episodes_per_batch: 1, max_queries_per_epoch: 10, ..ScorerConfig::default() }
+}
+
 /// The matching network used by MNR and ER+MNR.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -66,7 +73,7 @@ pub struct MnSettings {
 
 impl Default for MnSettings {
     fn default() -> Self {
-        MnSettings { checkpoint: PathBuf::from("results/pretrain/mn.safetensors"), update_every: 3, scorer: ScorerConfig::default() }
+        MnSettings { checkpoint: PathBuf::from("results/pretrain/mn.safetensors"), update_every: 3, scorer: fine_tune_defaults() }
     }
 }
 
@@ -142,6 +149,8 @@ pub struct TrainSettings {
     pub eval: EvalSettings,
     /// Record every step's φ and reward terms in memory (tests and figures; costs memory).
     pub record_steps: bool,
+    /// Start from this PPO checkpoint directory instead of a fresh policy (transfer, Fig. 13).
+    pub init_policy: Option<PathBuf>,
 }
 
 impl Default for TrainSettings {
@@ -158,6 +167,7 @@ impl Default for TrainSettings {
             caml: CamlSettings::default(),
             eval: EvalSettings::default(),
             record_steps: false,
+            init_policy: None,
         }
     }
 }

@@ -21,7 +21,18 @@ pub mod experiment;
 pub mod features;
 pub mod figures;
 pub mod metrics;
+pub mod pipeline;
 pub mod sweep;
 pub mod trainer;
 
 pub use error::{Error, Result};
+
+/// Sets `RAYON_NUM_THREADS=1` unless the environment already sets it. candle otherwise asks the
+/// OS for the core count on every matmul (~45 µs each) and spreads tiny ops over all cores,
+/// which also makes two parallel runs fight. Call it first thing in `main`, before any thread
+/// starts (cargo-run processes get the same from `.cargo/config.toml`).
+pub fn init_runtime() {
+    if std::env::var_os("RAYON_NUM_THREADS").is_none() {
+        std::env::set_var("RAYON_NUM_THREADS", "1");
+    }
+}

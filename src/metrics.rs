@@ -56,6 +56,12 @@ impl SuccessTracker {
         }
     }
 
+    /// Replaces the recorded curve (e.g. with one read back from a run summary); outcomes are
+    /// left as they are.
+    pub fn set_curve(&mut self, points: Vec<(usize, f64)>) {
+        self.curve = points.into_iter().map(|(iteration, success_rate)| SuccessPoint { iteration, success_rate }).collect();
+    }
+
     /// Iterations so far.
     pub fn iterations(&self) -> usize {
         self.outcomes.len()

@@ -215,7 +215,17 @@ pub fn train_run(
     let mut envs: Vec<Env> = (0..n_envs).map(|_| Env::new(map.clone(), env_config.clone())).collect::<navsim::Result<_>>()?;
     let reward = RewardFunction::new(settings.reward.for_kind(spec.method), settings.gamma)?;
     let obs_len = policy_input_len(&env_config);
-    let mut agent = PpoAgent::new(obs_len, ActionSpace::diff_drive(), settings.ppo_for(spec.seed))?;
+    let mut agent = match &settings.init_policy {
+        // Transfer: the trained weights (and optimiser state) of another run.
+        Some(dir) => PpoAgent::load(dir)?,
+        None => PpoAgent::new(obs_len, ActionSpace::diff_drive(), settings.ppo_for(spec.seed))?,
+    };
+    if agent.dims().obs_dim != obs_len {
+        return Err(Error::Config {
+            file: spec.dir.display().to_string(),
+            message: format!("the initial policy takes {} inputs, this map's observation has {obs_len}", agent.dims().obs_dim),
+        });
+    }
     let mut buffer = RolloutBuffer::new(n_envs, obs_len, 2)?;
     // Separate streams for action sampling and for episode seeds, both from the run's seed.
     let mut action_rng = ChaCha8Rng::seed_from_u64(spec.seed);

@@ -1,0 +1,349 @@
+//! The static-map experiments of §6.1: Table 2, Figs. 9, 10, 11, Table 3 and Fig. 13.
+//!
+//! ```text
+//! cargo run --release --example static_maps              # full: 5 seeds, up to 1500 iterations
+//! cargo run --release --example static_maps -- --quick   # 1 seed, small budget (CI)
+//! cargo run --release --example static_maps -- --publish docs/results   # also copy figures/tables
+//! ```
+//!
+//! Steps (each cached, so a rerun skips what is done): the Pre-data set (`data/pre_dataset`),
+//! the pre-trained MN and CAML (`OUT/pretrain/`), then ER, MNR, ER+CAML and ER+MNR trained on
+//! `t_map_1` and `t_map_2` (`OUT/runs/`), the generalisation tests on `gt_map_1` and `gt_map_2`
+//! (Table 3) and the `gt_map_2` transfer runs (Fig. 13, `OUT/fig13/`). Tables and figures go to
+//! `OUT/tables/` and `OUT/figures/`.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use mapless::bridge::{expert_controller, phi_along, policy_controller, record_episode};
+use mapless::experiment::{map_label, method_slug, DataSettings, ExperimentConfig, RunSpec, TrainSettings};
+use mapless::figures::{mean_and_band, save_panels, LineChart, Series};
+use mapless::pipeline::{ensure_mn_data, ensure_pretrained, fmt_iterations, fmt_rate, table_rows, PretrainPlan};
+use mapless::sweep::{run_experiment, run_one, RunSummary};
+use mapless::trainer::evaluate;
+use mnreward::{Caml, CamlScorer, MatchingNetwork, MnScorer, OnlinePotential};
+use navsim::render::MapFigure;
+use shaping::RewardKind;
+
+const MAPS: [&str; 2] = ["t_map_1", "t_map_2"];
+const METHODS: [RewardKind; 4] = [RewardKind::Er, RewardKind::Mnr, RewardKind::ErCaml, RewardKind::ErMnr];
+
+struct Options {
+    quick: bool,
+    out: PathBuf,
+    publish: Option<PathBuf>,
+    jobs: usize,
+}
+
+fn parse() -> Result<Options, String> {
+    let mut o = Options { quick: false, out: PathBuf::new(), publish: None, jobs: 2 };
+    let mut out = None;
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--quick" => o.quick = true,
+            "--out" => out = Some(PathBuf::from(args.next().ok_or("--out needs a directory")?)),
+            "--publish" => o.publish = Some(PathBuf::from(args.next().ok_or("--publish needs a directory")?)),
+            "--jobs" => o.jobs = args.next().ok_or("--jobs needs a number")?.parse().map_err(|e| format!("--jobs: {e}"))?,
+            other => return Err(format!("unknown argument `{other}` (try --quick, --out DIR, --publish DIR, --jobs N)")),
+        }
+    }
+    o.out = out.unwrap_or_else(|| PathBuf::from(if o.quick { "results/static_maps_quick" } else { "results/static_maps" }));
+    Ok(o)
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    mapless::init_runtime();
+    tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into())).init();
+    let o = parse()?;
+    let started = Instant::now();
+    let seeds: Vec<u64> = if o.quick { vec![0] } else { (0..5).collect() };
+    println!("static_maps ({}): seeds {seeds:?}, output {}", if o.quick { "quick" } else { "full" }, o.out.display());
+
+    // 1. Pre-data set and pre-trained networks (cached).
+    let data_prefix = PathBuf::from("data/pre_dataset");
+    let data = ensure_mn_data(&data_prefix)?;
+    let plan = if o.quick { PretrainPlan { mn_iterations: 20, caml_iterations: 10, seed: 0 } } else { PretrainPlan::default() };
+    let pre = ensure_pretrained(&o.out.join("pretrain"), &data, plan)?;
+    println!("pre-trained MN and CAML in {} ({:.0} s)", o.out.join("pretrain").display(), pre.seconds);
+
+    // 2. Table 2 / Fig. 10: every method on both T-MAPs.
+    let mut train = TrainSettings::default();
+    train.mn.checkpoint = pre.mn.clone();
+    train.caml.checkpoint = pre.caml.clone();
+    if o.quick {
+        train.max_iterations = 40;
+        train.eval.episodes = 3;
+        train.caml.expert_positives = 2;
+    }
+    let experiment = ExperimentConfig {
+        name: "static_maps".into(),
+        maps: MAPS.iter().map(|s| s.to_string()).collect(),
+        methods: METHODS.to_vec(),
+        seeds: seeds.clone(),
+        output: Some(o.out.join("runs")),
+        jobs: o.jobs,
+        data: DataSettings { pre_dataset: data_prefix.clone() },
+        train: train.clone(),
+    };
+    experiment.validate("static_maps")?;
+    let t0 = Instant::now();
+    let summaries = run_experiment(&experiment)?;
+    let training_seconds = t0.elapsed().as_secs_f64();
+    let tables = o.out.join("tables");
+    let figures = o.out.join("figures");
+    std::fs::create_dir_all(&tables)?;
+    write_table2(&summaries, &tables)?;
+    fig10(&summaries, &figures, o.quick)?;
+
+    // 3. Fig. 11: the path of a converged ER+MNR policy (seed 0) on each T-MAP.
+    let run_dir = |map: &str, method: RewardKind, seed: u64| o.out.join("runs").join(map).join(method_slug(method)).join(format!("seed_{seed}"));
+    for map in MAPS {
+        let agent = ppo::PpoAgent::load(run_dir(map, RewardKind::ErMnr, 0).join("policy"))?;
+        let cfg = navsim::EnvConfig::for_map(&navsim::builtin::map(map)?);
+        let ep = record_episode(map, 0, policy_controller(&agent, &cfg, None))?;
+        let expert = record_episode(map, 0, expert_controller(map)?)?;
+        let m = navsim::builtin::map(map)?;
+        MapFigure::new(&m)
+            .title(format!("Fig. 11: {map}, ER+MNR policy (seed 0): {:?} in {} steps", ep.outcome, ep.poses.len() - 1))
+            .trajectory(&ep.poses, "ER+MNR policy (mean action)")
+            .trajectory(&expert.poses, format!("A* + DWA expert ({} steps)", expert.poses.len() - 1))
+            .save(figures.join(format!("fig11_path_{map}.png")))?;
+    }
+
+    // 4. Fig. 9: φ along that path on t_map_1, before and after training (MN and CAML, seed 0).
+    fig9(&o, &data, &pre.mn, &pre.caml, &run_dir("t_map_1", RewardKind::ErMnr, 0), &run_dir("t_map_1", RewardKind::ErCaml, 0), &figures)?;
+
+    // 5. Table 3: t_map_1 policies on the GT-MAPs, no updates.
+    let episodes = if o.quick { 10 } else { 100 };
+    let mut t3 = String::from("map,method,seed,deterministic_success,stochastic_success,episodes\n");
+    let mut rows3 = Vec::new();
+    for gt in ["gt_map_1", "gt_map_2"] {
+        for method in [RewardKind::ErMnr, RewardKind::ErCaml] {
+            let (mut det, mut sto) = (Vec::new(), Vec::new());
+            for &seed in &seeds {
+                let agent = ppo::PpoAgent::load(run_dir("t_map_1", method, seed).join("policy"))?;
+                let d = evaluate(&agent, gt, 1, false, 0)?; // a fixed task: the mean action gives one episode
+                let s = evaluate(&agent, gt, episodes, true, 10_000 + seed * 1000)?;
+                t3.push_str(&format!("{gt},{},{seed},{},{},{episodes}\n", method.label(), d.success_rate, s.success_rate));
+                det.push(d.success_rate);
+                sto.push(s.success_rate);
+            }
+            let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+            rows3.push((gt, method, mean(&det), mean(&sto)));
+        }
+    }
+    mapless::atomic::write(tables.join("table3.csv"), t3.as_bytes())?;
+    let mut md3 = format!(
+        "| map | method | success, stochastic policy ({episodes} episodes × {} seeds) | success, mean action (1 episode × {} seeds) |\n|---|---|---|---|\n",
+        seeds.len(),
+        seeds.len()
+    );
+    for (gt, method, d, s) in &rows3 {
+        md3.push_str(&format!("| {gt} | {} | {} | {} |\n", method.label(), fmt_rate(*s), fmt_rate(*d)));
+    }
+    mapless::atomic::write(tables.join("table3.md"), md3.as_bytes())?;
+    println!("\nTable 3 (t_map_1 policies on the GT-MAPs):\n{md3}");
+
+    // 6. Fig. 13: ER+MNR on gt_map_2 from the t_map_1 model versus from scratch.
+    let mut transfer = Vec::new();
+    let mut scratch = Vec::new();
+    for &seed in &seeds {
+        let source = run_dir("t_map_1", RewardKind::ErMnr, seed);
+        let mut from_model = train.clone();
+        from_model.init_policy = Some(source.join("policy"));
+        from_model.mn.checkpoint = source.join("potential.safetensors");
+        let spec = |kind: &str| RunSpec { map: "gt_map_2".into(), method: RewardKind::ErMnr, seed, dir: o.out.join("fig13").join(kind).join(format!("seed_{seed}")) };
+        transfer.push(run_one(&spec("from_t_map_1"), &from_model, Some(&data), &mut |_| {})?);
+        scratch.push(run_one(&spec("from_scratch"), &train, Some(&data), &mut |_| {})?);
+    }
+    fig13(&o, &data, &pre.mn, &run_dir("t_map_1", RewardKind::ErMnr, 0), &transfer, &scratch, &figures, &tables)?;
+
+    let total = started.elapsed().as_secs_f64();
+    let timing = format!("training sweep {training_seconds:.0} s, whole example {total:.0} s ({:.1} min), jobs {}\n", total / 60.0, o.jobs);
+    mapless::atomic::write(tables.join("wall_time.txt"), timing.as_bytes())?;
+    println!("{timing}");
+    if let Some(dir) = &o.publish {
+        publish(&o.out, dir)?;
+        println!("published figures and tables to {}", dir.display());
+    }
+    Ok(())
+}
+
+fn write_table2(summaries: &[RunSummary], tables: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    let maps: Vec<String> = MAPS.iter().map(|s| s.to_string()).collect();
+    let rows = table_rows(summaries, &maps, &METHODS);
+    let mut csv = String::from("map,method,runs,mean_max_success_rate,mean_training_iterations,solved_runs\n");
+    let mut md = String::from("| method | map | average maximum success rate | average training iterations | runs reaching 100 % |\n|---|---|---|---|---|\n");
+    for (map, method, s) in &rows {
+        csv.push_str(&format!(
+            "{map},{},{},{},{},{}\n",
+            method.label(),
+            s.runs,
+            s.mean_max_success_rate,
+            s.mean_training_iterations.map(|v| v.to_string()).unwrap_or_default(),
+            s.solved_runs
+        ));
+        md.push_str(&format!(
+            "| {} | {map} | {} | {} | {}/{} |\n",
+            method.label(),
+            fmt_rate(s.mean_max_success_rate),
+            fmt_iterations(s.mean_training_iterations),
+            s.solved_runs,
+            s.runs
+        ));
+    }
+    let mut per_run = String::from("map,method,seed,max_success_rate,training_iterations,iterations,eval_success_rate,wall_seconds,env_steps\n");
+    for s in summaries {
+        per_run.push_str(&format!(
+            "{},{},{},{},{},{},{},{:.1},{}\n",
+            map_label(&s.spec.map),
+            s.spec.method.label(),
+            s.spec.seed,
+            s.max_success_rate,
+            s.training_iterations.map(|v| v.to_string()).unwrap_or_default(),
+            s.iterations,
+            s.eval.success_rate,
+            s.wall_seconds,
+            s.env_steps
+        ));
+    }
+    mapless::atomic::write(tables.join("table2.csv"), csv.as_bytes())?;
+    mapless::atomic::write(tables.join("table2.md"), md.as_bytes())?;
+    mapless::atomic::write(tables.join("runs.csv"), per_run.as_bytes())?;
+    println!("\nTable 2:\n{md}");
+    Ok(())
+}
+
+fn fig10(summaries: &[RunSummary], figures: &Path, quick: bool) -> Result<(), Box<dyn std::error::Error>> {
+    let mut panels = Vec::new();
+    for map in MAPS {
+        let mut chart = LineChart::new(format!("Fig. 10: {map}"), "iteration", "success rate (last 25)").y_range(0.0, 1.05);
+        for method in METHODS {
+            let curves: Vec<Vec<(f64, f64)>> = summaries
+                .iter()
+                .filter(|s| map_label(&s.spec.map) == map && s.spec.method == method)
+                .map(|s| s.curve.iter().map(|&(i, r)| (i as f64, r)).collect())
+                .collect();
+            if curves.iter().all(|c| c.is_empty()) {
+                continue;
+            }
+            let (mean, band) = mean_and_band(&curves);
+            chart = chart.series(Series { label: format!("{} (mean of {}, band = min..max)", method.label(), curves.len()), points: mean, band: Some(band) });
+        }
+        panels.push(chart);
+    }
+    let _ = quick;
+    save_panels(figures.join("fig10_success_rate.png"), &panels, 620, 420)?;
+    Ok(())
+}
+
+fn mn_scorer(path: &Path, data: &mnreward::Dataset) -> Result<MnScorer, mnreward::Error> {
+    MnScorer::new(MatchingNetwork::load(path)?, data.clone(), 1, mnreward::ScorerConfig::default())
+}
+
+fn caml_scorer(path: &Path, data: &mnreward::Dataset) -> Result<CamlScorer, mnreward::Error> {
+    CamlScorer::new(Caml::load(path)?, data.clone(), 1, mnreward::CamlTrainConfig::default())
+}
+
+fn curve(label: &str, phi: &[f32]) -> Series {
+    Series::new(label, phi.iter().enumerate().map(|(t, &p)| (t as f64, p as f64)).collect())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn fig9(o: &Options, data: &mnreward::Dataset, mn: &Path, caml: &Path, mnr_run: &Path, caml_run: &Path, figures: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    let _ = o;
+    let agent = ppo::PpoAgent::load(mnr_run.join("policy"))?;
+    let cfg = navsim::EnvConfig::for_map(&navsim::builtin::map("t_map_1")?);
+    let path = record_episode("t_map_1", 0, policy_controller(&agent, &cfg, None))?.trajectory(cfg.laser.beams);
+    let before = phi_along(&mut mn_scorer(mn, data)?, &path)?;
+    let after = phi_along(&mut mn_scorer(&mnr_run.join("potential.safetensors"), data)?, &path)?;
+    let caml_before = phi_along(&mut caml_scorer(caml, data)?, &path)?;
+    // The run's CAML as adapted at the end of training (its weights are the adapted ones).
+    let mut adapted = caml_scorer(&caml_run.join("potential.safetensors"), data)?;
+    let caml_after = phi_along(&mut adapted as &mut dyn OnlinePotential, &path)?;
+    let a = LineChart::new("Fig. 9a: MN on the t_map_1 ER+MNR path", "step", "φ")
+        .y_range(0.0, 1.0)
+        .series(curve("pre-trained MN (before PPO training)", &before))
+        .series(curve("fine-tuned MN (after training)", &after));
+    let b = LineChart::new("Fig. 9b: CAML on the same path", "step", "φ")
+        .y_range(0.0, 1.0)
+        .series(curve("meta-trained CAML", &caml_before))
+        .series(curve("CAML adapted during ER+CAML training", &caml_after));
+    save_panels(figures.join("fig9_phi_before_after.png"), &[a, b], 560, 400)?;
+    println!(
+        "Fig. 9: MN φ along the path {:.2} -> {:.2} before, {:.2} -> {:.2} after; CAML {:.2} -> {:.2} / {:.2} -> {:.2}",
+        before[0],
+        before.last().unwrap(),
+        after[0],
+        after.last().unwrap(),
+        caml_before[0],
+        caml_before.last().unwrap(),
+        caml_after[0],
+        caml_after.last().unwrap()
+    );
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn fig13(
+    o: &Options,
+    data: &mnreward::Dataset,
+    pretrained_mn: &Path,
+    t_map_1_run: &Path,
+    transfer: &[RunSummary],
+    scratch: &[RunSummary],
+    figures: &Path,
+    tables: &Path,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let _ = o;
+    // (a) φ on gt_map_2 along the expert's path: the pre-trained MN and the MN evolved on t_map_1.
+    let expert = record_episode("gt_map_2", 0, expert_controller("gt_map_2")?)?.trajectory(90);
+    let pre = phi_along(&mut mn_scorer(pretrained_mn, data)?, &expert)?;
+    let evolved = phi_along(&mut mn_scorer(&t_map_1_run.join("potential.safetensors"), data)?, &expert)?;
+    let a = LineChart::new("Fig. 13a: φ along the expert path on gt_map_2", "step", "φ")
+        .y_range(0.0, 1.0)
+        .series(curve("pre-trained MN", &pre))
+        .series(curve("MN evolved on t_map_1", &evolved));
+    // (b) success-rate curves.
+    let series = |label: &str, runs: &[RunSummary]| {
+        let curves: Vec<Vec<(f64, f64)>> = runs.iter().map(|s| s.curve.iter().map(|&(i, r)| (i as f64, r)).collect()).collect();
+        let (mean, band) = mean_and_band(&curves);
+        Series { label: format!("{label} (mean of {})", runs.len()), points: mean, band: Some(band) }
+    };
+    let b = LineChart::new("Fig. 13b: ER+MNR training on gt_map_2", "iteration", "success rate (last 25)")
+        .y_range(0.0, 1.05)
+        .series(series("from the t_map_1 model", transfer))
+        .series(series("from scratch", scratch));
+    save_panels(figures.join("fig13_transfer_gt_map_2.png"), &[a, b], 560, 400)?;
+    let mean = |runs: &[RunSummary]| {
+        let its: Vec<f64> = runs.iter().filter_map(|s| s.training_iterations.map(|i| i as f64)).collect();
+        let rate = runs.iter().map(|s| s.max_success_rate).sum::<f64>() / runs.len() as f64;
+        (rate, (!its.is_empty()).then(|| its.iter().sum::<f64>() / its.len() as f64))
+    };
+    let (tr, ti) = mean(transfer);
+    let (sr, si) = mean(scratch);
+    let md = format!(
+        "| ER+MNR on gt_map_2 | average maximum success rate | average training iterations |\n|---|---|---|\n| from the t_map_1 model | {} | {} |\n| from scratch | {} | {} |\n",
+        fmt_rate(tr),
+        fmt_iterations(ti),
+        fmt_rate(sr),
+        fmt_iterations(si)
+    );
+    mapless::atomic::write(tables.join("fig13.md"), md.as_bytes())?;
+    println!("\nFig. 13 (gt_map_2):\n{md}");
+    Ok(())
+}
+
+fn publish(out: &Path, dir: &Path) -> std::io::Result<()> {
+    for sub in ["figures", "tables"] {
+        let target = dir.join(sub);
+        std::fs::create_dir_all(&target)?;
+        for entry in std::fs::read_dir(out.join(sub))? {
+            let entry = entry?;
+            let bytes = std::fs::read(entry.path())?;
+            mapless::atomic::write(target.join(entry.file_name()), &bytes)?;
+        }
+    }
+    Ok(())
+}
