@@ -45,6 +45,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() {
+    mapless::init_runtime();
     let mut iterations = 300usize;
     let mut repeats = 3usize;
     let mut args = std::env::args().skip(1);

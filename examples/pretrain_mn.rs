@@ -3,11 +3,13 @@
 //! path and a colliding path, on a held-out Pre-MAP and on the unseen T-MAP 2).
 //!
 //! ```text
-//! cargo run --release --example pretrain_mn [-- --seed 0 --iterations 300 --out results/pretrain --figures docs/figures]
+//! cargo run --release --example pretrain_mn [-- --seed 0 --iterations 600 --out results/pretrain --figures docs/figures]
 //! ```
 //!
 //! Validation is leave-one-map-out: `pre_map_5` is held out of training and its episodes are the
 //! validation set. The Pre-data set is read from `data/pre_dataset.*` (collected first if absent).
+//! The defaults (seed 0, 600 MN and 200 CAML iterations) are those of `static_maps`, and training
+//! is deterministic, so its networks are the ones Figs. 5 and 6 show.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -17,9 +19,10 @@ use mapless::dataset::{self, CollectConfig, PreDataset};
 use mapless::figures::{save_panels, LineChart, Series};
 use mnreward::{meta_train, pretrain, CamlScorer, CamlTrainConfig, MnScorer, PretrainConfig, ScorerConfig};
 
-const HELD_OUT: &str = "pre_map_5";
+use mapless::pipeline::HELD_OUT_MAP as HELD_OUT;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
+    mapless::init_runtime();
     let mut seed = 0u64;
     let mut iterations: Option<usize> = None;
     let mut out = PathBuf::from("results/pretrain");
@@ -52,11 +55,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("Pre-data set: {} trajectories ({} successes) on {:?}", data.len(), data.trajectories.iter().filter(|t| t.success).count(), data.maps());
 
     // --- Matching network (Algorithm 1) ---
-    let mut cfg = PretrainConfig { val_map: Some(HELD_OUT.into()), seed, ..PretrainConfig::default() };
+    let plan = mapless::pipeline::PretrainPlan::default();
+    let mut cfg = PretrainConfig { val_map: Some(HELD_OUT.into()), seed, iterations: iterations.unwrap_or(plan.mn_iterations), ..PretrainConfig::default() };
     cfg.model.seed = seed;
-    if let Some(n) = iterations {
-        cfg.iterations = n;
-    }
     let t0 = Instant::now();
     let (mn, history) = pretrain(&data, &cfg, |e| {
         println!(
@@ -75,7 +76,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("MN: {} parameters, {} iterations in {mn_seconds:.1} s -> {}", mn.num_parameters(), cfg.iterations, out.join("mn.safetensors").display());
 
     // --- CAML (first-order MAML over per-Pre-MAP tasks) ---
-    let caml_cfg = CamlTrainConfig { val_map: Some(HELD_OUT.into()), seed, ..CamlTrainConfig::default() };
+    let caml_cfg = CamlTrainConfig { val_map: Some(HELD_OUT.into()), seed, iterations: plan.caml_iterations, ..CamlTrainConfig::default() };
     let t0 = Instant::now();
     let (caml, caml_history) = meta_train(&data, &caml_cfg, |e| {
         println!("  CAML it {:4}: loss {:.3} acc {:.3} | held-out acc {}", e.iteration, e.loss, e.accuracy, e.val_accuracy.map_or("-".into(), |v| format!("{v:.3}")))

@@ -164,7 +164,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     mapless::atomic::write(tables.join("wall_time.txt"), timing.as_bytes())?;
     println!("{timing}");
     if let Some(dir) = &o.publish {
-        publish(&o.out, dir)?;
+        mapless::pipeline::publish(&o.out, dir)?;
         println!("published figures and tables to {}", dir.display());
     }
     Ok(())
@@ -332,18 +332,5 @@ fn fig13(
     );
     mapless::atomic::write(tables.join("fig13.md"), md.as_bytes())?;
     println!("\nFig. 13 (gt_map_2):\n{md}");
-    Ok(())
-}
-
-fn publish(out: &Path, dir: &Path) -> std::io::Result<()> {
-    for sub in ["figures", "tables"] {
-        let target = dir.join(sub);
-        std::fs::create_dir_all(&target)?;
-        for entry in std::fs::read_dir(out.join(sub))? {
-            let entry = entry?;
-            let bytes = std::fs::read(entry.path())?;
-            mapless::atomic::write(target.join(entry.file_name()), &bytes)?;
-        }
-    }
     Ok(())
 }

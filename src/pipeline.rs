@@ -130,3 +130,18 @@ pub fn fmt_rate(r: f64) -> String {
 pub fn fmt_iterations(i: Option<f64>) -> String {
     i.map_or("/".to_string(), |v| format!("{v:.0}"))
 }
+
+/// Copies `out/figures` and `out/tables` into `dir/figures` and `dir/tables` (atomically per file).
+pub fn publish(out: &Path, dir: &Path) -> Result<()> {
+    for sub in ["figures", "tables"] {
+        let (from, to) = (out.join(sub), dir.join(sub));
+        std::fs::create_dir_all(&to).map_err(io_err(&to))?;
+        for entry in std::fs::read_dir(&from).map_err(io_err(&from))? {
+            let path = entry.map_err(io_err(&from))?.path();
+            let bytes = std::fs::read(&path).map_err(io_err(&path))?;
+            let target = to.join(path.file_name().unwrap_or_default());
+            crate::atomic::write(&target, &bytes).map_err(io_err(&target))?;
+        }
+    }
+    Ok(())
+}

@@ -144,8 +144,8 @@ fn step_outcome(o: Outcome) -> StepOutcome {
     }
 }
 
-/// A labelled trajectory of navsim flat observations as the potential networks take it.
-pub fn mn_trajectory(flats: &[Vec<f32>], beams: usize, success: bool, map: &str) -> Trajectory {
+/// The potential networks' inputs of several flat observations: `(scans, extras)`, row-major.
+fn split_inputs(flats: &[Vec<f32>], beams: usize) -> (Vec<f32>, Vec<f32>) {
     let mut scans = Vec::with_capacity(flats.len() * beams);
     let mut extras = Vec::with_capacity(flats.len() * 2);
     for f in flats {
@@ -153,18 +153,18 @@ pub fn mn_trajectory(flats: &[Vec<f32>], beams: usize, success: bool, map: &str)
         scans.extend_from_slice(scan);
         extras.extend_from_slice(&extra);
     }
+    (scans, extras)
+}
+
+/// A labelled trajectory of navsim flat observations as the potential networks take it.
+pub fn mn_trajectory(flats: &[Vec<f32>], beams: usize, success: bool, map: &str) -> Trajectory {
+    let (scans, extras) = split_inputs(flats, beams);
     Trajectory { scans, extras, len: flats.len(), success, map: map.to_string() }
 }
 
 /// Feeds every env's current observation to the potential and returns φ per env.
 fn potential_step(potential: &mut BoxedPotential, flats: &[Vec<f32>], beams: usize) -> Result<Vec<f32>> {
-    let mut scans = Vec::with_capacity(flats.len() * beams);
-    let mut extras = Vec::with_capacity(flats.len() * 2);
-    for f in flats {
-        let (scan, extra) = mn_inputs(f, beams);
-        scans.extend_from_slice(scan);
-        extras.extend_from_slice(&extra);
-    }
+    let (scans, extras) = split_inputs(flats, beams);
     Ok(potential.step(&scans, &extras)?)
 }
 

@@ -1,0 +1,185 @@
+//! The dynamic-map experiments of §6.2: Table 4 and Fig. 15.
+//!
+//! ```text
+//! cargo run --release --example dynamic_map              # full: 5 seeds, up to 1500 iterations
+//! cargo run --release --example dynamic_map -- --quick   # 1 seed, small budget (CI)
+//! cargo run --release --example dynamic_map -- --publish docs/results/dynamic_map
+//! ```
+//!
+//! ER, ER+CAML and ER+MNR are trained on `dynamic_map` (its 1.3 m/s obstacle starts every
+//! episode at a random phase), and the ER+MNR and ER+CAML policies trained on `t_map_1` are
+//! tested there without updates (100 episodes, policy mean; the random obstacle phase makes the
+//! episodes differ). The pre-trained networks and the `t_map_1` runs are taken from
+//! `results/static_maps/` when `static_maps` has been run with the same mode, and made here otherwise.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use mapless::experiment::{method_slug, DataSettings, ExperimentConfig, RunSpec, TrainSettings};
+use mapless::pipeline::{ensure_mn_data, ensure_pretrained, fmt_iterations, fmt_rate, table_rows, PretrainPlan};
+use mapless::sweep::{finished_run, run_experiment, run_one};
+use mapless::trainer::evaluate;
+use navsim::render::{episode_gif, Frame, MapFigure};
+use shaping::RewardKind;
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    mapless::init_runtime();
+    tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into())).init();
+    let mut quick = false;
+    let mut out: Option<PathBuf> = None;
+    let mut publish: Option<PathBuf> = None;
+    let mut jobs = 2usize;
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--quick" => quick = true,
+            "--out" => out = Some(args.next().ok_or("--out needs a directory")?.into()),
+            "--publish" => publish = Some(args.next().ok_or("--publish needs a directory")?.into()),
+            "--jobs" => jobs = args.next().ok_or("--jobs needs a number")?.parse()?,
+            other => return Err(format!("unknown argument `{other}` (try --quick, --out DIR, --publish DIR, --jobs N)").into()),
+        }
+    }
+    let out = out.unwrap_or_else(|| PathBuf::from(if quick { "results/dynamic_map_quick" } else { "results/dynamic_map" }));
+    let static_out = PathBuf::from(if quick { "results/static_maps_quick" } else { "results/static_maps" });
+    let started = Instant::now();
+    let seeds: Vec<u64> = if quick { vec![0] } else { (0..5).collect() };
+    println!("dynamic_map ({}): seeds {seeds:?}, output {}", if quick { "quick" } else { "full" }, out.display());
+
+    // Pre-data set and pre-trained networks: shared with static_maps when it has run.
+    let data_prefix = PathBuf::from("data/pre_dataset");
+    let data = ensure_mn_data(&data_prefix)?;
+    let plan = if quick { PretrainPlan { mn_iterations: 20, caml_iterations: 10, seed: 0 } } else { PretrainPlan::default() };
+    let pretrain_dir = if static_out.join("pretrain/mn.safetensors").exists() { static_out.join("pretrain") } else { out.join("pretrain") };
+    let pre = ensure_pretrained(&pretrain_dir, &data, plan)?;
+    println!("pre-trained networks: {}", pretrain_dir.display());
+
+    let mut train = TrainSettings::default();
+    train.mn.checkpoint = pre.mn.clone();
+    train.caml.checkpoint = pre.caml.clone();
+    if quick {
+        train.max_iterations = 40;
+        train.eval.episodes = 3;
+        train.caml.expert_positives = 2;
+    }
+    let methods = vec![RewardKind::ErMnr, RewardKind::ErCaml, RewardKind::Er];
+    let experiment = ExperimentConfig {
+        name: "dynamic_map".into(),
+        maps: vec!["dynamic_map".into()],
+        methods: methods.clone(),
+        seeds: seeds.clone(),
+        output: Some(out.join("runs")),
+        jobs,
+        data: DataSettings { pre_dataset: data_prefix.clone() },
+        train: train.clone(),
+    };
+    experiment.validate("dynamic_map")?;
+    let t0 = Instant::now();
+    let summaries = run_experiment(&experiment)?;
+    let training_seconds = t0.elapsed().as_secs_f64();
+    let rows = table_rows(&summaries, &["dynamic_map".to_string()], &methods);
+
+    // The t_map_1 policies: reuse static_maps' runs, or train them here.
+    let episodes = if quick { 10 } else { 100 };
+    let mut transfer_rows = Vec::new();
+    for method in [RewardKind::ErMnr, RewardKind::ErCaml] {
+        let mut rates = Vec::new();
+        for &seed in &seeds {
+            let shared = static_out.join("runs/t_map_1").join(method_slug(method)).join(format!("seed_{seed}"));
+            let dir = if finished_run(&shared)?.is_some() {
+                shared
+            } else {
+                let spec = RunSpec { map: "t_map_1".into(), method, seed, dir: out.join("t_map_1_runs").join(method_slug(method)).join(format!("seed_{seed}")) };
+                run_one(&spec, &train, Some(&data), &mut |_| {})?;
+                spec.dir
+            };
+            let agent = ppo::PpoAgent::load(dir.join("policy"))?;
+            rates.push(evaluate(&agent, "dynamic_map", episodes, false, 20_000 + 1000 * seed)?.success_rate);
+        }
+        transfer_rows.push((method, rates.iter().sum::<f64>() / rates.len() as f64, rates));
+    }
+
+    // Table 4.
+    let tables = out.join("tables");
+    let mut md = String::from("| | average maximum success rate | average training iterations |\n|---|---|---|\n");
+    let mut csv = String::from("row,trained_on,success_rate,training_iterations,runs\n");
+    for (_, method, s) in &rows {
+        md.push_str(&format!("| {} | {} | {} |\n", method.label(), fmt_rate(s.mean_max_success_rate), fmt_iterations(s.mean_training_iterations)));
+        csv.push_str(&format!(
+            "{},dynamic_map,{},{},{}\n",
+            method.label(),
+            s.mean_max_success_rate,
+            s.mean_training_iterations.map(|v| v.to_string()).unwrap_or_default(),
+            s.runs
+        ));
+    }
+    for (method, mean, per_seed) in &transfer_rows {
+        md.push_str(&format!("| {} trained in t_map_1 | {} ({episodes} test episodes per seed) | untrained |\n", method.label(), fmt_rate(*mean)));
+        csv.push_str(&format!("{} trained in t_map_1,t_map_1,{mean},,{}\n", method.label(), per_seed.len()));
+    }
+    std::fs::create_dir_all(&tables)?;
+    mapless::atomic::write(tables.join("table4.md"), md.as_bytes())?;
+    mapless::atomic::write(tables.join("table4.csv"), csv.as_bytes())?;
+    println!("\nTable 4:\n{md}");
+
+    // Fig. 15: a success and a failure of the dynamic-map ER+MNR policy (seed 0) against the obstacle.
+    let figures = out.join("figures");
+    let policy_dir = out.join("runs/dynamic_map").join(method_slug(RewardKind::ErMnr)).join("seed_0/policy");
+    let agent = ppo::PpoAgent::load(&policy_dir)?;
+    let map = Arc::new(navsim::builtin::map("dynamic_map")?);
+    let config = navsim::EnvConfig::for_map(&map);
+    let mut env = navsim::Env::new(map.clone(), config.clone())?;
+    let mut input = vec![0.0; mapless::features::policy_input_len(&config)];
+    let mut found: [Option<(u64, Vec<Frame>)>; 2] = [None, None];
+    for seed in 0..200u64 {
+        let mut flat = env.reset(Some(30_000 + seed))?.to_flat();
+        let mut frames = vec![Frame { pose: env.pose(), scan: env.scan().to_vec(), time: 0.0, obstacle_clock: env.obstacle_clock() }];
+        let outcome = loop {
+            mapless::features::policy_input(&flat, &config, &mut input);
+            let a = agent.act_deterministic(&input)?;
+            let step = env.step(navsim::Action::new(a[0], a[1]))?;
+            flat = step.observation.to_flat();
+            frames.push(Frame { pose: step.info.pose, scan: step.observation.scan.clone(), time: step.info.time, obstacle_clock: env.obstacle_clock() });
+            if step.outcome != navsim::Outcome::Running {
+                break step.outcome;
+            }
+        };
+        let slot = if outcome == navsim::Outcome::Arrived { 0 } else { 1 };
+        if found[slot].is_none() {
+            found[slot] = Some((30_000 + seed, frames));
+        }
+        if found.iter().all(Option::is_some) {
+            break;
+        }
+    }
+    for (slot, name) in [(0, "success"), (1, "failure")] {
+        match &found[slot] {
+            Some((seed, frames)) => draw_episode(&map, &config, frames, *seed, name, &figures)?,
+            None => println!("Fig. 15: no {name} in 200 episodes (reset seeds 30000..30199)"),
+        }
+    }
+
+    let total = started.elapsed().as_secs_f64();
+    let timing = format!("training sweep {training_seconds:.0} s, whole example {total:.0} s ({:.1} min), jobs {jobs}\n", total / 60.0);
+    mapless::atomic::write(tables.join("wall_time.txt"), timing.as_bytes())?;
+    println!("{timing}");
+    if let Some(dir) = publish {
+        mapless::pipeline::publish(&out, &dir)?;
+        println!("published figures and tables to {}", dir.display());
+    }
+    Ok(())
+}
+
+fn draw_episode(map: &navsim::Map, config: &navsim::EnvConfig, frames: &[Frame], seed: u64, name: &str, figures: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    let poses: Vec<navsim::Pose> = frames.iter().map(|f| f.pose).collect();
+    let last = frames.last().unwrap();
+    MapFigure::new(map)
+        .title(format!("Fig. 15 ({name}): ER+MNR, reset seed {seed}, {} steps", frames.len() - 1))
+        .trajectory(&poses, "robot")
+        .robot(last.pose)
+        .movers_at(Some(last.obstacle_clock))
+        .save(figures.join(format!("fig15_{name}.png")))?;
+    episode_gif(figures.join(format!("fig15_{name}.gif")), map, &config.laser, frames, 150, &format!("{name}, seed {seed}"))?;
+    println!("Fig. 15 ({name}): reset seed {seed}, {} steps -> {}", frames.len() - 1, figures.join(format!("fig15_{name}.png")).display());
+    Ok(())
+}

@@ -1,0 +1,57 @@
+//! The experiment examples run end to end in `--quick` mode (1 seed, small budget): every table
+//! and figure they promise is written.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+/// `cargo test` builds the examples next to the test binaries: target/<profile>/examples/.
+fn example(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    let profile_dir = exe.parent().unwrap().parent().unwrap();
+    let path = profile_dir.join("examples").join(name);
+    assert!(path.exists(), "{} not built (cargo test builds examples)", path.display());
+    path
+}
+
+fn run(name: &str, out: &std::path::Path) -> String {
+    let output = Command::new(example(name))
+        .args(["--quick", "--out"])
+        .arg(out)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&output.stdout).to_string() + &String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{name} --quick failed:\n{text}");
+    text
+}
+
+#[test]
+fn static_maps_quick_writes_every_table_and_figure() {
+    let out = std::env::temp_dir().join(format!("mapless-static-quick-{}", std::process::id()));
+    let text = run("static_maps", &out);
+    for f in ["tables/table2.md", "tables/table2.csv", "tables/runs.csv", "tables/table3.md", "tables/fig13.md", "tables/wall_time.txt"] {
+        assert!(out.join(f).exists(), "{f} missing\n{text}");
+    }
+    for f in ["fig10_success_rate.png", "fig11_path_t_map_1.png", "fig11_path_t_map_2.png", "fig9_phi_before_after.png", "fig13_transfer_gt_map_2.png"] {
+        assert_eq!(&std::fs::read(out.join("figures").join(f)).unwrap()[1..4], b"PNG", "{f}");
+    }
+    let table2 = std::fs::read_to_string(out.join("tables/table2.csv")).unwrap();
+    assert_eq!(table2.lines().count(), 1 + 8, "4 methods × 2 maps:\n{table2}");
+    // Every run of the sweep is finished and resumable.
+    let runs = std::fs::read_to_string(out.join("tables/runs.csv")).unwrap();
+    assert_eq!(runs.lines().count(), 1 + 8);
+    // A second run skips the finished runs and gives the same table.
+    run("static_maps", &out);
+    assert_eq!(std::fs::read_to_string(out.join("tables/table2.csv")).unwrap(), table2);
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn dynamic_map_quick_writes_table4_and_fig15() {
+    let out = std::env::temp_dir().join(format!("mapless-dynamic-quick-{}", std::process::id()));
+    let text = run("dynamic_map", &out);
+    let table4 = std::fs::read_to_string(out.join("tables/table4.csv")).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    assert_eq!(table4.lines().count(), 1 + 5, "3 trained rows + 2 transfer rows:\n{table4}");
+    assert!(out.join("figures").read_dir().unwrap().any(|e| e.unwrap().file_name().to_string_lossy().starts_with("fig15_")));
+    std::fs::remove_dir_all(&out).unwrap();
+}
