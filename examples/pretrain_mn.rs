@@ -1,5 +1,5 @@
 //! Pre-trains the matching network (Algorithm 1) and meta-trains the CAML baseline on the
-//! Pre-data set, saves both, and draws Fig. 5 (training curves) and Fig. 6 (φ along an expert
+//! Pre-data set, saves both (or reuses them if `--out` already holds them), and draws Fig. 5 (training curves) and Fig. 6 (φ along an expert
 //! path and a colliding path, on a held-out Pre-MAP and on the unseen T-MAP 2).
 //!
 //! ```text
@@ -12,12 +12,12 @@
 //! is deterministic, so its networks are the ones Figs. 5 and 6 show.
 
 use std::path::PathBuf;
-use std::time::Instant;
 
 use mapless::bridge::{expert_controller, phi_along, record_episode, straight_to_goal, to_mn_dataset};
 use mapless::dataset::{self, CollectConfig, PreDataset};
 use mapless::figures::{save_panels, LineChart, Series};
-use mnreward::{meta_train, pretrain, CamlScorer, CamlTrainConfig, MnScorer, PretrainConfig, ScorerConfig};
+use mapless::pipeline::{ensure_pretrained, PretrainPlan};
+use mnreward::{CamlScorer, CamlTrainConfig, MnScorer, ScorerConfig};
 
 use mapless::pipeline::HELD_OUT_MAP as HELD_OUT;
 
@@ -54,36 +54,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let data = to_mn_dataset(&pre);
     println!("Pre-data set: {} trajectories ({} successes) on {:?}", data.len(), data.trajectories.iter().filter(|t| t.success).count(), data.maps());
 
-    // --- Matching network (Algorithm 1) ---
-    let plan = mapless::pipeline::PretrainPlan::default();
-    let mut cfg = PretrainConfig { val_map: Some(HELD_OUT.into()), seed, iterations: iterations.unwrap_or(plan.mn_iterations), ..PretrainConfig::default() };
-    cfg.model.seed = seed;
-    let t0 = Instant::now();
-    let (mn, history) = pretrain(&data, &cfg, |e| {
-        println!(
-            "  MN it {:4}: loss {:.3} acc {:.3} | held-out loss {} acc {}",
-            e.iteration,
-            e.loss,
-            e.accuracy,
-            e.val_loss.map_or("-".into(), |v| format!("{v:.3}")),
-            e.val_accuracy.map_or("-".into(), |v| format!("{v:.3}"))
-        )
-    })?;
-    let mn_seconds = t0.elapsed().as_secs_f64();
-    std::fs::create_dir_all(&out)?;
-    mn.save(out.join("mn.safetensors"))?;
-    mapless::atomic::write(out.join("mn_history.csv"), history.to_csv().as_bytes())?;
-    println!("MN: {} parameters, {} iterations in {mn_seconds:.1} s -> {}", mn.num_parameters(), cfg.iterations, out.join("mn.safetensors").display());
-
-    // --- CAML (first-order MAML over per-Pre-MAP tasks) ---
-    let caml_cfg = CamlTrainConfig { val_map: Some(HELD_OUT.into()), seed, iterations: plan.caml_iterations, ..CamlTrainConfig::default() };
-    let t0 = Instant::now();
-    let (caml, caml_history) = meta_train(&data, &caml_cfg, |e| {
-        println!("  CAML it {:4}: loss {:.3} acc {:.3} | held-out acc {}", e.iteration, e.loss, e.accuracy, e.val_accuracy.map_or("-".into(), |v| format!("{v:.3}")))
-    })?;
-    caml.save(out.join("caml.safetensors"))?;
-    mapless::atomic::write(out.join("caml_history.csv"), caml_history.to_csv().as_bytes())?;
-    println!("CAML: {} iterations in {:.1} s -> {}", caml_cfg.iterations, t0.elapsed().as_secs_f64(), out.join("caml.safetensors").display());
+    // --- MN (Algorithm 1) and CAML (first-order MAML over per-Pre-MAP tasks), cached in --out ---
+    let plan = PretrainPlan { mn_iterations: iterations.unwrap_or(PretrainPlan::default().mn_iterations), seed, ..PretrainPlan::default() };
+    let pre_trained = ensure_pretrained(&out, &data, plan)?;
+    let mn = mnreward::MatchingNetwork::load(&pre_trained.mn)?;
+    let caml = mnreward::Caml::load(&pre_trained.caml)?;
+    let history = pre_trained.mn_history.clone();
+    let report_curve = |name: &str, h: &mnreward::History| {
+        if let Some(e) = h.entries.last() {
+            println!(
+                "{name}: {} iterations, train accuracy {:.3}, held-out ({HELD_OUT}) accuracy {}, {:.1} s",
+                e.iteration,
+                e.accuracy,
+                e.val_accuracy.map_or("-".into(), |v| format!("{v:.3}")),
+                e.elapsed_s
+            );
+        }
+    };
+    report_curve("MN", &history);
+    report_curve("CAML", &pre_trained.caml_history);
+    println!("MN: {} parameters -> {}; CAML -> {}", mn.num_parameters(), pre_trained.mn.display(), pre_trained.caml.display());
 
     // --- Fig. 5: loss and accuracy curves ---
     let pts = |f: &dyn Fn(&mnreward::LogEntry) -> Option<f32>| -> Vec<(f64, f64)> {
@@ -102,7 +92,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let beams = 90;
     // A fresh scorer over the saved network (support drawn from the Pre-data set).
     let scorer = |_: &mnreward::MatchingNetwork| -> Result<MnScorer, mnreward::Error> {
-        MnScorer::new(mnreward::MatchingNetwork::load(out.join("mn.safetensors"))?, data.clone(), 1, ScorerConfig { seed, ..ScorerConfig::default() })
+        MnScorer::new(mnreward::MatchingNetwork::load(&pre_trained.mn)?, data.clone(), 1, ScorerConfig { seed, ..ScorerConfig::default() })
     };
     let mut panels = Vec::new();
     // The held-out Pre-MAP: one expert success and one collision from its part of the data set.

@@ -146,17 +146,28 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("\nTable 3 (t_map_1 policies on the GT-MAPs):\n{md3}");
 
     // 6. Fig. 13: ER+MNR on gt_map_2 from the t_map_1 model versus from scratch.
-    let mut transfer = Vec::new();
-    let mut scratch = Vec::new();
-    for &seed in &seeds {
-        let source = run_dir("t_map_1", RewardKind::ErMnr, seed);
-        let mut from_model = train.clone();
-        from_model.init_policy = Some(source.join("policy"));
-        from_model.mn.checkpoint = source.join("potential.safetensors");
-        let spec = |kind: &str| RunSpec { map: "gt_map_2".into(), method: RewardKind::ErMnr, seed, dir: o.out.join("fig13").join(kind).join(format!("seed_{seed}")) };
-        transfer.push(run_one(&spec("from_t_map_1"), &from_model, Some(&data), &mut |_| {})?);
-        scratch.push(run_one(&spec("from_scratch"), &train, Some(&data), &mut |_| {})?);
-    }
+    // Independent runs: both cores, like the main sweep.
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(o.jobs).build()?;
+    let jobs: Vec<(u64, bool)> = seeds.iter().flat_map(|&s| [(s, true), (s, false)]).collect();
+    let done: Vec<Result<RunSummary, mapless::Error>> = pool.install(|| {
+        use rayon::prelude::*;
+        jobs.par_iter()
+            .map(|&(seed, from_t_map_1)| {
+                let source = run_dir("t_map_1", RewardKind::ErMnr, seed);
+                let mut settings = train.clone();
+                let kind = if from_t_map_1 { "from_t_map_1" } else { "from_scratch" };
+                if from_t_map_1 {
+                    settings.init_policy = Some(source.join("policy"));
+                    settings.mn.checkpoint = source.join("potential.safetensors");
+                }
+                let spec = RunSpec { map: "gt_map_2".into(), method: RewardKind::ErMnr, seed, dir: o.out.join("fig13").join(kind).join(format!("seed_{seed}")) };
+                run_one(&spec, &settings, Some(&data), &mut |_| {})
+            })
+            .collect()
+    });
+    let done: Vec<RunSummary> = done.into_iter().collect::<Result<_, _>>()?;
+    let transfer: Vec<RunSummary> = done.iter().step_by(2).cloned().collect();
+    let scratch: Vec<RunSummary> = done.iter().skip(1).step_by(2).cloned().collect();
     fig13(&o, &data, &pre.mn, &run_dir("t_map_1", RewardKind::ErMnr, 0), &transfer, &scratch, &figures, &tables)?;
 
     let total = started.elapsed().as_secs_f64();

@@ -90,7 +90,39 @@ pub fn ensure_pretrained(dir: &Path, data: &Dataset, plan: PretrainPlan) -> Resu
         out.caml_history = history;
     }
     out.seconds = t0.elapsed().as_secs_f64();
+    // Cached networks: their curves come from the CSVs written beside them.
+    if out.mn_history.entries.is_empty() {
+        out.mn_history = read_history_csv(&dir.join("mn_history.csv")).unwrap_or_default();
+    }
+    if out.caml_history.entries.is_empty() {
+        out.caml_history = read_history_csv(&dir.join("caml_history.csv")).unwrap_or_default();
+    }
     Ok(out)
+}
+
+/// Reads a training curve written by [`History::to_csv`] (the pre-training caches keep them).
+pub fn read_history_csv(path: &Path) -> Result<History> {
+    let text = std::fs::read_to_string(path).map_err(io_err(path))?;
+    let bad = |line: usize, what: &str| crate::Error::Config { file: path.display().to_string(), message: format!("line {line}: {what}") };
+    let mut entries = Vec::new();
+    for (i, line) in text.lines().enumerate().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != 7 {
+            return Err(bad(i + 1, "expected 7 columns"));
+        }
+        let num = |k: usize| f[k].parse::<f64>().map_err(|_| bad(i + 1, "not a number"));
+        let opt = |k: usize| if f[k].is_empty() { Ok(None) } else { num(k).map(|v| Some(v as f32)) };
+        entries.push(mnreward::LogEntry {
+            iteration: num(0)? as usize,
+            loss: num(1)? as f32,
+            accuracy: num(2)? as f32,
+            val_loss: opt(3)?,
+            val_accuracy: opt(4)?,
+            grad_norm: num(5)? as f32,
+            elapsed_s: num(6)?,
+        });
+    }
+    Ok(History { entries })
 }
 
 /// The Pre-data set as matching-network trajectories, collected first if needed.
