@@ -8,7 +8,7 @@
 //! and, written last, `summary.ron`: a directory with `summary.ron` is finished and is skipped
 //! when the experiment is run again.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -186,7 +186,29 @@ pub fn run_one(
 /// Runs every run of an experiment (skipping finished ones) on `config.jobs` threads, with
 /// progress bars on a terminal. Returns the summaries in [`ExperimentConfig::runs`] order.
 pub fn run_experiment(config: &ExperimentConfig) -> Result<Vec<RunSummary>> {
-    let runs = config.runs();
+    run_experiment_shard(config, None)
+}
+
+/// Parses a shard `i/n` (0-based `i < n`).
+pub fn parse_shard(text: &str) -> std::result::Result<(usize, usize), String> {
+    let (i, n) = text.split_once('/').ok_or_else(|| format!("shard `{text}` is not of the form i/n"))?;
+    let (i, n): (usize, usize) = (i.trim().parse().map_err(|_| format!("shard index `{i}` is not a number"))?, n.trim().parse().map_err(|_| format!("shard count `{n}` is not a number"))?);
+    if n == 0 || i >= n {
+        return Err(format!("shard {i}/{n}: need 0 ≤ i < n"));
+    }
+    Ok((i, n))
+}
+
+/// The runs of shard `i` of `n` (all runs for `None`).
+pub fn shard_runs(config: &ExperimentConfig, shard: Option<(usize, usize)>) -> Vec<RunSpec> {
+    config.runs().into_iter().enumerate().filter(|(k, _)| shard.is_none_or(|(i, n)| k % n == i)).map(|(_, r)| r).collect()
+}
+
+/// Like [`run_experiment`], but only the runs of shard `i` of `n` (run `k` of
+/// [`ExperimentConfig::runs`] belongs to shard `k mod n`), so that `n` machines (a Slurm array,
+/// GNU parallel) can share an experiment; `mapless report` merges what they wrote.
+pub fn run_experiment_shard(config: &ExperimentConfig, shard: Option<(usize, usize)>) -> Result<Vec<RunSummary>> {
+    let runs = shard_runs(config, shard);
     let needs_data = config.methods.iter().any(|m| m.needs_potential());
     let pre_data = if needs_data { Some(Arc::new(load_pre_data(&config.data.pre_dataset)?)) } else { None };
     let out = config.output_dir();
@@ -224,7 +246,64 @@ pub fn run_experiment(config: &ExperimentConfig) -> Result<Vec<RunSummary>> {
     results.into_iter().collect()
 }
 
-/// The run directories of an experiment (for reports).
-pub fn run_dirs(config: &ExperimentConfig) -> Vec<PathBuf> {
-    config.runs().into_iter().map(|r| r.dir).collect()
+/// The finished runs of an experiment (whichever machines or shards wrote them), and the number
+/// of runs still missing.
+pub fn collect_finished(config: &ExperimentConfig) -> Result<(Vec<RunSummary>, usize)> {
+    let mut done = Vec::new();
+    let mut missing = 0;
+    for spec in config.runs() {
+        match finished_run(&spec.dir)? {
+            Some(s) => done.push(s),
+            None => missing += 1,
+        }
+    }
+    Ok((done, missing))
+}
+
+/// A Table-2 style report of the finished runs: Markdown and CSV.
+pub fn report(config: &ExperimentConfig) -> Result<(String, String, usize)> {
+    let (done, missing) = collect_finished(config)?;
+    let rows = crate::pipeline::table_rows(&done, &config.maps, &config.methods);
+    let mut md = String::from("| map | method | runs | average maximum success rate | average training iterations | runs reaching 100 % |\n|---|---|---|---|---|---|\n");
+    let mut csv = String::from("map,method,runs,mean_max_success_rate,mean_training_iterations,solved_runs\n");
+    for (map, method, s) in &rows {
+        md.push_str(&format!(
+            "| {map} | {} | {} | {} | {} | {} |\n",
+            method.label(),
+            s.runs,
+            crate::pipeline::fmt_rate(s.mean_max_success_rate),
+            crate::pipeline::fmt_iterations(s.mean_training_iterations),
+            s.solved_runs
+        ));
+        csv.push_str(&format!(
+            "{map},{},{},{},{},{}\n",
+            method.label(),
+            s.runs,
+            s.mean_max_success_rate,
+            s.mean_training_iterations.map(|v| v.to_string()).unwrap_or_default(),
+            s.solved_runs
+        ));
+    }
+    Ok((md, csv, missing))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_partition_the_runs() {
+        let config = ExperimentConfig::from_ron_str(r#"(name: "s", maps: ["t_map_1", "t_map_2"], methods: [Er, ErMnr], seeds: [0, 1, 2])"#, "t").unwrap();
+        let all = config.runs();
+        for n in 1..=5 {
+            let mut union: Vec<RunSpec> = (0..n).flat_map(|i| shard_runs(&config, Some((i, n)))).collect();
+            assert_eq!(union.len(), all.len(), "shards of {n} overlap or miss runs");
+            union.sort_by(|a, b| a.dir.cmp(&b.dir));
+            let mut sorted = all.clone();
+            sorted.sort_by(|a, b| a.dir.cmp(&b.dir));
+            assert_eq!(union, sorted);
+        }
+        assert_eq!(parse_shard("1/4"), Ok((1, 4)));
+        assert!(parse_shard("4/4").is_err() && parse_shard("1-4").is_err() && parse_shard("x/2").is_err() && parse_shard("0/0").is_err());
+    }
 }

@@ -32,6 +32,17 @@ enum Command {
         /// Parallel runs (overrides the config's `jobs`).
         #[arg(long)]
         jobs: Option<usize>,
+        /// Only shard i of n (0-based): run k belongs to shard k mod n. For cluster arrays.
+        #[arg(long, value_name = "i/n")]
+        shard: Option<String>,
+    },
+    /// Tables of an experiment's finished runs (merging all shards).
+    ///
+    /// Example: mapless report --config assets/experiments/t_map_1.ron
+    Report {
+        /// Experiment config (RON).
+        #[arg(long)]
+        config: PathBuf,
     },
     /// Evaluate a finished run's policy on a map.
     ///
@@ -107,13 +118,14 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
                 }
             }
         },
-        Command::Train { config, jobs } => {
+        Command::Train { config, jobs, shard } => {
             let mut experiment = ExperimentConfig::load(&config)?;
             if let Some(jobs) = jobs {
                 experiment.jobs = jobs.max(1);
             }
-            tracing::info!(config = %config.display(), runs = experiment.runs().len(), "experiment");
-            let summaries = mapless::sweep::run_experiment(&experiment)?;
+            let shard = shard.map(|s| mapless::sweep::parse_shard(&s)).transpose()?;
+            tracing::info!(config = %config.display(), runs = experiment.runs().len(), ?shard, "experiment");
+            let summaries = mapless::sweep::run_experiment_shard(&experiment, shard)?;
             for s in &summaries {
                 println!(
                     "{} {} seed {}: max success {:.0} % at {}, {} iterations, eval {:.0} %, {:.1} s",
@@ -127,6 +139,18 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
                     s.wall_seconds
                 );
             }
+        }
+        Command::Report { config } => {
+            let experiment = ExperimentConfig::load(&config)?;
+            let (md, csv, missing) = mapless::sweep::report(&experiment)?;
+            let out = experiment.output_dir();
+            mapless::atomic::write(out.join("report.md"), md.as_bytes())?;
+            mapless::atomic::write(out.join("report.csv"), csv.as_bytes())?;
+            print!("{md}");
+            if missing > 0 {
+                println!("({missing} of {} runs not finished yet)", experiment.runs().len());
+            }
+            println!("wrote {} and {}", out.join("report.md").display(), out.join("report.csv").display());
         }
         Command::Eval { run, map, episodes, stochastic, seed } => {
             let agent = ppo::PpoAgent::load(run.join("policy"))?;
