@@ -50,7 +50,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let data_prefix = PathBuf::from("data/pre_dataset");
     let data = ensure_mn_data(&data_prefix)?;
     let plan = if quick { PretrainPlan { mn_iterations: 20, caml_iterations: 10, seed: 0 } } else { PretrainPlan::default() };
-    let pretrain_dir = if static_out.join("pretrain/mn.safetensors").exists() { static_out.join("pretrain") } else { out.join("pretrain") };
+    // The full run shares `results/pretrain` with static_maps and pretrain_mn.
+    let pretrain_dir = if !quick {
+        PathBuf::from("results/pretrain")
+    } else if static_out.join("pretrain/mn.safetensors").exists() {
+        static_out.join("pretrain")
+    } else {
+        out.join("pretrain")
+    };
     let pre = ensure_pretrained(&pretrain_dir, &data, plan)?;
     println!("pre-trained networks: {}", pretrain_dir.display());
 

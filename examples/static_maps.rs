@@ -7,7 +7,8 @@
 //! ```
 //!
 //! Steps (each cached, so a rerun skips what is done): the Pre-data set (`data/pre_dataset`),
-//! the pre-trained MN and CAML (`OUT/pretrain/`), then ER, MNR, ER+CAML and ER+MNR trained on
+//! the pre-trained MN and CAML (`results/pretrain/`, shared with `pretrain_mn`; `OUT/pretrain/`
+//! with `--quick`), then ER, MNR, ER+CAML and ER+MNR trained on
 //! `t_map_1` and `t_map_2` (`OUT/runs/`), the generalisation tests on `gt_map_1` and `gt_map_2`
 //! (Table 3) and the `gt_map_2` transfer runs (Fig. 13, `OUT/fig13/`). Tables and figures go to
 //! `OUT/tables/` and `OUT/figures/`.
@@ -64,8 +65,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let data_prefix = PathBuf::from("data/pre_dataset");
     let data = ensure_mn_data(&data_prefix)?;
     let plan = if o.quick { PretrainPlan { mn_iterations: 20, caml_iterations: 10, seed: 0 } } else { PretrainPlan::default() };
-    let pre = ensure_pretrained(&o.out.join("pretrain"), &data, plan)?;
-    println!("pre-trained MN and CAML in {} ({:.0} s)", o.out.join("pretrain").display(), pre.seconds);
+    // The full run shares `results/pretrain` with pretrain_mn and dynamic_map (same seed and
+    // budget, deterministic: the same networks); --quick keeps its small ones to itself.
+    let pretrain_dir = if o.quick { o.out.join("pretrain") } else { PathBuf::from("results/pretrain") };
+    let pre = ensure_pretrained(&pretrain_dir, &data, plan)?;
+    println!("pre-trained MN and CAML in {} ({:.0} s)", pretrain_dir.display(), pre.seconds);
 
     // 2. Table 2 / Fig. 10: every method on both T-MAPs.
     let mut train = TrainSettings::default();
