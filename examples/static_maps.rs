@@ -188,26 +188,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 fn write_table2(summaries: &[RunSummary], tables: &Path) -> Result<(), Box<dyn std::error::Error>> {
     let maps: Vec<String> = MAPS.iter().map(|s| s.to_string()).collect();
     let rows = table_rows(summaries, &maps, &METHODS);
-    let mut csv = String::from("map,method,runs,mean_max_success_rate,mean_training_iterations,solved_runs\n");
-    let mut md = String::from("| method | map | average maximum success rate | average training iterations | runs reaching 100 % |\n|---|---|---|---|---|\n");
-    for (map, method, s) in &rows {
-        csv.push_str(&format!(
-            "{map},{},{},{},{},{}\n",
-            method.label(),
-            s.runs,
-            s.mean_max_success_rate,
-            s.mean_training_iterations.map(|v| v.to_string()).unwrap_or_default(),
-            s.solved_runs
-        ));
-        md.push_str(&format!(
-            "| {} | {map} | {} | {} | {}/{} |\n",
-            method.label(),
-            fmt_rate(s.mean_max_success_rate),
-            fmt_iterations(s.mean_training_iterations),
-            s.solved_runs,
-            s.runs
-        ));
-    }
+    let (md, csv) = mapless::pipeline::format_table(&rows);
     let mut per_run = String::from("map,method,seed,max_success_rate,training_iterations,iterations,eval_success_rate,wall_seconds,env_steps\n");
     for s in summaries {
         per_run.push_str(&format!(

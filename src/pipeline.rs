@@ -153,6 +153,31 @@ pub fn table_rows(summaries: &[RunSummary], maps: &[String], methods: &[RewardKi
     rows
 }
 
+/// Table-2 rows as Markdown and CSV (one row per map and method).
+pub fn format_table(rows: &[(String, RewardKind, RunsSummary)]) -> (String, String) {
+    let mut md = String::from("| map | method | runs | average maximum success rate | average training iterations | runs reaching 100 % |\n|---|---|---|---|---|---|\n");
+    let mut csv = String::from("map,method,runs,mean_max_success_rate,mean_training_iterations,solved_runs\n");
+    for (map, method, s) in rows {
+        md.push_str(&format!(
+            "| {map} | {} | {} | {} | {} | {} |\n",
+            method.label(),
+            s.runs,
+            fmt_rate(s.mean_max_success_rate),
+            fmt_iterations(s.mean_training_iterations),
+            s.solved_runs
+        ));
+        csv.push_str(&format!(
+            "{map},{},{},{},{},{}\n",
+            method.label(),
+            s.runs,
+            s.mean_max_success_rate,
+            s.mean_training_iterations.map(|v| v.to_string()).unwrap_or_default(),
+            s.solved_runs
+        ));
+    }
+    (md, csv)
+}
+
 /// Formats a rate as a percentage, and training iterations as the paper does ("/" for none).
 pub fn fmt_rate(r: f64) -> String {
     format!("{:.0} %", 100.0 * r)

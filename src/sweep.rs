@@ -264,26 +264,7 @@ pub fn collect_finished(config: &ExperimentConfig) -> Result<(Vec<RunSummary>, u
 pub fn report(config: &ExperimentConfig) -> Result<(String, String, usize)> {
     let (done, missing) = collect_finished(config)?;
     let rows = crate::pipeline::table_rows(&done, &config.maps, &config.methods);
-    let mut md = String::from("| map | method | runs | average maximum success rate | average training iterations | runs reaching 100 % |\n|---|---|---|---|---|---|\n");
-    let mut csv = String::from("map,method,runs,mean_max_success_rate,mean_training_iterations,solved_runs\n");
-    for (map, method, s) in &rows {
-        md.push_str(&format!(
-            "| {map} | {} | {} | {} | {} | {} |\n",
-            method.label(),
-            s.runs,
-            crate::pipeline::fmt_rate(s.mean_max_success_rate),
-            crate::pipeline::fmt_iterations(s.mean_training_iterations),
-            s.solved_runs
-        ));
-        csv.push_str(&format!(
-            "{map},{},{},{},{},{}\n",
-            method.label(),
-            s.runs,
-            s.mean_max_success_rate,
-            s.mean_training_iterations.map(|v| v.to_string()).unwrap_or_default(),
-            s.solved_runs
-        ));
-    }
+    let (md, csv) = crate::pipeline::format_table(&rows);
     Ok((md, csv, missing))
 }
 
