@@ -61,10 +61,7 @@ fn main() {
     println!("{:<8} {:>5} {:>6} {:>12} | {:>5} {:>6} {:>6} {:>6} {:>6} {:>6}", "method", "envs", "cores", "steps/s", "sim", "policy", "phi", "books", "ppo", "mn-ft");
     for method in [RewardKind::Er, RewardKind::ErMnr] {
         for envs in [1usize, 8] {
-            let mut settings = TrainSettings::default();
-            settings.max_iterations = iterations;
-            settings.stop_when_solved = false;
-            settings.episodes_per_update = envs;
+            let settings = TrainSettings { max_iterations: iterations, stop_when_solved: false, episodes_per_update: envs, ..TrainSettings::default() };
             for cores in [1usize, 2] {
                 let mut rates = Vec::new();
                 let mut split = Timings::default();

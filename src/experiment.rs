@@ -291,7 +291,7 @@ impl ExperimentConfig {
         if self.jobs == 0 {
             return bad("field `jobs` must be at least 1".into());
         }
-        self.train.validate().or_else(|m| bad(m))
+        self.train.validate().or_else(bad)
     }
 
     /// The output directory.

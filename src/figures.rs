@@ -188,9 +188,12 @@ pub fn save_panels(path: impl AsRef<Path>, panels: &[LineChart], panel_width: u3
     atomic::write(&csv_path, csv.as_bytes()).map_err(io_err(&csv_path))
 }
 
+/// (x, y) points of a curve.
+pub type Points = Vec<(f64, f64)>;
+
 /// Mean and (min, max) band of several curves sampled at the same x values; curves that ended
 /// early (a run that stopped at 100 %) are extended with their last value.
-pub fn mean_and_band(curves: &[Vec<(f64, f64)>]) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
+pub fn mean_and_band(curves: &[Points]) -> (Points, Points) {
     let longest = curves.iter().max_by_key(|c| c.len()).cloned().unwrap_or_default();
     let mut mean = Vec::with_capacity(longest.len());
     let mut band = Vec::with_capacity(longest.len());

@@ -22,7 +22,7 @@ fn free_poses(map: &navsim::Map, n: usize) -> Vec<Pose> {
     while poses.len() < n {
         let p = Vec2::new(rng.random_range(lo.x..hi.x), rng.random_range(lo.y..hi.y));
         if geometry.clearance(p) > 0.2 {
-            poses.push(Pose::new(p.x, p.y, rng.random_range(-3.14..3.14)));
+            poses.push(Pose::new(p.x, p.y, rng.random_range(-std::f32::consts::PI..std::f32::consts::PI)));
         }
     }
     poses
