@@ -359,17 +359,20 @@ impl Env {
     }
 
     /// Starts an episode from an explicit start pose and goal (e.g. a planner benchmark's task).
-    /// Fails when either is outside the map or nearer than the robot radius to an obstacle.
+    /// Fails when either is outside the map or nearer than the robot radius to an obstacle, or
+    /// the start is nearer than the collision range (it would collide on its first step).
     pub fn reset_to(&mut self, start: Pose, goal: Vec2) -> Result<Observation> {
         for (field, p) in [("start", start.position()), ("goal", goal)] {
             if !(p.x.is_finite() && p.y.is_finite()) {
                 return Err(Error::InvalidConfig { field, reason: "not finite".into() });
             }
             let clearance = self.free_clearance(p, self.clock_offset);
-            if clearance < self.config.robot.radius {
+            // A start nearer than the collision range would end the episode on its first step.
+            let needed = if field == "start" { self.config.robot.radius.max(self.config.collision_range) } else { self.config.robot.radius };
+            if clearance < needed {
                 return Err(Error::InvalidConfig {
                     field,
-                    reason: format!("({:.3}, {:.3}) has clearance {clearance:.3} m < robot radius", p.x, p.y),
+                    reason: format!("({:.3}, {:.3}) has clearance {clearance:.3} m < {needed} m", p.x, p.y),
                 });
             }
         }

@@ -125,6 +125,10 @@ fn reset_to_an_occupied_start_is_an_error() {
     assert!(env.reset_to(Pose::new(1.0, 1.0, 0.0), Vec2::new(4.2, 2.5)).is_err());
     assert!(env.reset_to(Pose::new(f32::NAN, 1.0, 0.0), Vec2::new(7.0, 4.0)).is_err());
     assert!(env.reset_to(Pose::new(1.0, 1.0, 0.0), Vec2::new(7.0, 4.0)).is_ok());
+    // 0.17 m from the wall: the robot fits, but the laser rule (< 0.2 m) would fire at once.
+    assert!(env.reset_to(Pose::new(0.17, 2.5, 0.0), Vec2::new(7.0, 4.0)).is_err());
+    assert!(env.reset_to(Pose::new(0.25, 2.5, 0.0), Vec2::new(7.0, 4.0)).is_ok());
+    assert!(env.step(navsim::Action::new(0.0, 0.0)).unwrap().outcome == navsim::Outcome::Running);
 }
 
 #[test]
