@@ -351,15 +351,7 @@ impl PpoAgent {
             return Err(Error::Diverged(format!("loss is {}", out.loss)));
         }
         let grad_norm = self.clip_and_step(grads, lr)?;
-        Ok(UpdateStats {
-            policy_loss: out.policy_loss,
-            value_loss: out.value_loss,
-            entropy: out.entropy,
-            approx_kl: out.approx_kl,
-            clip_fraction: out.clip_fraction,
-            grad_norm,
-            ..Default::default()
-        })
+        Ok(minibatch_stats(&out, grad_norm))
     }
 
     /// Loss, candle autograd backward, global grad-norm clip and Adam step on one minibatch.
@@ -370,15 +362,7 @@ impl PpoAgent {
         }
         let grad_norm = self.clip_and_step(&mut flat, lr)?;
         self.sync_vars()?;
-        Ok(UpdateStats {
-            policy_loss: out.policy_loss,
-            value_loss: out.value_loss,
-            entropy: out.entropy,
-            approx_kl: out.approx_kl,
-            clip_fraction: out.clip_fraction,
-            grad_norm,
-            ..Default::default()
-        })
+        Ok(minibatch_stats(&out, grad_norm))
     }
 
     /// The minibatch loss and its gradient (canonical flat order) through candle autograd.
@@ -502,6 +486,19 @@ pub fn explained_variance(values: &[f32], returns: &[f32]) -> f32 {
     }
     let vd = var(&mut returns.iter().zip(values).map(|(&r, &v)| (r - v) as f64));
     (1.0 - vd / vr) as f32
+}
+
+/// The per-minibatch statistics both update paths report.
+fn minibatch_stats(out: &MbOut, grad_norm: f32) -> UpdateStats {
+    UpdateStats {
+        policy_loss: out.policy_loss,
+        value_loss: out.value_loss,
+        entropy: out.entropy,
+        approx_kl: out.approx_kl,
+        clip_fraction: out.clip_fraction,
+        grad_norm,
+        ..Default::default()
+    }
 }
 
 /// One minibatch gathered from a [`Batch`].
