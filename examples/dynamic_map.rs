@@ -97,7 +97,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 shared
             } else {
                 let spec = RunSpec { map: "t_map_1".into(), method, seed, dir: out.join("t_map_1_runs").join(method_slug(method)).join(format!("seed_{seed}")) };
-                run_one(&spec, &train, Some(&data), &mut |_| {})?;
+                run_one(&spec, &train, Some(&data), true, &mut |_| {})?;
                 spec.dir
             };
             let agent = ppo::PpoAgent::load(dir.join("policy"))?;

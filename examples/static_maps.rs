@@ -165,7 +165,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     settings.mn.checkpoint = source.join("potential.safetensors");
                 }
                 let spec = RunSpec { map: "gt_map_2".into(), method: RewardKind::ErMnr, seed, dir: o.out.join("fig13").join(kind).join(format!("seed_{seed}")) };
-                run_one(&spec, &settings, Some(&data), &mut |_| {})
+                run_one(&spec, &settings, Some(&data), true, &mut |_| {})
             })
             .collect()
     });

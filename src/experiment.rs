@@ -151,6 +151,10 @@ pub struct TrainSettings {
     pub record_steps: bool,
     /// Start from this PPO checkpoint directory instead of a fresh policy (transfer, Fig. 13).
     pub init_policy: Option<PathBuf>,
+    /// Save the run's whole state (policy, optimisers, potential network, RNGs, metrics) every
+    /// this many iterations, so that `mapless train --resume` continues a killed run exactly
+    /// (0: never).
+    pub checkpoint_every: usize,
 }
 
 impl Default for TrainSettings {
@@ -168,6 +172,7 @@ impl Default for TrainSettings {
             eval: EvalSettings::default(),
             record_steps: false,
             init_policy: None,
+            checkpoint_every: 50,
         }
     }
 }

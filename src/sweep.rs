@@ -20,7 +20,7 @@ use shaping::PotentialSource;
 use crate::atomic;
 use crate::error::{io_err, Error, Result};
 use crate::experiment::{ExperimentConfig, RunSpec, TrainSettings};
-use crate::trainer::{evaluate, train_run, BoxedPotential, Evaluation, IterationLog, TrainedRun};
+use crate::trainer::{evaluate, train_run_checkpointed, BoxedPotential, Checkpoints, Evaluation, IterationLog, TrainedRun};
 
 /// What a finished run reports (`summary.ron`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -140,21 +140,48 @@ pub fn finished_run(dir: &Path) -> Result<Option<RunSummary>> {
     ron::from_str(&text).map(Some).map_err(|e| Error::Config { file: path.display().to_string(), message: e.to_string() })
 }
 
-/// Trains, evaluates and writes one run (or returns its summary if it already finished).
+/// The checkpoints of a run directory.
+pub fn run_checkpoints(spec: &RunSpec, settings: &TrainSettings, resume: bool) -> Checkpoints {
+    Checkpoints { dir: spec.dir.join("checkpoint"), every: settings.checkpoint_every, resume }
+}
+
+/// Trains, evaluates and writes one run (or returns its summary if it already finished). The run
+/// saves its whole state every `settings.checkpoint_every` iterations into `<dir>/checkpoint`;
+/// with `resume` an unfinished run continues from its latest checkpoint (which must have been
+/// made with the same settings), without it an unfinished run starts again from scratch.
 pub fn run_one(
     spec: &RunSpec,
     settings: &TrainSettings,
     pre_data: Option<&Dataset>,
+    resume: bool,
     observer: &mut dyn FnMut(&IterationLog),
 ) -> Result<RunSummary> {
     if let Some(done) = finished_run(&spec.dir)? {
         return Ok(done);
     }
     std::fs::create_dir_all(&spec.dir).map_err(io_err(&spec.dir))?;
-    tracing::info!(map = %spec.map, method = %spec.method, seed = spec.seed, dir = %spec.dir.display(), "run starts");
-    write_text(&spec.dir.join("config.ron"), &to_ron(&(spec, settings)))?;
+    let checkpoints = run_checkpoints(spec, settings, resume);
+    let config_path = spec.dir.join("config.ron");
+    let config_text = to_ron(&(spec, settings));
+    if checkpoints.latest()?.is_some() {
+        if resume {
+            // A checkpoint of other settings would silently splice two different runs.
+            let saved = std::fs::read_to_string(&config_path).map_err(io_err(&config_path))?;
+            if saved != config_text {
+                return Err(Error::Config {
+                    file: config_path.display().to_string(),
+                    message: "the run's checkpoint was made with other settings than the experiment's now; use the same config, or delete the run directory to start over".into(),
+                });
+            }
+        } else {
+            tracing::warn!(dir = %checkpoints.dir.display(), "unfinished run: starting over (pass --resume to continue it)");
+            std::fs::remove_dir_all(&checkpoints.dir).map_err(io_err(&checkpoints.dir))?;
+        }
+    }
+    tracing::info!(map = %spec.map, method = %spec.method, seed = spec.seed, dir = %spec.dir.display(), resume, "run starts");
+    write_text(&config_path, &config_text)?;
     let potential = build_potential(spec, settings, pre_data)?;
-    let run = train_run(spec, settings, potential, observer)?;
+    let run = train_run_checkpointed(spec, settings, potential, observer, Some(&checkpoints))?;
     write_text(&spec.dir.join("metrics.csv"), &metrics_csv(&run))?;
     write_text(&spec.dir.join("iterations.csv"), &iterations_csv(&run.iterations))?;
     run.agent.save(spec.dir.join("policy"))?;
@@ -175,6 +202,10 @@ pub fn run_one(
         eval,
     };
     write_text(&spec.dir.join("summary.ron"), &to_ron(&summary))?;
+    // Finished: policy/, potential.safetensors and the CSVs hold the final state.
+    if checkpoints.dir.exists() {
+        std::fs::remove_dir_all(&checkpoints.dir).map_err(io_err(&checkpoints.dir))?;
+    }
     tracing::info!(
         map = %spec.map, method = %spec.method, seed = spec.seed,
         max_success_rate = summary.max_success_rate, training_iterations = ?summary.training_iterations,
@@ -185,8 +216,9 @@ pub fn run_one(
 
 /// Runs every run of an experiment (skipping finished ones) on `config.jobs` threads, with
 /// progress bars on a terminal. Returns the summaries in [`ExperimentConfig::runs`] order.
+/// Unfinished runs resume from their checkpoints.
 pub fn run_experiment(config: &ExperimentConfig) -> Result<Vec<RunSummary>> {
-    run_experiment_shard(config, None)
+    run_experiment_shard(config, None, true)
 }
 
 /// Parses a shard `i/n` (0-based `i < n`).
@@ -206,8 +238,9 @@ pub fn shard_runs(config: &ExperimentConfig, shard: Option<(usize, usize)>) -> V
 
 /// Like [`run_experiment`], but only the runs of shard `i` of `n` (run `k` of
 /// [`ExperimentConfig::runs`] belongs to shard `k mod n`), so that `n` machines (a Slurm array,
-/// GNU parallel) can share an experiment; `mapless report` merges what they wrote.
-pub fn run_experiment_shard(config: &ExperimentConfig, shard: Option<(usize, usize)>) -> Result<Vec<RunSummary>> {
+/// GNU parallel) can share an experiment; `mapless report` merges what they wrote. With `resume`,
+/// unfinished runs continue from their latest checkpoints (see [`run_one`]).
+pub fn run_experiment_shard(config: &ExperimentConfig, shard: Option<(usize, usize)>, resume: bool) -> Result<Vec<RunSummary>> {
     let runs = shard_runs(config, shard);
     let needs_data = config.methods.iter().any(|m| m.needs_potential());
     let pre_data = if needs_data { Some(Arc::new(load_pre_data(&config.data.pre_dataset)?)) } else { None };
@@ -230,7 +263,7 @@ pub fn run_experiment_shard(config: &ExperimentConfig, shard: Option<(usize, usi
                 let bar = multi.add(ProgressBar::new(config.train.max_iterations as u64));
                 bar.set_style(style.clone());
                 bar.set_prefix(format!("{} {} s{}", crate::experiment::map_label(&spec.map), spec.method, spec.seed));
-                let result = run_one(spec, &config.train, pre_data.as_deref(), &mut |log| {
+                let result = run_one(spec, &config.train, pre_data.as_deref(), resume, &mut |log| {
                     bar.set_position(log.iteration as u64);
                     if let Some(rate) = log.success_rate {
                         bar.set_message(format!("success {:.0} %", rate * 100.0));

@@ -8,9 +8,11 @@
 //! adaptation). All of a transition's φ values come from the network snapshot that collected it:
 //! updates happen only between episodes, and φ is stored with the step, never recomputed.
 
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
+use mnreward::state::RngState;
 use mnreward::{OnlinePotential, Trajectory};
 use navsim::{Action, Env, EnvConfig, Outcome};
 use ppo::{ActionSpace, PpoAgent, RolloutBuffer, Transition as PpoTransition, UpdateStats};
@@ -19,7 +21,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use shaping::{RewardFunction, RewardKind, RewardTerms, StepOutcome, Transition};
 
-use crate::error::{Error, Result};
+use crate::error::{io_err, Error, Result};
 use crate::experiment::{load_map, RunSpec, TrainSettings};
 use crate::features::{mn_inputs, policy_input, policy_input_len};
 use crate::metrics::SuccessTracker;
@@ -28,17 +30,33 @@ use crate::metrics::SuccessTracker;
 pub trait SavablePotential: OnlinePotential {
     /// Writes the network's weights (safetensors, its config RON beside them).
     fn save(&self, path: &std::path::Path) -> mnreward::Result<()>;
+    /// Writes everything the run changed (weights, optimiser, L′, RNG) into directory `dir`.
+    fn save_state(&self, dir: &std::path::Path) -> mnreward::Result<()>;
+    /// Restores what [`SavablePotential::save_state`] wrote onto a potential built the same way.
+    fn restore_state(&mut self, dir: &std::path::Path) -> mnreward::Result<()>;
 }
 
 impl SavablePotential for mnreward::MnScorer {
     fn save(&self, path: &std::path::Path) -> mnreward::Result<()> {
         self.model().save(path)
     }
+    fn save_state(&self, dir: &std::path::Path) -> mnreward::Result<()> {
+        mnreward::MnScorer::save_state(self, dir)
+    }
+    fn restore_state(&mut self, dir: &std::path::Path) -> mnreward::Result<()> {
+        mnreward::MnScorer::restore_state(self, dir)
+    }
 }
 
 impl SavablePotential for mnreward::CamlScorer {
     fn save(&self, path: &std::path::Path) -> mnreward::Result<()> {
         self.adapted().save(path)
+    }
+    fn save_state(&self, dir: &std::path::Path) -> mnreward::Result<()> {
+        mnreward::CamlScorer::save_state(self, dir)
+    }
+    fn restore_state(&mut self, dir: &std::path::Path) -> mnreward::Result<()> {
+        mnreward::CamlScorer::restore_state(self, dir)
     }
 }
 
@@ -179,12 +197,27 @@ struct EpisodeInProgress {
 }
 
 /// Trains one run. `potential` must be given when the run's method uses one (see
-/// [`crate::resources`] to build it from checkpoints); `observer` sees every iteration.
+/// [`crate::sweep::build_potential`] to build it from checkpoints); `observer` sees every iteration.
 pub fn train_run(
+    spec: &RunSpec,
+    settings: &TrainSettings,
+    potential: Option<BoxedPotential>,
+    observer: &mut dyn FnMut(&IterationLog),
+) -> Result<TrainedRun> {
+    train_run_checkpointed(spec, settings, potential, observer, None)
+}
+
+/// [`train_run`] that saves its whole state into `checkpoints` every `checkpoints.every`
+/// iterations and, with `checkpoints.resume`, first continues from the latest one there. A resumed
+/// run gives exactly the iterations, metrics and weights of an uninterrupted one (the observer
+/// sees only the iterations run after the resume; `poses` and `step_records` of the iterations
+/// before it are not kept).
+pub fn train_run_checkpointed(
     spec: &RunSpec,
     settings: &TrainSettings,
     mut potential: Option<BoxedPotential>,
     observer: &mut dyn FnMut(&IterationLog),
+    checkpoints: Option<&Checkpoints>,
 ) -> Result<TrainedRun> {
     let started = Instant::now();
     let map = Arc::new(load_map(&spec.map)?);
@@ -234,8 +267,24 @@ pub fn train_run(
     let mut tracker = SuccessTracker::new();
     let mut logs: Vec<IterationLog> = Vec::new();
     let mut env_steps = 0u64;
-    let mut input = vec![0.0f32; obs_len];
     let mut timings = Timings::default();
+    let mut wall_before = 0.0;
+    if let Some(saved) = checkpoints.filter(|c| c.resume).map(|c| c.latest()).transpose()?.flatten() {
+        let state = TrainerState::load(&saved)?;
+        agent = PpoAgent::load(saved.join("policy"))?;
+        if let Some(p) = potential.as_mut() {
+            p.restore_state(&saved.join("potential"))?;
+        }
+        action_rng = state.action_rng.to_rng().ok_or_else(|| Error::Config { file: saved.join(TRAINER_STATE).display().to_string(), message: "field `action_rng.seed` is not 32 bytes".into() })?;
+        next_episode_seed = state.next_episode_seed;
+        env_steps = state.env_steps;
+        tracker = state.tracker;
+        logs = state.logs;
+        timings = state.timings;
+        wall_before = state.wall_seconds;
+        tracing::info!(dir = %saved.display(), iteration = tracker.iterations(), "resumed from checkpoint");
+    }
+    let mut input = vec![0.0f32; obs_len];
     let mut clock = Instant::now();
     // Adds the time since the last lap to one bucket.
     let mut lap = |bucket: &mut f64| {
@@ -381,8 +430,137 @@ pub fn train_run(
                 break;
             }
         }
+
+        // --- Save the whole state every `every` iterations (between updates: nothing in flight) ---
+        if let Some(c) = checkpoints.filter(|c| c.every > 0) {
+            let done = tracker.iterations();
+            let finished = done >= settings.max_iterations || (settings.stop_when_solved && tracker.solved());
+            if !finished && done / c.every > (done - n_envs.min(done)) / c.every {
+                let state = TrainerState {
+                    format_version: TRAINER_STATE_VERSION,
+                    iterations: done,
+                    action_rng: RngState::of(&action_rng),
+                    next_episode_seed,
+                    env_steps,
+                    tracker: tracker.clone(),
+                    logs: logs.clone(),
+                    timings,
+                    wall_seconds: wall_before + started.elapsed().as_secs_f64(),
+                };
+                c.save(&state, &agent, potential.as_deref())?;
+            }
+        }
     }
-    Ok(TrainedRun { tracker, iterations: logs, agent, potential, env_steps, wall_seconds: started.elapsed().as_secs_f64(), timings })
+    Ok(TrainedRun { tracker, iterations: logs, agent, potential, env_steps, wall_seconds: wall_before + started.elapsed().as_secs_f64(), timings })
+}
+
+/// Version of the `trainer.ron` format.
+const TRAINER_STATE_VERSION: u32 = 1;
+/// File name of the trainer's part of a checkpoint.
+pub const TRAINER_STATE: &str = "trainer.ron";
+/// File in the checkpoints directory naming the latest complete checkpoint.
+pub const LATEST: &str = "latest";
+
+/// The trainer's own state at an iteration boundary (the policy and the potential save theirs).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainerState {
+    /// Format version.
+    pub format_version: u32,
+    /// Iterations done.
+    pub iterations: usize,
+    /// Position of the action-sampling RNG.
+    pub action_rng: RngState,
+    /// Seed of the next episode.
+    pub next_episode_seed: u64,
+    /// Environment steps so far.
+    pub env_steps: u64,
+    /// Outcomes and the recorded success-rate curve.
+    pub tracker: SuccessTracker,
+    /// Every iteration so far (without poses and step records).
+    pub logs: Vec<IterationLog>,
+    /// Wall-time split so far.
+    pub timings: Timings,
+    /// Wall time so far (s).
+    pub wall_seconds: f64,
+}
+
+impl TrainerState {
+    /// Reads `dir/trainer.ron`.
+    pub fn load(dir: &Path) -> Result<TrainerState> {
+        let path = dir.join(TRAINER_STATE);
+        let text = std::fs::read_to_string(&path).map_err(io_err(&path))?;
+        let state: TrainerState = ron::from_str(&text).map_err(|e| Error::Config { file: path.display().to_string(), message: e.to_string() })?;
+        let bad = |message: String| Error::Config { file: path.display().to_string(), message };
+        if state.format_version != TRAINER_STATE_VERSION {
+            return Err(bad(format!("field `format_version`: {} (expected {TRAINER_STATE_VERSION})", state.format_version)));
+        }
+        if state.tracker.iterations() != state.iterations || state.logs.len() != state.iterations {
+            return Err(bad(format!("field `iterations` ({}) disagrees with `tracker` ({}) or `logs` ({})", state.iterations, state.tracker.iterations(), state.logs.len())));
+        }
+        Ok(state)
+    }
+}
+
+/// Where a run keeps its checkpoints, how often it writes one, and whether it resumes.
+///
+/// Each checkpoint is a directory `iter_NNNNNN/` holding `trainer.ron`, `policy/` (the PPO
+/// agent with its optimiser and RNG) and `potential/` (the MN/CAML state). It is written
+/// completely before the file `latest` is atomically switched to name it, and only then is
+/// the previous one deleted: a `kill -9` at any moment leaves the last complete checkpoint.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Checkpoints {
+    /// The checkpoints directory (e.g. `<run>/checkpoint`).
+    pub dir: PathBuf,
+    /// Save every this many iterations (0: never).
+    pub every: usize,
+    /// Continue from the latest checkpoint if there is one.
+    pub resume: bool,
+}
+
+impl Checkpoints {
+    /// The latest complete checkpoint directory, if any.
+    pub fn latest(&self) -> Result<Option<PathBuf>> {
+        let pointer = self.dir.join(LATEST);
+        match std::fs::read_to_string(&pointer) {
+            Ok(name) => {
+                let name = name.trim();
+                if name.is_empty() || name.contains(['/', '\\']) || name.starts_with('.') {
+                    return Err(Error::Config { file: pointer.display().to_string(), message: format!("names `{name}`, not a checkpoint directory") });
+                }
+                Ok(Some(self.dir.join(name)))
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(io_err(&pointer)(e)),
+        }
+    }
+
+    /// The iteration of the latest complete checkpoint, if any.
+    pub fn latest_iteration(&self) -> Result<Option<usize>> {
+        self.latest()?.map(|d| TrainerState::load(&d).map(|s| s.iterations)).transpose()
+    }
+
+    fn save(&self, state: &TrainerState, agent: &PpoAgent, potential: Option<&(dyn SavablePotential + Send)>) -> Result<()> {
+        let name = format!("iter_{:06}", state.iterations);
+        let dir = self.dir.join(&name);
+        if dir.exists() {
+            std::fs::remove_dir_all(&dir).map_err(io_err(&dir))?;
+        }
+        std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
+        agent.save(dir.join("policy"))?;
+        if let Some(p) = potential {
+            p.save_state(&dir.join("potential"))?;
+        }
+        let path = dir.join(TRAINER_STATE);
+        let text = ron::ser::to_string_pretty(state, ron::ser::PrettyConfig::default()).map_err(|e| Error::Config { file: path.display().to_string(), message: e.to_string() })?;
+        crate::atomic::write(&path, text.as_bytes()).map_err(io_err(&path))?;
+        let previous = self.latest()?;
+        crate::atomic::write(self.dir.join(LATEST), name.as_bytes()).map_err(io_err(self.dir.join(LATEST)))?;
+        if let Some(old) = previous.filter(|p| *p != dir) {
+            let _ = std::fs::remove_dir_all(old); // best effort: a leftover old checkpoint is harmless
+        }
+        Ok(())
+    }
 }
 
 fn add_terms(sum: &mut RewardTerms, t: &RewardTerms) {

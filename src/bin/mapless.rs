@@ -35,6 +35,10 @@ enum Command {
         /// Only shard i of n (0-based): run k belongs to shard k mod n. For cluster arrays.
         #[arg(long, value_name = "i/n")]
         shard: Option<String>,
+        /// Continue unfinished runs from their latest checkpoint (saved every
+        /// `train.checkpoint_every` iterations) instead of starting them over.
+        #[arg(long)]
+        resume: bool,
     },
     /// Tables of an experiment's finished runs (merging all shards).
     ///
@@ -118,14 +122,14 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
                 }
             }
         },
-        Command::Train { config, jobs, shard } => {
+        Command::Train { config, jobs, shard, resume } => {
             let mut experiment = ExperimentConfig::load(&config)?;
             if let Some(jobs) = jobs {
                 experiment.jobs = jobs.max(1);
             }
             let shard = shard.map(|s| mapless::sweep::parse_shard(&s)).transpose()?;
             tracing::info!(config = %config.display(), runs = experiment.runs().len(), ?shard, "experiment");
-            let summaries = mapless::sweep::run_experiment_shard(&experiment, shard)?;
+            let summaries = mapless::sweep::run_experiment_shard(&experiment, shard, resume)?;
             for s in &summaries {
                 println!(
                     "{} {} seed {}: max success {:.0} % at {}, {} iterations, eval {:.0} %, {:.1} s",

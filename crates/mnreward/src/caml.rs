@@ -7,7 +7,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use candle_core::{backprop::GradStore, Device, Tensor, Var, D};
-use candle_nn::{Init, Optimizer, VarBuilder};
+use candle_nn::{Init, VarBuilder};
 use rand::seq::{IndexedRandom, SliceRandom};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -287,15 +287,15 @@ pub fn meta_train(dataset: &Dataset, cfg: &CamlTrainConfig, mut progress: impl F
 /// at `inner_lr` on `k_shot` positives — new-map successes first, then Pre-data successes — plus
 /// `support_negatives` failures drawn at random from all trajectories.
 pub struct CamlScorer {
-    meta: Caml,
-    fast: Caml,
-    fvars: Vec<Var>,
-    cfg: CamlTrainConfig,
-    trajs: Vec<Trajectory>,
-    n_pre: usize,
-    rng: ChaCha8Rng,
-    online: OnlineEncoder,
-    version: u64,
+    pub(crate) meta: Caml,
+    pub(crate) fast: Caml,
+    pub(crate) fvars: Vec<Var>,
+    pub(crate) cfg: CamlTrainConfig,
+    pub(crate) trajs: Vec<Trajectory>,
+    pub(crate) n_pre: usize,
+    pub(crate) rng: ChaCha8Rng,
+    pub(crate) online: OnlineEncoder,
+    pub(crate) version: u64,
 }
 
 impl CamlScorer {

@@ -47,6 +47,7 @@ pub mod error;
 pub mod mn;
 pub mod nn;
 pub mod scorer;
+pub mod state;
 pub mod train;
 
 pub use caml::{meta_train, Caml, CamlScorer};
@@ -55,6 +56,6 @@ pub use data::{synthetic_dataset, Dataset, Sample, Trajectory};
 pub use encoder::{Encoder, EncoderWeights, OnlineEncoder};
 pub use error::{Error, Result};
 pub use mn::MatchingNetwork;
-pub use nn::{seeded_var_builder, tune_allocator};
+pub use nn::{seeded_var_builder, tune_allocator, Adam};
 pub use scorer::{MnScorer, OnlinePotential};
 pub use train::{episodes_loss, evaluate, pretrain, sample_episode, sample_pooled_episodes, Episode, History, LogEntry, MnTrainer};

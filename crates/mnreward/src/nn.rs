@@ -128,10 +128,86 @@ pub(crate) fn clip_grads(grads: &mut candle_core::backprop::GradStore, vars: &[V
     Ok(norm)
 }
 
-/// Plain Adam (candle's AdamW with `weight_decay = 0`).
-pub(crate) fn adam(vars: Vec<Var>, lr: f64) -> Result<candle_nn::AdamW> {
-    use candle_nn::Optimizer;
-    Ok(candle_nn::AdamW::new(vars, candle_nn::ParamsAdamW { lr, weight_decay: 0.0, ..Default::default() })?)
+/// Plain Adam (β = (0.9, 0.999), ε = 1e-8, no weight decay): the same tensor operations as candle's
+/// `AdamW` with `weight_decay = 0`, but with its state readable and restorable, so that a fine-tuning
+/// run can be checkpointed and resumed bit-exactly.
+#[derive(Debug)]
+pub struct Adam {
+    vars: Vec<Var>,
+    first_moment: Vec<Var>,
+    second_moment: Vec<Var>,
+    step_t: usize,
+    lr: f64,
+}
+
+impl Adam {
+    const BETA1: f64 = 0.9;
+    const BETA2: f64 = 0.999;
+    const EPS: f64 = 1e-8;
+
+    /// Zeroed moments for `vars` at learning rate `lr`.
+    pub fn new(vars: Vec<Var>, lr: f64) -> Result<Self> {
+        let zeros = |v: &Var| Var::zeros(v.shape(), v.dtype(), v.device());
+        let first_moment = vars.iter().map(zeros).collect::<candle_core::Result<_>>()?;
+        let second_moment = vars.iter().map(zeros).collect::<candle_core::Result<_>>()?;
+        Ok(Self { vars, first_moment, second_moment, step_t: 0, lr })
+    }
+
+    /// One step on `grads` (variables without a gradient are left alone).
+    pub fn step(&mut self, grads: &candle_core::backprop::GradStore) -> Result<()> {
+        self.step_t += 1;
+        let (lr, beta1, beta2) = (self.lr, Self::BETA1, Self::BETA2);
+        let scale_m = 1f64 / (1f64 - beta1.powi(self.step_t as i32));
+        let scale_v = 1f64 / (1f64 - beta2.powi(self.step_t as i32));
+        for ((theta, m), v) in self.vars.iter().zip(&self.first_moment).zip(&self.second_moment) {
+            if let Some(g) = grads.get(theta) {
+                let next_m = ((m.as_tensor() * beta1)? + (g * (1.0 - beta1))?)?;
+                let next_v = ((v.as_tensor() * beta2)? + (g.sqr()? * (1.0 - beta2))?)?;
+                let m_hat = (&next_m * scale_m)?;
+                let v_hat = (&next_v * scale_v)?;
+                // Kept from AdamW (decay factor 1): the same operations give the same bits.
+                let next_theta = (theta.as_tensor() * 1f64)?;
+                let adjusted_grad = (m_hat / (v_hat.sqrt()? + Self::EPS)?)?;
+                let next_theta = (next_theta - (adjusted_grad * lr)?)?;
+                m.set(&next_m)?;
+                v.set(&next_v)?;
+                theta.set(&next_theta)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> usize {
+        self.step_t
+    }
+
+    /// The first and second moments, in variable order.
+    pub fn moments(&self) -> (&[Var], &[Var]) {
+        (&self.first_moment, &self.second_moment)
+    }
+
+    /// Restores a saved state: the moments (in variable order, shapes checked) and the step count.
+    pub fn restore(&mut self, first: &[Tensor], second: &[Tensor], steps: usize) -> Result<()> {
+        if first.len() != self.vars.len() || second.len() != self.vars.len() {
+            return Err(crate::error::shape_err("Adam moments", self.vars.len(), first.len().min(second.len())));
+        }
+        for (i, v) in self.vars.iter().enumerate() {
+            for (dst, src) in [(&self.first_moment[i], &first[i]), (&self.second_moment[i], &second[i])] {
+                if src.dims() != v.dims() {
+                    return Err(crate::error::shape_err(format!("Adam moment {i}"), format!("{:?}", v.dims()), format!("{:?}", src.dims())));
+                }
+                dst.set(src)?;
+            }
+        }
+        self.step_t = steps;
+        Ok(())
+    }
+}
+
+/// Plain Adam over `vars` at `lr`.
+pub(crate) fn adam(vars: Vec<Var>, lr: f64) -> Result<Adam> {
+    Adam::new(vars, lr)
 }
 
 /// L2-normalises the last dimension.
@@ -300,5 +376,33 @@ mod tests {
             x += 0.00731;
         }
         assert!(worst < 1e-6, "relative error {worst}");
+    }
+}
+
+#[cfg(test)]
+mod adam_tests {
+    use super::*;
+    use candle_nn::Optimizer;
+
+    /// Our Adam must give candle's AdamW(weight_decay = 0) bit for bit: the published results were
+    /// produced with the latter.
+    #[test]
+    fn adam_matches_candle_adamw_bitwise() {
+        let dev = Device::Cpu;
+        let init: Vec<f32> = (0..12).map(|i| (i as f32 * 0.37).sin()).collect();
+        let a = Var::from_vec(init.clone(), (3, 4), &dev).unwrap();
+        let b = Var::from_vec(init, (3, 4), &dev).unwrap();
+        let mut ours = Adam::new(vec![a.clone()], 3e-3).unwrap();
+        let mut theirs = candle_nn::AdamW::new(vec![b.clone()], candle_nn::ParamsAdamW { lr: 3e-3, weight_decay: 0.0, ..Default::default() }).unwrap();
+        for step in 0..20 {
+            let target = Tensor::full(step as f32 * 0.1, (3, 4), &dev).unwrap();
+            let la = (a.as_tensor() - &target).unwrap().sqr().unwrap().sum_all().unwrap();
+            let lb = (b.as_tensor() - &target).unwrap().sqr().unwrap().sum_all().unwrap();
+            ours.step(&la.backward().unwrap()).unwrap();
+            theirs.step(&lb.backward().unwrap()).unwrap();
+            let (x, y) = (a.flatten_all().unwrap().to_vec1::<f32>().unwrap(), b.flatten_all().unwrap().to_vec1::<f32>().unwrap());
+            assert_eq!(x.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), y.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), "step {step}");
+        }
+        assert_eq!(ours.steps(), 20);
     }
 }

@@ -46,18 +46,18 @@ pub trait OnlinePotential {
 /// from the Pre-data set; negatives at random from all failures (Pre-data and new map). Each support window
 /// ends at a random step of its trajectory.
 pub struct MnScorer {
-    model: MatchingNetwork,
-    cfg: ScorerConfig,
-    trajs: Vec<Trajectory>,
-    n_pre: usize,
-    rng: ChaCha8Rng,
-    support: Vec<Sample>,
-    support_success: Vec<bool>,
-    support_t: Tensor,
-    y: Tensor,
-    online: OnlineEncoder,
-    opt: Option<(candle_nn::AdamW, Vec<Var>)>,
-    version: u64,
+    pub(crate) model: MatchingNetwork,
+    pub(crate) cfg: ScorerConfig,
+    pub(crate) trajs: Vec<Trajectory>,
+    pub(crate) n_pre: usize,
+    pub(crate) rng: ChaCha8Rng,
+    pub(crate) support: Vec<Sample>,
+    pub(crate) support_success: Vec<bool>,
+    pub(crate) support_t: Tensor,
+    pub(crate) y: Tensor,
+    pub(crate) online: OnlineEncoder,
+    pub(crate) opt: Option<(crate::nn::Adam, Vec<Var>)>,
+    pub(crate) version: u64,
 }
 
 impl MnScorer {

@@ -4,7 +4,6 @@
 use std::time::Instant;
 
 use candle_core::{Device, Tensor, Var};
-use candle_nn::Optimizer;
 use rand::seq::{IndexedRandom, SliceRandom};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -190,7 +189,7 @@ pub fn episodes_loss(model: &MatchingNetwork, trajs: &[Trajectory], eps: &[Episo
 
 /// An Adam optimiser bound to a matching network's variables, for custom training loops.
 pub struct MnTrainer {
-    opt: candle_nn::AdamW,
+    opt: crate::nn::Adam,
     vars: Vec<Var>,
     clip: Option<f32>,
 }
@@ -212,7 +211,7 @@ impl MnTrainer {
 /// One optimiser step on a batch of episodes; returns (loss, accuracy, grad norm).
 pub(crate) fn train_step(
     model: &MatchingNetwork,
-    opt: &mut candle_nn::AdamW,
+    opt: &mut crate::nn::Adam,
     vars: &[Var],
     trajs: &[Trajectory],
     eps: &[Episode],

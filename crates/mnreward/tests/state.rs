@@ -1,0 +1,120 @@
+//! Scorer state save/restore: a restored scorer continues bit-identically to the one that saved,
+//! and a damaged state is an error naming the file, never a panic.
+
+mod common;
+use common::*;
+use mnreward::*;
+
+fn phis(scorer: &mut dyn OnlinePotential, t: &Trajectory, nb: usize) -> Vec<u32> {
+    scorer.reset_env(0).unwrap();
+    (0..t.len).flat_map(|k| scorer.step(&t.scans[k * nb..(k + 1) * nb], &t.extras[2 * k..2 * k + 2]).unwrap()).map(f32::to_bits).collect()
+}
+
+fn mn_scorer(data: &Dataset) -> MnScorer {
+    let model = MatchingNetwork::seeded(&small_pretrain(HistoryMode::Window).model).unwrap();
+    MnScorer::new(model, data.clone(), 1, ScorerConfig { epochs: 2, queries_per_class: 2, seed: 9, ..ScorerConfig::default() }).unwrap()
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("mnreward-state-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn restored_mn_scorer_continues_bit_identically() {
+    let data = small_data();
+    let new_map = synthetic_dataset(1, 6, (8, 30), 24, 77).trajectories;
+    let mut a = mn_scorer(&data);
+    for t in &new_map[..4] {
+        a.add_trajectory(t.clone()).unwrap();
+    }
+    a.update().unwrap();
+    a.update().unwrap(); // Adam moments and step count are non-trivial now
+    let dir = tmp("mn");
+    a.save_state(&dir).unwrap();
+
+    let mut b = mn_scorer(&data);
+    assert_ne!(phis(&mut b, &new_map[5], 24), phis(&mut a, &new_map[5], 24), "the test must compare a changed network");
+    b.restore_state(&dir).unwrap();
+    assert_eq!(b.version(), a.version());
+    assert_eq!(b.support(), a.support());
+    assert_eq!(b.trajectories(), a.trajectories());
+    // Same φ now, and after both learn the same new data (RNG, optimiser, L′ all restored).
+    assert_eq!(phis(&mut b, &new_map[5], 24), phis(&mut a, &new_map[5], 24));
+    for s in [&mut a, &mut b] {
+        s.add_trajectory(new_map[4].clone()).unwrap();
+        s.update().unwrap();
+    }
+    assert_eq!(b.support(), a.support());
+    assert_eq!(phis(&mut b, &new_map[5], 24), phis(&mut a, &new_map[5], 24));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn restored_caml_scorer_continues_bit_identically() {
+    let data = small_data();
+    let new_map = synthetic_dataset(1, 6, (8, 30), 24, 78).trajectories;
+    let cfg = CamlTrainConfig { model: CamlConfig { encoder: small_encoder(HistoryMode::Window), seed: 4 }, adapt_steps: 3, seed: 5, ..CamlTrainConfig::default() };
+    let build = || CamlScorer::new(Caml::seeded(&cfg.model).unwrap(), data.clone(), 1, cfg.clone()).unwrap();
+    let mut a = build();
+    for t in &new_map[..4] {
+        a.add_trajectory(t.clone()).unwrap();
+    }
+    a.update().unwrap();
+    let dir = tmp("caml");
+    a.save_state(&dir).unwrap();
+    let mut b = build();
+    b.restore_state(&dir).unwrap();
+    assert_eq!(b.version(), a.version());
+    assert_eq!(phis(&mut b, &new_map[5], 24), phis(&mut a, &new_map[5], 24));
+    for s in [&mut a, &mut b] {
+        s.add_trajectory(new_map[4].clone()).unwrap();
+        s.update().unwrap();
+    }
+    assert_eq!(phis(&mut b, &new_map[5], 24), phis(&mut a, &new_map[5], 24));
+    // A CAML state is not an MN state.
+    let err = mn_scorer(&data).restore_state(&dir).unwrap_err().to_string();
+    assert!(err.contains("state.ron") && err.contains("kind"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn damaged_states_are_errors_naming_the_file() {
+    let data = small_data();
+    let mut a = mn_scorer(&data);
+    a.add_trajectory(synthetic_dataset(1, 2, (8, 30), 24, 79).trajectories[0].clone()).unwrap();
+    a.update().unwrap();
+    let dir = tmp("damaged");
+    a.save_state(&dir).unwrap();
+    let tensors = std::fs::read(dir.join("state.safetensors")).unwrap();
+    let meta = std::fs::read_to_string(dir.join("state.ron")).unwrap();
+
+    // A flipped byte in the tensors: the checksum catches it.
+    let mut flipped = tensors.clone();
+    let i = flipped.len() - 10;
+    flipped[i] ^= 0x40;
+    std::fs::write(dir.join("state.safetensors"), &flipped).unwrap();
+    let err = mn_scorer(&data).restore_state(&dir).unwrap_err().to_string();
+    assert!(err.contains("state.safetensors") && err.contains("checksum"), "{err}");
+    // Truncated tensors.
+    std::fs::write(dir.join("state.safetensors"), &tensors[..tensors.len() / 2]).unwrap();
+    assert!(mn_scorer(&data).restore_state(&dir).unwrap_err().to_string().contains("state.safetensors"));
+    std::fs::write(dir.join("state.safetensors"), &tensors).unwrap();
+    // Malformed RON, and a support window outside the trajectories.
+    std::fs::write(dir.join("state.ron"), &meta[..meta.len() / 2]).unwrap();
+    assert!(mn_scorer(&data).restore_state(&dir).unwrap_err().to_string().contains("state.ron"));
+    let bad = meta.replacen("support: [\n        (", "support: [\n        (100000, 0), (", 1);
+    assert_ne!(bad, meta);
+    std::fs::write(dir.join("state.ron"), bad).unwrap();
+    let err = mn_scorer(&data).restore_state(&dir).unwrap_err().to_string();
+    assert!(err.contains("support"), "{err}");
+    // Built with a different Pre-data set.
+    std::fs::write(dir.join("state.ron"), &meta).unwrap();
+    let other = MnScorer::new(MatchingNetwork::seeded(&small_pretrain(HistoryMode::Window).model).unwrap(), synthetic_dataset(3, 10, (8, 30), 24, 5), 1, ScorerConfig::default()).unwrap();
+    let mut other = other;
+    assert!(other.restore_state(&dir).unwrap_err().to_string().contains("n_pre"));
+    // Intact: restores.
+    mn_scorer(&data).restore_state(&dir).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+}
