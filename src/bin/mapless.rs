@@ -1,4 +1,5 @@
-//! The `mapless` command line: maps, training from experiment configs, evaluation.
+//! The `mapless` command line: maps, the Pre-data set, pre-training, training from experiment
+//! configs (sharded, resumable), evaluation, replays and reports.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -21,6 +22,50 @@ enum Command {
     Maps {
         #[command(subcommand)]
         action: MapsAction,
+    },
+    /// Collect the Pre-data set: A* + DWA expert positives and random-agent negatives on the Pre-MAPs.
+    ///
+    /// Example: mapless collect --out data/pre_dataset --seed 2020
+    Collect {
+        /// Output prefix (PREFIX.ron + PREFIX.safetensors).
+        #[arg(long, default_value = "data/pre_dataset")]
+        out: PathBuf,
+        /// Base seed of every episode.
+        #[arg(long, default_value_t = 2020)]
+        seed: u64,
+        /// Built-in maps to collect on (comma-separated; default: the five Pre-MAPs).
+        #[arg(long, value_delimiter = ',')]
+        maps: Option<Vec<String>>,
+        /// Positive trajectories per map.
+        #[arg(long, default_value_t = 60)]
+        positives: usize,
+        /// Negative trajectories per map.
+        #[arg(long, default_value_t = 60)]
+        negatives: usize,
+    },
+    /// Pre-train the matching network (Algorithm 1) and meta-train CAML on the Pre-data set.
+    /// Networks already in --out are reused unless --force.
+    ///
+    /// Example: mapless pretrain --data data/pre_dataset --out results/pretrain --mn-iterations 600
+    Pretrain {
+        /// Pre-data set prefix (from `mapless collect`).
+        #[arg(long, default_value = "data/pre_dataset")]
+        data: PathBuf,
+        /// Output directory (mn.safetensors, caml.safetensors, their configs and training curves).
+        #[arg(long, default_value = "results/pretrain")]
+        out: PathBuf,
+        /// Seed of initialisation and episode sampling.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// MN Adam steps.
+        #[arg(long, default_value_t = 600)]
+        mn_iterations: usize,
+        /// CAML meta steps.
+        #[arg(long, default_value_t = 200)]
+        caml_iterations: usize,
+        /// Retrain even if --out already holds the networks.
+        #[arg(long)]
+        force: bool,
     },
     /// Train every run of an experiment config (finished runs are skipped).
     ///
@@ -48,6 +93,10 @@ enum Command {
         #[arg(long)]
         config: PathBuf,
     },
+    /// Replay one episode of a trained policy as an animated GIF.
+    ///
+    /// Example: mapless replay --run results/t_map_1/t_map_1/er_mnr/seed_0 --seed 30000 --out episode.gif
+    Replay(ReplayArgs),
     /// Evaluate a finished run's policy on a map.
     ///
     /// Example: mapless eval --run results/t_map_1/t_map_1/er_mnr/seed_0 --map gt_map_1 --episodes 100
@@ -68,6 +117,32 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         seed: u64,
     },
+}
+
+#[derive(clap::Args)]
+struct ReplayArgs {
+    /// A run directory (its `policy/`, or with --latest-checkpoint its newest checkpoint), or a PPO
+    /// checkpoint directory (holding agent.ron).
+    #[arg(long)]
+    run: PathBuf,
+    /// Use the run's latest checkpoint (an unfinished run) instead of its final policy.
+    #[arg(long)]
+    latest_checkpoint: bool,
+    /// Map name or file (default: the run's map, from its config.ron).
+    #[arg(long)]
+    map: Option<String>,
+    /// Reset seed of the episode (and of the action noise with --stochastic).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Sample actions instead of taking the policy mean.
+    #[arg(long)]
+    stochastic: bool,
+    /// Output GIF.
+    #[arg(long, default_value = "episode.gif")]
+    out: PathBuf,
+    /// Milliseconds per frame (a step is 0.5 s of simulated time).
+    #[arg(long, default_value_t = 150)]
+    frame_ms: u32,
 }
 
 #[derive(Subcommand)]
@@ -122,6 +197,47 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
                 }
             }
         },
+        Command::Collect { out, seed, maps, positives, negatives } => {
+            let mut config = mapless::dataset::CollectConfig { seed, positives_per_map: positives, negatives_per_map: negatives, ..Default::default() };
+            if let Some(maps) = maps {
+                config.maps = maps;
+            }
+            let t0 = std::time::Instant::now();
+            let mut data = mapless::dataset::collect(&config, &|c| eprintln!("  {}: {} positives, {} negatives", c.map, c.positives, c.negatives))?;
+            let (manifest, tensors) = data.save(&out)?;
+            println!(
+                "{} trajectories ({} positive, {} negative), seed {seed}, {:.2} s -> {} + {}",
+                data.trajectories.len(),
+                data.positives(),
+                data.negatives(),
+                t0.elapsed().as_secs_f64(),
+                manifest.display(),
+                tensors.display()
+            );
+        }
+        Command::Pretrain { data, out, seed, mn_iterations, caml_iterations, force } => {
+            let pre = mapless::dataset::PreDataset::load(&data)?;
+            let dataset = mapless::bridge::to_mn_dataset(&pre);
+            if force {
+                for f in ["mn.safetensors", "mn.ron", "caml.safetensors", "caml.ron"] {
+                    let _ = std::fs::remove_file(out.join(f));
+                }
+            }
+            let reused = out.join("mn.safetensors").exists() && out.join("caml.safetensors").exists();
+            let plan = mapless::pipeline::PretrainPlan { mn_iterations, caml_iterations, seed };
+            let trained = mapless::pipeline::ensure_pretrained(&out, &dataset, plan)?;
+            let last = |h: &mnreward::History| h.last().and_then(|e| e.val_accuracy).map_or("-".to_string(), |a| format!("{:.3}", a));
+            println!(
+                "MN -> {} (held-out accuracy {}), CAML -> {} (held-out accuracy {}), seed {seed}, {:.1} s{}",
+                trained.mn.display(),
+                last(&trained.mn_history),
+                trained.caml.display(),
+                last(&trained.caml_history),
+                trained.seconds,
+                if reused { " (both reused; --force retrains)" } else { "" }
+            );
+        }
+        Command::Replay(args) => replay(args)?,
         Command::Train { config, jobs, shard, resume } => {
             let mut experiment = ExperimentConfig::load(&config)?;
             if let Some(jobs) = jobs {
@@ -172,6 +288,33 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
+fn replay(args: ReplayArgs) -> Result<(), Box<dyn std::error::Error>> {
+    let policy = if args.latest_checkpoint {
+        let checkpoints = mapless::trainer::Checkpoints { dir: args.run.join("checkpoint"), every: 0, resume: true };
+        checkpoints.latest()?.ok_or_else(|| format!("{}: no checkpoint (the run finished, or never reached one)", checkpoints.dir.display()))?.join("policy")
+    } else if args.run.join(ppo::checkpoint::META_FILE).exists() {
+        args.run.clone()
+    } else {
+        args.run.join("policy")
+    };
+    let map = match args.map {
+        Some(m) => m,
+        None => {
+            let path = args.run.join("config.ron");
+            let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e} (pass --map)", path.display()))?;
+            let (spec, _): (mapless::experiment::RunSpec, ron::Value) = ron::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+            spec.map
+        }
+    };
+    let agent = ppo::PpoAgent::load(&policy)?;
+    let (frames, outcome, map) = mapless::bridge::replay_episode(&agent, &map, args.seed, args.stochastic)?;
+    let config = navsim::EnvConfig::for_map(&map);
+    let title = format!("{}, seed {}: {:?} after {} steps", map.name(), args.seed, outcome, frames.len() - 1);
+    navsim::render::episode_gif(&args.out, &map, &config.laser, &frames, args.frame_ms, &title)?;
+    println!("{title} -> {}", args.out.display());
+    Ok(())
+}
+
 fn main() -> ExitCode {
     mapless::init_runtime();
     tracing_subscriber::fmt()
@@ -181,10 +324,16 @@ fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            let mut said = e.to_string();
+            eprintln!("error: {said}");
             let mut source = e.source();
             while let Some(s) = source {
-                eprintln!("  caused by: {s}");
+                // Many errors already quote their cause; print only what is new.
+                let text = s.to_string();
+                if !said.contains(&text) {
+                    eprintln!("  caused by: {text}");
+                    said.push_str(&text);
+                }
                 source = s.source();
             }
             ExitCode::FAILURE

@@ -1,0 +1,103 @@
+//! The `mapless` command line end to end on a small budget: collect → pretrain → train → report →
+//! eval → replay, every `--help` carries an example, and bad input is one clear error line with a
+//! non-zero exit code.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn mapless(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_mapless")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).env("RAYON_NUM_THREADS", "1").output().unwrap()
+}
+
+fn ok(args: &[&str]) -> String {
+    let out = mapless(args);
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(out.status.success(), "mapless {args:?} failed:\n{text}{}", String::from_utf8_lossy(&out.stderr));
+    text
+}
+
+fn fails(args: &[&str]) -> String {
+    let out = mapless(args);
+    assert!(!out.status.success(), "mapless {args:?} should fail");
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(err.starts_with("error: "), "{err}");
+    err
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("mapless-cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn every_subcommand_documents_an_example() {
+    for sub in [vec!["maps", "list"], vec!["maps", "validate"], vec!["maps", "render"], vec!["collect"], vec!["pretrain"], vec!["train"], vec!["eval"], vec!["replay"], vec!["report"]] {
+        let mut args = sub.clone();
+        args.push("--help");
+        let help = ok(&args);
+        assert!(help.contains("Example: mapless "), "{sub:?} --help has no example:\n{help}");
+    }
+}
+
+#[test]
+fn collect_pretrain_train_report_eval_replay() {
+    let d = tmp("pipeline");
+    let (pre, pt, out) = (d.join("pre"), d.join("pretrain"), d.join("out"));
+    let text = ok(&["collect", "--out", s(&pre), "--maps", "pre_map_1,pre_map_5", "--positives", "30", "--negatives", "30", "--seed", "5"]);
+    assert!(text.contains("120 trajectories (60 positive, 60 negative), seed 5"), "{text}");
+    let text = ok(&["pretrain", "--data", s(&pre), "--out", s(&pt), "--mn-iterations", "3", "--caml-iterations", "2"]);
+    assert!(pt.join("mn.safetensors").exists() && pt.join("caml.safetensors").exists(), "{text}");
+    assert!(ok(&["pretrain", "--data", s(&pre), "--out", s(&pt)]).contains("reused"));
+
+    let config = d.join("exp.ron");
+    std::fs::write(
+        &config,
+        format!(
+            r#"(name: "cli", maps: ["t_map_1"], methods: [Er, ErMnr], seeds: [0], jobs: 1, output: "{}", data: (pre_dataset: "{}"),
+                train: (max_iterations: 6, stop_when_solved: false, ppo: (hidden: [16, 16], epochs: 1),
+                        mn: (checkpoint: "{}", scorer: (queries_per_class: 2, max_queries_per_epoch: 4)), eval: (episodes: 2)))"#,
+            s(&out),
+            s(&pre),
+            s(&pt.join("mn.safetensors"))
+        ),
+    )
+    .unwrap();
+    // Two shards on "two machines", then one report over both.
+    ok(&["train", "--config", s(&config), "--shard", "0/2"]);
+    let partial = ok(&["report", "--config", s(&config)]);
+    assert!(partial.contains("1 of 2 runs not finished"), "{partial}");
+    ok(&["train", "--config", s(&config), "--shard", "1/2"]);
+    let report = ok(&["report", "--config", s(&config)]);
+    assert!(report.contains("ER+MNR") && !report.contains("not finished"), "{report}");
+
+    let run = out.join("t_map_1/er_mnr/seed_0");
+    let text = ok(&["eval", "--run", s(&run), "--map", "t_map_2", "--episodes", "3"]);
+    assert!(text.contains("over 3 episodes"), "{text}");
+    let gif = d.join("ep.gif");
+    let text = ok(&["replay", "--run", s(&run), "--seed", "3", "--out", s(&gif)]);
+    assert!(text.contains("t_map_1, seed 3"), "{text}");
+    assert_eq!(&std::fs::read(&gif).unwrap()[..6], b"GIF89a");
+    std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn bad_input_is_one_clear_error_line() {
+    let d = tmp("bad");
+    std::fs::create_dir_all(&d).unwrap();
+    let bad_map = d.join("bad.ron");
+    std::fs::write(&bad_map, "(name: \"x\", boundary: [(0, 0)], task: Fixed(start: (x: 1, y: 1), goal: (x: 2, y: 2)))").unwrap();
+    assert!(fails(&["maps", "validate", s(&bad_map)]).contains("bad.ron"));
+    assert!(fails(&["collect", "--maps", "nope", "--out", s(&d.join("p"))]).contains("nope"));
+    assert!(fails(&["pretrain", "--data", s(&d.join("missing")), "--out", s(&d)]).contains("missing.ron"));
+    let err = fails(&["train", "--config", s(&bad_map)]);
+    assert!(err.contains("bad.ron") && err.lines().count() <= 2, "{err}");
+    assert!(fails(&["train", "--config", "assets/experiments/t_map_1.ron", "--shard", "3/2"]).contains("3/2"));
+    assert!(fails(&["replay", "--run", s(&d), "--map", "t_map_1"]).contains("agent.ron"));
+    assert!(fails(&["eval", "--run", s(&d), "--map", "t_map_1"]).contains("agent.ron"));
+}
