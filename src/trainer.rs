@@ -133,6 +133,9 @@ pub struct Timings {
     pub ppo_update: f64,
     /// Potential-network fine-tuning / adaptation.
     pub potential_update: f64,
+    /// Writing checkpoints.
+    #[serde(default)]
+    pub checkpoint: f64,
 }
 
 /// The result of a training run.
@@ -448,6 +451,7 @@ pub fn train_run_checkpointed(
                     wall_seconds: wall_before + started.elapsed().as_secs_f64(),
                 };
                 c.save(&state, &agent, potential.as_deref())?;
+                lap(&mut timings.checkpoint);
             }
         }
     }
