@@ -102,7 +102,7 @@ fn sigkill_then_resume_gives_the_uninterrupted_run() {
     let unfinished: Vec<_> = runs.iter().filter(|r| !r.dir.join("summary.ron").exists()).collect();
     assert_eq!(unfinished.len(), runs.len(), "a run finished before the kill; the test would prove nothing");
     let resumed_from: Vec<usize> = checkpoints.iter().map(|c| c.latest_iteration().unwrap().unwrap()).collect();
-    assert!(resumed_from.iter().all(|&i| i >= 8 && i < 60), "{resumed_from:?}");
+    assert!(resumed_from.iter().all(|i| (8..60).contains(i)), "{resumed_from:?}");
 
     train(&killed, true);
     let reference_experiment = ExperimentConfig::load(&reference).unwrap();
