@@ -101,3 +101,31 @@ fn bad_input_is_one_clear_error_line() {
     assert!(fails(&["replay", "--run", s(&d), "--map", "t_map_1"]).contains("agent.ron"));
     assert!(fails(&["eval", "--run", s(&d), "--map", "t_map_1"]).contains("agent.ron"));
 }
+
+#[test]
+fn map_server_maps_validate_render_and_train() {
+    let d = tmp("map_server");
+    let text = ok(&["maps", "validate", "assets/map_server/office.yaml", "assets/map_server/office_png.yaml"]);
+    assert_eq!(text.lines().filter(|l| l.contains(": ok (")).count(), 2, "{text}");
+    ok(&["maps", "render", "assets/map_server/office.yaml", "--out", s(&d)]);
+    assert_eq!(&std::fs::read(d.join("office.png")).unwrap()[1..4], b"PNG");
+    // A map_server map in an experiment: the expert-free ER method trains on it.
+    let config = d.join("office.ron");
+    std::fs::write(
+        &config,
+        format!(
+            r#"(name: "office", maps: ["assets/map_server/office.yaml"], methods: [Er], seeds: [0], jobs: 1, output: "{}",
+                train: (max_iterations: 4, stop_when_solved: false, ppo: (hidden: [16], epochs: 1), eval: (episodes: 1)))"#,
+            s(&d.join("out"))
+        ),
+    )
+    .unwrap();
+    ok(&["train", "--config", s(&config)]);
+    assert!(d.join("out/office/er/seed_0/summary.ron").exists());
+    // No task file beside the YAML: named in the error.
+    std::fs::copy("assets/map_server/office.yaml", d.join("lab.yaml")).unwrap();
+    std::fs::copy("assets/map_server/office.pgm", d.join("lab.pgm")).unwrap();
+    std::fs::write(d.join("lab.yaml"), std::fs::read_to_string(d.join("lab.yaml")).unwrap().replace("office.pgm", "lab.pgm")).unwrap();
+    assert!(fails(&["maps", "validate", s(&d.join("lab.yaml"))]).contains("lab.task.ron"));
+    std::fs::remove_dir_all(&d).ok();
+}

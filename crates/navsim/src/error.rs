@@ -83,6 +83,28 @@ pub enum Error {
         /// Number of actions given.
         got: usize,
     },
+    /// A ROS map_server YAML file is malformed: a line that is not `key: value`, a required key
+    /// missing, a value of the wrong type or out of range, or an image file that cannot be read.
+    #[error("{file}: invalid map_server YAML at `{key}`: {reason}")]
+    MapYaml {
+        /// The YAML file (or origin label).
+        file: String,
+        /// The key at fault (`origin`, `origin[1]`, `image`, …), or `line N` for a line that is
+        /// not `key: value`.
+        key: String,
+        /// Why it is invalid.
+        reason: String,
+    },
+    /// The occupancy image (PGM or PNG) of a map_server map cannot be decoded.
+    #[error("{file}: invalid occupancy image ({field}): {reason}")]
+    MapImage {
+        /// The image file (or origin label).
+        file: String,
+        /// The part at fault: `magic`, `width`, `height`, `maxval`, `raster` or `png`.
+        field: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
     /// Rendering or writing an image failed.
     #[error("{file}: cannot render: {message}")]
     Render {

@@ -7,6 +7,9 @@
 //!
 //! * [`Map`] — RON map files ([`map`] has the schema), validated with errors that name the file
 //!   and the field; [`builtin`] embeds the paper's maps.
+//! * [`map_server`] — ROS `map_server` maps (YAML + PGM/PNG occupancy image) with a RON task
+//!   file, as validated [`Map`]s whose occupied and unknown cells become merged boxes; the
+//!   classified cells ([`map_server::OccupancyImage`]) are there for planners.
 //! * [`Env`] — Gymnasium-style `reset(seed)` / `step(action)`; each [`Step`] says whether the
 //!   episode is *terminated* (arrived, collided) or *truncated* (step limit).
 //! * [`VecEnv`] — N envs with autoreset, one contiguous `f32` observation buffer, optional
@@ -47,6 +50,7 @@ mod error;
 pub mod geometry;
 pub mod laser;
 pub mod map;
+pub mod map_server;
 pub mod reference;
 pub mod render;
 mod vec_env;

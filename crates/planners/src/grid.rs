@@ -2,6 +2,7 @@
 //! can be planned as a point.
 
 use navsim::geometry::StaticGeometry;
+use navsim::map_server::OccupancyImage;
 use navsim::{Map, Vec2};
 use serde::{Deserialize, Serialize};
 
@@ -124,6 +125,28 @@ impl OccupancyGrid {
         }
         let occupied = clearance.iter().map(|&c| c < inflation).collect();
         Ok(OccupancyGrid { width, height, resolution: res, origin: lo, occupied, clearance: Some(clearance) })
+    }
+
+    /// A ROS map_server occupancy image at its own resolution, one grid cell per image cell: a
+    /// cell is occupied when the image has it occupied or unknown, or its centre is nearer than
+    /// [`GridConfig::inflation`] to such a cell or to the image's edge. That is what
+    /// [`OccupancyGrid::from_map`] gives on the map built from the image at the same resolution
+    /// and origin, clearance field included, but in O(cells) (a distance transform) instead of
+    /// O(cells × obstacle edges), which matters for 4000 × 4000 SLAM maps. `config.resolution`
+    /// is not used: resampling would blur thin walls.
+    pub fn from_map_server(image: &OccupancyImage, config: &GridConfig) -> Result<OccupancyGrid> {
+        config.validate()?;
+        let clearance = image.clearance_field();
+        let inflation = config.inflation();
+        let occupied = clearance.iter().map(|&c| c < inflation).collect();
+        Ok(OccupancyGrid {
+            width: image.width(),
+            height: image.height(),
+            resolution: image.resolution(),
+            origin: image.origin(),
+            occupied,
+            clearance: Some(clearance),
+        })
     }
 
     /// Columns.
