@@ -118,3 +118,98 @@ fn damaged_states_are_errors_naming_the_file() {
     mn_scorer(&data).restore_state(&dir).unwrap();
     std::fs::remove_dir_all(&dir).ok();
 }
+
+mod corrupted {
+    //! Property pass over corrupted copies of a real scorer state: restoring is an `Err` or a
+    //! usable scorer, never a panic (the long search is the `scorer_state` fuzz target).
+    use super::*;
+    use proptest::prelude::*;
+    use std::sync::OnceLock;
+
+    fn tiny() -> (MnConfig, Dataset) {
+        let encoder = EncoderConfig { n_beams: 16, window: 4, lstm_hidden: 8, scan_features: 6, goal_features: 4, conv: vec![ConvLayer { channels: 2, kernel: 4, stride: 2 }], ..Default::default() };
+        (MnConfig { encoder, n_shot: 3, temperature: None, seed: 2 }, synthetic_dataset(2, 6, (4, 9), 16, 3))
+    }
+
+    fn scorer() -> MnScorer {
+        let (cfg, data) = tiny();
+        MnScorer::new(MatchingNetwork::seeded(&cfg).unwrap(), data, 1, ScorerConfig { epochs: 1, queries_per_class: 1, ..ScorerConfig::default() }).unwrap()
+    }
+
+    /// (state.ron, state.safetensors) of a scorer that has fine-tuned on two new trajectories.
+    fn reference() -> &'static (Vec<u8>, Vec<u8>) {
+        static R: OnceLock<(Vec<u8>, Vec<u8>)> = OnceLock::new();
+        R.get_or_init(|| {
+            let mut s = scorer();
+            for t in synthetic_dataset(1, 2, (4, 9), 16, 9).trajectories {
+                s.add_trajectory(t).unwrap();
+            }
+            s.update().unwrap();
+            let dir = tmp("prop-reference");
+            s.save_state(&dir).unwrap();
+            let r = (std::fs::read(dir.join("state.ron")).unwrap(), std::fs::read(dir.join("state.safetensors")).unwrap());
+            std::fs::remove_dir_all(&dir).ok();
+            r
+        })
+    }
+
+    fn restore(meta: &[u8], tensors: &[u8], case: &str) -> bool {
+        let dir = tmp(case);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("state.ron"), meta).unwrap();
+        std::fs::write(dir.join("state.safetensors"), tensors).unwrap();
+        let mut s = scorer();
+        let ok = match s.restore_state(&dir) {
+            Ok(()) => {
+                // Usable: φ of a state, and one more fine-tuning step.
+                let t = &synthetic_dataset(1, 2, (4, 9), 16, 10).trajectories[0];
+                s.reset_env(0).unwrap();
+                let phi = s.step(&t.scans[..16], &t.extras[..2]).unwrap();
+                assert!(phi[0] > 0.0 && phi[0] < 1.0);
+                s.add_trajectory(t.clone()).unwrap();
+                s.update().unwrap();
+                true
+            }
+            Err(e) => {
+                assert!(e.to_string().contains("state."), "error does not name the file: {e}");
+                false
+            }
+        };
+        std::fs::remove_dir_all(&dir).ok();
+        ok
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
+
+        #[test]
+        fn flipped_ron_bytes_never_panic(flips in proptest::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 1..4)) {
+            let (meta, tensors) = reference();
+            let mut m = meta.clone();
+            for (i, b) in flips {
+                let k = i.index(m.len());
+                m[k] = b;
+            }
+            restore(&m, tensors, "prop-ron");
+        }
+
+        #[test]
+        fn corrupted_tensors_are_rejected(cut in any::<prop::sample::Index>(), flip in any::<prop::sample::Index>(), truncate in any::<bool>()) {
+            let (meta, tensors) = reference();
+            let t = if truncate { tensors[..cut.index(tensors.len())].to_vec() } else {
+                let mut t = tensors.clone();
+                let k = flip.index(t.len());
+                t[k] ^= 0x5a;
+                t
+            };
+            // The checksum in state.ron covers every byte of the tensors file.
+            prop_assert!(!restore(meta, &t, "prop-tensors"));
+        }
+    }
+
+    #[test]
+    fn the_untouched_state_restores() {
+        let (meta, tensors) = reference();
+        assert!(restore(meta, tensors, "prop-untouched"));
+    }
+}
