@@ -149,3 +149,69 @@ fn resume_refuses_a_checkpoint_made_with_other_settings() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     std::fs::remove_dir_all(&root).ok();
 }
+
+mod corrupted_trainer_state {
+    //! Property pass: a resume from a checkpoint whose `trainer.ron` has flipped bytes is an error
+    //! naming the file, or a run that continues; never a panic.
+    use mapless::experiment::{RunSpec, TrainSettings};
+    use mapless::trainer::{train_run_checkpointed, Checkpoints};
+    use proptest::prelude::*;
+    use shaping::RewardKind;
+    use std::sync::OnceLock;
+
+    fn settings(max_iterations: usize) -> TrainSettings {
+        let mut s = TrainSettings { max_iterations, stop_when_solved: false, checkpoint_every: 2, ..TrainSettings::default() };
+        s.ppo = s.ppo.hidden(vec![8]).epochs(1);
+        s
+    }
+
+    fn spec(dir: &std::path::Path) -> RunSpec {
+        RunSpec { map: "t_map_1".into(), method: RewardKind::Er, seed: 4, dir: dir.to_path_buf() }
+    }
+
+    /// A checkpoint directory at iteration 2 of an ER run (`trainer.ron` + `policy/`).
+    fn reference() -> &'static std::path::PathBuf {
+        static R: OnceLock<std::path::PathBuf> = OnceLock::new();
+        R.get_or_init(|| {
+            let dir = super::tmp("prop-reference");
+            let c = Checkpoints { dir: dir.join("checkpoint"), every: 2, resume: false };
+            train_run_checkpointed(&spec(&dir), &settings(3), None, &mut |_| {}, Some(&c)).unwrap();
+            c.latest().unwrap().unwrap()
+        })
+    }
+
+    fn copy_dir(from: &std::path::Path, to: &std::path::Path) {
+        std::fs::create_dir_all(to).unwrap();
+        for e in std::fs::read_dir(from).unwrap().flatten() {
+            if e.path().is_dir() {
+                copy_dir(&e.path(), &to.join(e.file_name()));
+            } else {
+                std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+            }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 32, failure_persistence: None, ..ProptestConfig::default() })]
+
+        #[test]
+        fn flipped_trainer_state_never_panics(flips in proptest::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 1..4)) {
+            let saved = reference();
+            let dir = super::tmp("prop-case");
+            copy_dir(saved, &dir.join("checkpoint/iter_000002"));
+            std::fs::write(dir.join("checkpoint/latest"), "iter_000002").unwrap();
+            let path = dir.join("checkpoint/iter_000002/trainer.ron");
+            let mut bytes = std::fs::read(&path).unwrap();
+            for (i, b) in flips {
+                let k = i.index(bytes.len());
+                bytes[k] = b;
+            }
+            std::fs::write(&path, &bytes).unwrap();
+            let c = Checkpoints { dir: dir.join("checkpoint"), every: 2, resume: true };
+            if let Err(e) = train_run_checkpointed(&spec(&dir), &settings(3), None, &mut |_| {}, Some(&c)) {
+                prop_assert!(e.to_string().contains("trainer.ron"), "{}", e);
+            }
+            std::fs::remove_dir_all(&dir).ok();
+        }
+    }
+}
