@@ -191,6 +191,17 @@ mod corrupted_trainer_state {
         }
     }
 
+    /// With `MAPLESS_FUZZ_SEEDS=DIR`, writes the reference `trainer.ron` as a seed of the
+    /// `run_checkpoint` fuzz target (flags bit 1 set: the input is a trainer state).
+    #[test]
+    fn write_fuzz_seed_when_asked() {
+        let Some(dir) = std::env::var_os("MAPLESS_FUZZ_SEEDS") else { return };
+        let mut seed = vec![2u8];
+        seed.extend(std::fs::read(reference().join(mapless::trainer::TRAINER_STATE)).unwrap());
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(std::path::Path::new(&dir).join("trainer_state"), seed).unwrap();
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig { cases: 32, failure_persistence: None, ..ProptestConfig::default() })]
 

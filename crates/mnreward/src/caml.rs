@@ -378,7 +378,10 @@ impl OnlinePotential for CamlScorer {
 
     fn step(&mut self, scans: &[f32], extras: &[f32]) -> Result<Vec<f32>> {
         let emb = self.online.step(self.fast.encoder(), scans, extras)?;
-        Ok(candle_nn::ops::sigmoid(&self.fast.logits_from_embeddings(&emb)?)?.to_vec1()?)
+        let phi: Vec<f32> = candle_nn::ops::sigmoid(&self.fast.logits_from_embeddings(&emb)?)?.to_vec1()?;
+        // As for the MN: overflowing weights must not become a NaN reward.
+        crate::error::check_finite("φ (the network's weights overflow)", &phi)?;
+        Ok(phi)
     }
 
     fn add_trajectory(&mut self, trajectory: Trajectory) -> Result<()> {

@@ -172,7 +172,11 @@ impl MnScorer {
             logits = logits.affine(t as f64, 0.0)?;
         }
         let att = candle_nn::ops::softmax_last_dim(&logits)?;
-        Ok(att.matmul(&self.y)?.flatten_all()?.to_vec1()?)
+        let phi: Vec<f32> = att.matmul(&self.y)?.flatten_all()?.to_vec1()?;
+        // Finite but extreme weights (a tampered checkpoint, a diverged fine-tuning) overflow to
+        // NaN: a NaN potential would silently poison every reward after it.
+        crate::error::check_finite("φ (the network's weights overflow)", &phi)?;
+        Ok(phi)
     }
 
     /// Fine-tunes on L′ for `epochs` epochs (Algorithm 2, line 13). An epoch uses every new-map trajectory once

@@ -207,9 +207,53 @@ mod corrupted {
         }
     }
 
+    /// With `MAPLESS_FUZZ_SEEDS=DIR`, writes the reference state as a seed of the
+    /// `run_checkpoint` fuzz target (`[flags][state.ron]\n#WEIGHTS#\n[state.safetensors]`).
+    #[test]
+    fn write_fuzz_seed_when_asked() {
+        let Some(dir) = std::env::var_os("MAPLESS_FUZZ_SEEDS") else { return };
+        let (meta, tensors) = reference();
+        let mut seed = vec![0u8];
+        seed.extend_from_slice(meta);
+        seed.extend_from_slice(b"\n#WEIGHTS#\n");
+        seed.extend_from_slice(tensors);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(std::path::Path::new(&dir).join("scorer_state"), seed).unwrap();
+    }
+
     #[test]
     fn the_untouched_state_restores() {
         let (meta, tensors) = reference();
         assert!(restore(meta, tensors, "prop-untouched"));
     }
+}
+
+/// Found by the `run_checkpoint` fuzz target: a state whose weights are finite but huge (checksum
+/// recomputed) restored, then φ was NaN. φ is now checked: an error, not a NaN potential.
+#[test]
+fn overflowing_weights_give_an_error_not_a_nan_potential() {
+    let data = small_data();
+    let a = mn_scorer(&data);
+    let dir = tmp("overflow");
+    a.save_state(&dir).unwrap();
+    let tpath = dir.join("state.safetensors");
+    let mut tensors = candle_core::safetensors::load(&tpath, &candle_core::Device::Cpu).unwrap();
+    for (name, t) in tensors.iter_mut() {
+        if name.starts_with("model.") {
+            *t = (&*t * 1e30).unwrap();
+        }
+    }
+    candle_core::safetensors::save(&tensors, &tpath).unwrap();
+    let bytes = std::fs::read(&tpath).unwrap();
+    let fnv = bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3));
+    let meta = std::fs::read_to_string(dir.join("state.ron")).unwrap();
+    let start = meta.find("tensors_fnv1a:").unwrap() + "tensors_fnv1a:".len();
+    let end = start + meta[start..].find(|c: char| c != ' ' && !c.is_ascii_digit()).unwrap();
+    std::fs::write(dir.join("state.ron"), format!("{} {fnv}{}", &meta[..start], &meta[end..])).unwrap();
+    let mut b = mn_scorer(&data);
+    b.restore_state(&dir).unwrap();
+    let t = &data.trajectories[0];
+    let err = b.step(&t.scans[..24], &t.extras[..2]).unwrap_err().to_string();
+    assert!(err.contains("non-finite") && err.contains("φ"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
 }
