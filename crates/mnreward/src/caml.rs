@@ -96,6 +96,9 @@ impl Caml {
         let path = path.as_ref();
         let cfg: CamlConfig = checkpoint::load_config(path)?;
         cfg.encoder.validate().map_err(|e| Error::Checkpoint { file: checkpoint::config_path(path), msg: e.to_string() })?;
+        // Before building: a config far larger than its weights file must not allocate the model
+        // (the encoder's count is a lower bound of the classifier's).
+        checkpoint::check_weights_hold(path, cfg.encoder.parameter_count())?;
         let m = Self::seeded(&cfg)?;
         checkpoint::load_into(path, &m.params)?;
         Ok(m)

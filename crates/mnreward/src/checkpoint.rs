@@ -44,6 +44,29 @@ pub(crate) fn save<C: Serialize>(weights: &Path, params: &Params, config: &C) ->
     atomic_write(&config_path(weights), ron_s.as_bytes())
 }
 
+/// Refuses, before the model is built, a config with far more parameters than `weights` can hold (4 bytes each): a
+/// corrupt or mismatched config would otherwise allocate and initialise a model of any size (terabytes) only to
+/// find the tensors missing. Up to twice the file's worth (plus 2^20 parameters) the model is built and
+/// [`load_into`] names the first tensor whose shape differs, which says more about a mixed-up file pair.
+/// `n_params` is e.g. [`EncoderConfig::parameter_count`](crate::EncoderConfig::parameter_count).
+pub(crate) fn check_weights_hold(weights: &Path, n_params: Option<usize>) -> Result<()> {
+    let cp = config_path(weights);
+    let n = n_params.ok_or_else(|| Error::Checkpoint { file: cp.clone(), msg: "layer sizes overflow".into() })?;
+    let len = std::fs::metadata(weights).map_err(|e| Error::Io { file: weights.to_path_buf(), source: e })?.len();
+    if n as u64 > (len / 4).saturating_mul(2).saturating_add(1 << 20) {
+        return Err(Error::Checkpoint {
+            file: cp,
+            msg: format!(
+                "config describes {n} parameters ({} bytes as f32), far more than the {len}-byte weights file {} \
+                 holds (corrupt config, or the config of another model?)",
+                (n as u64).saturating_mul(4),
+                weights.display()
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// Reads the RON config next to `weights`.
 pub(crate) fn load_config<C: DeserializeOwned>(weights: &Path) -> Result<C> {
     let cp = config_path(weights);

@@ -36,6 +36,14 @@ pub enum HistoryMode {
     Episode,
 }
 
+/// The longest [`HistoryMode::Window`] window [`EncoderConfig::validate`] accepts (the paper's is 25 states); the
+/// online scorer keeps `window` projected states per env.
+pub const MAX_WINDOW: usize = 10_000;
+
+/// The most gather-table entries (output width × kernel, summed over the convolutions) a config may need: far
+/// beyond any laser, and small enough to allocate.
+pub const MAX_CONV_GATHER: usize = 1 << 24;
+
 /// Encoder (Fig. 3 of the paper, our choice of sizes): per-state scan CNN + goal MLP → LSTM.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -107,16 +115,51 @@ impl EncoderConfig {
         if self.goal_scale.is_nan() || self.goal_scale <= 0.0 {
             return bad("goal_scale", "must be > 0".into());
         }
+        if self.window > MAX_WINDOW {
+            return bad("window", format!("{} exceeds the limit of {MAX_WINDOW} states", self.window));
+        }
         let mut lens = Vec::new();
         let mut l = self.n_beams;
+        let mut gather = 0usize;
         for (i, c) in self.conv.iter().enumerate() {
             if c.channels == 0 || c.kernel == 0 || c.stride == 0 || c.kernel > l {
                 return bad(&format!("conv[{i}]"), format!("channels/kernel/stride must be > 0 and kernel ≤ input width {l}"));
             }
             l = (l - c.kernel) / c.stride + 1;
             lens.push(l);
+            gather = gather.saturating_add(l.saturating_mul(c.kernel));
+            if gather > MAX_CONV_GATHER {
+                return bad(&format!("conv[{i}]"), format!("output width × kernel summed over the layers exceeds {MAX_CONV_GATHER}"));
+            }
+        }
+        if self.parameter_count().is_none() {
+            return bad("encoder", "the layer sizes overflow: the parameter count does not fit in usize".into());
         }
         Ok(lens)
+    }
+
+    /// Number of scalar parameters of the encoder this config builds (as [`crate::Encoder::new`] lays them
+    /// out), computed without allocating; `None` when the sizes overflow or a convolution does not fit (see
+    /// [`EncoderConfig::validate`]). Checkpoint loading compares it with the weights file before building.
+    pub fn parameter_count(&self) -> Option<usize> {
+        let (mut total, mut l, mut c_in) = (0usize, self.n_beams, 1usize);
+        for c in &self.conv {
+            if c.kernel == 0 || c.stride == 0 || c.kernel > l {
+                return None;
+            }
+            let w = c.channels.checked_mul(c_in)?.checked_mul(c.kernel)?;
+            total = total.checked_add(w)?.checked_add(c.channels)?;
+            l = (l - c.kernel) / c.stride + 1;
+            c_in = c.channels;
+        }
+        let dense = |out: usize, inp: usize| out.checked_mul(inp)?.checked_add(out);
+        let flat = l.checked_mul(c_in)?;
+        let g_in = if self.n_extra >= 2 { self.n_extra.checked_add(1)? } else { self.n_extra };
+        let gates = self.lstm_hidden.checked_mul(4)?;
+        let x_in = self.scan_features.checked_add(self.goal_features)?;
+        total = total.checked_add(dense(self.scan_features, flat)?)?.checked_add(dense(self.goal_features, g_in)?)?;
+        let lstm = gates.checked_mul(x_in)?.checked_add(gates.checked_mul(self.lstm_hidden)?)?.checked_add(gates)?;
+        total.checked_add(lstm)
     }
 
     /// Width of the normalised goal-branch input: `[d/goal_scale, sin b, cos b, extras[2..]]` when `n_extra ≥ 2`,

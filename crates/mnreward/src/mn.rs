@@ -116,6 +116,7 @@ impl MatchingNetwork {
         let path = path.as_ref();
         let cfg: MnConfig = checkpoint::load_config(path)?;
         cfg.validate().map_err(|e| Error::Checkpoint { file: checkpoint::config_path(path), msg: e.to_string() })?;
+        checkpoint::check_weights_hold(path, cfg.encoder.parameter_count())?;
         let m = Self::seeded(&cfg)?;
         checkpoint::load_into(path, &m.params)?;
         Ok(m)

@@ -20,7 +20,7 @@ use crate::map::LaserOverrides;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LaserConfig {
-    /// Number of beams (≥ 1). 90 beams = one every ≈ 3°.
+    /// Number of beams (1 to [`MAX_BEAMS`]). 90 beams = one every ≈ 3°.
     pub beams: usize,
     /// Field of view in degrees, centred forward (0 < fov ≤ 360).
     pub fov_deg: f32,
@@ -31,6 +31,10 @@ pub struct LaserConfig {
     /// Standard deviation of Gaussian range noise (m); 0 = noiseless.
     pub noise_std: f32,
 }
+
+/// The most beams a laser may have (real scanners have a few thousand); more would only be a
+/// typo, and the per-beam buffers of an absurd count cannot be allocated.
+pub const MAX_BEAMS: usize = 100_000;
 
 impl Default for LaserConfig {
     fn default() -> Self {
@@ -56,6 +60,9 @@ impl LaserConfig {
         let bad = |field, reason: String| Err(Error::InvalidConfig { field, reason });
         if self.beams == 0 {
             return bad("laser.beams", "must be at least 1".into());
+        }
+        if self.beams > MAX_BEAMS {
+            return bad("laser.beams", format!("{} exceeds the limit of {MAX_BEAMS}", self.beams));
         }
         if !(self.fov_deg.is_finite() && self.fov_deg > 0.0 && self.fov_deg <= 360.0) {
             return bad("laser.fov_deg", format!("must be in (0, 360], got {}", self.fov_deg));

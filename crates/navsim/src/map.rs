@@ -314,24 +314,35 @@ impl Validator<'_> {
         }
     }
 
+    /// Finite and within ±[`MAX_COORDINATE`] (beyond it f32 geometry overflows: areas, squared
+    /// distances and sampling ranges become infinite).
     fn finite(&self, field: &str, values: &[f32]) -> Result<()> {
-        if values.iter().all(|v| v.is_finite()) {
-            Ok(())
-        } else {
-            Err(self.err(field, "contains a NaN or infinite number"))
+        if !values.iter().all(|v| v.is_finite()) {
+            return Err(self.err(field, "contains a NaN or infinite number"));
+        }
+        self.bounded(field, values)
+    }
+
+    fn bounded(&self, field: &str, values: &[f32]) -> Result<()> {
+        match values.iter().find(|v| v.abs() > MAX_COORDINATE) {
+            Some(v) => Err(self.err(field, format!("{v} is beyond ±{MAX_COORDINATE:e}, the largest magnitude a map may use"))),
+            None => Ok(()),
         }
     }
 
     fn positive(&self, field: &str, value: f32) -> Result<()> {
-        if value.is_finite() && value > 0.0 {
-            Ok(())
-        } else {
-            Err(self.err(field, format!("must be a finite number > 0, got {value}")))
+        if !(value.is_finite() && value > 0.0) {
+            return Err(self.err(field, format!("must be a finite number > 0, got {value}")));
         }
+        self.bounded(field, &[value])
     }
 }
 
 const INSIDE_TOLERANCE: f32 = 1e-3;
+
+/// The largest magnitude (metres, degrees, m/s) of any number in a map: 1000 km is far beyond any
+/// indoor map, and keeps every area, squared distance and sampling range finite in f32.
+pub const MAX_COORDINATE: f32 = 1e6;
 
 fn validate(spec: &MapSpec, origin: &str) -> Result<Vec<Vec2>> {
     let v = Validator { origin };

@@ -1376,7 +1376,36 @@ pub fn build_map(occupancy: &OccupancyImage, task: &MapTask, yaml_origin: &str, 
             });
         }
     }
+    // A random task no cell can host fails fast here: the env's rejection sampler would spend
+    // 100 000 attempts, each over every box of the map (seconds to a minute on a large map).
+    if let TaskSpec::Random { min_distance, clearance } = map.task() {
+        if let Some((field, reason)) = random_task_impossible(occupancy, *min_distance, *clearance) {
+            return Err(Error::InvalidMap { file: task_origin.to_string(), field: field.into(), reason });
+        }
+    }
     Ok(map)
+}
+
+/// Why no start–goal pair of a random task fits the image, if that is certain: no cell centre
+/// within `res/√2` of the clearance (clearance is 1-Lipschitz), or those cells spanning less
+/// than `min_distance`.
+fn random_task_impossible(occupancy: &OccupancyImage, min_distance: f32, clearance: f32) -> Option<(&'static str, String)> {
+    let need = clearance - occupancy.resolution * std::f32::consts::FRAC_1_SQRT_2;
+    let field = occupancy.clearance_field();
+    let (mut lo, mut hi) = (Vec2::new(f32::INFINITY, f32::INFINITY), Vec2::new(f32::NEG_INFINITY, f32::NEG_INFINITY));
+    for (i, &c) in field.iter().enumerate() {
+        if c >= need && !occupancy.cells[i].is_blocked() {
+            let p = occupancy.cell_center(i % occupancy.width, i / occupancy.width);
+            (lo, hi) = (Vec2::new(lo.x.min(p.x), lo.y.min(p.y)), Vec2::new(hi.x.max(p.x), hi.y.max(p.y)));
+        }
+    }
+    if lo.x > hi.x {
+        return Some(("task.clearance", format!("no free cell of the image has {clearance} m of clearance")));
+    }
+    let span = lo.distance(hi) + 2.0 * occupancy.resolution;
+    (span < min_distance).then(|| {
+        ("task.min_distance", format!("the cells with {clearance} m of clearance span {span:.3} m, less than min_distance {min_distance} m"))
+    })
 }
 
 /// Whether a disc of `radius` can move from `start` to `goal` through the image. A cell whose

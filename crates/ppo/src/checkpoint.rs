@@ -136,6 +136,13 @@ impl PpoAgent {
         if fnv1a(&bytes) != meta.weights_fnv1a {
             return Err(ck(&wpath, format!("checksum mismatch with {META_FILE} (corrupt file or from another checkpoint)")));
         }
+        // Before anything is allocated for `dims`: its parameters (and their two Adam moments, f32 each) must fit in
+        // the weights file, else one of the two is corrupt and `dims` could ask for any amount of memory.
+        let n = checked_num_params(&meta.dims)
+            .filter(|&n| (n as u64).saturating_mul(12) <= bytes.len() as u64)
+            .ok_or_else(|| {
+                ck(&wpath, format!("{} bytes cannot hold the parameters and Adam moments of field `dims` in {META_FILE} (truncated file or corrupt `dims`)", bytes.len()))
+            })?;
         let tensors = candle_core::safetensors::load_buffer(&bytes, &Device::Cpu).map_err(|e| ck(&wpath, e))?;
         let get = |name: &str, shape: &[usize], dtype: DType| -> Result<&Tensor> {
             let terr = |msg: String| Error::CheckpointTensor { file: wpath.clone(), tensor: name.to_string(), msg };
@@ -146,7 +153,6 @@ impl PpoAgent {
             Ok(t)
         };
         let flat = |t: &Tensor| -> Result<Vec<f32>> { Ok(t.flatten_all()?.to_vec1::<f32>()?) };
-        let n = meta.dims.num_params();
         let (mut params, mut m, mut v) = (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
         for (name, shape, _) in meta.dims.param_specs() {
             params.extend(flat(get(&name, &shape, DType::F32)?)?);
@@ -184,6 +190,13 @@ impl PpoAgent {
             meta.env_steps,
         )
     }
+}
+
+/// [`ModelDims::num_params`] without overflow: `None` when it does not fit in `usize`.
+fn checked_num_params(dims: &ModelDims) -> Option<usize> {
+    dims.param_specs()
+        .iter()
+        .try_fold(0usize, |acc, (_, shape, _)| acc.checked_add(shape.iter().try_fold(1usize, |p, &d| p.checked_mul(d))?))
 }
 
 /// Paths of the two files of a checkpoint directory.
