@@ -24,13 +24,12 @@ pub fn split_checkpoint_input(data: &[u8]) -> Option<(u8, &[u8], &[u8])> {
     }
 }
 
-/// Replaces the number after `weights_fnv1a:` in a PPO `agent.ron` with the checksum of
-/// `weights`, so that mutated weights get past the checksum to the safetensors and tensor checks.
-/// Returns `ron` unchanged when the field is absent.
-pub fn fix_ppo_checksum(ron: &[u8], weights: &[u8]) -> Vec<u8> {
-    const KEY: &[u8] = b"weights_fnv1a:";
-    let Some(k) = ron.windows(KEY.len()).position(|w| w == KEY) else { return ron.to_vec() };
-    let mut start = k + KEY.len();
+/// Replaces the number after `key` (e.g. `weights_fnv1a:`) in a checkpoint's RON with the
+/// FNV-1a 64 checksum of `payload`, so that mutated tensors get past the checksum to the
+/// safetensors and tensor checks. Returns `ron` unchanged when the field is absent.
+pub fn fix_checksum(ron: &[u8], key: &[u8], payload: &[u8]) -> Vec<u8> {
+    let Some(k) = ron.windows(key.len()).position(|w| w == key) else { return ron.to_vec() };
+    let mut start = k + key.len();
     while start < ron.len() && ron[start].is_ascii_whitespace() {
         start += 1;
     }
@@ -39,9 +38,14 @@ pub fn fix_ppo_checksum(ron: &[u8], weights: &[u8]) -> Vec<u8> {
         end += 1;
     }
     let mut out = ron[..start].to_vec();
-    out.extend_from_slice(ppo::checkpoint::fnv1a(weights).to_string().as_bytes());
+    out.extend_from_slice(ppo::checkpoint::fnv1a(payload).to_string().as_bytes());
     out.extend_from_slice(&ron[end..]);
     out
+}
+
+/// [`fix_checksum`] for a PPO `agent.ron`.
+pub fn fix_ppo_checksum(ron: &[u8], weights: &[u8]) -> Vec<u8> {
+    fix_checksum(ron, b"weights_fnv1a:", weights)
 }
 
 fn scratch_dir(target: &str) -> &'static Path {
@@ -175,25 +179,6 @@ fn tiny_scorer() -> mnreward::MnScorer {
         .expect("tiny scorer")
 }
 
-/// Replaces the number after `tensors_fnv1a:` in a scorer `state.ron` with the checksum of
-/// `tensors` (the same FNV-1a 64 as the PPO checkpoint's), so mutations reach the tensor checks.
-pub fn fix_state_checksum(ron: &[u8], tensors: &[u8]) -> Vec<u8> {
-    const KEY: &[u8] = b"tensors_fnv1a:";
-    let Some(k) = ron.windows(KEY.len()).position(|w| w == KEY) else { return ron.to_vec() };
-    let mut start = k + KEY.len();
-    while start < ron.len() && ron[start].is_ascii_whitespace() {
-        start += 1;
-    }
-    let mut end = start;
-    while end < ron.len() && ron[end].is_ascii_digit() {
-        end += 1;
-    }
-    let mut out = ron[..start].to_vec();
-    out.extend_from_slice(ppo::checkpoint::fnv1a(tensors).to_string().as_bytes());
-    out.extend_from_slice(&ron[end..]);
-    out
-}
-
 /// `run_checkpoint`: the loaders of a training run's checkpoint that the other targets do not
 /// cover. Flags bit 1 clear: `state.ron` + `state.safetensors` → `MnScorer::restore_state` on a
 /// tiny scorer (bit 0 set keeps the written checksum, otherwise it is recomputed); a restored
@@ -207,7 +192,7 @@ pub fn run_checkpoint(data: &[u8]) {
         let _ = mapless::trainer::TrainerState::load(dir);
         return;
     }
-    let ron = if flags & 1 == 0 { fix_state_checksum(ron, tensors) } else { ron.to_vec() };
+    let ron = if flags & 1 == 0 { fix_checksum(ron, b"tensors_fnv1a:", tensors) } else { ron.to_vec() };
     std::fs::write(dir.join(mnreward::state::STATE_META), ron).expect("write state.ron");
     std::fs::write(dir.join(mnreward::state::STATE_TENSORS), tensors).expect("write state.safetensors");
     let mut scorer = tiny_scorer();
