@@ -84,7 +84,12 @@ fn main() {
     let (p, w) = (median(plain), median(with));
     println!("  without checkpoints: {p:.2} s");
     println!("  with {saves} checkpoints: {w:.2} s  (ratio {:.3})", w / p);
-    println!("  one checkpoint: {:.1} ms to write, {:.2} MB at iteration {at} ({})", 1e3 * median(per_save), size as f64 / 1e6, latest.display());
+    println!(
+        "  one checkpoint: {:.1} ms to write, {:.2} MB at iteration {at} ({})",
+        1e3 * median(per_save),
+        size as f64 / 1e6,
+        latest.display()
+    );
     println!("  resuming from it (build the MN scorer + restore): {:.2} s", resume);
     let _ = std::fs::remove_dir_all(&root);
 }

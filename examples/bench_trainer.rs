@@ -57,11 +57,22 @@ fn main() {
         }
     }
     let data = mapless::sweep::load_pre_data("data/pre_dataset".as_ref()).unwrap_or_else(|_| synthetic_dataset(5, 60, (20, 120), 90, 0));
-    println!("t_map_1, {iterations} iterations per run, median of {repeats}; RAYON_NUM_THREADS={:?}", std::env::var("RAYON_NUM_THREADS").ok());
-    println!("{:<8} {:>5} {:>6} {:>12} | {:>5} {:>6} {:>6} {:>6} {:>6} {:>6}", "method", "envs", "cores", "steps/s", "sim", "policy", "phi", "books", "ppo", "mn-ft");
+    println!(
+        "t_map_1, {iterations} iterations per run, median of {repeats}; RAYON_NUM_THREADS={:?}",
+        std::env::var("RAYON_NUM_THREADS").ok()
+    );
+    println!(
+        "{:<8} {:>5} {:>6} {:>12} | {:>5} {:>6} {:>6} {:>6} {:>6} {:>6}",
+        "method", "envs", "cores", "steps/s", "sim", "policy", "phi", "books", "ppo", "mn-ft"
+    );
     for method in [RewardKind::Er, RewardKind::ErMnr] {
         for envs in [1usize, 8] {
-            let settings = TrainSettings { max_iterations: iterations, stop_when_solved: false, episodes_per_update: envs, ..TrainSettings::default() };
+            let settings = TrainSettings {
+                max_iterations: iterations,
+                stop_when_solved: false,
+                episodes_per_update: envs,
+                ..TrainSettings::default()
+            };
             for cores in [1usize, 2] {
                 let mut rates = Vec::new();
                 let mut split = Timings::default();
@@ -71,10 +82,12 @@ fn main() {
                     } else {
                         let t0 = Instant::now();
                         let both: Vec<Measured> = std::thread::scope(|s| {
-                            let hs: Vec<_> = (0..2).map(|k| {
-                                let (settings, data) = (&settings, &data);
-                                s.spawn(move || one_run(method, settings, data, (10 * r + k) as u64))
-                            }).collect();
+                            let hs: Vec<_> = (0..2)
+                                .map(|k| {
+                                    let (settings, data) = (&settings, &data);
+                                    s.spawn(move || one_run(method, settings, data, (10 * r + k) as u64))
+                                })
+                                .collect();
                             hs.into_iter().map(|h| h.join().unwrap()).collect()
                         });
                         let wall = t0.elapsed().as_secs_f64();

@@ -44,14 +44,38 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     let n = data.trajectories.len();
     let steps: usize = data.trajectories.iter().map(|t| t.steps()).sum();
-    println!("\nPre-data set: {n} trajectories ({} positive, {} negative), {steps} steps, {} beams", data.positives(), data.negatives(), data.manifest.beams);
-    println!("  wrote {} and {} ({:.1} MB)", manifest_path.display(), tensors_path.display(), std::fs::metadata(&tensors_path)?.len() as f64 / 1e6);
-    println!("  collection wall time: {t_one:.2} s on 1 thread, {t_all:.2} s on the global pool ({} thread(s))", rayon::current_num_threads());
-    println!("\n  {:<10} {:>4} {:>4} {:>7} {:>8} {:>7} {:>8} {:>6} {:>8}", "map", "pos", "neg", "expert", "exp.fail", "random", "rnd.succ", "kept", "skipped");
+    println!(
+        "\nPre-data set: {n} trajectories ({} positive, {} negative), {steps} steps, {} beams",
+        data.positives(),
+        data.negatives(),
+        data.manifest.beams
+    );
+    println!(
+        "  wrote {} and {} ({:.1} MB)",
+        manifest_path.display(),
+        tensors_path.display(),
+        std::fs::metadata(&tensors_path)?.len() as f64 / 1e6
+    );
+    println!(
+        "  collection wall time: {t_one:.2} s on 1 thread, {t_all:.2} s on the global pool ({} thread(s))",
+        rayon::current_num_threads()
+    );
+    println!(
+        "\n  {:<10} {:>4} {:>4} {:>7} {:>8} {:>7} {:>8} {:>6} {:>8}",
+        "map", "pos", "neg", "expert", "exp.fail", "random", "rnd.succ", "kept", "skipped"
+    );
     for c in &data.manifest.maps {
         println!(
             "  {:<10} {:>4} {:>4} {:>7} {:>8} {:>7} {:>8} {:>6} {:>8}",
-            c.map, c.positives, c.negatives, c.expert_runs, c.expert_failures, c.random_runs, c.random_successes, c.random_successes_kept, c.infeasible_tasks_skipped
+            c.map,
+            c.positives,
+            c.negatives,
+            c.expert_runs,
+            c.expert_failures,
+            c.random_runs,
+            c.random_successes,
+            c.random_successes_kept,
+            c.infeasible_tasks_skipped
         );
     }
     let total = |f: fn(&dataset::MapCounts) -> usize| data.manifest.maps.iter().map(f).sum::<usize>();
@@ -90,7 +114,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut blind = config.clone();
     blind.expert.predict_movers = false;
     let phases_blind = dataset::evaluate_expert("dynamic_map", 100, eval_seed, &blind)?;
-    println!("  dynamic_map  fixed task, reset seed 0: {}", if as_written.arrived == 1 { "arrived" } else if as_written.collided == 1 { "collided" } else { "timed out" });
+    println!(
+        "  dynamic_map  fixed task, reset seed 0: {}",
+        if as_written.arrived == 1 {
+            "arrived"
+        } else if as_written.collided == 1 {
+            "collided"
+        } else {
+            "timed out"
+        }
+    );
     for (label, e) in [("predicting the mover", &phases), ("laser only, mover as static points", &phases_blind)] {
         println!(
             "  dynamic_map  {:>6.2} % over 100 random obstacle phases, {label} ({} collided, {} timed out; mean {:.1} steps)",

@@ -25,7 +25,9 @@ use shaping::RewardKind;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     mapless::init_runtime();
-    tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into())).init();
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()))
+        .init();
     let mut quick = false;
     let mut out: Option<PathBuf> = None;
     let mut publish: Option<PathBuf> = None;
@@ -96,7 +98,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let dir = if finished_run(&shared)?.is_some() {
                 shared
             } else {
-                let spec = RunSpec { map: "t_map_1".into(), method, seed, dir: out.join("t_map_1_runs").join(method_slug(method)).join(format!("seed_{seed}")) };
+                let spec = RunSpec {
+                    map: "t_map_1".into(),
+                    method,
+                    seed,
+                    dir: out.join("t_map_1_runs").join(method_slug(method)).join(format!("seed_{seed}")),
+                };
                 run_one(&spec, &train, Some(&data), true, &mut |_| {})?;
                 spec.dir
             };
@@ -111,7 +118,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut md = String::from("| | average maximum success rate | average training iterations |\n|---|---|---|\n");
     let mut csv = String::from("row,trained_on,success_rate,training_iterations,runs\n");
     for (_, method, s) in &rows {
-        md.push_str(&format!("| {} | {} | {} |\n", method.label(), fmt_rate(s.mean_max_success_rate), fmt_iterations(s.mean_training_iterations)));
+        md.push_str(&format!(
+            "| {} | {} | {} |\n",
+            method.label(),
+            fmt_rate(s.mean_max_success_rate),
+            fmt_iterations(s.mean_training_iterations)
+        ));
         csv.push_str(&format!(
             "{},dynamic_map,{},{},{}\n",
             method.label(),
@@ -121,7 +133,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ));
     }
     for (method, mean, per_seed) in &transfer_rows {
-        md.push_str(&format!("| {} trained in t_map_1 | {} ({episodes} test episodes per seed) | untrained |\n", method.label(), fmt_rate(*mean)));
+        md.push_str(&format!(
+            "| {} trained in t_map_1 | {} ({episodes} test episodes per seed) | untrained |\n",
+            method.label(),
+            fmt_rate(*mean)
+        ));
         csv.push_str(&format!("{} trained in t_map_1,t_map_1,{mean},,{}\n", method.label(), per_seed.len()));
     }
     std::fs::create_dir_all(&tables)?;
@@ -146,7 +162,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let a = agent.act_deterministic(&input)?;
             let step = env.step(navsim::Action::new(a[0], a[1]))?;
             flat = step.observation.to_flat();
-            frames.push(Frame { pose: step.info.pose, scan: step.observation.scan.clone(), time: step.info.time, obstacle_clock: env.obstacle_clock() });
+            frames.push(Frame {
+                pose: step.info.pose,
+                scan: step.observation.scan.clone(),
+                time: step.info.time,
+                obstacle_clock: env.obstacle_clock(),
+            });
             if step.outcome != navsim::Outcome::Running {
                 break step.outcome;
             }
@@ -177,7 +198,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
-fn draw_episode(map: &navsim::Map, config: &navsim::EnvConfig, frames: &[Frame], seed: u64, name: &str, figures: &Path) -> Result<(), Box<dyn std::error::Error>> {
+fn draw_episode(
+    map: &navsim::Map,
+    config: &navsim::EnvConfig,
+    frames: &[Frame],
+    seed: u64,
+    name: &str,
+    figures: &Path,
+) -> Result<(), Box<dyn std::error::Error>> {
     let poses: Vec<navsim::Pose> = frames.iter().map(|f| f.pose).collect();
     let last = frames.last().unwrap();
     MapFigure::new(map)

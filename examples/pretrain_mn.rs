@@ -52,7 +52,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     };
     let data = to_mn_dataset(&pre);
-    println!("Pre-data set: {} trajectories ({} successes) on {:?}", data.len(), data.trajectories.iter().filter(|t| t.success).count(), data.maps());
+    println!(
+        "Pre-data set: {} trajectories ({} successes) on {:?}",
+        data.len(),
+        data.trajectories.iter().filter(|t| t.success).count(),
+        data.maps()
+    );
 
     // --- MN (Algorithm 1) and CAML (first-order MAML over per-Pre-MAP tasks), cached in --out ---
     let plan = PretrainPlan { mn_iterations: iterations.unwrap_or(PretrainPlan::default().mn_iterations), seed, ..PretrainPlan::default() };
@@ -112,17 +117,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut caml_scorer = CamlScorer::new(caml.duplicate()?, data.clone(), 1, CamlTrainConfig { seed, ..CamlTrainConfig::default() })?;
     let c = phi_along(&mut caml_scorer, &as_traj(success))?;
     let d = phi_along(&mut caml_scorer, &as_traj(failure))?;
-    panels.push(phi_chart(format!("Fig. 6a: {HELD_OUT} (held out)"), &[("MN, expert success", &a), ("MN, collision", &b), ("CAML, expert success", &c), ("CAML, collision", &d)]));
+    panels.push(phi_chart(
+        format!("Fig. 6a: {HELD_OUT} (held out)"),
+        &[("MN, expert success", &a), ("MN, collision", &b), ("CAML, expert success", &c), ("CAML, collision", &d)],
+    ));
     report("held-out", &a, &b);
     // T-MAP 2, never seen: the expert's path and a straight-at-the-goal run into the wall.
     let expert = record_episode("t_map_2", seed, expert_controller("t_map_2")?)?;
     let crash = record_episode("t_map_2", seed, straight_to_goal)?;
-    println!("t_map_2: expert {:?} in {} steps, straight-to-goal {:?} in {} steps", expert.outcome, expert.poses.len() - 1, crash.outcome, crash.poses.len() - 1);
+    println!(
+        "t_map_2: expert {:?} in {} steps, straight-to-goal {:?} in {} steps",
+        expert.outcome,
+        expert.poses.len() - 1,
+        crash.outcome,
+        crash.poses.len() - 1
+    );
     let a = phi_along(&mut phi_mn, &expert.trajectory(beams))?;
     let b = phi_along(&mut phi_mn, &crash.trajectory(beams))?;
     let c = phi_along(&mut caml_scorer, &expert.trajectory(beams))?;
     let d = phi_along(&mut caml_scorer, &crash.trajectory(beams))?;
-    panels.push(phi_chart("Fig. 6b: t_map_2 (unseen)".into(), &[("MN, expert", &a), ("MN, straight to goal (collides)", &b), ("CAML, expert", &c), ("CAML, straight to goal", &d)]));
+    panels.push(phi_chart(
+        "Fig. 6b: t_map_2 (unseen)".into(),
+        &[("MN, expert", &a), ("MN, straight to goal (collides)", &b), ("CAML, expert", &c), ("CAML, straight to goal", &d)],
+    ));
     report("t_map_2", &a, &b);
     save_panels(figures.join("fig6_phi_along_paths.png"), &panels, 560, 400)?;
     println!("wrote {} and {}", figures.join("fig5_mn_pretraining.png").display(), figures.join("fig6_phi_along_paths.png").display());

@@ -55,7 +55,9 @@ fn parse() -> Result<Options, String> {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     mapless::init_runtime();
-    tracing_subscriber::fmt().with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into())).init();
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()))
+        .init();
     let o = parse()?;
     let started = Instant::now();
     let seeds: Vec<u64> = if o.quick { vec![0] } else { (0..5).collect() };
@@ -101,7 +103,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     fig10(&summaries, &figures, o.quick)?;
 
     // 3. Fig. 11: the path of a converged ER+MNR policy (seed 0) on each T-MAP.
-    let run_dir = |map: &str, method: RewardKind, seed: u64| o.out.join("runs").join(map).join(method_slug(method)).join(format!("seed_{seed}"));
+    let run_dir =
+        |map: &str, method: RewardKind, seed: u64| o.out.join("runs").join(map).join(method_slug(method)).join(format!("seed_{seed}"));
     for map in MAPS {
         let agent = ppo::PpoAgent::load(run_dir(map, RewardKind::ErMnr, 0).join("policy"))?;
         let cfg = navsim::EnvConfig::for_map(&navsim::builtin::map(map)?);
@@ -164,7 +167,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     settings.init_policy = Some(source.join("policy"));
                     settings.mn.checkpoint = source.join("potential.safetensors");
                 }
-                let spec = RunSpec { map: "gt_map_2".into(), method: RewardKind::ErMnr, seed, dir: o.out.join("fig13").join(kind).join(format!("seed_{seed}")) };
+                let spec = RunSpec {
+                    map: "gt_map_2".into(),
+                    method: RewardKind::ErMnr,
+                    seed,
+                    dir: o.out.join("fig13").join(kind).join(format!("seed_{seed}")),
+                };
                 run_one(&spec, &settings, Some(&data), true, &mut |_| {})
             })
             .collect()
@@ -189,7 +197,8 @@ fn write_table2(summaries: &[RunSummary], tables: &Path) -> Result<(), Box<dyn s
     let maps: Vec<String> = MAPS.iter().map(|s| s.to_string()).collect();
     let rows = table_rows(summaries, &maps, &METHODS);
     let (md, csv) = mapless::pipeline::format_table(&rows);
-    let mut per_run = String::from("map,method,seed,max_success_rate,training_iterations,iterations,eval_success_rate,wall_seconds,env_steps\n");
+    let mut per_run =
+        String::from("map,method,seed,max_success_rate,training_iterations,iterations,eval_success_rate,wall_seconds,env_steps\n");
     for s in summaries {
         per_run.push_str(&format!(
             "{},{},{},{},{},{},{},{:.1},{}\n",
@@ -225,7 +234,11 @@ fn fig10(summaries: &[RunSummary], figures: &Path, quick: bool) -> Result<(), Bo
                 continue;
             }
             let (mean, band) = mean_and_band(&curves);
-            chart = chart.series(Series { label: format!("{} (mean of {}, band = min..max)", method.label(), curves.len()), points: mean, band: Some(band) });
+            chart = chart.series(Series {
+                label: format!("{} (mean of {}, band = min..max)", method.label(), curves.len()),
+                points: mean,
+                band: Some(band),
+            });
         }
         panels.push(chart);
     }
@@ -247,7 +260,15 @@ fn curve(label: &str, phi: &[f32]) -> Series {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn fig9(o: &Options, data: &mnreward::Dataset, mn: &Path, caml: &Path, mnr_run: &Path, caml_run: &Path, figures: &Path) -> Result<(), Box<dyn std::error::Error>> {
+fn fig9(
+    o: &Options,
+    data: &mnreward::Dataset,
+    mn: &Path,
+    caml: &Path,
+    mnr_run: &Path,
+    caml_run: &Path,
+    figures: &Path,
+) -> Result<(), Box<dyn std::error::Error>> {
     let _ = o;
     let agent = ppo::PpoAgent::load(mnr_run.join("policy"))?;
     let cfg = navsim::EnvConfig::for_map(&navsim::builtin::map("t_map_1")?);

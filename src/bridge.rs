@@ -154,25 +154,40 @@ pub fn policy_controller<'a>(
 /// One episode of a policy, frame by frame, for replays: the frames (start included), the outcome
 /// and the map. Deterministic (policy mean) unless `stochastic`, in which case actions are drawn
 /// from a ChaCha8 stream seeded with `seed`; the episode is reset with `seed`.
-pub fn replay_episode(agent: &ppo::PpoAgent, map: &str, seed: u64, stochastic: bool) -> Result<(Vec<navsim::render::Frame>, Outcome, navsim::Map)> {
+pub fn replay_episode(
+    agent: &ppo::PpoAgent,
+    map: &str,
+    seed: u64,
+    stochastic: bool,
+) -> Result<(Vec<navsim::render::Frame>, Outcome, navsim::Map)> {
     use rand::SeedableRng;
     let map = Arc::new(load_map(map)?);
     let config = EnvConfig::for_map(&map);
     if agent.dims().obs_dim != crate::features::policy_input_len(&config) {
         return Err(Error::Config {
             file: map.origin().to_string(),
-            message: format!("the policy takes {} inputs, this map's observation has {}", agent.dims().obs_dim, crate::features::policy_input_len(&config)),
+            message: format!(
+                "the policy takes {} inputs, this map's observation has {}",
+                agent.dims().obs_dim,
+                crate::features::policy_input_len(&config)
+            ),
         });
     }
     let mut env = Env::new(map.clone(), config.clone())?;
     let mut flat = env.reset(Some(seed))?.to_flat();
-    let mut frames = vec![navsim::render::Frame { pose: env.pose(), scan: env.scan().to_vec(), time: 0.0, obstacle_clock: env.obstacle_clock() }];
+    let mut frames =
+        vec![navsim::render::Frame { pose: env.pose(), scan: env.scan().to_vec(), time: 0.0, obstacle_clock: env.obstacle_clock() }];
     let mut controller = policy_controller(agent, &config, stochastic.then(|| rand_chacha::ChaCha8Rng::seed_from_u64(seed)));
     let outcome = loop {
         let action = controller(&env, &flat)?;
         let step = env.step(action)?;
         flat = step.observation.to_flat();
-        frames.push(navsim::render::Frame { pose: step.info.pose, scan: step.observation.scan.clone(), time: step.info.time, obstacle_clock: env.obstacle_clock() });
+        frames.push(navsim::render::Frame {
+            pose: step.info.pose,
+            scan: step.observation.scan.clone(),
+            time: step.info.time,
+            obstacle_clock: env.obstacle_clock(),
+        });
         if step.outcome != Outcome::Running {
             break step.outcome;
         }

@@ -510,15 +510,8 @@ fn collect_map(map_index: usize, name: &str, config: &CollectConfig) -> Result<(
                 counts.infeasible_tasks_skipped += 1;
                 continue;
             }
-            let meta = TrajectoryMeta {
-                map: name.to_string(),
-                seed,
-                driver,
-                outcome: Outcome::Running,
-                steps: 0,
-                start,
-                goal: (goal.x, goal.y),
-            };
+            let meta =
+                TrajectoryMeta { map: name.to_string(), seed, driver, outcome: Outcome::Running, steps: 0, start, goal: (goal.x, goal.y) };
             let traj = match driver {
                 Driver::Expert => {
                     counts.expert_runs += 1;
@@ -675,7 +668,9 @@ impl PreDataset {
         let views = data
             .iter()
             .map(|(name, dtype, shape, bytes)| {
-                TensorView::new(*dtype, shape.clone(), bytes).map(|v| (name.to_string(), v)).map_err(|e| tensor_err(format!("tensor `{name}`: {e}")))
+                TensorView::new(*dtype, shape.clone(), bytes)
+                    .map(|v| (name.to_string(), v))
+                    .map_err(|e| tensor_err(format!("tensor `{name}`: {e}")))
             })
             .collect::<Result<Vec<_>>>()?;
         // No metadata map: the manifest carries it, and a HashMap would make the header order,
@@ -702,21 +697,25 @@ impl PreDataset {
         struct Probe {
             format_version: u32,
         }
-        let probe: Probe = ron::from_str(&text).map_err(|e| DatasetError::Manifest { file: manifest_path.clone(), message: e.to_string() })?;
+        let probe: Probe =
+            ron::from_str(&text).map_err(|e| DatasetError::Manifest { file: manifest_path.clone(), message: e.to_string() })?;
         if probe.format_version != FORMAT_VERSION {
             return Err(DatasetError::Version { file: manifest_path, found: probe.format_version, expected: FORMAT_VERSION });
         }
-        let manifest: Manifest = ron::from_str(&text).map_err(|e| DatasetError::Manifest { file: manifest_path.clone(), message: e.to_string() })?;
+        let manifest: Manifest =
+            ron::from_str(&text).map_err(|e| DatasetError::Manifest { file: manifest_path.clone(), message: e.to_string() })?;
         let tensors_path = manifest_path.with_file_name(&manifest.tensors_file);
         let bytes = std::fs::read(&tensors_path).map_err(|source| DatasetError::Io { file: tensors_path.clone(), source })?;
         let found = fnv1a(&bytes);
         if found != manifest.tensors_checksum {
             return Err(DatasetError::Checksum { file: tensors_path, expected: manifest.tensors_checksum.clone(), found });
         }
-        let st = SafeTensors::deserialize(&bytes).map_err(|e| DatasetError::Tensors { file: tensors_path.clone(), message: e.to_string() })?;
+        let st =
+            SafeTensors::deserialize(&bytes).map_err(|e| DatasetError::Tensors { file: tensors_path.clone(), message: e.to_string() })?;
         let n = manifest.trajectories.len();
         let beams = manifest.beams;
-        let inconsistent = |field: &str, reason: String| DatasetError::Inconsistent { file: tensors_path.clone(), field: field.to_string(), reason };
+        let inconsistent =
+            |field: &str, reason: String| DatasetError::Inconsistent { file: tensors_path.clone(), field: field.to_string(), reason };
 
         let view = |name: &str, dtype: Dtype| -> Result<TensorView<'_>> {
             let v = st.tensor(name).map_err(|_| DatasetError::MissingTensor { file: tensors_path.clone(), tensor: name.to_string() })?;
@@ -768,7 +767,11 @@ impl PreDataset {
             check_shape(name, &v, shape)?;
             let out: Vec<f32> = v.data().chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes"))).collect();
             if let Some(k) = out.iter().position(|x| !x.is_finite()) {
-                return Err(DatasetError::Inconsistent { file: tensors_path.clone(), field: name.to_string(), reason: format!("element {k} is not finite") });
+                return Err(DatasetError::Inconsistent {
+                    file: tensors_path.clone(),
+                    field: name.to_string(),
+                    reason: format!("element {k} is not finite"),
+                });
             }
             Ok(out)
         };
@@ -800,7 +803,12 @@ impl PreDataset {
             return Err(DatasetError::Inconsistent {
                 file: manifest_path,
                 field: "positives/negatives".into(),
-                reason: format!("manifest counts {}/{} but its trajectories have {positives}/{}", manifest.positives, manifest.negatives, n - positives),
+                reason: format!(
+                    "manifest counts {}/{} but its trajectories have {positives}/{}",
+                    manifest.positives,
+                    manifest.negatives,
+                    n - positives
+                ),
             });
         }
         Ok(PreDataset { manifest, trajectories })
@@ -849,7 +857,12 @@ fn run_expert(expert: &mut Expert, env: &mut Env, eval: &mut ExpertEval, steps: 
             }
             Ok(())
         }
-        Err(planners::Error::StartBlocked { .. } | planners::Error::GoalBlocked { .. } | planners::Error::Unreachable { .. } | planners::Error::OutOfGrid { .. }) => {
+        Err(
+            planners::Error::StartBlocked { .. }
+            | planners::Error::GoalBlocked { .. }
+            | planners::Error::Unreachable { .. }
+            | planners::Error::OutOfGrid { .. },
+        ) => {
             eval.infeasible += 1;
             Ok(())
         }

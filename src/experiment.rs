@@ -278,7 +278,10 @@ pub fn map_server_task_path(yaml: &Path) -> Result<PathBuf> {
             return Ok(by_image);
         }
     }
-    Err(Error::Config { file: yaml.display().to_string(), message: format!("no task file: expected {} (start, goal, moving obstacles; see docs/maps.md)", own.display()) })
+    Err(Error::Config {
+        file: yaml.display().to_string(),
+        message: format!("no task file: expected {} (start, goal, moving obstacles; see docs/maps.md)", own.display()),
+    })
 }
 
 /// Short name of a map argument (file stem for paths).
@@ -296,12 +299,9 @@ impl ExperimentConfig {
 
     /// Parses and validates RON; `origin` names the source in errors.
     pub fn from_ron_str(text: &str, origin: &str) -> Result<ExperimentConfig> {
-        let config: ExperimentConfig = ron::Options::default()
-            .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
-            .from_str(text)
-            .map_err(|e| Error::Config {
-                file: origin.to_string(),
-                message: format!("{}:{}: {}", e.position.line, e.position.col, e.code),
+        let config: ExperimentConfig =
+            ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME).from_str(text).map_err(|e| {
+                Error::Config { file: origin.to_string(), message: format!("{}:{}: {}", e.position.line, e.position.col, e.code) }
             })?;
         config.validate(origin)?;
         Ok(config)
@@ -404,7 +404,8 @@ mod tests {
 
     #[test]
     fn unknown_fields_and_conflicting_discounts_are_rejected() {
-        let err = ExperimentConfig::from_ron_str(r#"(name: "x", maps: ["t_map_1"], methods: [Er], seeds: [0], colour: 1)"#, "e.ron").unwrap_err();
+        let err =
+            ExperimentConfig::from_ron_str(r#"(name: "x", maps: ["t_map_1"], methods: [Er], seeds: [0], colour: 1)"#, "e.ron").unwrap_err();
         assert!(err.to_string().contains("e.ron") && err.to_string().contains("colour"), "{err}");
         let err = ExperimentConfig::from_ron_str(
             r#"(name: "x", maps: ["t_map_1"], methods: [Er], seeds: [0], train: (ppo: (gamma: 0.9)))"#,

@@ -67,23 +67,38 @@ pub fn ensure_pretrained(dir: &Path, data: &Dataset, plan: PretrainPlan) -> Resu
     std::fs::create_dir_all(dir).map_err(io_err(dir))?;
     let (mn, caml) = (dir.join("mn.safetensors"), dir.join("caml.safetensors"));
     let t0 = Instant::now();
-    let mut out = Pretrained { mn: mn.clone(), caml: caml.clone(), mn_history: History::default(), caml_history: History::default(), seconds: 0.0 };
+    let mut out =
+        Pretrained { mn: mn.clone(), caml: caml.clone(), mn_history: History::default(), caml_history: History::default(), seconds: 0.0 };
     if mnreward::MatchingNetwork::load(&mn).is_err() {
-        let mut cfg = PretrainConfig { val_map: Some(HELD_OUT_MAP.into()), seed: plan.seed, iterations: plan.mn_iterations, ..PretrainConfig::default() };
+        let mut cfg = PretrainConfig {
+            val_map: Some(HELD_OUT_MAP.into()),
+            seed: plan.seed,
+            iterations: plan.mn_iterations,
+            ..PretrainConfig::default()
+        };
         cfg.model.seed = plan.seed;
-        let (model, history) = pretrain(data, &cfg, |e| {
-            tracing::info!(iteration = e.iteration, loss = e.loss, accuracy = e.accuracy, val_accuracy = ?e.val_accuracy, "MN pre-training")
-        })?;
+        let (model, history) = pretrain(
+            data,
+            &cfg,
+            |e| tracing::info!(iteration = e.iteration, loss = e.loss, accuracy = e.accuracy, val_accuracy = ?e.val_accuracy, "MN pre-training"),
+        )?;
         model.save(&mn)?;
         let csv = dir.join("mn_history.csv");
         crate::atomic::write(&csv, history.to_csv().as_bytes()).map_err(io_err(&csv))?;
         out.mn_history = history;
     }
     if mnreward::Caml::load(&caml).is_err() {
-        let cfg = CamlTrainConfig { val_map: Some(HELD_OUT_MAP.into()), seed: plan.seed, iterations: plan.caml_iterations, ..CamlTrainConfig::default() };
-        let (model, history) = meta_train(data, &cfg, |e| {
-            tracing::info!(iteration = e.iteration, loss = e.loss, accuracy = e.accuracy, val_accuracy = ?e.val_accuracy, "CAML meta-training")
-        })?;
+        let cfg = CamlTrainConfig {
+            val_map: Some(HELD_OUT_MAP.into()),
+            seed: plan.seed,
+            iterations: plan.caml_iterations,
+            ..CamlTrainConfig::default()
+        };
+        let (model, history) = meta_train(
+            data,
+            &cfg,
+            |e| tracing::info!(iteration = e.iteration, loss = e.loss, accuracy = e.accuracy, val_accuracy = ?e.val_accuracy, "CAML meta-training"),
+        )?;
         model.save(&caml)?;
         let csv = dir.join("caml_history.csv");
         crate::atomic::write(&csv, history.to_csv().as_bytes()).map_err(io_err(&csv))?;

@@ -224,7 +224,10 @@ pub fn run_experiment(config: &ExperimentConfig) -> Result<Vec<RunSummary>> {
 /// Parses a shard `i/n` (0-based `i < n`).
 pub fn parse_shard(text: &str) -> std::result::Result<(usize, usize), String> {
     let (i, n) = text.split_once('/').ok_or_else(|| format!("shard `{text}` is not of the form i/n"))?;
-    let (i, n): (usize, usize) = (i.trim().parse().map_err(|_| format!("shard index `{i}` is not a number"))?, n.trim().parse().map_err(|_| format!("shard count `{n}` is not a number"))?);
+    let (i, n): (usize, usize) = (
+        i.trim().parse().map_err(|_| format!("shard index `{i}` is not a number"))?,
+        n.trim().parse().map_err(|_| format!("shard count `{n}` is not a number"))?,
+    );
     if n == 0 || i >= n {
         return Err(format!("shard {i}/{n}: need 0 ≤ i < n"));
     }
@@ -250,7 +253,9 @@ pub fn run_experiment_shard(config: &ExperimentConfig, shard: Option<(usize, usi
 
     let multi = MultiProgress::with_draw_target(ProgressDrawTarget::stderr_with_hz(4));
     let overall = multi.add(ProgressBar::new(runs.len() as u64));
-    overall.set_style(ProgressStyle::with_template("{prefix:>12} [{bar:30}] {pos}/{len} runs, {elapsed} elapsed").unwrap().progress_chars("=> "));
+    overall.set_style(
+        ProgressStyle::with_template("{prefix:>12} [{bar:30}] {pos}/{len} runs, {elapsed} elapsed").unwrap().progress_chars("=> "),
+    );
     overall.set_prefix(config.name.clone());
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(config.jobs)
@@ -307,7 +312,9 @@ mod tests {
 
     #[test]
     fn shards_partition_the_runs() {
-        let config = ExperimentConfig::from_ron_str(r#"(name: "s", maps: ["t_map_1", "t_map_2"], methods: [Er, ErMnr], seeds: [0, 1, 2])"#, "t").unwrap();
+        let config =
+            ExperimentConfig::from_ron_str(r#"(name: "s", maps: ["t_map_1", "t_map_2"], methods: [Er, ErMnr], seeds: [0, 1, 2])"#, "t")
+                .unwrap();
         let all = config.runs();
         for n in 1..=5 {
             let mut union: Vec<RunSpec> = (0..n).flat_map(|i| shard_runs(&config, Some((i, n)))).collect();

@@ -278,7 +278,10 @@ pub fn train_run_checkpointed(
         if let Some(p) = potential.as_mut() {
             p.restore_state(&saved.join("potential"))?;
         }
-        action_rng = state.action_rng.to_rng().ok_or_else(|| Error::Config { file: saved.join(TRAINER_STATE).display().to_string(), message: "field `action_rng.seed` is not 32 bytes".into() })?;
+        action_rng = state.action_rng.to_rng().ok_or_else(|| Error::Config {
+            file: saved.join(TRAINER_STATE).display().to_string(),
+            message: "field `action_rng.seed` is not 32 bytes".into(),
+        })?;
         next_episode_seed = state.next_episode_seed;
         env_steps = state.env_steps;
         tracker = state.tracker;
@@ -380,7 +383,13 @@ pub fn train_run_checkpointed(
                 ep.phis.push(phi_next[i]);
                 add_terms(&mut ep.terms, &terms);
                 if settings.record_steps {
-                    ep.records.push(StepRecord { phi_prev: phi[i], phi_next: phi_next[i], potential_version: version, terms, learner_reward });
+                    ep.records.push(StepRecord {
+                        phi_prev: phi[i],
+                        phi_next: phi_next[i],
+                        potential_version: version,
+                        terms,
+                        learner_reward,
+                    });
                 }
                 ep.outcome = step.outcome;
             }
@@ -455,7 +464,15 @@ pub fn train_run_checkpointed(
             }
         }
     }
-    Ok(TrainedRun { tracker, iterations: logs, agent, potential, env_steps, wall_seconds: wall_before + started.elapsed().as_secs_f64(), timings })
+    Ok(TrainedRun {
+        tracker,
+        iterations: logs,
+        agent,
+        potential,
+        env_steps,
+        wall_seconds: wall_before + started.elapsed().as_secs_f64(),
+        timings,
+    })
 }
 
 /// Version of the `trainer.ron` format.
@@ -494,13 +511,19 @@ impl TrainerState {
     pub fn load(dir: &Path) -> Result<TrainerState> {
         let path = dir.join(TRAINER_STATE);
         let text = std::fs::read_to_string(&path).map_err(io_err(&path))?;
-        let state: TrainerState = ron::from_str(&text).map_err(|e| Error::Config { file: path.display().to_string(), message: e.to_string() })?;
+        let state: TrainerState =
+            ron::from_str(&text).map_err(|e| Error::Config { file: path.display().to_string(), message: e.to_string() })?;
         let bad = |message: String| Error::Config { file: path.display().to_string(), message };
         if state.format_version != TRAINER_STATE_VERSION {
             return Err(bad(format!("field `format_version`: {} (expected {TRAINER_STATE_VERSION})", state.format_version)));
         }
         if state.tracker.iterations() != state.iterations || state.logs.len() != state.iterations {
-            return Err(bad(format!("field `iterations` ({}) disagrees with `tracker` ({}) or `logs` ({})", state.iterations, state.tracker.iterations(), state.logs.len())));
+            return Err(bad(format!(
+                "field `iterations` ({}) disagrees with `tracker` ({}) or `logs` ({})",
+                state.iterations,
+                state.tracker.iterations(),
+                state.logs.len()
+            )));
         }
         Ok(state)
     }
@@ -530,7 +553,10 @@ impl Checkpoints {
             Ok(name) => {
                 let name = name.trim();
                 if name.is_empty() || name.contains(['/', '\\']) || name.starts_with('.') {
-                    return Err(Error::Config { file: pointer.display().to_string(), message: format!("names `{name}`, not a checkpoint directory") });
+                    return Err(Error::Config {
+                        file: pointer.display().to_string(),
+                        message: format!("names `{name}`, not a checkpoint directory"),
+                    });
                 }
                 Ok(Some(self.dir.join(name)))
             }
@@ -556,7 +582,8 @@ impl Checkpoints {
             p.save_state(&dir.join("potential"))?;
         }
         let path = dir.join(TRAINER_STATE);
-        let text = ron::ser::to_string_pretty(state, ron::ser::PrettyConfig::default()).map_err(|e| Error::Config { file: path.display().to_string(), message: e.to_string() })?;
+        let text = ron::ser::to_string_pretty(state, ron::ser::PrettyConfig::default())
+            .map_err(|e| Error::Config { file: path.display().to_string(), message: e.to_string() })?;
         crate::atomic::write(&path, text.as_bytes()).map_err(io_err(&path))?;
         let previous = self.latest()?;
         crate::atomic::write(self.dir.join(LATEST), name.as_bytes()).map_err(io_err(self.dir.join(LATEST)))?;
@@ -638,7 +665,11 @@ pub fn evaluate(agent: &PpoAgent, map_name_or_path: &str, episodes: usize, stoch
         success_rate: rate(Outcome::Arrived),
         collision_rate: rate(Outcome::Collided),
         timeout_rate: rate(Outcome::TimedOut),
-        mean_success_steps: if success_steps.is_empty() { f64::NAN } else { success_steps.iter().sum::<f64>() / success_steps.len() as f64 },
+        mean_success_steps: if success_steps.is_empty() {
+            f64::NAN
+        } else {
+            success_steps.iter().sum::<f64>() / success_steps.len() as f64
+        },
         stochastic,
         seed,
         outcomes,

@@ -6,7 +6,12 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn mapless(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mapless")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).env("RAYON_NUM_THREADS", "1").output().unwrap()
+    Command::new(env!("CARGO_BIN_EXE_mapless"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("RAYON_NUM_THREADS", "1")
+        .output()
+        .unwrap()
 }
 
 fn ok(args: &[&str]) -> String {
@@ -37,7 +42,17 @@ fn s(p: &Path) -> &str {
 
 #[test]
 fn every_subcommand_documents_an_example() {
-    for sub in [vec!["maps", "list"], vec!["maps", "validate"], vec!["maps", "render"], vec!["collect"], vec!["pretrain"], vec!["train"], vec!["eval"], vec!["replay"], vec!["report"]] {
+    for sub in [
+        vec!["maps", "list"],
+        vec!["maps", "validate"],
+        vec!["maps", "render"],
+        vec!["collect"],
+        vec!["pretrain"],
+        vec!["train"],
+        vec!["eval"],
+        vec!["replay"],
+        vec!["report"],
+    ] {
         let mut args = sub.clone();
         args.push("--help");
         let help = ok(&args);

@@ -99,10 +99,8 @@ fn rewrite_tensors(prefix: &std::path::Path, edit: impl Fn(&mut Vec<(String, saf
     let mut tensors: Vec<_> = st.tensors().into_iter().map(|(n, v)| (n, v.dtype(), v.shape().to_vec(), v.data().to_vec())).collect();
     tensors.sort_by(|a, b| a.0.cmp(&b.0));
     edit(&mut tensors);
-    let views: Vec<_> = tensors
-        .iter()
-        .map(|(n, d, s, b)| (n.clone(), safetensors::tensor::TensorView::new(*d, s.clone(), b).unwrap()))
-        .collect();
+    let views: Vec<_> =
+        tensors.iter().map(|(n, d, s, b)| (n.clone(), safetensors::tensor::TensorView::new(*d, s.clone(), b).unwrap())).collect();
     let new = safetensors::tensor::serialize(views, None).unwrap();
     let text = std::fs::read_to_string(&manifest_path).unwrap();
     let old_sum = text.lines().find(|l| l.contains("tensors_checksum")).unwrap().split('"').nth(1).unwrap().to_string();

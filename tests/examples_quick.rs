@@ -14,12 +14,7 @@ fn example(name: &str) -> PathBuf {
 }
 
 fn run(name: &str, out: &std::path::Path) -> String {
-    let output = Command::new(example(name))
-        .args(["--quick", "--out"])
-        .arg(out)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
+    let output = Command::new(example(name)).args(["--quick", "--out"]).arg(out).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap();
     let text = String::from_utf8_lossy(&output.stdout).to_string() + &String::from_utf8_lossy(&output.stderr);
     assert!(output.status.success(), "{name} --quick failed:\n{text}");
     text
@@ -32,7 +27,13 @@ fn static_maps_quick_writes_every_table_and_figure() {
     for f in ["tables/table2.md", "tables/table2.csv", "tables/runs.csv", "tables/table3.md", "tables/fig13.md", "tables/wall_time.txt"] {
         assert!(out.join(f).exists(), "{f} missing\n{text}");
     }
-    for f in ["fig10_success_rate.png", "fig11_path_t_map_1.png", "fig11_path_t_map_2.png", "fig9_phi_before_after.png", "fig13_transfer_gt_map_2.png"] {
+    for f in [
+        "fig10_success_rate.png",
+        "fig11_path_t_map_1.png",
+        "fig11_path_t_map_2.png",
+        "fig9_phi_before_after.png",
+        "fig13_transfer_gt_map_2.png",
+    ] {
         assert_eq!(&std::fs::read(out.join("figures").join(f)).unwrap()[1..4], b"PNG", "{f}");
     }
     let table2 = std::fs::read_to_string(out.join("tables/table2.csv")).unwrap();

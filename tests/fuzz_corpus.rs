@@ -43,9 +43,23 @@ fn fix_checksum(ron: &[u8], tensors: &[u8]) -> Vec<u8> {
 }
 
 fn tiny_scorer() -> MnScorer {
-    let encoder = EncoderConfig { n_beams: 16, window: 4, lstm_hidden: 8, scan_features: 6, goal_features: 4, conv: vec![ConvLayer { channels: 2, kernel: 4, stride: 2 }], ..Default::default() };
+    let encoder = EncoderConfig {
+        n_beams: 16,
+        window: 4,
+        lstm_hidden: 8,
+        scan_features: 6,
+        goal_features: 4,
+        conv: vec![ConvLayer { channels: 2, kernel: 4, stride: 2 }],
+        ..Default::default()
+    };
     let cfg = MnConfig { encoder, n_shot: 3, temperature: None, seed: 2 };
-    MnScorer::new(MatchingNetwork::seeded(&cfg).unwrap(), synthetic_dataset(2, 6, (4, 9), 16, 3), 1, ScorerConfig { epochs: 1, queries_per_class: 1, ..ScorerConfig::default() }).unwrap()
+    MnScorer::new(
+        MatchingNetwork::seeded(&cfg).unwrap(),
+        synthetic_dataset(2, 6, (4, 9), 16, 3),
+        1,
+        ScorerConfig { epochs: 1, queries_per_class: 1, ..ScorerConfig::default() },
+    )
+    .unwrap()
 }
 
 /// The fuzz target's body; `true` when the input restored.
@@ -72,7 +86,8 @@ fn run_one(dir: &Path, data: &[u8]) -> bool {
 
 fn files(sub: &str) -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz").join(sub).join("run_checkpoint");
-    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir).map(|rd| rd.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.is_file()).collect()).unwrap_or_default();
+    let mut v: Vec<PathBuf> =
+        std::fs::read_dir(&dir).map(|rd| rd.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.is_file()).collect()).unwrap_or_default();
     v.sort();
     v
 }

@@ -20,7 +20,15 @@ fn mn_potential(n_envs: usize) -> BoxedPotential {
     // An untrained (seeded) network and a synthetic Pre-data set: this test is about the loop.
     let model = MatchingNetwork::seeded(&MnConfig::default()).unwrap();
     let pre = synthetic_dataset(2, 20, (10, 30), 90, 1);
-    Box::new(MnScorer::new(model, pre, n_envs, ScorerConfig { epochs: 1, queries_per_class: 2, episodes_per_batch: 1, ..ScorerConfig::default() }).unwrap())
+    Box::new(
+        MnScorer::new(
+            model,
+            pre,
+            n_envs,
+            ScorerConfig { epochs: 1, queries_per_class: 2, episodes_per_batch: 1, ..ScorerConfig::default() },
+        )
+        .unwrap(),
+    )
 }
 
 fn spec(method: RewardKind) -> RunSpec {
@@ -95,6 +103,8 @@ fn same_seed_same_run() {
     settings.max_iterations = 8;
     let a = train_run(&spec(RewardKind::ErMnr), &settings, Some(mn_potential(1)), &mut |_| {}).unwrap();
     let b = train_run(&spec(RewardKind::ErMnr), &settings, Some(mn_potential(1)), &mut |_| {}).unwrap();
-    let key = |r: &mapless::trainer::TrainedRun| r.iterations.iter().map(|l| (l.steps, l.episode_return.to_bits(), l.phi_mean.to_bits())).collect::<Vec<_>>();
+    let key = |r: &mapless::trainer::TrainedRun| {
+        r.iterations.iter().map(|l| (l.steps, l.episode_return.to_bits(), l.phi_mean.to_bits())).collect::<Vec<_>>()
+    };
     assert_eq!(key(&a), key(&b));
 }

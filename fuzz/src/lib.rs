@@ -173,10 +173,23 @@ pub fn map_server(data: &[u8]) {
 /// The tiny matching-network scorer that `run_checkpoint` restores states onto (built once).
 fn tiny_scorer() -> mnreward::MnScorer {
     use mnreward::*;
-    let encoder = EncoderConfig { n_beams: 16, window: 4, lstm_hidden: 8, scan_features: 6, goal_features: 4, conv: vec![ConvLayer { channels: 2, kernel: 4, stride: 2 }], ..Default::default() };
+    let encoder = EncoderConfig {
+        n_beams: 16,
+        window: 4,
+        lstm_hidden: 8,
+        scan_features: 6,
+        goal_features: 4,
+        conv: vec![ConvLayer { channels: 2, kernel: 4, stride: 2 }],
+        ..Default::default()
+    };
     let cfg = MnConfig { encoder, n_shot: 3, temperature: None, seed: 2 };
-    MnScorer::new(MatchingNetwork::seeded(&cfg).expect("tiny MN"), synthetic_dataset(2, 6, (4, 9), 16, 3), 1, ScorerConfig { epochs: 1, queries_per_class: 1, ..ScorerConfig::default() })
-        .expect("tiny scorer")
+    MnScorer::new(
+        MatchingNetwork::seeded(&cfg).expect("tiny MN"),
+        synthetic_dataset(2, 6, (4, 9), 16, 3),
+        1,
+        ScorerConfig { epochs: 1, queries_per_class: 1, ..ScorerConfig::default() },
+    )
+    .expect("tiny scorer")
 }
 
 /// `run_checkpoint`: the loaders of a training run's checkpoint that the other targets do not

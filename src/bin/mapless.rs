@@ -198,12 +198,14 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
             }
         },
         Command::Collect { out, seed, maps, positives, negatives } => {
-            let mut config = mapless::dataset::CollectConfig { seed, positives_per_map: positives, negatives_per_map: negatives, ..Default::default() };
+            let mut config =
+                mapless::dataset::CollectConfig { seed, positives_per_map: positives, negatives_per_map: negatives, ..Default::default() };
             if let Some(maps) = maps {
                 config.maps = maps;
             }
             let t0 = std::time::Instant::now();
-            let mut data = mapless::dataset::collect(&config, &|c| eprintln!("  {}: {} positives, {} negatives", c.map, c.positives, c.negatives))?;
+            let mut data =
+                mapless::dataset::collect(&config, &|c| eprintln!("  {}: {} positives, {} negatives", c.map, c.positives, c.negatives))?;
             let (manifest, tensors) = data.save(&out)?;
             println!(
                 "{} trajectories ({} positive, {} negative), seed {seed}, {:.2} s -> {} + {}",
@@ -291,7 +293,10 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
 fn replay(args: ReplayArgs) -> Result<(), Box<dyn std::error::Error>> {
     let policy = if args.latest_checkpoint {
         let checkpoints = mapless::trainer::Checkpoints { dir: args.run.join("checkpoint"), every: 0, resume: true };
-        checkpoints.latest()?.ok_or_else(|| format!("{}: no checkpoint (the run finished, or never reached one)", checkpoints.dir.display()))?.join("policy")
+        checkpoints
+            .latest()?
+            .ok_or_else(|| format!("{}: no checkpoint (the run finished, or never reached one)", checkpoints.dir.display()))?
+            .join("policy")
     } else if args.run.join(ppo::checkpoint::META_FILE).exists() {
         args.run.clone()
     } else {
@@ -302,7 +307,8 @@ fn replay(args: ReplayArgs) -> Result<(), Box<dyn std::error::Error>> {
         None => {
             let path = args.run.join("config.ron");
             let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e} (pass --map)", path.display()))?;
-            let (spec, _): (mapless::experiment::RunSpec, ron::Value) = ron::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+            let (spec, _): (mapless::experiment::RunSpec, ron::Value) =
+                ron::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
             spec.map
         }
     };

@@ -34,24 +34,24 @@ fn main() -> Result<()> {
     // one training episode / one iteration
     let (pos, neg) = data.class_indices(|m| m != "map4");
     if !online_only {
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-    let mut tr = MnTrainer::new(&model, 1e-4, Some(5.0))?;
-    let mut t_ep = vec![];
-    for _ in 0..8 {
-        let ep = sample_episode(&data.trajectories, &pos, &neg, 20, 5, &mut rng)?;
-        let t0 = Instant::now();
-        tr.step(&model, &data.trajectories, &[ep])?;
-        t_ep.push(t0.elapsed().as_secs_f64());
-    }
-    println!("one 2-way 20-shot episode (40 support + 10 queries), fwd+bwd+Adam: {:.1} ms", 1e3 * median(t_ep));
-    let mut t_it = vec![];
-    for _ in 0..3 {
-        let eps = sample_pooled_episodes(&data.trajectories, &pos, &neg, 20, 5, 32, 20, &mut rng)?;
-        let t0 = Instant::now();
-        tr.step(&model, &data.trajectories, &eps)?;
-        t_it.push(t0.elapsed().as_secs_f64());
-    }
-    println!("one pre-training iteration (20 episodes, pool 32/class): {:.0} ms", 1e3 * median(t_it));
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut tr = MnTrainer::new(&model, 1e-4, Some(5.0))?;
+        let mut t_ep = vec![];
+        for _ in 0..8 {
+            let ep = sample_episode(&data.trajectories, &pos, &neg, 20, 5, &mut rng)?;
+            let t0 = Instant::now();
+            tr.step(&model, &data.trajectories, &[ep])?;
+            t_ep.push(t0.elapsed().as_secs_f64());
+        }
+        println!("one 2-way 20-shot episode (40 support + 10 queries), fwd+bwd+Adam: {:.1} ms", 1e3 * median(t_ep));
+        let mut t_it = vec![];
+        for _ in 0..3 {
+            let eps = sample_pooled_episodes(&data.trajectories, &pos, &neg, 20, 5, 32, 20, &mut rng)?;
+            let t0 = Instant::now();
+            tr.step(&model, &data.trajectories, &eps)?;
+            t_it.push(t0.elapsed().as_secs_f64());
+        }
+        println!("one pre-training iteration (20 episodes, pool 32/class): {:.0} ms", 1e3 * median(t_it));
     }
 
     // online scorer
@@ -81,7 +81,10 @@ fn main() -> Result<()> {
         }
         let t0 = Instant::now();
         sc.fine_tune(1)?;
-        println!("fine-tune: one epoch over 40 new-map trajectories (+ support refresh, env rebuild): {:.0} ms", 1e3 * t0.elapsed().as_secs_f64());
+        println!(
+            "fine-tune: one epoch over 40 new-map trajectories (+ support refresh, env rebuild): {:.0} ms",
+            1e3 * t0.elapsed().as_secs_f64()
+        );
 
         // CAML: one meta step (meta-batch 8), one adaptation, one batched online step
         let mut cc = CamlTrainConfig { iterations: 3, log_every: 1, ..Default::default() };
@@ -112,7 +115,12 @@ fn main() -> Result<()> {
         let (_m, h) = pretrain(&data, &cfg, |e| {
             println!(
                 "  it {:4}  loss {:.4}  acc {:.3}  val_loss {:.4}  val_acc {:.3}  {:.1}s",
-                e.iteration, e.loss, e.accuracy, e.val_loss.unwrap_or(f32::NAN), e.val_accuracy.unwrap_or(f32::NAN), e.elapsed_s
+                e.iteration,
+                e.loss,
+                e.accuracy,
+                e.val_loss.unwrap_or(f32::NAN),
+                e.val_accuracy.unwrap_or(f32::NAN),
+                e.elapsed_s
             )
         })?;
         println!(

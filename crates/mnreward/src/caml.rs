@@ -215,10 +215,8 @@ pub fn meta_train(dataset: &Dataset, cfg: &CamlTrainConfig, mut progress: impl F
         None => None,
     };
     type MapTasks = (String, (Vec<usize>, Vec<usize>));
-    let mut maps: Vec<MapTasks> = tasks_by_map
-        .into_iter()
-        .filter(|(_, (p, n))| p.len() >= 2 * cfg.k_shot && n.len() >= cfg.support_negatives + cfg.k_shot)
-        .collect();
+    let mut maps: Vec<MapTasks> =
+        tasks_by_map.into_iter().filter(|(_, (p, n))| p.len() >= 2 * cfg.k_shot && n.len() >= cfg.support_negatives + cfg.k_shot).collect();
     maps.sort_by(|a, b| a.0.cmp(&b.0));
     if maps.is_empty() {
         return Err(Error::EmptyClass("no training map has enough successes and failures for a CAML task".into()));
@@ -230,7 +228,9 @@ pub fn meta_train(dataset: &Dataset, cfg: &CamlTrainConfig, mut progress: impl F
     let fvars = vars_of(&fast.params)?;
     let mut opt = adam(mvars.clone(), cfg.meta_lr)?;
     let val_tasks: Vec<Task> = match &val {
-        Some((p, n)) => (0..cfg.val_tasks).map(|_| sample_task(trajs, p, n, cfg.k_shot, cfg.support_negatives, &mut rng)).collect::<Result<_>>()?,
+        Some((p, n)) => {
+            (0..cfg.val_tasks).map(|_| sample_task(trajs, p, n, cfg.k_shot, cfg.support_negatives, &mut rng)).collect::<Result<_>>()?
+        }
         None => vec![],
     };
     let start = Instant::now();
@@ -275,7 +275,15 @@ pub fn meta_train(dataset: &Dataset, cfg: &CamlTrainConfig, mut progress: impl F
                 let (l, a) = caml_eval(&meta, &fast, &fvars, trajs, &val_tasks, cfg.adapt_steps, cfg.inner_lr)?;
                 (Some(l), Some(a))
             };
-            let e = LogEntry { iteration: it, loss: sl / k as f32, accuracy: sa / k as f32, val_loss, val_accuracy, grad_norm: norm, elapsed_s: start.elapsed().as_secs_f64() };
+            let e = LogEntry {
+                iteration: it,
+                loss: sl / k as f32,
+                accuracy: sa / k as f32,
+                val_loss,
+                val_accuracy,
+                grad_norm: norm,
+                elapsed_s: start.elapsed().as_secs_f64(),
+            };
             progress(&e);
             history.entries.push(e);
             (sl, sa, k) = (0.0, 0.0, 0);

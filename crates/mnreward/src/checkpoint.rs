@@ -79,8 +79,7 @@ pub(crate) fn load_into(weights: &Path, params: &Params) -> Result<()> {
     let file = weights.to_path_buf();
     let bytes = std::fs::read(weights).map_err(|e| Error::Io { file: file.clone(), source: e })?;
     let ck = |msg: String| Error::Checkpoint { file: file.clone(), msg };
-    let mut found = candle_core::safetensors::load_buffer(&bytes, &Device::Cpu)
-        .map_err(|e| ck(format!("corrupt safetensors: {e}")))?;
+    let mut found = candle_core::safetensors::load_buffer(&bytes, &Device::Cpu).map_err(|e| ck(format!("corrupt safetensors: {e}")))?;
     let mut names: Vec<&String> = found.keys().collect();
     names.sort();
     for name in names {

@@ -79,10 +79,7 @@ impl Default for EncoderConfig {
             n_extra: 2,
             window: 25,
             history: HistoryMode::Window,
-            conv: vec![
-                ConvLayer { channels: 8, kernel: 5, stride: 2 },
-                ConvLayer { channels: 16, kernel: 5, stride: 2 },
-            ],
+            conv: vec![ConvLayer { channels: 8, kernel: 5, stride: 2 }, ConvLayer { channels: 16, kernel: 5, stride: 2 }],
             scan_features: 64,
             goal_features: 16,
             lstm_hidden: 128,
@@ -282,15 +279,7 @@ pub struct ScorerConfig {
 
 impl Default for ScorerConfig {
     fn default() -> Self {
-        Self {
-            lr: 1e-4,
-            epochs: 3,
-            queries_per_class: 5,
-            episodes_per_batch: 4,
-            grad_clip: Some(5.0),
-            max_queries_per_epoch: 0,
-            seed: 0,
-        }
+        Self { lr: 1e-4, epochs: 3, queries_per_class: 5, episodes_per_batch: 4, grad_clip: Some(5.0), max_queries_per_epoch: 0, seed: 0 }
     }
 }
 

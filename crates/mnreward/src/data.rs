@@ -118,13 +118,7 @@ impl Dataset {
 /// failures wander (|bearing| > 0.9 rad, distance drifting) into an obstacle ahead whose range falls to 0.15 m
 /// at the last step. Each map `k` has its own side-wall distance. Every single state is separable, so a
 /// working matching network learns the task in a few dozen steps.
-pub fn synthetic_dataset(
-    n_maps: usize,
-    per_class: usize,
-    len_range: (usize, usize),
-    n_beams: usize,
-    seed: u64,
-) -> Dataset {
+pub fn synthetic_dataset(n_maps: usize, per_class: usize, len_range: (usize, usize), n_beams: usize, seed: u64) -> Dataset {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut out = Vec::new();
     let (lo, hi) = (len_range.0.max(1), len_range.1.max(len_range.0.max(1)));

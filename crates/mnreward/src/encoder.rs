@@ -81,8 +81,7 @@ impl Encoder {
             let w = param(&vb, &mut params, &format!("conv{i}.weight"), &[c.channels, c_in, c.kernel], uniform_fan_in(fan))?;
             let b = param(&vb, &mut params, &format!("conv{i}.bias"), &[c.channels], uniform_fan_in(fan))?;
             let l_out = lens[i];
-            let idx: Vec<u32> =
-                (0..l_out).flat_map(|p| (0..c.kernel).map(move |k| (p * c.stride + k) as u32)).collect();
+            let idx: Vec<u32> = (0..l_out).flat_map(|p| (0..c.kernel).map(move |k| (p * c.stride + k) as u32)).collect();
             let idx = Tensor::from_vec(idx, l_out * c.kernel, &Device::Cpu)?;
             convs.push(Conv { w, b, idx, l_in, l_out, c_in, c_out: c.channels, k: c.kernel });
             l_in = l_out;

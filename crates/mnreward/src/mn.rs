@@ -79,8 +79,11 @@ impl MatchingNetwork {
         let (e, _, h) = query.dims3()?;
         let (e2, s, h2) = support.dims3()?;
         if e != e2 || h != h2 || success.dims() != [e, s] {
-            return Err(shape_err("attend(query, support, success)", format!("[{e},Q,{h}], [{e},S,{h}], [{e},S]"),
-                format!("{:?} {:?} {:?}", query.dims(), support.dims(), success.dims())));
+            return Err(shape_err(
+                "attend(query, support, success)",
+                format!("[{e},Q,{h}], [{e},S,{h}], [{e},S]"),
+                format!("{:?} {:?} {:?}", query.dims(), support.dims(), success.dims()),
+            ));
         }
         let att = candle_nn::ops::softmax(&self.logits(query, support)?, D::Minus1)?; // [E,Q,S]
         let y = success.unsqueeze(2)?;

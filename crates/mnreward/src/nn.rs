@@ -68,13 +68,7 @@ pub fn seeded_var_builder(seed: u64) -> VarBuilder<'static> {
 }
 
 /// Fetches a parameter `prefix.name` and records it in `params`.
-pub(crate) fn param(
-    vb: &VarBuilder,
-    params: &mut Params,
-    name: &str,
-    shape: &[usize],
-    init: Init,
-) -> Result<Tensor> {
+pub(crate) fn param(vb: &VarBuilder, params: &mut Params, name: &str, shape: &[usize], init: Init) -> Result<Tensor> {
     let t = vb.get_with_hints(shape, name, init)?;
     let full = if vb.prefix().is_empty() { name.to_string() } else { format!("{}.{name}", vb.prefix()) };
     params.push((full, t.clone()));
@@ -195,7 +189,11 @@ impl Adam {
         for (i, v) in self.vars.iter().enumerate() {
             for (dst, src) in [(&self.first_moment[i], &first[i]), (&self.second_moment[i], &second[i])] {
                 if src.dims() != v.dims() {
-                    return Err(crate::error::shape_err(format!("Adam moment {i}"), format!("{:?}", v.dims()), format!("{:?}", src.dims())));
+                    return Err(crate::error::shape_err(
+                        format!("Adam moment {i}"),
+                        format!("{:?}", v.dims()),
+                        format!("{:?}", src.dims()),
+                    ));
                 }
                 dst.set(src)?;
             }
@@ -231,10 +229,7 @@ fn exp_f32(x: f32) -> f32 {
     let x = x.clamp(-87.0, 88.0);
     let n = (x * std::f32::consts::LOG2_E + 12_582_912.0) - 12_582_912.0; // round to nearest
     let r = (x - n * LN2_HI) - n * LN2_LO;
-    let p = 1.0
-        + r * (1.0
-            + r * (0.5
-                + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
+    let p = 1.0 + r * (1.0 + r * (0.5 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
     // SAFETY: after the clamp n is an integer in [-126, 127] (never NaN/∞), so the conversion is exact and
     // the biased exponent is in 1..=254.
     let bits = ((unsafe { n.to_int_unchecked::<i32>() } + 127) as u32) << 23;
@@ -259,9 +254,7 @@ impl candle_core::CustomOp1 for Sigmoid {
         storage: &candle_core::CpuStorage,
         layout: &candle_core::Layout,
     ) -> candle_core::Result<(candle_core::CpuStorage, Shape)> {
-        let Some((a, b)) = layout.contiguous_offsets() else {
-            candle_core::bail!("mnreward-sigmoid: non-contiguous input")
-        };
+        let Some((a, b)) = layout.contiguous_offsets() else { candle_core::bail!("mnreward-sigmoid: non-contiguous input") };
         match storage {
             candle_core::CpuStorage::F32(v) => {
                 let out: Vec<f32> = v[a..b].iter().map(|&x| sigmoid_f32(x)).collect();
@@ -301,7 +294,6 @@ pub fn tune_allocator() {
     });
 }
 
-
 /// Inference-only fused LSTM gate update: inputs `proj [n,4H]`, `hw [n,4H]` (`W_hh h`, ignored when
 /// `has_hw` is false, i.e. h = 0), `c [n,H]`; output `[2, n, H]` = (h', c'). Performs the same f32 operations
 /// in the same order as the differentiable path ([`crate::Encoder::cell`]), so results are identical.
@@ -326,8 +318,7 @@ impl candle_core::CustomOp3 for LstmGates {
     ) -> candle_core::Result<(candle_core::CpuStorage, Shape)> {
         use candle_core::CpuStorage::F32;
         let (F32(p), F32(hw), F32(c)) = (s1, s2, s3) else { candle_core::bail!("lstm-gates: f32 only") };
-        let (Some((p0, p1)), Some((w0, w1)), Some((c0, c1))) =
-            (l1.contiguous_offsets(), l2.contiguous_offsets(), l3.contiguous_offsets())
+        let (Some((p0, p1)), Some((w0, w1)), Some((c0, c1))) = (l1.contiguous_offsets(), l2.contiguous_offsets(), l3.contiguous_offsets())
         else {
             candle_core::bail!("lstm-gates: non-contiguous input")
         };
@@ -393,7 +384,8 @@ mod adam_tests {
         let a = Var::from_vec(init.clone(), (3, 4), &dev).unwrap();
         let b = Var::from_vec(init, (3, 4), &dev).unwrap();
         let mut ours = Adam::new(vec![a.clone()], 3e-3).unwrap();
-        let mut theirs = candle_nn::AdamW::new(vec![b.clone()], candle_nn::ParamsAdamW { lr: 3e-3, weight_decay: 0.0, ..Default::default() }).unwrap();
+        let mut theirs =
+            candle_nn::AdamW::new(vec![b.clone()], candle_nn::ParamsAdamW { lr: 3e-3, weight_decay: 0.0, ..Default::default() }).unwrap();
         for step in 0..20 {
             let target = Tensor::full(step as f32 * 0.1, (3, 4), &dev).unwrap();
             let la = (a.as_tensor() - &target).unwrap().sqr().unwrap().sum_all().unwrap();

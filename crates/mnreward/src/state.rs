@@ -156,14 +156,18 @@ impl ReadState {
             return Err(state_err(&meta_file, format!("field `kind`: the state is of a `{}` scorer, restoring onto `{kind}`", meta.kind)));
         }
         if meta.n_pre != n_pre {
-            return Err(state_err(&meta_file, format!("field `n_pre`: saved with {} Pre-data trajectories, this scorer has {n_pre}", meta.n_pre)));
+            return Err(state_err(
+                &meta_file,
+                format!("field `n_pre`: saved with {} Pre-data trajectories, this scorer has {n_pre}", meta.n_pre),
+            ));
         }
         let tensors_file = dir.join(STATE_TENSORS);
         let bytes = std::fs::read(&tensors_file).map_err(|e| Error::Io { file: tensors_file.clone(), source: e })?;
         if fnv1a(&bytes) != meta.tensors_fnv1a {
             return Err(state_err(&tensors_file, format!("checksum mismatch with {STATE_META} (corrupt, or from another save)")));
         }
-        let tensors = candle_core::safetensors::load_buffer(&bytes, &Device::Cpu).map_err(|e| state_err(&tensors_file, format!("corrupt safetensors: {e}")))?;
+        let tensors = candle_core::safetensors::load_buffer(&bytes, &Device::Cpu)
+            .map_err(|e| state_err(&tensors_file, format!("corrupt safetensors: {e}")))?;
         Ok(ReadState { meta, tensors, tensors_file, meta_file })
     }
 
@@ -171,7 +175,10 @@ impl ReadState {
     fn get(&self, name: &str, shape: &[usize]) -> Result<&Tensor> {
         let t = self.tensors.get(name).ok_or_else(|| state_err(&self.tensors_file, format!("missing tensor `{name}`")))?;
         if t.dtype() != DType::F32 || t.dims() != shape {
-            return Err(state_err(&self.tensors_file, format!("tensor `{name}`: expected F32 {shape:?}, found {:?} {:?}", t.dtype(), t.dims())));
+            return Err(state_err(
+                &self.tensors_file,
+                format!("tensor `{name}`: expected F32 {shape:?}, found {:?} {:?}", t.dtype(), t.dims()),
+            ));
         }
         if let Some(i) = t.flatten_all()?.to_vec1::<f32>()?.iter().position(|x| !x.is_finite()) {
             return Err(state_err(&self.tensors_file, format!("tensor `{name}` has a non-finite value at index {i}")));
@@ -197,7 +204,10 @@ impl ReadState {
         if let Some(i) = labels.iter().position(|l| l.len == 0) {
             return Err(state_err(&self.meta_file, format!("field `new_trajectories[{i}].len` is 0")));
         }
-        let total = labels.iter().try_fold(0usize, |a, l| a.checked_add(l.len)).ok_or_else(|| state_err(&self.meta_file, "field `new_trajectories`: lengths overflow"))?;
+        let total = labels
+            .iter()
+            .try_fold(0usize, |a, l| a.checked_add(l.len))
+            .ok_or_else(|| state_err(&self.meta_file, "field `new_trajectories`: lengths overflow"))?;
         let scans = self.get("new.scans", &[total, n_beams])?.flatten_all()?.to_vec1::<f32>()?;
         let extras = self.get("new.extras", &[total, n_extra])?.flatten_all()?.to_vec1::<f32>()?;
         let mut out = Vec::with_capacity(labels.len());
@@ -217,12 +227,20 @@ impl ReadState {
     }
 
     fn rng(&self) -> Result<ChaCha8Rng> {
-        self.meta.rng.to_rng().ok_or_else(|| state_err(&self.meta_file, format!("field `rng.seed` has {} bytes, expected 32", self.meta.rng.seed.len())))
+        self.meta
+            .rng
+            .to_rng()
+            .ok_or_else(|| state_err(&self.meta_file, format!("field `rng.seed` has {} bytes, expected 32", self.meta.rng.seed.len())))
     }
 }
 
 /// L′ as tensors and labels.
-fn trajectory_tensors(new: &[Trajectory], n_beams: usize, n_extra: usize, tensors: &mut HashMap<String, Tensor>) -> Result<Vec<TrajectoryLabel>> {
+fn trajectory_tensors(
+    new: &[Trajectory],
+    n_beams: usize,
+    n_extra: usize,
+    tensors: &mut HashMap<String, Tensor>,
+) -> Result<Vec<TrajectoryLabel>> {
     if new.is_empty() {
         return Ok(vec![]);
     }
@@ -284,7 +302,10 @@ impl MnScorer {
         trajs.extend(new);
         let (support, success) = (&st.meta.support, &st.meta.support_success);
         if support.len() != success.len() {
-            return Err(state_err(&st.meta_file, format!("fields `support` ({}) and `support_success` ({}) differ in length", support.len(), success.len())));
+            return Err(state_err(
+                &st.meta_file,
+                format!("fields `support` ({}) and `support_success` ({}) differ in length", support.len(), success.len()),
+            ));
         }
         check_classes(success).map_err(|e| state_err(&st.meta_file, format!("field `support_success`: {e}")))?;
         if let Some(&(traj, t)) = support.iter().find(|&&(traj, t)| traj >= trajs.len() || t >= trajs[traj].len) {
@@ -297,7 +318,8 @@ impl MnScorer {
                 let vars = vars_of(self.model.params())?;
                 let mut opt = adam(vars.clone(), self.cfg.lr)?;
                 let first = (0..vars.len()).map(|i| st.get(&format!("adam.m.{i}"), vars[i].dims()).cloned()).collect::<Result<Vec<_>>>()?;
-                let second = (0..vars.len()).map(|i| st.get(&format!("adam.v.{i}"), vars[i].dims()).cloned()).collect::<Result<Vec<_>>>()?;
+                let second =
+                    (0..vars.len()).map(|i| st.get(&format!("adam.v.{i}"), vars[i].dims()).cloned()).collect::<Result<Vec<_>>>()?;
                 opt.restore(&first, &second, steps)?;
                 self.opt = Some((opt, vars));
             }

@@ -47,7 +47,16 @@ impl History {
         let mut s = String::from("iteration,loss,accuracy,val_loss,val_accuracy,grad_norm,elapsed_s\n");
         let o = |x: Option<f32>| x.map(|v| v.to_string()).unwrap_or_default();
         for e in &self.entries {
-            s += &format!("{},{},{},{},{},{},{:.3}\n", e.iteration, e.loss, e.accuracy, o(e.val_loss), o(e.val_accuracy), e.grad_norm, e.elapsed_s);
+            s += &format!(
+                "{},{},{},{},{},{},{:.3}\n",
+                e.iteration,
+                e.loss,
+                e.accuracy,
+                o(e.val_loss),
+                o(e.val_accuracy),
+                e.grad_norm,
+                e.elapsed_s
+            );
         }
         s
     }
@@ -246,7 +255,12 @@ fn validation_episodes(
             // too few held-out trajectories: queries from the held-out map, support from the training maps
             let qs = sample_episode(trajs, val.0, val.1, 0, q.min(val.0.len()).min(val.1.len()).max(1), rng)?;
             let ss = sample_episode(trajs, train.0, train.1, n_shot, 0, rng)?;
-            out.push(Episode { support: ss.support, support_success: ss.support_success, queries: qs.queries, query_success: qs.query_success });
+            out.push(Episode {
+                support: ss.support,
+                support_success: ss.support_success,
+                queries: qs.queries,
+                query_success: qs.query_success,
+            });
         }
     }
     Ok(out)
@@ -258,11 +272,7 @@ fn validation_episodes(
 /// Each iteration draws a pool of `pool_per_class` trajectories per class, samples `episodes_per_batch`
 /// 2-way `n_shot`-shot episodes with `queries_per_class` queries per class from it, and takes one Adam step
 /// on the mean query NLL.
-pub fn pretrain(
-    dataset: &Dataset,
-    config: &PretrainConfig,
-    mut progress: impl FnMut(&LogEntry),
-) -> Result<(MatchingNetwork, History)> {
+pub fn pretrain(dataset: &Dataset, config: &PretrainConfig, mut progress: impl FnMut(&LogEntry)) -> Result<(MatchingNetwork, History)> {
     let cfg = config;
     crate::nn::tune_allocator();
     cfg.model.validate()?;
@@ -277,7 +287,11 @@ pub fn pretrain(
         Some(v) => {
             let (p, n) = dataset.class_indices(|m| m == v);
             if p.is_empty() || n.is_empty() {
-                return Err(Error::EmptyClass(format!("validation map `{v}` needs successes and failures (has {} / {})", p.len(), n.len())));
+                return Err(Error::EmptyClass(format!(
+                    "validation map `{v}` needs successes and failures (has {} / {})",
+                    p.len(),
+                    n.len()
+                )));
             }
             (p, n)
         }

@@ -38,9 +38,11 @@ fn caml_meta_trains_and_adapts_on_new_map() {
         sc.add_trajectory(t.clone()).unwrap();
     }
     let test: Vec<Trajectory> = new[10..].to_vec();
-    let samples: Vec<Sample> = test.iter().enumerate().flat_map(|(i, t)| (0..t.len).step_by(3).map(move |s| Sample { traj: i, t: s })).collect();
+    let samples: Vec<Sample> =
+        test.iter().enumerate().flat_map(|(i, t)| (0..t.len).step_by(3).map(move |s| Sample { traj: i, t: s })).collect();
     let bce = |p: &[f32]| -> f32 {
-        samples.iter().zip(p).map(|(s, &p)| if test[s.traj].success { -p.max(1e-7).ln() } else { -(1.0 - p).max(1e-7).ln() }).sum::<f32>() / p.len() as f32
+        samples.iter().zip(p).map(|(s, &p)| if test[s.traj].success { -p.max(1e-7).ln() } else { -(1.0 - p).max(1e-7).ln() }).sum::<f32>()
+            / p.len() as f32
     };
     let before = bce(&sc.adapted().predict(&test, &samples).unwrap());
     sc.update().unwrap();

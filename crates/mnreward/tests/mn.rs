@@ -135,7 +135,8 @@ fn support_policy_prefers_new_map_positives_and_fine_tune_learns() {
     let pre = Dataset::new(data.trajectories.iter().filter(|t| t.map != "map2").cloned().collect());
     let new: Vec<Trajectory> = data.trajectories.iter().filter(|t| t.map == "map2").cloned().collect();
     let mcfg = small_pretrain(HistoryMode::Window).model;
-    let mut sc = MnScorer::new(MatchingNetwork::seeded(&mcfg).unwrap(), pre.clone(), 1, ScorerConfig { lr: 3e-3, ..Default::default() }).unwrap();
+    let mut sc =
+        MnScorer::new(MatchingNetwork::seeded(&mcfg).unwrap(), pre.clone(), 1, ScorerConfig { lr: 3e-3, ..Default::default() }).unwrap();
     assert_eq!(sc.fine_tune(1).unwrap(), None, "no new-map data yet");
     for t in new.iter().take(12) {
         sc.add_trajectory(t.clone()).unwrap();

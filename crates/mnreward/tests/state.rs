@@ -55,7 +55,12 @@ fn restored_mn_scorer_continues_bit_identically() {
 fn restored_caml_scorer_continues_bit_identically() {
     let data = small_data();
     let new_map = synthetic_dataset(1, 6, (8, 30), 24, 78).trajectories;
-    let cfg = CamlTrainConfig { model: CamlConfig { encoder: small_encoder(HistoryMode::Window), seed: 4 }, adapt_steps: 3, seed: 5, ..CamlTrainConfig::default() };
+    let cfg = CamlTrainConfig {
+        model: CamlConfig { encoder: small_encoder(HistoryMode::Window), seed: 4 },
+        adapt_steps: 3,
+        seed: 5,
+        ..CamlTrainConfig::default()
+    };
     let build = || CamlScorer::new(Caml::seeded(&cfg.model).unwrap(), data.clone(), 1, cfg.clone()).unwrap();
     let mut a = build();
     for t in &new_map[..4] {
@@ -111,7 +116,13 @@ fn damaged_states_are_errors_naming_the_file() {
     assert!(err.contains("support"), "{err}");
     // Built with a different Pre-data set.
     std::fs::write(dir.join("state.ron"), &meta).unwrap();
-    let other = MnScorer::new(MatchingNetwork::seeded(&small_pretrain(HistoryMode::Window).model).unwrap(), synthetic_dataset(3, 10, (8, 30), 24, 5), 1, ScorerConfig::default()).unwrap();
+    let other = MnScorer::new(
+        MatchingNetwork::seeded(&small_pretrain(HistoryMode::Window).model).unwrap(),
+        synthetic_dataset(3, 10, (8, 30), 24, 5),
+        1,
+        ScorerConfig::default(),
+    )
+    .unwrap();
     let mut other = other;
     assert!(other.restore_state(&dir).unwrap_err().to_string().contains("n_pre"));
     // Intact: restores.
@@ -127,13 +138,27 @@ mod corrupted {
     use std::sync::OnceLock;
 
     fn tiny() -> (MnConfig, Dataset) {
-        let encoder = EncoderConfig { n_beams: 16, window: 4, lstm_hidden: 8, scan_features: 6, goal_features: 4, conv: vec![ConvLayer { channels: 2, kernel: 4, stride: 2 }], ..Default::default() };
+        let encoder = EncoderConfig {
+            n_beams: 16,
+            window: 4,
+            lstm_hidden: 8,
+            scan_features: 6,
+            goal_features: 4,
+            conv: vec![ConvLayer { channels: 2, kernel: 4, stride: 2 }],
+            ..Default::default()
+        };
         (MnConfig { encoder, n_shot: 3, temperature: None, seed: 2 }, synthetic_dataset(2, 6, (4, 9), 16, 3))
     }
 
     fn scorer() -> MnScorer {
         let (cfg, data) = tiny();
-        MnScorer::new(MatchingNetwork::seeded(&cfg).unwrap(), data, 1, ScorerConfig { epochs: 1, queries_per_class: 1, ..ScorerConfig::default() }).unwrap()
+        MnScorer::new(
+            MatchingNetwork::seeded(&cfg).unwrap(),
+            data,
+            1,
+            ScorerConfig { epochs: 1, queries_per_class: 1, ..ScorerConfig::default() },
+        )
+        .unwrap()
     }
 
     /// (state.ron, state.safetensors) of a scorer that has fine-tuned on two new trajectories.

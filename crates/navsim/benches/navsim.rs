@@ -87,9 +87,8 @@ fn vec_env(c: &mut Criterion) {
     let mut group = c.benchmark_group("vec_env_dynamic_map_64_envs");
     group.throughput(Throughput::Elements(n as u64));
     let mut rng = ChaCha8Rng::seed_from_u64(3);
-    let actions: Vec<Vec<Action>> = (0..64)
-        .map(|_| (0..n).map(|_| Action::new(rng.random_range(0.0..0.8), rng.random_range(-0.5..0.5))).collect())
-        .collect();
+    let actions: Vec<Vec<Action>> =
+        (0..64).map(|_| (0..n).map(|_| Action::new(rng.random_range(0.0..0.8), rng.random_range(-0.5..0.5))).collect()).collect();
     for threads in [1, 2] {
         let mut venv = VecEnv::new(map.clone(), EnvConfig::for_map(&map), n).unwrap().with_threads(threads).unwrap();
         venv.reset(0).unwrap();

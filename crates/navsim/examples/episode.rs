@@ -37,7 +37,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut frames = vec![Frame { pose: env.pose(), scan: obs.scan.clone(), time: 0.0, obstacle_clock: env.obstacle_clock() }];
     let outcome = loop {
         let step = env.step(reactive(&obs, &angles))?;
-        frames.push(Frame { pose: step.info.pose, scan: step.observation.scan.clone(), time: step.info.time, obstacle_clock: env.obstacle_clock() });
+        frames.push(Frame {
+            pose: step.info.pose,
+            scan: step.observation.scan.clone(),
+            time: step.info.time,
+            obstacle_clock: env.obstacle_clock(),
+        });
         obs = step.observation;
         if step.outcome != Outcome::Running {
             break step.outcome;

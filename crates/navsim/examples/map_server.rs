@@ -15,11 +15,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let args: Vec<String> = std::env::args().skip(1).collect();
     let (yaml, task, out) = match &args[..] {
-        [] => (
-            root.join("assets/map_server/office.yaml"),
-            root.join("assets/map_server/office.task.ron"),
-            root.join("docs/maps/office.png"),
-        ),
+        [] => {
+            (root.join("assets/map_server/office.yaml"), root.join("assets/map_server/office.task.ron"), root.join("docs/maps/office.png"))
+        }
         [yaml, task] => (PathBuf::from(yaml), PathBuf::from(task), PathBuf::from(format!("{}.png", yaml.trim_end_matches(".yaml")))),
         [yaml, task, out] => (PathBuf::from(yaml), PathBuf::from(task), PathBuf::from(out)),
         _ => return Err("usage: map_server [MAP.yaml TASK.ron [OUT.png]]".into()),

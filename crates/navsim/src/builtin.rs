@@ -16,10 +16,7 @@ macro_rules! builtin_maps {
     };
 }
 
-builtin_maps!(
-    "pre_map_1", "pre_map_2", "pre_map_3", "pre_map_4", "pre_map_5",
-    "t_map_1", "t_map_2", "gt_map_1", "gt_map_2", "dynamic_map",
-);
+builtin_maps!("pre_map_1", "pre_map_2", "pre_map_3", "pre_map_4", "pre_map_5", "t_map_1", "t_map_2", "gt_map_1", "gt_map_2", "dynamic_map",);
 
 /// The five Pre-MAPs the matching network is pre-trained on.
 pub const PRE_MAPS: &[&str] = &["pre_map_1", "pre_map_2", "pre_map_3", "pre_map_4", "pre_map_5"];

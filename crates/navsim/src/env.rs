@@ -343,11 +343,7 @@ impl Env {
         if let Some(seed) = seed {
             self.rng = ChaCha8Rng::seed_from_u64(seed);
         }
-        self.clock_offset = if self.map.spec().random_obstacle_phase {
-            self.rng.random_range(0.0..OBSTACLE_CLOCK_RANGE)
-        } else {
-            0.0
-        };
+        self.clock_offset = if self.map.spec().random_obstacle_phase { self.rng.random_range(0.0..OBSTACLE_CLOCK_RANGE) } else { 0.0 };
         let (start, goal) = match self.map.task().clone() {
             TaskSpec::Fixed { start, goal, .. } => {
                 (Pose::new(start.x, start.y, wrap_angle(start.heading_deg.to_radians())), Vec2::new(goal.x, goal.y))
@@ -368,7 +364,8 @@ impl Env {
             }
             let clearance = self.free_clearance(p, self.clock_offset);
             // A start nearer than the collision range would end the episode on its first step.
-            let needed = if field == "start" { self.config.robot.radius.max(self.config.collision_range) } else { self.config.robot.radius };
+            let needed =
+                if field == "start" { self.config.robot.radius.max(self.config.collision_range) } else { self.config.robot.radius };
             if clearance < needed {
                 return Err(Error::InvalidConfig {
                     field,

@@ -176,9 +176,7 @@ pub fn point_segment_distance(p: Vec2, a: Vec2, b: Vec2) -> f32 {
 /// Distance from `p` to the edges of a closed polygon.
 pub fn distance_to_polyline_closed(p: Vec2, poly: &[Vec2]) -> f32 {
     let n = poly.len();
-    (0..n)
-        .map(|i| point_segment_distance(p, poly[i], poly[(i + 1) % n]))
-        .fold(f32::INFINITY, f32::min)
+    (0..n).map(|i| point_segment_distance(p, poly[i], poly[(i + 1) % n])).fold(f32::INFINITY, f32::min)
 }
 
 /// Whether segment `ab` properly crosses an edge of `poly` (crossings within `tol` of either
@@ -243,11 +241,9 @@ impl StaticShape {
     /// Converts a map obstacle (boxes and walls become polygons).
     pub fn from_obstacle(obstacle: &Obstacle) -> StaticShape {
         match obstacle {
-            Obstacle::Box { center, half_extents, rotation_deg } => StaticShape::Polygon(box_corners(
-                Vec2::from(*center),
-                Vec2::from(*half_extents),
-                rotation_deg.to_radians(),
-            )),
+            Obstacle::Box { center, half_extents, rotation_deg } => {
+                StaticShape::Polygon(box_corners(Vec2::from(*center), Vec2::from(*half_extents), rotation_deg.to_radians()))
+            }
             Obstacle::Circle { center, radius } => StaticShape::Circle { center: Vec2::from(*center), radius: *radius },
             Obstacle::Polygon { points } => {
                 let mut pts: Vec<Vec2> = points.iter().map(|&p| Vec2::from(p)).collect();
@@ -516,11 +512,7 @@ impl Mover {
             MovingShape::Circle { radius } => *radius,
             MovingShape::Box { half_extents, .. } => Vec2::from(*half_extents).length(),
         };
-        let path = self
-            .points
-            .windows(2)
-            .map(|w| point_segment_distance(p, w[0], w[1]))
-            .fold(f32::INFINITY, f32::min);
+        let path = self.points.windows(2).map(|w| point_segment_distance(p, w[0], w[1])).fold(f32::INFINITY, f32::min);
         path - bounding
     }
 

@@ -235,10 +235,7 @@ impl Map {
     /// Reads and validates a RON map file.
     pub fn load(path: impl AsRef<Path>) -> Result<Map> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-            file: path.to_path_buf(),
-            source,
-        })?;
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io { file: path.to_path_buf(), source })?;
         Map::from_ron_str(&text, &path.display().to_string())
     }
 
@@ -256,18 +253,12 @@ impl Map {
     /// Validates a spec built in code.
     pub fn from_spec(spec: MapSpec, origin: &str) -> Result<Map> {
         let boundary_ccw = validate(&spec, origin)?;
-        Ok(Map {
-            spec,
-            origin: origin.to_string(),
-            boundary_ccw,
-        })
+        Ok(Map { spec, origin: origin.to_string(), boundary_ccw })
     }
 
     /// Serialises the spec back to pretty RON.
     pub fn to_ron_string(&self) -> String {
-        ron_options()
-            .to_string_pretty(&self.spec, ron::ser::PrettyConfig::default())
-            .expect("map specs always serialise")
+        ron_options().to_string_pretty(&self.spec, ron::ser::PrettyConfig::default()).expect("map specs always serialise")
     }
 
     /// The spec as parsed.
@@ -307,11 +298,7 @@ struct Validator<'a> {
 
 impl Validator<'_> {
     fn err(&self, field: impl Into<String>, reason: impl Into<String>) -> Error {
-        Error::InvalidMap {
-            file: self.origin.to_string(),
-            field: field.into(),
-            reason: reason.into(),
-        }
+        Error::InvalidMap { file: self.origin.to_string(), field: field.into(), reason: reason.into() }
     }
 
     /// Finite and within ±[`MAX_COORDINATE`] (beyond it f32 geometry overflows: areas, squared
@@ -368,10 +355,8 @@ fn validate(spec: &MapSpec, origin: &str) -> Result<Vec<Vec2>> {
         boundary.reverse();
     }
 
-    let inside = |p: Vec2| {
-        geometry::point_in_polygon(p, &boundary)
-            || geometry::distance_to_polyline_closed(p, &boundary) <= INSIDE_TOLERANCE
-    };
+    let inside =
+        |p: Vec2| geometry::point_in_polygon(p, &boundary) || geometry::distance_to_polyline_closed(p, &boundary) <= INSIDE_TOLERANCE;
     let crosses_boundary = |a: Vec2, b: Vec2| geometry::segment_crosses_polygon(a, b, &boundary, INSIDE_TOLERANCE);
 
     // Static obstacles.
@@ -417,10 +402,7 @@ fn validate(spec: &MapSpec, origin: &str) -> Result<Vec<Vec2>> {
             geometry::StaticShape::Polygon(pts) => {
                 for (k, &p) in pts.iter().enumerate() {
                     if !inside(p) {
-                        return Err(v.err(
-                            field("shape"),
-                            format!("vertex {k} at ({:.3}, {:.3}) is outside the boundary", p.x, p.y),
-                        ));
+                        return Err(v.err(field("shape"), format!("vertex {k} at ({:.3}, {:.3}) is outside the boundary", p.x, p.y)));
                     }
                 }
                 for k in 0..pts.len() {

@@ -209,9 +209,7 @@ fn strip_comment(line: &str, state: &mut ScanState) -> String {
                     break;
                 }
                 match c {
-                    '"' | '\'' if prev_space || matches!(out.chars().last(), Some('[' | '{' | ',' | ':')) => {
-                        state.quote = Some(c)
-                    }
+                    '"' | '\'' if prev_space || matches!(out.chars().last(), Some('[' | '{' | ',' | ':')) => state.quote = Some(c),
                     // Brackets open a flow collection only at the start of a value (or inside
                     // one): `map[1].pgm` is a plain scalar.
                     '[' | '{' if state.depth > 0 || out.trim().is_empty() => state.depth += 1,
@@ -487,7 +485,9 @@ fn parse_entries(text: &str, file: &str) -> Result<Vec<Entry>> {
 fn parse_number(text: &str) -> Option<f64> {
     let t = text.trim();
     // YAML numbers only: Rust alone would also take `inf`, `nan` and `infinity`.
-    let valid = !t.is_empty() && t.chars().all(|c| c.is_ascii_digit() || matches!(c, '.' | 'e' | 'E' | '+' | '-')) && t.chars().any(|c| c.is_ascii_digit());
+    let valid = !t.is_empty()
+        && t.chars().all(|c| c.is_ascii_digit() || matches!(c, '.' | 'e' | 'E' | '+' | '-'))
+        && t.chars().any(|c| c.is_ascii_digit());
     if !valid {
         return None;
     }
@@ -793,11 +793,7 @@ fn decode_pgm(bytes: &[u8], file: &str, binary: bool) -> Result<DecodedImage> {
         let bps = if maxval > 255 { 2 } else { 1 };
         let need = n * bps;
         if raster.len() < need {
-            return Err(image_err(
-                file,
-                "raster",
-                format!("truncated: {w}×{h} pixels need {need} bytes, the file has {}", raster.len()),
-            ));
+            return Err(image_err(file, "raster", format!("truncated: {w}×{h} pixels need {need} bytes, the file has {}", raster.len())));
         }
         for i in 0..n {
             let v = if bps == 2 { u32::from(u16::from_be_bytes([raster[2 * i], raster[2 * i + 1]])) } else { u32::from(raster[i]) };
@@ -1008,10 +1004,7 @@ impl OccupancyImage {
     /// Map-frame centre of a cell.
     pub fn cell_center(&self, x: usize, y: usize) -> Vec2 {
         let res = f64::from(self.resolution);
-        Vec2::new(
-            (f64::from(self.origin.x) + (x as f64 + 0.5) * res) as f32,
-            (f64::from(self.origin.y) + (y as f64 + 0.5) * res) as f32,
-        )
+        Vec2::new((f64::from(self.origin.x) + (x as f64 + 0.5) * res) as f32, (f64::from(self.origin.y) + (y as f64 + 0.5) * res) as f32)
     }
     /// The cell `(x, y)` containing a map-frame point, if any.
     pub fn world_to_cell(&self, p: Vec2) -> Option<(usize, usize)> {
@@ -1027,10 +1020,7 @@ impl OccupancyImage {
     pub fn extent(&self) -> (Vec2, Vec2) {
         let corner = |cx: usize, cy: usize| {
             let res = f64::from(self.resolution);
-            Vec2::new(
-                (f64::from(self.origin.x) + cx as f64 * res) as f32,
-                (f64::from(self.origin.y) + cy as f64 * res) as f32,
-            )
+            Vec2::new((f64::from(self.origin.x) + cx as f64 * res) as f32, (f64::from(self.origin.y) + cy as f64 * res) as f32)
         };
         (corner(0, 0), corner(self.width, self.height))
     }
@@ -1298,10 +1288,9 @@ pub struct MapTask {
 impl MapTask {
     /// Parses a task file's RON text; `origin` names it in errors ([`Error::Parse`]).
     pub fn from_ron_str(text: &str, origin: &str) -> Result<MapTask> {
-        ron::Options::default()
-            .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
-            .from_str(text)
-            .map_err(|e| Error::Parse { file: origin.to_string(), line: e.position.line, column: e.position.col, message: e.code.to_string() })
+        ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME).from_str(text).map_err(|e| {
+            Error::Parse { file: origin.to_string(), line: e.position.line, column: e.position.col, message: e.code.to_string() }
+        })
     }
 
     /// Reads and parses a task file.
@@ -1404,7 +1393,10 @@ fn random_task_impossible(occupancy: &OccupancyImage, min_distance: f32, clearan
     }
     let span = lo.distance(hi) + 2.0 * occupancy.resolution;
     (span < min_distance).then(|| {
-        ("task.min_distance", format!("the cells with {clearance} m of clearance span {span:.3} m, less than min_distance {min_distance} m"))
+        (
+            "task.min_distance",
+            format!("the cells with {clearance} m of clearance span {span:.3} m, less than min_distance {min_distance} m"),
+        )
     })
 }
 
@@ -1444,14 +1436,7 @@ fn reachable(occupancy: &OccupancyImage, start: Vec2, goal: Vec2, radius: f32) -
 
 /// Builds a map_server map from text and bytes already in memory (tests, fuzzing); the origins
 /// name the three sources in errors. Never panics.
-pub fn from_memory(
-    yaml: &str,
-    yaml_origin: &str,
-    image: &[u8],
-    image_origin: &str,
-    task: &str,
-    task_origin: &str,
-) -> Result<MapServerMap> {
+pub fn from_memory(yaml: &str, yaml_origin: &str, image: &[u8], image_origin: &str, task: &str, task_origin: &str) -> Result<MapServerMap> {
     let meta = parse_yaml(yaml, yaml_origin)?;
     let decoded = decode_image(image, image_origin)?;
     let occupancy = OccupancyImage::from_image(&decoded, &meta);
@@ -1467,8 +1452,8 @@ pub fn load_occupancy(yaml: impl AsRef<Path>) -> Result<(MapYaml, OccupancyImage
     let text = std::fs::read_to_string(yaml_path).map_err(|source| Error::Io { file: yaml_path.to_path_buf(), source })?;
     let meta = parse_yaml(&text, &yaml_origin)?;
     let image_path = meta.image_path(yaml_path);
-    let bytes = std::fs::read(&image_path)
-        .map_err(|e| yaml_err(&yaml_origin, "image", format!("cannot read `{}`: {e}", image_path.display())))?;
+    let bytes =
+        std::fs::read(&image_path).map_err(|e| yaml_err(&yaml_origin, "image", format!("cannot read `{}`: {e}", image_path.display())))?;
     let decoded = decode_image(&bytes, &image_path.display().to_string())?;
     let occupancy = OccupancyImage::from_image(&decoded, &meta);
     Ok((meta, occupancy))

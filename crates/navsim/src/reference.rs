@@ -49,9 +49,9 @@ impl ReferenceWorld {
         }
         for obstacle in &spec.obstacles {
             let collider = match obstacle {
-                Obstacle::Box { center, half_extents, rotation_deg } => ColliderBuilder::cuboid(half_extents.0, half_extents.1)
-                    .translation(v(*center))
-                    .rotation(rotation_deg.to_radians()),
+                Obstacle::Box { center, half_extents, rotation_deg } => {
+                    ColliderBuilder::cuboid(half_extents.0, half_extents.1).translation(v(*center)).rotation(rotation_deg.to_radians())
+                }
                 Obstacle::Circle { center, radius } => ColliderBuilder::ball(*radius).translation(v(*center)),
                 Obstacle::Polygon { points } => {
                     let pts: Vec<Vector> = points.iter().map(|&p| v(p)).collect();
@@ -60,9 +60,7 @@ impl ReferenceWorld {
                 Obstacle::Wall { from, to, thickness } => {
                     let (a, b) = (v(*from), v(*to));
                     let d = b - a;
-                    ColliderBuilder::cuboid(d.length() / 2.0, thickness / 2.0)
-                        .translation((a + b) * 0.5)
-                        .rotation(d.y.atan2(d.x))
+                    ColliderBuilder::cuboid(d.length() / 2.0, thickness / 2.0).translation((a + b) * 0.5).rotation(d.y.atan2(d.x))
                 }
             };
             world.insert_collider(collider, None);

@@ -130,10 +130,9 @@ impl<'a> MapFigure<'a> {
     /// A figure of `map` showing its fixed task (if any).
     pub fn new(map: &'a Map) -> MapFigure<'a> {
         let (start, goal) = match map.task() {
-            crate::map::TaskSpec::Fixed { start, goal, .. } => (
-                Some(Pose::new(start.x, start.y, start.heading_deg.to_radians())),
-                Some(Vec2::new(goal.x, goal.y)),
-            ),
+            crate::map::TaskSpec::Fixed { start, goal, .. } => {
+                (Some(Pose::new(start.x, start.y, start.heading_deg.to_radians())), Some(Vec2::new(goal.x, goal.y)))
+            }
             crate::map::TaskSpec::Random { .. } => (None, None),
         };
         let env_defaults = crate::EnvConfig::for_map(map);
@@ -232,9 +231,7 @@ impl<'a> MapFigure<'a> {
         if let Some(title) = &self.title {
             builder.caption(title, ("sans-serif", 16));
         }
-        let mut chart = builder
-            .build_cartesian_2d((lo.x - PAD)..(hi.x + PAD), (lo.y - PAD)..(hi.y + PAD))
-            .map_err(e)?;
+        let mut chart = builder.build_cartesian_2d((lo.x - PAD)..(hi.x + PAD), (lo.y - PAD)..(hi.y + PAD)).map_err(e)?;
         chart
             .configure_mesh()
             .x_desc("x (m)")
@@ -262,9 +259,7 @@ impl<'a> MapFigure<'a> {
                 if spec.mode == crate::map::PathMode::Loop {
                     path.push(path[0]);
                 }
-                chart
-                    .draw_series(std::iter::once(PathElement::new(path, rgb(palette::MOVER).mix(0.5).stroke_width(1))))
-                    .map_err(e)?;
+                chart.draw_series(std::iter::once(PathElement::new(path, rgb(palette::MOVER).mix(0.5).stroke_width(1)))).map_err(e)?;
                 let c = mover.position_at(t);
                 let pts = match mover.shape() {
                     MovingShape::Circle { radius } => disc(c, *radius, 32),
@@ -301,16 +296,12 @@ impl<'a> MapFigure<'a> {
             chart
                 .draw_series(std::iter::once(Polygon::new(disc(goal, self.goal_radius, 48), rgb(palette::GOAL).mix(0.25).filled())))
                 .map_err(e)?;
-            chart
-                .draw_series(std::iter::once(Cross::new((goal.x, goal.y), 6, rgb(palette::GOAL).stroke_width(2))))
-                .map_err(e)?;
+            chart.draw_series(std::iter::once(Cross::new((goal.x, goal.y), 6, rgb(palette::GOAL).stroke_width(2)))).map_err(e)?;
         }
         let mut draw_robot = |pose: Pose, color: (u8, u8, u8)| -> Result<()> {
             chart.draw_series(std::iter::once(Polygon::new(disc(pose.position(), r, 24), rgb(color).filled()))).map_err(e)?;
             let tip = (pose.x + 2.0 * r * pose.theta.cos(), pose.y + 2.0 * r * pose.theta.sin());
-            chart
-                .draw_series(std::iter::once(PathElement::new(vec![(pose.x, pose.y), tip], BLACK.stroke_width(2))))
-                .map_err(e)?;
+            chart.draw_series(std::iter::once(PathElement::new(vec![(pose.x, pose.y), tip], BLACK.stroke_width(2)))).map_err(e)?;
             Ok(())
         };
         if let Some(start) = self.start {

@@ -57,7 +57,10 @@ fn missing_file_names_the_path() {
 #[test]
 fn obstacle_outside_the_boundary() {
     expect_invalid(&format!("{ROOM}, {TASK}, obstacles: [Box(center: (9.0, 2.0), half_extents: (0.3, 0.3))]"), "obstacles[0].shape");
-    expect_invalid(&format!("{ROOM}, {TASK}, obstacles: [Circle(center: (2.0, 2.0), radius: 0.3), Circle(center: (7.9, 2.0), radius: 0.5)]"), "obstacles[1].center");
+    expect_invalid(
+        &format!("{ROOM}, {TASK}, obstacles: [Circle(center: (2.0, 2.0), radius: 0.3), Circle(center: (7.9, 2.0), radius: 0.5)]"),
+        "obstacles[1].center",
+    );
     // Poking through the boundary with every vertex inside a non-convex boundary.
     let u = "boundary: [(0.0, 0.0), (8.0, 0.0), (8.0, 5.0), (5.0, 5.0), (5.0, 2.0), (3.0, 2.0), (3.0, 5.0), (0.0, 5.0)]";
     expect_invalid(&format!("{u}, {TASK}, obstacles: [Box(center: (4.0, 3.0), half_extents: (1.5, 0.2))]"), "obstacles[0].shape");
@@ -75,7 +78,9 @@ fn start_or_goal_inside_an_obstacle_or_too_close() {
     expect_invalid(&format!("{ROOM}, task: Fixed(start: (x: 0.2, y: 1.0), goal: (x: 7.0, y: 4.0))"), "task.start");
     // A moving obstacle's position at t = 0 counts too.
     expect_invalid(
-        &format!("{ROOM}, {TASK}, moving_obstacles: [(shape: Circle(radius: 0.3), path: [(1.2, 1.0), (4.0, 1.0)], speed: 1.0, mode: Loop)]"),
+        &format!(
+            "{ROOM}, {TASK}, moving_obstacles: [(shape: Circle(radius: 0.3), path: [(1.2, 1.0), (4.0, 1.0)], speed: 1.0, mode: Loop)]"
+        ),
         "task.start",
     );
 }
@@ -90,13 +95,21 @@ fn non_convex_polygon() {
 
 #[test]
 fn non_positive_sizes_and_speeds() {
-    let mover = |speed: &str| format!("{ROOM}, {TASK}, moving_obstacles: [(shape: Circle(radius: 0.3), path: [(4.0, 1.0), (4.0, 4.0)], speed: {speed}, mode: PingPong)]");
+    let mover = |speed: &str| {
+        format!("{ROOM}, {TASK}, moving_obstacles: [(shape: Circle(radius: 0.3), path: [(4.0, 1.0), (4.0, 4.0)], speed: {speed}, mode: PingPong)]")
+    };
     expect_invalid(&mover("0.0"), "moving_obstacles[0].speed");
     expect_invalid(&mover("-1.3"), "moving_obstacles[0].speed");
     expect_invalid(&mover("inf"), "moving_obstacles[0].speed");
     expect_invalid(&format!("{ROOM}, {TASK}, obstacles: [Circle(center: (4.0, 2.0), radius: 0.0)]"), "obstacles[0].radius");
-    expect_invalid(&format!("{ROOM}, {TASK}, obstacles: [Wall(from: (4.0, 2.0), to: (4.0, 3.0), thickness: -0.1)]"), "obstacles[0].thickness");
-    expect_invalid(&format!("{ROOM}, {TASK}, obstacles: [Box(center: (4.0, 2.0), half_extents: (NaN, 0.2))]"), "obstacles[0].half_extents.0");
+    expect_invalid(
+        &format!("{ROOM}, {TASK}, obstacles: [Wall(from: (4.0, 2.0), to: (4.0, 3.0), thickness: -0.1)]"),
+        "obstacles[0].thickness",
+    );
+    expect_invalid(
+        &format!("{ROOM}, {TASK}, obstacles: [Box(center: (4.0, 2.0), half_extents: (NaN, 0.2))]"),
+        "obstacles[0].half_extents.0",
+    );
 }
 
 #[test]

@@ -2,7 +2,7 @@
 
 use std::sync::Arc;
 
-use navsim::{builtin, integrate_unicycle, Action, CollisionKind, Env, EnvConfig, Map, Outcome, Pose, VecEnv, Vec2};
+use navsim::{builtin, integrate_unicycle, Action, CollisionKind, Env, EnvConfig, Map, Outcome, Pose, Vec2, VecEnv};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 

@@ -28,8 +28,14 @@ fn coordinates_near_f32_max_are_an_error() {
     // The same for a fixed task far out, obstacles and sizes.
     let room = "boundary: [(0.0, 0.0), (8.0, 0.0), (8.0, 5.0), (0.0, 5.0)]";
     let task = "task: Fixed(start: (x: 1.0, y: 1.0), goal: (x: 7.0, y: 4.0))";
-    assert_eq!(invalid_field(&format!("(name: \"r\", {room}, task: Fixed(start: (x: 1.0, y: 1.0), goal: (x: 7.0, y: 2e6)))")).0, "task.goal");
-    assert_eq!(invalid_field(&format!("(name: \"r\", {room}, {task}, obstacles: [Circle(center: (2.0, 2.0), radius: 3e38)])")).0, "obstacles[0].radius");
+    assert_eq!(
+        invalid_field(&format!("(name: \"r\", {room}, task: Fixed(start: (x: 1.0, y: 1.0), goal: (x: 7.0, y: 2e6)))")).0,
+        "task.goal"
+    );
+    assert_eq!(
+        invalid_field(&format!("(name: \"r\", {room}, {task}, obstacles: [Circle(center: (2.0, 2.0), radius: 3e38)])")).0,
+        "obstacles[0].radius"
+    );
     assert_eq!(
         invalid_field(&format!("(name: \"r\", {room}, {task}, moving_obstacles: [(shape: Circle(radius: 0.2), path: [(4.0, 1.0), (4.0, 4.0)], speed: 1e30, mode: Loop)])")).0,
         "moving_obstacles[0].speed"
@@ -45,7 +51,8 @@ fn coordinates_near_f32_max_are_an_error() {
 /// buffers. Now the beam count is bounded by `navsim::laser::MAX_BEAMS`, in maps and configs.
 #[test]
 fn absurd_beam_counts_are_an_error() {
-    let text = "(name: \"r\", boundary: [(0.0, 0.0), (3.0, 0.0), (3.0, 3.0)], laser: (beams: 1000000000000), task: Random(min_distance: 1.0))";
+    let text =
+        "(name: \"r\", boundary: [(0.0, 0.0), (3.0, 0.0), (3.0, 3.0)], laser: (beams: 1000000000000), task: Random(min_distance: 1.0))";
     let (field, msg) = invalid_field(text);
     assert_eq!(field, "laser.beams", "{msg}");
     assert!(msg.contains("100000"), "{msg}");

@@ -82,10 +82,8 @@ fn compare_on_map(map: &Map, config: LaserConfig, poses: usize, seed: u64) -> (f
             if err > 1e-4 {
                 let sets = [&geometry.primitives, &moving];
                 let exact = exact_range(pose, angles[i], &sets, &config);
-                let wobble = [-1e-6f32, 1e-6]
-                    .iter()
-                    .map(|da| (exact_range(pose, angles[i] + da, &sets, &config) - exact).abs())
-                    .fold(0.0, f32::max);
+                let wobble =
+                    [-1e-6f32, 1e-6].iter().map(|da| (exact_range(pose, angles[i] + da, &sets, &config) - exact).abs()).fold(0.0, f32::max);
                 // Either the beam is ill-conditioned, or rapier's own f32 solve is what is off
                 // (its ray–disc quadratic cancels badly near tangency) and the kernel is exact.
                 let reference_imprecise = (r - exact).abs() > 1e-4 && (k - exact).abs() <= 1e-5;

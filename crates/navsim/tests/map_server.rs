@@ -75,7 +75,10 @@ fn boxes(obstacles: &[Obstacle]) -> Vec<(Vec2, Vec2)> {
         .map(|o| match o {
             Obstacle::Box { center, half_extents, rotation_deg } => {
                 assert_eq!(*rotation_deg, 0.0);
-                (Vec2::new(center.0 - half_extents.0, center.1 - half_extents.1), Vec2::new(center.0 + half_extents.0, center.1 + half_extents.1))
+                (
+                    Vec2::new(center.0 - half_extents.0, center.1 - half_extents.1),
+                    Vec2::new(center.0 + half_extents.0, center.1 + half_extents.1),
+                )
             }
             other => panic!("map_server maps have only boxes, got {other:?}"),
         })
@@ -189,7 +192,8 @@ fn clearance_field_is_exact() {
     for _ in 0..30 {
         let (w, h) = (rng.random_range(1..25), rng.random_range(1..25));
         let density = rng.random_range(0.0..0.5);
-        let cells: Vec<CellState> = (0..w * h).map(|_| if rng.random_bool(density) { CellState::Occupied } else { CellState::Free }).collect();
+        let cells: Vec<CellState> =
+            (0..w * h).map(|_| if rng.random_bool(density) { CellState::Occupied } else { CellState::Free }).collect();
         let occ = OccupancyImage::from_cells(w, h, 0.1, Vec2::default(), cells).unwrap();
         let field = occ.clearance_field();
         for y in 0..h {
@@ -222,7 +226,15 @@ fn ray_to_blocked(occ: &OccupancyImage, p: Vec2, angle: f64) -> f64 {
     let (mut cx, mut cy) = (px.floor() as i64, py.floor() as i64);
     let step_x = if dx > 0.0 { 1 } else { -1 };
     let step_y = if dy > 0.0 { 1 } else { -1 };
-    let next = |c: i64, p: f64, d: f64| if d > 0.0 { (c as f64 + 1.0 - p) / d } else if d < 0.0 { (c as f64 - p) / d } else { f64::INFINITY };
+    let next = |c: i64, p: f64, d: f64| {
+        if d > 0.0 {
+            (c as f64 + 1.0 - p) / d
+        } else if d < 0.0 {
+            (c as f64 - p) / d
+        } else {
+            f64::INFINITY
+        }
+    };
     let (mut tx, mut ty) = (next(cx, px, dx), next(cy, py, dy));
     loop {
         let t = tx.min(ty);
@@ -353,7 +365,8 @@ fn thresholds_are_strict_and_row_zero_is_the_top() {
     let top: Vec<CellState> = (0..11).map(|x| occ.get(x, 1).unwrap()).collect();
     assert_eq!(top, [Free, Free, Unknown, Unknown, Unknown, Unknown, Unknown, Occupied, Occupied, Occupied, Occupied]);
     // Looser thresholds change the answer.
-    let occ = classify(image, &yaml.replace("occupied_thresh: 0.6", "occupied_thresh: 0.95").replace("free_thresh: 0.2", "free_thresh: 0.05"));
+    let occ =
+        classify(image, &yaml.replace("occupied_thresh: 0.6", "occupied_thresh: 0.95").replace("free_thresh: 0.2", "free_thresh: 0.05"));
     let top: Vec<CellState> = (0..11).map(|x| occ.get(x, 1).unwrap()).collect();
     assert_eq!(top, [Occupied, Unknown, Unknown, Unknown, Unknown, Unknown, Unknown, Unknown, Unknown, Unknown, Free]);
 }
@@ -599,7 +612,10 @@ fn tasks_are_validated_like_ron_maps() {
     assert!(matches!(&err, Error::Parse { file, .. } if file == "maps/room.task.ron") && err.to_string().contains("colour"), "{err}");
     let mover = "(task: Random(min_distance: 1.0), moving_obstacles: [(shape: Circle(radius: 0.2), path: [(1.0, 1.0), (2.0, 1.0)], speed: 0.0, mode: Loop)])";
     let err = build(&plain, mover).unwrap_err();
-    assert!(matches!(&err, Error::InvalidMap { file, field, .. } if file == "maps/room.task.ron" && field == "moving_obstacles[0].speed"), "{err:?}");
+    assert!(
+        matches!(&err, Error::InvalidMap { file, field, .. } if file == "maps/room.task.ron" && field == "moving_obstacles[0].speed"),
+        "{err:?}"
+    );
     let err = build(&plain, "(task: Random(min_distance: 1.0), laser: (beams: 0))").unwrap_err();
     assert!(matches!(&err, Error::InvalidMap { file, field, .. } if file == "maps/room.task.ron" && field == "laser.beams"), "{err:?}");
     // Name and description are taken from the task.
@@ -611,7 +627,10 @@ fn tasks_are_validated_like_ron_maps() {
 #[test]
 fn random_tasks_sample_free_cells() {
     let loaded = map_server::load_full(assets().join("office.yaml"), assets().join("office.task.ron")).unwrap();
-    let random = map_server::MapTask { task: TaskSpec::Random { min_distance: 3.0, clearance: 0.3 }, ..map_server::MapTask::from_ron_str(TASK, "t").unwrap() };
+    let random = map_server::MapTask {
+        task: TaskSpec::Random { min_distance: 3.0, clearance: 0.3 },
+        ..map_server::MapTask::from_ron_str(TASK, "t").unwrap()
+    };
     let map = map_server::build_map(&loaded.occupancy, &random, "office.yaml", "random.ron").unwrap();
     let mut env = Env::for_map(map).unwrap();
     for seed in 0..50 {

@@ -13,19 +13,100 @@ use proptest::prelude::*;
 
 /// Tokens of the map language, to build text that gets past the lexer.
 const TOKENS: &[&str] = &[
-    "(", ")", "[", "]", ",", ":", " ", "\n", "\"", "name", "boundary", "obstacles", "moving_obstacles", "task",
-    "robot", "laser", "Fixed", "Random", "Box", "Circle", "Polygon", "Wall", "center", "radius", "half_extents",
-    "points", "from", "to", "thickness", "start", "goal", "x", "y", "clearance", "min_distance", "beams", "fov_deg",
-    "range_min", "range_max", "noise_std", "shape", "path", "speed", "mode", "Loop", "PingPong", "phase",
-    "random_obstacle_phase", "true", "Some", "None", "0.0", "1.0", "-1.0", "5", "1e38", "-1e38", "inf", "NaN",
-    "0", "18446744073709551615", "1e-45", "//", "/*", "*/",
+    "(",
+    ")",
+    "[",
+    "]",
+    ",",
+    ":",
+    " ",
+    "\n",
+    "\"",
+    "name",
+    "boundary",
+    "obstacles",
+    "moving_obstacles",
+    "task",
+    "robot",
+    "laser",
+    "Fixed",
+    "Random",
+    "Box",
+    "Circle",
+    "Polygon",
+    "Wall",
+    "center",
+    "radius",
+    "half_extents",
+    "points",
+    "from",
+    "to",
+    "thickness",
+    "start",
+    "goal",
+    "x",
+    "y",
+    "clearance",
+    "min_distance",
+    "beams",
+    "fov_deg",
+    "range_min",
+    "range_max",
+    "noise_std",
+    "shape",
+    "path",
+    "speed",
+    "mode",
+    "Loop",
+    "PingPong",
+    "phase",
+    "random_obstacle_phase",
+    "true",
+    "Some",
+    "None",
+    "0.0",
+    "1.0",
+    "-1.0",
+    "5",
+    "1e38",
+    "-1e38",
+    "inf",
+    "NaN",
+    "0",
+    "18446744073709551615",
+    "1e-45",
+    "//",
+    "/*",
+    "*/",
 ];
 
 /// Replacement numbers for mutations: ordinary, extreme and non-finite values.
 const NUMBERS: &[&str] = &[
-    "0", "0.0", "-0.0", "1", "-1.0", "0.5", "1e-7", "1e-45", "3.4e38", "-3.4e38", "1e39", "inf", "-inf", "NaN",
-    "4294967295", "18446744073709551615", "99999999999999999999", "1000000", "1e6", "1000001", "100001", "0.1",
-    "360.0", "361", "-5",
+    "0",
+    "0.0",
+    "-0.0",
+    "1",
+    "-1.0",
+    "0.5",
+    "1e-7",
+    "1e-45",
+    "3.4e38",
+    "-3.4e38",
+    "1e39",
+    "inf",
+    "-inf",
+    "NaN",
+    "4294967295",
+    "18446744073709551615",
+    "99999999999999999999",
+    "1000000",
+    "1e6",
+    "1000001",
+    "100001",
+    "0.1",
+    "360.0",
+    "361",
+    "-5",
 ];
 
 /// Whatever `text` is: an `Ok` map must round-trip and drive an env; nothing may panic.
@@ -133,13 +214,15 @@ fn valid_spec() -> impl Strategy<Value = MapSpec> {
                 rotation_deg: r,
             }),
             (cx.clone(), cy.clone(), 0.05f32..0.5).prop_map(|(x, y, r)| Obstacle::Circle { center: (x, y), radius: r }),
-            (cx.clone(), cy.clone(), 0.1f32..0.5, 3usize..9, 0.0f32..std::f32::consts::TAU).prop_map(|(x, y, r, n, a0)| Obstacle::Polygon {
-                points: (0..n)
-                    .map(|k| {
-                        let a = a0 + k as f32 * std::f32::consts::TAU / n as f32;
-                        (x + r * a.cos(), y + r * a.sin())
-                    })
-                    .collect(),
+            (cx.clone(), cy.clone(), 0.1f32..0.5, 3usize..9, 0.0f32..std::f32::consts::TAU).prop_map(|(x, y, r, n, a0)| {
+                Obstacle::Polygon {
+                    points: (0..n)
+                        .map(|k| {
+                            let a = a0 + k as f32 * std::f32::consts::TAU / n as f32;
+                            (x + r * a.cos(), y + r * a.sin())
+                        })
+                        .collect(),
+                }
             }),
             (cx.clone(), cy.clone(), cx, cy, 0.01f32..0.2)
                 .prop_filter("non-zero wall", |(x0, y0, x1, y1, _)| (x0 - x1).hypot(y0 - y1) > 1e-3)

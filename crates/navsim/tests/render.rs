@@ -17,7 +17,12 @@ fn png_svg_and_gif_of_an_episode() {
     let mut frames = vec![Frame { pose: env.pose(), scan: obs.scan.clone(), time: 0.0, obstacle_clock: env.obstacle_clock() }];
     for _ in 0..12 {
         let step = env.step(Action::new(0.6, 0.2)).unwrap();
-        frames.push(Frame { pose: step.info.pose, scan: step.observation.scan.clone(), time: step.info.time, obstacle_clock: env.obstacle_clock() });
+        frames.push(Frame {
+            pose: step.info.pose,
+            scan: step.observation.scan.clone(),
+            time: step.info.time,
+            obstacle_clock: env.obstacle_clock(),
+        });
         if step.outcome != Outcome::Running {
             break;
         }
@@ -35,7 +40,8 @@ fn png_svg_and_gif_of_an_episode() {
     let gif = std::fs::read(dir.join("a.gif")).unwrap();
     assert_eq!(&gif[..3], b"GIF");
     // No temporary files are left behind.
-    let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().contains(".tmp-")).collect();
+    let leftovers: Vec<_> =
+        std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().contains(".tmp-")).collect();
     assert!(leftovers.is_empty(), "{leftovers:?}");
     std::fs::remove_dir_all(dir).unwrap();
 }

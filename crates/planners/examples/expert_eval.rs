@@ -23,20 +23,40 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let map = builtin::map(name)?;
         let mut config = ExpertConfig::default();
         let var = |k: &str| std::env::var(k).ok().and_then(|s| s.parse::<f32>().ok());
-        if let Some(x) = var("DWA_H") { config.dwa.heading_weight = x; }
-        if let Some(x) = var("DWA_C") { config.dwa.clearance_weight = x; }
-        if let Some(x) = var("DWA_S") { config.dwa.speed_weight = x; }
-        if let Some(x) = var("DWA_CAP") { config.dwa.clearance_cap = x; }
-        if let Some(x) = var("LOOK") { config.lookahead = x; }
-        if let Some(x) = var("HT") { config.dwa.heading_time = x; }
-        if let Some(x) = var("DWA_P") { config.dwa.progress_weight = x; }
-        if let Some(x) = var("DWA_M") { config.dwa.safety_margin = x; }
-        if let Some(x) = var("HOR") { config.dwa.horizon = x; }
+        if let Some(x) = var("DWA_H") {
+            config.dwa.heading_weight = x;
+        }
+        if let Some(x) = var("DWA_C") {
+            config.dwa.clearance_weight = x;
+        }
+        if let Some(x) = var("DWA_S") {
+            config.dwa.speed_weight = x;
+        }
+        if let Some(x) = var("DWA_CAP") {
+            config.dwa.clearance_cap = x;
+        }
+        if let Some(x) = var("LOOK") {
+            config.lookahead = x;
+        }
+        if let Some(x) = var("HT") {
+            config.dwa.heading_time = x;
+        }
+        if let Some(x) = var("DWA_P") {
+            config.dwa.progress_weight = x;
+        }
+        if let Some(x) = var("DWA_M") {
+            config.dwa.safety_margin = x;
+        }
+        if let Some(x) = var("HOR") {
+            config.dwa.horizon = x;
+        }
         let mut expert = Expert::for_map(&map, config)?;
         // Fixed tasks run once, unless the map draws a random obstacle phase at every reset.
         let fixed = matches!(map.task(), navsim::map::TaskSpec::Fixed { .. }) && !map.spec().random_obstacle_phase;
         let mut env_config = navsim::EnvConfig::for_map(&map);
-        if let Some(x) = var("NOISE") { env_config.laser.noise_std = x; }
+        if let Some(x) = var("NOISE") {
+            env_config.laser.noise_std = x;
+        }
         let mut env = Env::new(std::sync::Arc::new(map), env_config)?;
         let n = if fixed { 1 } else { tasks };
         let t0 = Instant::now();
@@ -49,14 +69,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     *counts.entry(format!("{:?}", r.outcome)).or_default() += 1;
                     steps += r.steps as u64;
                     if verbose && r.outcome != Outcome::Arrived {
-                        println!("  seed {seed}: {:?} at step {} start {:?} goal {:?} pose {:?} stats {:?}", r.outcome, r.steps, env.start(), env.goal(), env.pose(), expert.stats());
+                        println!(
+                            "  seed {seed}: {:?} at step {} start {:?} goal {:?} pose {:?} stats {:?}",
+                            r.outcome,
+                            r.steps,
+                            env.start(),
+                            env.goal(),
+                            env.pose(),
+                            expert.stats()
+                        );
                     }
                 }
                 Err(e) => *counts.entry(format!("infeasible ({e})").chars().take(30).collect()).or_default() += 1,
             }
         }
         let ok = counts.get("Arrived").copied().unwrap_or(0);
-        println!("{name}: {ok}/{n} arrived ({:.1} %), {counts:?}, mean steps {:.1}, {:.2} s", 100.0 * ok as f64 / n as f64, steps as f64 / n as f64, t0.elapsed().as_secs_f64());
+        println!(
+            "{name}: {ok}/{n} arrived ({:.1} %), {counts:?}, mean steps {:.1}, {:.2} s",
+            100.0 * ok as f64 / n as f64,
+            steps as f64 / n as f64,
+            t0.elapsed().as_secs_f64()
+        );
     }
     Ok(())
 }

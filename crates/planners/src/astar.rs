@@ -117,13 +117,7 @@ pub fn astar(grid: &OccupancyGrid, start: Cell, goal: Cell) -> Result<GridPath> 
             }
         }
     }
-    Err(Error::Unreachable {
-        start_x: start.x as f32,
-        start_y: start.y as f32,
-        goal_x: goal.x as f32,
-        goal_y: goal.y as f32,
-        expanded,
-    })
+    Err(Error::Unreachable { start_x: start.x as f32, start_y: start.y as f32, goal_x: goal.x as f32, goal_y: goal.y as f32, expanded })
 }
 
 /// Options of [`plan`].

@@ -226,10 +226,7 @@ impl OccupancyGrid {
 
     /// World position of a cell's centre.
     pub fn cell_center(&self, c: Cell) -> Vec2 {
-        Vec2::new(
-            self.origin.x + (c.x as f32 + 0.5) * self.resolution,
-            self.origin.y + (c.y as f32 + 0.5) * self.resolution,
-        )
+        Vec2::new(self.origin.x + (c.x as f32 + 0.5) * self.resolution, self.origin.y + (c.y as f32 + 0.5) * self.resolution)
     }
 
     /// A conservative lower bound on the static clearance at `p` (m), from the stored cell-centre

@@ -46,7 +46,15 @@ pub struct RandomAgentConfig {
 
 impl Default for RandomAgentConfig {
     fn default() -> Self {
-        RandomAgentConfig { mode: RandomMode::SmoothedWalk, max_v: 0.8, max_w: 0.5, mean_v: 0.4, reversion: 0.15, step_v: 0.15, step_w: 0.25 }
+        RandomAgentConfig {
+            mode: RandomMode::SmoothedWalk,
+            max_v: 0.8,
+            max_w: 0.5,
+            mean_v: 0.4,
+            reversion: 0.15,
+            step_v: 0.15,
+            step_w: 0.25,
+        }
     }
 }
 

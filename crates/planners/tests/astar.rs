@@ -43,10 +43,8 @@ fn random_grid(rng: &mut ChaCha8Rng) -> OccupancyGrid {
 }
 
 fn random_free(grid: &OccupancyGrid, rng: &mut ChaCha8Rng) -> Option<Cell> {
-    let free: Vec<Cell> = (0..grid.height())
-        .flat_map(|y| (0..grid.width()).map(move |x| Cell::new(x, y)))
-        .filter(|&c| !grid.is_occupied(c))
-        .collect();
+    let free: Vec<Cell> =
+        (0..grid.height()).flat_map(|y| (0..grid.width()).map(move |x| Cell::new(x, y))).filter(|&c| !grid.is_occupied(c)).collect();
     (!free.is_empty()).then(|| free[rng.random_range(0..free.len())])
 }
 

@@ -18,7 +18,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let args: Vec<String> = std::env::args().collect();
     let updates: u64 = args.iter().position(|a| a == "--updates").map(|i| args[i + 1].parse()).transpose()?.unwrap_or(8);
-    println!("| envs | backward | env steps/s (median) | inference µs/step | env µs/step | update ms (per 1024·envs samples) | update share |");
+    println!(
+        "| envs | backward | env steps/s (median) | inference µs/step | env µs/step | update ms (per 1024·envs samples) | update share |"
+    );
     println!("|---|---|---|---|---|---|---|");
     for n_envs in [1usize, 4] {
         for candle in [false, true] {

@@ -9,8 +9,8 @@ use rand_distr::StandardNormal;
 use crate::buffer::{Batch, RolloutBuffer};
 use crate::config::{LrSchedule, PpoConfig};
 use crate::error::{check_finite, check_rows};
-use crate::grad::{loss_and_grad, Coefs, MbOut, Scratch};
 use crate::fast::{gaussian_entropy, gaussian_log_prob, FastActorCritic};
+use crate::grad::{loss_and_grad, Coefs, MbOut, Scratch};
 use crate::model::{init_params, var_builder, varmap_from_flat, ActorCritic, ModelDims};
 use crate::normalize::RunningMeanStd;
 use crate::optim::{clip_grad_norm, Adam};
@@ -270,14 +270,9 @@ impl PpoAgent {
             return Err(e);
         }
         let m = acc.minibatches.max(1) as f32;
-        for x in [
-            &mut acc.policy_loss,
-            &mut acc.value_loss,
-            &mut acc.entropy,
-            &mut acc.approx_kl,
-            &mut acc.clip_fraction,
-            &mut acc.grad_norm,
-        ] {
+        for x in
+            [&mut acc.policy_loss, &mut acc.value_loss, &mut acc.entropy, &mut acc.approx_kl, &mut acc.clip_fraction, &mut acc.grad_norm]
+        {
             *x /= m;
         }
         acc.explained_variance = explained_variance(&batch.values, &batch.returns);

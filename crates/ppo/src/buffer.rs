@@ -93,9 +93,7 @@ impl RolloutBuffer {
     /// An empty buffer for `num_envs` streams.
     pub fn new(num_envs: usize, obs_dim: usize, act_dim: usize) -> Result<Self> {
         if num_envs == 0 || obs_dim == 0 || act_dim == 0 {
-            return Err(Error::Config(format!(
-                "buffer needs num_envs, obs_dim, act_dim > 0, got {num_envs}, {obs_dim}, {act_dim}"
-            )));
+            return Err(Error::Config(format!("buffer needs num_envs, obs_dim, act_dim > 0, got {num_envs}, {obs_dim}, {act_dim}")));
         }
         Ok(Self { obs_dim, act_dim, streams: vec![Stream::default(); num_envs] })
     }
@@ -145,11 +143,7 @@ impl RolloutBuffer {
             return Err(Error::LengthMismatch { what: "transition obs", expected: self.obs_dim, got: t.obs.len() });
         }
         if t.raw_action.len() != self.act_dim {
-            return Err(Error::LengthMismatch {
-                what: "transition raw_action",
-                expected: self.act_dim,
-                got: t.raw_action.len(),
-            });
+            return Err(Error::LengthMismatch { what: "transition raw_action", expected: self.act_dim, got: t.raw_action.len() });
         }
         check_finite("transition obs", t.obs)?;
         check_finite("transition raw_action", t.raw_action)?;
@@ -157,9 +151,8 @@ impl RolloutBuffer {
         check_finite("transition value", &[t.value])?;
         check_finite("transition reward", &[t.reward])?;
         let final_value = if t.truncated && !t.terminated {
-            let v = t.final_value.ok_or_else(|| {
-                Error::Buffer("a truncated (not terminated) transition needs final_value = V(s_T)".into())
-            })?;
+            let v =
+                t.final_value.ok_or_else(|| Error::Buffer("a truncated (not terminated) transition needs final_value = V(s_T)".into()))?;
             check_finite("transition final_value", &[v])?;
             v
         } else {
@@ -250,11 +243,7 @@ impl RolloutBuffer {
     /// step ended an episode). Must be called before an update unless every stream ends an episode.
     pub fn finish(&mut self, last_values: &[f32]) -> Result<()> {
         if last_values.len() != self.streams.len() {
-            return Err(Error::LengthMismatch {
-                what: "last_values",
-                expected: self.streams.len(),
-                got: last_values.len(),
-            });
+            return Err(Error::LengthMismatch { what: "last_values", expected: self.streams.len(), got: last_values.len() });
         }
         check_finite("last_values", last_values)?;
         for (s, &v) in self.streams.iter_mut().zip(last_values) {
@@ -287,9 +276,7 @@ impl RolloutBuffer {
                 (true, _) => 0.0,
                 (false, Some(v)) => v,
                 (false, None) => {
-                    return Err(Error::Buffer(format!(
-                        "stream {i} ends mid-episode: call finish() with V of the next observation"
-                    )))
+                    return Err(Error::Buffer(format!("stream {i} ends mid-episode: call finish() with V of the next observation")))
                 }
             };
             let mut adv = vec![0.0f32; n];

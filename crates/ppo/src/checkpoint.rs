@@ -178,17 +178,7 @@ impl PpoAgent {
         let mut rng = ChaCha8Rng::seed_from_u64(meta.config.seed);
         rng.set_stream(SHUFFLE_STREAM);
         rng.set_word_pos(((meta.shuffle_rng_pos.0 as u128) << 64) | meta.shuffle_rng_pos.1 as u128);
-        PpoAgent::from_parts(
-            meta.config,
-            meta.dims,
-            meta.action_space,
-            params,
-            Some(adam),
-            obs_rms,
-            rng,
-            meta.updates,
-            meta.env_steps,
-        )
+        PpoAgent::from_parts(meta.config, meta.dims, meta.action_space, params, Some(adam), obs_rms, rng, meta.updates, meta.env_steps)
     }
 }
 

@@ -23,8 +23,7 @@ fn rollout(agent: &PpoAgent, seed: u64, t: usize) -> RolloutBuffer {
     for _ in 0..t {
         let out = agent.act(&obs, &mut rng).unwrap();
         let s = env.step(&out.actions).unwrap();
-        let fv: Vec<Option<f32>> =
-            s.final_obs.iter().map(|f| f.as_ref().map(|o| agent.value(o).unwrap()[0])).collect();
+        let fv: Vec<Option<f32>> = s.final_obs.iter().map(|f| f.as_ref().map(|o| agent.value(o).unwrap()[0])).collect();
         buf.push_batch(&obs, &out.raw_actions, &out.log_probs, &out.values, &s.rewards, &s.terminated, &s.truncated, &fv).unwrap();
         obs = s.obs;
     }

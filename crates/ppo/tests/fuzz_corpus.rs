@@ -102,8 +102,7 @@ fn write_fuzz_seeds() {
         ("plain", PpoAgent::new(3, ActionSpace::diff_drive(), PpoConfig::default().hidden(vec![4]).seed(1)).unwrap()),
         (
             "normalized",
-            PpoAgent::new(2, ActionSpace::diff_drive(), PpoConfig::default().hidden(vec![3, 2]).normalize_obs(true).seed(2))
-                .unwrap(),
+            PpoAgent::new(2, ActionSpace::diff_drive(), PpoConfig::default().hidden(vec![3, 2]).normalize_obs(true).seed(2)).unwrap(),
         ),
     ];
     for (name, agent) in agents {

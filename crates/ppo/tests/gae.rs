@@ -46,7 +46,8 @@ fn gae_hand_computed_terminated_truncated_and_bootstrap() {
 fn gae_multiple_envs_are_independent_streams() {
     let mut buf = RolloutBuffer::new(2, 1, 1).unwrap();
     for t in 0..3 {
-        buf.push_batch(&[0.0, 1.0], &[0.0, 0.0], &[0.0, 0.0], &[1.0, 2.0], &[1.0, 0.5], &[t == 2, false], &[false, false], &[None, None]).unwrap();
+        buf.push_batch(&[0.0, 1.0], &[0.0, 0.0], &[0.0, 0.0], &[1.0, 2.0], &[1.0, 0.5], &[t == 2, false], &[false, false], &[None, None])
+            .unwrap();
     }
     buf.finish(&[0.0, 7.0]).unwrap();
     let b = buf.compute_gae(0.5, 1.0).unwrap();
@@ -54,7 +55,7 @@ fn gae_multiple_envs_are_independent_streams() {
     // Env 0 (stream-major first): r=1, V=1, terminated at t=2.
     assert!((b.advantages[2] - 0.0).abs() < 1e-6); // 1 - 1
     assert!((b.advantages[1] - 0.5).abs() < 1e-6); // δ = 1 + .5 - 1 = .5, + .5·0
-    // Env 1: last step bootstraps with 7: δ = .5 + 3.5 - 2 = 2.
+                                                   // Env 1: last step bootstraps with 7: δ = .5 + 3.5 - 2 = 2.
     assert!((b.advantages[5] - 2.0).abs() < 1e-6);
     assert!((b.advantages[4] - (-0.5 + 0.5 * 2.0)).abs() < 1e-6);
 }
@@ -68,15 +69,30 @@ fn buffer_rejects_bad_input() {
     let obs = [0.0f32; 6];
     assert!(matches!(ok(&mut buf, &obs[..5], &[0.0, 0.0], &[false, false], &[None, None]), Err(Error::BadWidth { .. })));
     assert!(matches!(ok(&mut buf, &obs[..3], &[0.0], &[false], &[None]), Err(Error::LengthMismatch { .. })));
-    assert!(matches!(ok(&mut buf, &obs, &[0.0, f32::NAN], &[false, false], &[None, None]), Err(Error::NonFinite { what: "rewards", index: 1, .. })));
+    assert!(matches!(
+        ok(&mut buf, &obs, &[0.0, f32::NAN], &[false, false], &[None, None]),
+        Err(Error::NonFinite { what: "rewards", index: 1, .. })
+    ));
     let mut nan_obs = obs;
     nan_obs[4] = f32::INFINITY;
-    assert!(matches!(ok(&mut buf, &nan_obs, &[0.0, 0.0], &[false, false], &[None, None]), Err(Error::NonFinite { what: "observations", index: 4, .. })));
+    assert!(matches!(
+        ok(&mut buf, &nan_obs, &[0.0, 0.0], &[false, false], &[None, None]),
+        Err(Error::NonFinite { what: "observations", index: 4, .. })
+    ));
     assert!(matches!(ok(&mut buf, &obs, &[0.0, 0.0], &[false, true], &[None, None]), Err(Error::Buffer(_))));
     assert!(buf.is_empty(), "rejected batches must not be stored");
     assert!(matches!(buf.finish(&[0.0]), Err(Error::LengthMismatch { .. })));
     assert!(matches!(buf.compute_gae(0.9, 0.9), Err(Error::Buffer(_))));
-    let t = Transition { obs: &[0.0; 2], raw_action: &[0.0], log_prob: 0.0, value: 0.0, reward: 0.0, terminated: false, truncated: false, final_value: None };
+    let t = Transition {
+        obs: &[0.0; 2],
+        raw_action: &[0.0],
+        log_prob: 0.0,
+        value: 0.0,
+        reward: 0.0,
+        terminated: false,
+        truncated: false,
+        final_value: None,
+    };
     assert!(matches!(buf.push(0, t), Err(Error::LengthMismatch { .. })));
     assert!(matches!(buf.push(5, Transition { obs: &[0.0; 3], ..t }), Err(Error::Buffer(_))));
 }

@@ -32,16 +32,19 @@ fn reference() -> &'static Reference {
         for t in 0..16 {
             let obs = [0.1 * t as f32, -0.3, 1.0, 0.5 * t as f32];
             let out = agent.act(&obs, &mut rng).unwrap();
-            buf.push(0, Transition {
-                obs: &obs,
-                raw_action: &out.raw_actions,
-                log_prob: out.log_probs[0],
-                value: out.values[0],
-                reward: t as f32 * 0.1,
-                terminated: t == 15,
-                truncated: false,
-                final_value: None,
-            })
+            buf.push(
+                0,
+                Transition {
+                    obs: &obs,
+                    raw_action: &out.raw_actions,
+                    log_prob: out.log_probs[0],
+                    value: out.values[0],
+                    reward: t as f32 * 0.1,
+                    terminated: t == 15,
+                    truncated: false,
+                    final_value: None,
+                },
+            )
             .unwrap();
         }
         agent.update(&buf).unwrap();

@@ -59,36 +59,16 @@ mod tests {
 
     #[test]
     fn flags_give_terminal_events_precedence() {
-        assert_eq!(
-            StepOutcome::from_flags(false, false, false),
-            StepOutcome::Running
-        );
-        assert_eq!(
-            StepOutcome::from_flags(true, false, true),
-            StepOutcome::Arrived
-        );
-        assert_eq!(
-            StepOutcome::from_flags(false, true, true),
-            StepOutcome::Collided
-        );
-        assert_eq!(
-            StepOutcome::from_flags(true, true, false),
-            StepOutcome::Collided
-        );
-        assert_eq!(
-            StepOutcome::from_flags(false, false, true),
-            StepOutcome::TimedOut
-        );
+        assert_eq!(StepOutcome::from_flags(false, false, false), StepOutcome::Running);
+        assert_eq!(StepOutcome::from_flags(true, false, true), StepOutcome::Arrived);
+        assert_eq!(StepOutcome::from_flags(false, true, true), StepOutcome::Collided);
+        assert_eq!(StepOutcome::from_flags(true, true, false), StepOutcome::Collided);
+        assert_eq!(StepOutcome::from_flags(false, false, true), StepOutcome::TimedOut);
     }
 
     #[test]
     fn terminal_and_truncated_are_disjoint() {
-        for o in [
-            StepOutcome::Running,
-            StepOutcome::Arrived,
-            StepOutcome::Collided,
-            StepOutcome::TimedOut,
-        ] {
+        for o in [StepOutcome::Running, StepOutcome::Arrived, StepOutcome::Collided, StepOutcome::TimedOut] {
             assert!(!(o.is_terminal() && o.is_truncated()));
             assert_eq!(o.ends_episode(), o != StepOutcome::Running);
         }

@@ -117,11 +117,7 @@ impl StoredPotential {
     }
 
     /// Evaluates `potential` on both states now (with the current snapshot) and stores the values.
-    pub fn evaluate<S: ?Sized, P: Potential<S> + ?Sized>(
-        potential: &P,
-        state_prev: &S,
-        state_next: &S,
-    ) -> Result<Self> {
+    pub fn evaluate<S: ?Sized, P: Potential<S> + ?Sized>(potential: &P, state_prev: &S, state_next: &S) -> Result<Self> {
         Self::new(potential.phi(state_prev), potential.phi(state_next))
     }
 
@@ -145,22 +141,8 @@ mod tests {
 
     #[test]
     fn discount_outside_unit_interval_is_rejected() {
-        for gamma in [
-            0.0,
-            -0.1,
-            1.0001,
-            2.0,
-            f32::NAN,
-            f32::INFINITY,
-            f32::NEG_INFINITY,
-        ] {
-            assert!(
-                matches!(
-                    Shaper::from_learner_discount(gamma),
-                    Err(Error::InvalidDiscount(_))
-                ),
-                "γ = {gamma} accepted"
-            );
+        for gamma in [0.0, -0.1, 1.0001, 2.0, f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            assert!(matches!(Shaper::from_learner_discount(gamma), Err(Error::InvalidDiscount(_))), "γ = {gamma} accepted");
         }
         for gamma in [1e-6, 0.5, 0.96, 0.99, 1.0] {
             assert_eq!(Shaper::from_learner_discount(gamma).unwrap().gamma(), gamma);
@@ -183,27 +165,12 @@ mod tests {
     #[test]
     fn non_finite_potential_is_an_error() {
         let shaper = Shaper::from_learner_discount(0.96).unwrap();
-        assert!(matches!(
-            shaper.term(f32::NAN, 0.1, false),
-            Err(Error::NonFinitePotential {
-                which: "phi_prev",
-                ..
-            })
-        ));
-        assert!(matches!(
-            shaper.term(0.1, f32::INFINITY, false),
-            Err(Error::NonFinitePotential {
-                which: "phi_next",
-                ..
-            })
-        ));
+        assert!(matches!(shaper.term(f32::NAN, 0.1, false), Err(Error::NonFinitePotential { which: "phi_prev", .. })));
+        assert!(matches!(shaper.term(0.1, f32::INFINITY, false), Err(Error::NonFinitePotential { which: "phi_next", .. })));
         // Still checked on terminal steps: a NaN there means the network broke.
         assert!(shaper.term(0.1, f32::NAN, true).is_err());
         assert!(StoredPotential::new(f32::NAN, 0.0).is_err());
-        assert!(
-            shaper.term(-f32::MAX, f32::MAX, false).is_err(),
-            "overflow must not yield inf"
-        );
+        assert!(shaper.term(-f32::MAX, f32::MAX, false).is_err(), "overflow must not yield inf");
     }
 
     #[test]
@@ -211,17 +178,8 @@ mod tests {
         let table = [0.0_f32, 0.25, 0.5];
         let phi = |s: &usize| table[*s];
         let shaper = Shaper::from_learner_discount(0.5).unwrap();
-        assert_eq!(
-            shaper.term_between(&phi, &1, &2, false).unwrap(),
-            0.5 * 0.5 - 0.25
-        );
-        assert_eq!(
-            StoredPotential::evaluate(&phi, &2, &0).unwrap(),
-            StoredPotential {
-                phi_prev: 0.5,
-                phi_next: 0.0
-            }
-        );
+        assert_eq!(shaper.term_between(&phi, &1, &2, false).unwrap(), 0.5 * 0.5 - 0.25);
+        assert_eq!(StoredPotential::evaluate(&phi, &2, &0).unwrap(), StoredPotential { phi_prev: 0.5, phi_next: 0.0 });
     }
 
     /// Along an episode that ends in a terminal state the discounted shaping terms telescope to −φ(s_0); that is
@@ -236,9 +194,7 @@ mod tests {
             (0..phis.len() - 1)
                 .map(|t| {
                     let last = t == phis.len() - 2;
-                    let f = shaper
-                        .term(phis[t], phis[t + 1], last && terminated_last)
-                        .unwrap();
+                    let f = shaper.term(phis[t], phis[t + 1], last && terminated_last).unwrap();
                     gamma.powi(t as i32) * f as f64
                 })
                 .sum()

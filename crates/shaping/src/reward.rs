@@ -60,12 +60,7 @@ pub enum PotentialSource {
 
 impl RewardKind {
     /// All four configurations, in the paper's order.
-    pub const ALL: [RewardKind; 4] = [
-        RewardKind::Er,
-        RewardKind::Mnr,
-        RewardKind::ErCaml,
-        RewardKind::ErMnr,
-    ];
+    pub const ALL: [RewardKind; 4] = [RewardKind::Er, RewardKind::Mnr, RewardKind::ErCaml, RewardKind::ErMnr];
 
     /// The network whose φ this configuration shapes with, or `None` for ER.
     pub fn potential_source(self) -> Option<PotentialSource> {
@@ -110,10 +105,7 @@ impl FromStr for RewardKind {
     fn from_str(name: &str) -> Result<Self> {
         RewardKind::ALL
             .into_iter()
-            .find(|kind| {
-                name.eq_ignore_ascii_case(kind.label())
-                    || name.eq_ignore_ascii_case(&format!("{kind:?}"))
-            })
+            .find(|kind| name.eq_ignore_ascii_case(kind.label()) || name.eq_ignore_ascii_case(&format!("{kind:?}")))
             .ok_or_else(|| Error::UnknownRewardKind(name.to_owned()))
     }
 }
@@ -144,44 +136,24 @@ pub struct RewardConfig {
 
 impl Default for RewardConfig {
     fn default() -> Self {
-        Self {
-            kind: RewardKind::default(),
-            arrival_reward: 100.0,
-            collision_reward: -50.0,
-            euclidean_scale: 100.0,
-            potential_scale: 100.0,
-        }
+        Self { kind: RewardKind::default(), arrival_reward: 100.0, collision_reward: -50.0, euclidean_scale: 100.0, potential_scale: 100.0 }
     }
 }
 
 impl RewardConfig {
     /// Checks that every value is finite and both scales are positive.
     pub fn validate(&self) -> Result<()> {
-        let finite = [
-            ("arrival_reward", self.arrival_reward),
-            ("collision_reward", self.collision_reward),
-        ];
+        let finite = [("arrival_reward", self.arrival_reward), ("collision_reward", self.collision_reward)];
         for (field, value) in finite {
             if !value.is_finite() {
-                return Err(Error::InvalidConfig {
-                    field,
-                    value,
-                    reason: "must be finite",
-                });
+                return Err(Error::InvalidConfig { field, value, reason: "must be finite" });
             }
         }
-        let scales = [
-            ("euclidean_scale", self.euclidean_scale),
-            ("potential_scale", self.potential_scale),
-        ];
+        let scales = [("euclidean_scale", self.euclidean_scale), ("potential_scale", self.potential_scale)];
         for (field, value) in scales {
             // A zero scale would silently turn the configured term off; choose another kind instead.
             if !(value.is_finite() && value > 0.0) {
-                return Err(Error::InvalidConfig {
-                    field,
-                    value,
-                    reason: "must be finite and > 0",
-                });
+                return Err(Error::InvalidConfig { field, value, reason: "must be finite and > 0" });
             }
         }
         Ok(())
@@ -206,21 +178,13 @@ pub struct Transition {
 impl Transition {
     /// A step without potential values (enough for [`RewardKind::Er`]).
     pub fn new(outcome: StepOutcome, distance_prev: f32, distance_next: f32) -> Self {
-        Self {
-            outcome,
-            distance_prev,
-            distance_next,
-            potential: None,
-        }
+        Self { outcome, distance_prev, distance_next, potential: None }
     }
 
     /// The same step carrying the φ values computed when it was collected. They are checked when the reward is
     /// computed.
     pub fn with_potential(self, phi_prev: f32, phi_next: f32) -> Self {
-        Self {
-            potential: Some(StoredPotential { phi_prev, phi_next }),
-            ..self
-        }
+        Self { potential: Some(StoredPotential { phi_prev, phi_next }), ..self }
     }
 
     /// Arrival or collision: φ(s_t) = 0 and no bootstrap.
@@ -243,9 +207,7 @@ impl Transition {
     /// The unscaled shaping term γ·φ(s_t) − φ(s_{t−1}) from the stored φ values (φ(s_t) = 0 if terminated), or
     /// `None` when the step carries no potential.
     pub fn shaping_term(&self, shaper: &Shaper) -> Result<Option<f32>> {
-        self.potential
-            .map(|stored| stored.shaping_term(shaper, self.terminated()))
-            .transpose()
+        self.potential.map(|stored| stored.shaping_term(shaper, self.terminated())).transpose()
     }
 }
 
@@ -301,10 +263,7 @@ impl RewardFunction {
     /// learner's configured value itself, so shaping and learning cannot disagree.
     pub fn new(config: RewardConfig, learner_gamma: f32) -> Result<Self> {
         config.validate()?;
-        Ok(Self {
-            config,
-            shaper: Shaper::from_learner_discount(learner_gamma)?,
-        })
+        Ok(Self { config, shaper: Shaper::from_learner_discount(learner_gamma)? })
     }
 
     /// The configuration in use.
@@ -323,18 +282,12 @@ impl RewardFunction {
         // Checked on every step, even where unused, because a bad distance means a broken simulator.
         let progress = step.progress()?;
         let potential = if config.kind.needs_potential() {
-            let term = step
-                .shaping_term(&self.shaper)?
-                .ok_or(Error::MissingPotential { kind: config.kind })?;
+            let term = step.shaping_term(&self.shaper)?.ok_or(Error::MissingPotential { kind: config.kind })?;
             config.potential_scale * term
         } else {
             0.0
         };
-        let dense_euclidean = if config.kind.uses_euclidean() {
-            config.euclidean_scale * progress
-        } else {
-            0.0
-        };
+        let dense_euclidean = if config.kind.uses_euclidean() { config.euclidean_scale * progress } else { 0.0 };
         let (arrival, collision, euclidean) = match step.outcome {
             StepOutcome::Arrived => (config.arrival_reward, 0.0, 0.0),
             StepOutcome::Collided => (0.0, config.collision_reward, 0.0),
@@ -342,20 +295,9 @@ impl RewardFunction {
         };
         let total = arrival + collision + euclidean + potential;
         if !total.is_finite() {
-            return Err(Error::NonFiniteReward {
-                arrival,
-                collision,
-                euclidean,
-                potential,
-            });
+            return Err(Error::NonFiniteReward { arrival, collision, euclidean, potential });
         }
-        Ok(RewardTerms {
-            arrival,
-            collision,
-            euclidean,
-            potential,
-            total,
-        })
+        Ok(RewardTerms { arrival, collision, euclidean, potential, total })
     }
 }
 
@@ -366,14 +308,7 @@ mod tests {
     const GAMMA: f32 = 0.96;
 
     fn reward_fn(kind: RewardKind) -> RewardFunction {
-        RewardFunction::new(
-            RewardConfig {
-                kind,
-                ..RewardConfig::default()
-            },
-            GAMMA,
-        )
-        .unwrap()
+        RewardFunction::new(RewardConfig { kind, ..RewardConfig::default() }, GAMMA).unwrap()
     }
 
     fn close(a: f32, b: f32) -> bool {
@@ -396,10 +331,7 @@ mod tests {
         assert_eq!(RewardKind::Mnr.potential_source(), Some(MatchingNetwork));
         assert_eq!(RewardKind::ErCaml.potential_source(), Some(Caml));
         assert_eq!(RewardKind::ErMnr.potential_source(), Some(MatchingNetwork));
-        let needs: Vec<bool> = RewardKind::ALL
-            .iter()
-            .map(|k| k.needs_potential())
-            .collect();
+        let needs: Vec<bool> = RewardKind::ALL.iter().map(|k| k.needs_potential()).collect();
         assert_eq!(needs, [false, true, true, true]);
         let euclid: Vec<bool> = RewardKind::ALL.iter().map(|k| k.uses_euclidean()).collect();
         assert_eq!(euclid, [true, false, true, true]);
@@ -409,19 +341,10 @@ mod tests {
     fn labels_parse_and_print() {
         for kind in RewardKind::ALL {
             assert_eq!(kind.to_string().parse::<RewardKind>().unwrap(), kind);
-            assert_eq!(
-                format!("{kind:?}")
-                    .to_lowercase()
-                    .parse::<RewardKind>()
-                    .unwrap(),
-                kind
-            );
+            assert_eq!(format!("{kind:?}").to_lowercase().parse::<RewardKind>().unwrap(), kind);
         }
         assert_eq!("er+mnr".parse::<RewardKind>().unwrap(), RewardKind::ErMnr);
-        assert!(matches!(
-            "MN".parse::<RewardKind>(),
-            Err(Error::UnknownRewardKind(_))
-        ));
+        assert!(matches!("MN".parse::<RewardKind>(), Err(Error::UnknownRewardKind(_))));
     }
 
     /// A running step: each configuration pays exactly its own terms.
@@ -433,10 +356,7 @@ mod tests {
 
         let er = reward_fn(RewardKind::Er).reward(&step).unwrap();
         assert!(close(er.euclidean, euclidean));
-        assert_eq!(
-            er.potential, 0.0,
-            "ER must ignore φ even when the step carries it"
-        );
+        assert_eq!(er.potential, 0.0, "ER must ignore φ even when the step carries it");
 
         let mnr = reward_fn(RewardKind::Mnr).reward(&step).unwrap();
         assert_eq!(mnr.euclidean, 0.0);
@@ -456,28 +376,14 @@ mod tests {
 
     #[test]
     fn terminal_steps_pay_terminal_reward_and_minus_phi_prev() {
-        for (outcome, arrival, collision) in [
-            (StepOutcome::Arrived, 100.0, 0.0),
-            (StepOutcome::Collided, 0.0, -50.0),
-        ] {
+        for (outcome, arrival, collision) in [(StepOutcome::Arrived, 100.0, 0.0), (StepOutcome::Collided, 0.0, -50.0)] {
             let step = Transition::new(outcome, 0.8, 0.45).with_potential(0.7, 0.9);
             for kind in RewardKind::ALL {
                 let terms = reward_fn(kind).reward(&step).unwrap();
-                assert_eq!(
-                    (terms.arrival, terms.collision),
-                    (arrival, collision),
-                    "{kind} {outcome:?}"
-                );
-                assert_eq!(
-                    terms.euclidean, 0.0,
-                    "{kind} {outcome:?}: the terminal reward replaces r_ER"
-                );
+                assert_eq!((terms.arrival, terms.collision), (arrival, collision), "{kind} {outcome:?}");
+                assert_eq!(terms.euclidean, 0.0, "{kind} {outcome:?}: the terminal reward replaces r_ER");
                 let expected = if kind.needs_potential() { -70.0 } else { 0.0 };
-                assert!(
-                    close(terms.potential, expected),
-                    "{kind} {outcome:?}: {}",
-                    terms.potential
-                );
+                assert!(close(terms.potential, expected), "{kind} {outcome:?}: {}", terms.potential);
                 if kind.needs_potential() {
                     assert_ne!(terms.potential, 0.0, "shaping must not be zeroed on done");
                 }
@@ -490,10 +396,7 @@ mod tests {
         let step = Transition::new(StepOutcome::TimedOut, 3.0, 3.1).with_potential(0.2, 0.6);
         let terms = reward_fn(RewardKind::ErMnr).reward(&step).unwrap();
         assert!(close(terms.potential, 100.0 * (GAMMA * 0.6 - 0.2)));
-        assert!(
-            close(terms.euclidean, -10.0),
-            "the dense term is paid on a timeout"
-        );
+        assert!(close(terms.euclidean, -10.0), "the dense term is paid on a timeout");
         assert_eq!((terms.arrival, terms.collision), (0.0, 0.0));
         assert!(step.truncated() && !step.terminated());
     }
@@ -508,17 +411,11 @@ mod tests {
             potential_scale: 10.0,
         };
         let reward = RewardFunction::new(config, 0.5).unwrap();
-        let running = reward
-            .reward(&Transition::new(StepOutcome::Running, 1.0, 0.5).with_potential(1.0, 1.0))
-            .unwrap();
+        let running = reward.reward(&Transition::new(StepOutcome::Running, 1.0, 0.5).with_potential(1.0, 1.0)).unwrap();
         assert_eq!((running.euclidean, running.potential), (1.0, -5.0));
-        let arrived = reward
-            .reward(&Transition::new(StepOutcome::Arrived, 1.0, 0.4).with_potential(0.5, 1.0))
-            .unwrap();
+        let arrived = reward.reward(&Transition::new(StepOutcome::Arrived, 1.0, 0.4).with_potential(0.5, 1.0)).unwrap();
         assert_eq!((arrived.arrival, arrived.potential), (7.0, -5.0));
-        let collided = reward
-            .reward(&Transition::new(StepOutcome::Collided, 1.0, 1.0).with_potential(0.0, 1.0))
-            .unwrap();
+        let collided = reward.reward(&Transition::new(StepOutcome::Collided, 1.0, 1.0).with_potential(0.0, 1.0)).unwrap();
         assert_eq!((collided.collision, collided.potential), (-3.0, 0.0));
     }
 
@@ -526,12 +423,7 @@ mod tests {
     #[test]
     fn decomposition_adds_up_exactly() {
         let values = [0.0_f32, 0.1, 0.333_333, 1.7, 12.5, 1e-3];
-        let outcomes = [
-            StepOutcome::Running,
-            StepOutcome::Arrived,
-            StepOutcome::Collided,
-            StepOutcome::TimedOut,
-        ];
+        let outcomes = [StepOutcome::Running, StepOutcome::Arrived, StepOutcome::Collided, StepOutcome::TimedOut];
         for kind in RewardKind::ALL {
             let reward = reward_fn(kind);
             for outcome in outcomes {
@@ -539,18 +431,10 @@ mod tests {
                     let d_next = values[(i + 2) % values.len()];
                     let phi_prev = values[(i + 1) % values.len()] - 0.5;
                     let phi_next = values[(i + 4) % values.len()];
-                    let step =
-                        Transition::new(outcome, d_prev, d_next).with_potential(phi_prev, phi_next);
+                    let step = Transition::new(outcome, d_prev, d_next).with_potential(phi_prev, phi_next);
                     let t = reward.reward(&step).unwrap();
-                    assert_eq!(
-                        t.arrival + t.collision + t.euclidean + t.potential,
-                        t.total,
-                        "{kind} {step:?}"
-                    );
-                    let nonzero_base = [t.arrival, t.collision, t.euclidean]
-                        .iter()
-                        .filter(|v| **v != 0.0)
-                        .count();
+                    assert_eq!(t.arrival + t.collision + t.euclidean + t.potential, t.total, "{kind} {step:?}");
+                    let nonzero_base = [t.arrival, t.collision, t.euclidean].iter().filter(|v| **v != 0.0).count();
                     assert!(nonzero_base <= 1, "eq. 7's cases exclude each other: {t:?}");
                 }
             }
@@ -561,77 +445,35 @@ mod tests {
     fn bad_inputs_are_errors_not_panics() {
         let mnr = reward_fn(RewardKind::ErMnr);
         let missing = Transition::new(StepOutcome::Running, 1.0, 0.9);
-        assert_eq!(
-            mnr.reward(&missing),
-            Err(Error::MissingPotential {
-                kind: RewardKind::ErMnr
-            })
-        );
+        assert_eq!(mnr.reward(&missing), Err(Error::MissingPotential { kind: RewardKind::ErMnr }));
         assert!(reward_fn(RewardKind::Er).reward(&missing).is_ok());
 
         let nan_phi = missing.with_potential(f32::NAN, 0.5);
-        assert!(matches!(
-            mnr.reward(&nan_phi),
-            Err(Error::NonFinitePotential { .. })
-        ));
+        assert!(matches!(mnr.reward(&nan_phi), Err(Error::NonFinitePotential { .. })));
         for (d_prev, d_next) in [(f32::NAN, 1.0), (1.0, f32::INFINITY), (-0.1, 1.0)] {
-            let step =
-                Transition::new(StepOutcome::Running, d_prev, d_next).with_potential(0.1, 0.2);
+            let step = Transition::new(StepOutcome::Running, d_prev, d_next).with_potential(0.1, 0.2);
             for kind in RewardKind::ALL {
-                assert!(
-                    matches!(
-                        reward_fn(kind).reward(&step),
-                        Err(Error::InvalidDistance { .. })
-                    ),
-                    "{kind}"
-                );
+                assert!(matches!(reward_fn(kind).reward(&step), Err(Error::InvalidDistance { .. })), "{kind}");
             }
         }
-        let huge = RewardConfig {
-            euclidean_scale: f32::MAX,
-            ..RewardConfig::default()
-        };
+        let huge = RewardConfig { euclidean_scale: f32::MAX, ..RewardConfig::default() };
         let huge = RewardFunction::new(huge, GAMMA).unwrap();
         let far = Transition::new(StepOutcome::Running, 1e6, 0.0).with_potential(0.0, 0.0);
-        assert!(matches!(
-            huge.reward(&far),
-            Err(Error::NonFiniteReward { .. })
-        ));
+        assert!(matches!(huge.reward(&far), Err(Error::NonFiniteReward { .. })));
     }
 
     #[test]
     fn invalid_configs_and_discounts_are_rejected() {
         let bad = [
-            RewardConfig {
-                arrival_reward: f32::NAN,
-                ..RewardConfig::default()
-            },
-            RewardConfig {
-                collision_reward: f32::NEG_INFINITY,
-                ..RewardConfig::default()
-            },
-            RewardConfig {
-                euclidean_scale: 0.0,
-                ..RewardConfig::default()
-            },
-            RewardConfig {
-                potential_scale: -1.0,
-                ..RewardConfig::default()
-            },
+            RewardConfig { arrival_reward: f32::NAN, ..RewardConfig::default() },
+            RewardConfig { collision_reward: f32::NEG_INFINITY, ..RewardConfig::default() },
+            RewardConfig { euclidean_scale: 0.0, ..RewardConfig::default() },
+            RewardConfig { potential_scale: -1.0, ..RewardConfig::default() },
         ];
         for config in bad {
-            assert!(
-                matches!(
-                    RewardFunction::new(config, GAMMA),
-                    Err(Error::InvalidConfig { .. })
-                ),
-                "{config:?}"
-            );
+            assert!(matches!(RewardFunction::new(config, GAMMA), Err(Error::InvalidConfig { .. })), "{config:?}");
         }
-        assert_eq!(
-            RewardFunction::new(RewardConfig::default(), 1.5),
-            Err(Error::InvalidDiscount(1.5))
-        );
+        assert_eq!(RewardFunction::new(RewardConfig::default(), 1.5), Err(Error::InvalidDiscount(1.5)));
         assert_eq!(reward_fn(RewardKind::Er).shaper().gamma(), GAMMA);
     }
 }

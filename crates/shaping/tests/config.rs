@@ -5,12 +5,7 @@ use shaping::{RewardConfig, RewardKind};
 #[test]
 fn config_round_trips_through_ron() {
     for kind in RewardKind::ALL {
-        let config = RewardConfig {
-            kind,
-            arrival_reward: 80.0,
-            collision_reward: -25.5,
-            ..RewardConfig::default()
-        };
+        let config = RewardConfig { kind, arrival_reward: 80.0, collision_reward: -25.5, ..RewardConfig::default() };
         let text = ron::to_string(&config).unwrap();
         let back: RewardConfig = ron::from_str(&text).unwrap();
         assert_eq!(back, config, "{text}");
@@ -19,23 +14,14 @@ fn config_round_trips_through_ron() {
 
 #[test]
 fn kinds_have_readable_ron_names() {
-    let names: Vec<String> = RewardKind::ALL
-        .iter()
-        .map(|k| ron::to_string(k).unwrap())
-        .collect();
+    let names: Vec<String> = RewardKind::ALL.iter().map(|k| ron::to_string(k).unwrap()).collect();
     assert_eq!(names, ["Er", "Mnr", "ErCaml", "ErMnr"]);
 }
 
 #[test]
 fn missing_fields_take_the_papers_defaults() {
     let config: RewardConfig = ron::from_str("(kind: ErCaml)").unwrap();
-    assert_eq!(
-        config,
-        RewardConfig {
-            kind: RewardKind::ErCaml,
-            ..RewardConfig::default()
-        }
-    );
+    assert_eq!(config, RewardConfig { kind: RewardKind::ErCaml, ..RewardConfig::default() });
     let empty: RewardConfig = ron::from_str("()").unwrap();
     assert_eq!(empty, RewardConfig::default());
 }

@@ -35,24 +35,10 @@ impl Mdp {
                 let fan_out = rng.random_range(1..=3);
                 let weights: Vec<f64> = (0..fan_out).map(|_| rng.random_range(0.05..1.0)).collect();
                 let sum: f64 = weights.iter().sum();
-                weights
-                    .into_iter()
-                    .map(|w| {
-                        (
-                            rng.random_range(0..states),
-                            w / sum,
-                            rng.random_range(-1.0..1.0),
-                        )
-                    })
-                    .collect()
+                weights.into_iter().map(|w| (rng.random_range(0..states), w / sum, rng.random_range(-1.0..1.0))).collect()
             })
             .collect();
-        Self {
-            states,
-            actions,
-            terminal,
-            successors,
-        }
+        Self { states, actions, terminal, successors }
     }
 
     fn successors(&self, state: usize, action: usize) -> &[(usize, f64, f32)] {
@@ -72,11 +58,7 @@ impl Mdp {
                         .successors(s, a)
                         .iter()
                         .map(|&(next, p, r)| {
-                            let bootstrap = if self.terminal[next] {
-                                0.0
-                            } else {
-                                gamma * value[next]
-                            };
+                            let bootstrap = if self.terminal[next] { 0.0 } else { gamma * value[next] };
                             p * (reward(s, a, next, r) + bootstrap)
                         })
                         .sum();
@@ -93,10 +75,7 @@ impl Mdp {
     }
 
     fn best_value(&self, q: &[f64], state: usize) -> f64 {
-        q[state * self.actions..(state + 1) * self.actions]
-            .iter()
-            .copied()
-            .fold(f64::NEG_INFINITY, f64::max)
+        q[state * self.actions..(state + 1) * self.actions].iter().copied().fold(f64::NEG_INFINITY, f64::max)
     }
 
     fn greedy(&self, q: &[f64], state: usize) -> usize {
@@ -117,17 +96,13 @@ impl Mdp {
 /// A random potential of random scale, including on terminal states (where the shaper must ignore it).
 fn random_potential(rng: &mut ChaCha8Rng, states: usize) -> Vec<f32> {
     let scale = [0.5_f32, 3.0, 10.0][rng.random_range(0..3)];
-    (0..states)
-        .map(|_| scale * rng.random_range(-1.0..1.0))
-        .collect()
+    (0..states).map(|_| scale * rng.random_range(-1.0..1.0)).collect()
 }
 
 fn shaped_q(mdp: &Mdp, learner_gamma: f64, shaper: &Shaper, phi: &[f32]) -> Vec<f64> {
     let potential = |s: &usize| phi[*s];
     mdp.optimal_q(learner_gamma, |s, _, next, r| {
-        let f = shaper
-            .term_between(&potential, &s, &next, mdp.terminal[next])
-            .unwrap();
+        let f = shaper.term_between(&potential, &s, &next, mdp.terminal[next]).unwrap();
         r as f64 + f as f64
     })
 }
@@ -145,30 +120,20 @@ fn potential_shaping_with_the_learners_gamma_keeps_the_optimal_policy() {
         let q = mdp.optimal_q(gamma, |_, _, _, r| r as f64);
         let q_shaped = shaped_q(&mdp, gamma, &shaper, &phi);
 
-        assert!(
-            !mdp.policy_changed(&q, &q_shaped),
-            "MDP {index}: shaping changed the optimal policy"
-        );
+        assert!(!mdp.policy_changed(&q, &q_shaped), "MDP {index}: shaping changed the optimal policy");
         // Stronger than equal policies: Q_shaped(s, a) = Q(s, a) − φ(s) (Ng et al., Theorem 1).
         for s in (0..mdp.states).filter(|&s| !mdp.terminal[s]) {
             for a in 0..mdp.actions {
                 let i = s * mdp.actions + a;
                 let expected = q[i] - phi[s] as f64;
-                assert!(
-                    (q_shaped[i] - expected).abs() < 1e-3,
-                    "MDP {index}: Q'({s},{a}) = {} ≠ {expected}",
-                    q_shaped[i]
-                );
+                assert!((q_shaped[i] - expected).abs() < 1e-3, "MDP {index}: Q'({s},{a}) = {} ≠ {expected}", q_shaped[i]);
             }
         }
     }
 }
 
 /// Runs `variant` on fresh random MDPs and counts those whose greedy policy it changes.
-fn count_changed_policies(
-    seed: u64,
-    variant: impl Fn(&Mdp, &[f32]) -> (Vec<f64>, Vec<f64>),
-) -> usize {
+fn count_changed_policies(seed: u64, variant: impl Fn(&Mdp, &[f32]) -> (Vec<f64>, Vec<f64>)) -> usize {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     (0..MDP_COUNT)
         .filter(|_| {
@@ -183,10 +148,7 @@ fn count_changed_policies(
 /// Each broken variant must change the optimal policy of a good share of the MDPs; the exact counts are printed.
 fn assert_changes_policies(name: &str, changed: usize) {
     println!("{name}: changed the optimal policy of {changed}/{MDP_COUNT} MDPs");
-    assert!(
-        changed >= MDP_COUNT / 20,
-        "{name} changed only {changed}/{MDP_COUNT} policies: the harness is blind"
-    );
+    assert!(changed >= MDP_COUNT / 20, "{name} changed only {changed}/{MDP_COUNT} policies: the harness is blind");
 }
 
 #[test]
@@ -209,10 +171,7 @@ fn shaping_with_a_gamma_other_than_the_learners_changes_policies() {
             let q = mdp.optimal_q(learner_gamma, |_, _, _, r| r as f64);
             (q, shaped_q(mdp, learner_gamma, &shaper, phi))
         });
-        assert_changes_policies(
-            &format!("learner γ {learner_gamma}, shaping γ {shaping_gamma}"),
-            changed,
-        );
+        assert_changes_policies(&format!("learner γ {learner_gamma}, shaping γ {shaping_gamma}"), changed);
     }
 }
 
@@ -224,11 +183,7 @@ fn zeroing_the_shaping_term_on_terminal_transitions_changes_policies() {
         let q = mdp.optimal_q(gamma, |_, _, _, r| r as f64);
         let q_bug = mdp.optimal_q(gamma, |s, _, next, r| {
             // The known bug: no shaping at all on `done`, instead of the crate's −φ(s_{T−1}).
-            let f = if mdp.terminal[next] {
-                0.0
-            } else {
-                shaper.term(phi[s], phi[next], false).unwrap()
-            };
+            let f = if mdp.terminal[next] { 0.0 } else { shaper.term(phi[s], phi[next], false).unwrap() };
             r as f64 + f as f64
         });
         (q, q_bug)
