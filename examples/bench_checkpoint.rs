@@ -11,12 +11,12 @@
 
 use std::time::Instant;
 
-use mapless::experiment::{RunSpec, TrainSettings};
-use mapless::trainer::{train_run_checkpointed, BoxedPotential, Checkpoints};
+use mapless::config::{RunSpec, TrainConfig};
+use mapless::train::{train_run_checkpointed, BoxedPotential, Checkpoints};
 use mnreward::{synthetic_dataset, Dataset, MatchingNetwork, MnConfig, MnScorer};
 use shaping::RewardKind;
 
-fn potential(settings: &TrainSettings, data: &Dataset, seed: u64) -> BoxedPotential {
+fn potential(settings: &TrainConfig, data: &Dataset, seed: u64) -> BoxedPotential {
     let model = MatchingNetwork::load(&settings.mn.checkpoint).unwrap_or_else(|_| MatchingNetwork::seeded(&MnConfig::default()).unwrap());
     let mut cfg = settings.mn.scorer.clone();
     cfg.seed = seed;
@@ -47,8 +47,8 @@ fn main() {
             other => panic!("unknown argument {other} (--iterations, --every, --repeats)"),
         }
     }
-    let data = mapless::sweep::load_pre_data("data/pre_dataset".as_ref()).unwrap_or_else(|_| synthetic_dataset(5, 60, (20, 120), 90, 0));
-    let settings = TrainSettings { max_iterations: iterations, stop_when_solved: false, ..TrainSettings::default() };
+    let data = mapless::run::cache::load_mn_data("data/pre_dataset".as_ref()).unwrap_or_else(|_| synthetic_dataset(5, 60, (20, 120), 90, 0));
+    let settings = TrainConfig { max_iterations: iterations, stop_when_solved: false, ..TrainConfig::default() };
     let root = std::env::temp_dir().join(format!("mapless-bench-checkpoint-{}", std::process::id()));
     let spec = RunSpec { map: "t_map_1".into(), method: RewardKind::ErMnr, seed: 0, dir: root.clone() };
     println!("ER+MNR on t_map_1, {iterations} iterations, seed 0, checkpoint every {every}; median of {repeats}");
@@ -77,7 +77,7 @@ fn main() {
     // Resume cost: everything before the first new iteration (build + restore), with a budget
     // that ends right at the checkpoint.
     let at = c.latest_iteration().unwrap().unwrap();
-    let resume_settings = TrainSettings { max_iterations: at, ..settings.clone() };
+    let resume_settings = TrainConfig { max_iterations: at, ..settings.clone() };
     let t0 = Instant::now();
     train_run_checkpointed(&spec, &resume_settings, Some(potential(&settings, &data, 0)), &mut |_| {}, Some(&c)).unwrap();
     let resume = t0.elapsed().as_secs_f64();

@@ -13,12 +13,12 @@
 
 use std::time::Instant;
 
-use mapless::experiment::{RunSpec, TrainSettings};
-use mapless::trainer::{train_run, BoxedPotential, Timings};
+use mapless::config::{RunSpec, TrainConfig};
+use mapless::train::{train_run, BoxedPotential, Timings};
 use mnreward::{synthetic_dataset, Dataset, MatchingNetwork, MnConfig, MnScorer};
 use shaping::RewardKind;
 
-fn potential(settings: &TrainSettings, data: &Dataset, seed: u64) -> BoxedPotential {
+fn potential(settings: &TrainConfig, data: &Dataset, seed: u64) -> BoxedPotential {
     let model = MatchingNetwork::load(&settings.mn.checkpoint).unwrap_or_else(|_| MatchingNetwork::seeded(&MnConfig::default()).unwrap());
     let mut cfg = settings.mn.scorer.clone();
     cfg.seed = seed;
@@ -31,7 +31,7 @@ struct Measured {
     timings: Timings,
 }
 
-fn one_run(method: RewardKind, settings: &TrainSettings, data: &Dataset, seed: u64) -> Measured {
+fn one_run(method: RewardKind, settings: &TrainConfig, data: &Dataset, seed: u64) -> Measured {
     let spec = RunSpec { map: "t_map_1".into(), method, seed, dir: std::env::temp_dir().join("mapless-bench") };
     let p = method.needs_potential().then(|| potential(settings, data, seed));
     let t0 = Instant::now();
@@ -56,7 +56,7 @@ fn main() {
             other => panic!("unknown argument {other}"),
         }
     }
-    let data = mapless::sweep::load_pre_data("data/pre_dataset".as_ref()).unwrap_or_else(|_| synthetic_dataset(5, 60, (20, 120), 90, 0));
+    let data = mapless::run::cache::load_mn_data("data/pre_dataset".as_ref()).unwrap_or_else(|_| synthetic_dataset(5, 60, (20, 120), 90, 0));
     println!(
         "t_map_1, {iterations} iterations per run, median of {repeats}; RAYON_NUM_THREADS={:?}",
         std::env::var("RAYON_NUM_THREADS").ok()
@@ -67,11 +67,11 @@ fn main() {
     );
     for method in [RewardKind::Er, RewardKind::ErMnr] {
         for envs in [1usize, 8] {
-            let settings = TrainSettings {
+            let settings = TrainConfig {
                 max_iterations: iterations,
                 stop_when_solved: false,
                 episodes_per_update: envs,
-                ..TrainSettings::default()
+                ..TrainConfig::default()
             };
             for cores in [1usize, 2] {
                 let mut rates = Vec::new();

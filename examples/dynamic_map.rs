@@ -13,13 +13,13 @@
 //! `results/static_maps/` when `static_maps` has been run with the same mode, and made here otherwise.
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::time::Instant;
 
-use mapless::experiment::{method_slug, DataSettings, ExperimentConfig, RunSpec, TrainSettings};
-use mapless::pipeline::{ensure_mn_data, ensure_pretrained, fmt_iterations, fmt_rate, table_rows, PretrainPlan};
-use mapless::sweep::{finished_run, run_experiment, run_one};
-use mapless::trainer::evaluate;
+use mapless::config::{method_slug, DataConfig, ExperimentConfig, RunSpec, TrainConfig};
+use mapless::report::{fmt_iterations, fmt_rate, table_rows};
+use mapless::run::cache::{ensure_mn_data, ensure_pretrained, PretrainPlan};
+use mapless::run::{finished_run, run_experiment, run_one};
+use mapless::train::evaluate;
 use navsim::render::{episode_gif, Frame, MapFigure};
 use shaping::RewardKind;
 
@@ -63,7 +63,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let pre = ensure_pretrained(&pretrain_dir, &data, plan)?;
     println!("pre-trained networks: {}", pretrain_dir.display());
 
-    let mut train = TrainSettings::default();
+    let mut train = TrainConfig::default();
     train.mn.checkpoint = pre.mn.clone();
     train.caml.checkpoint = pre.caml.clone();
     if quick {
@@ -79,7 +79,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         seeds: seeds.clone(),
         output: Some(out.join("runs")),
         jobs,
-        data: DataSettings { pre_dataset: data_prefix.clone() },
+        data: DataConfig { pre_dataset: data_prefix.clone() },
         train: train.clone(),
     };
     experiment.validate("dynamic_map")?;
@@ -141,40 +141,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         csv.push_str(&format!("{} trained in t_map_1,t_map_1,{mean},,{}\n", method.label(), per_seed.len()));
     }
     std::fs::create_dir_all(&tables)?;
-    mapless::atomic::write(tables.join("table4.md"), md.as_bytes())?;
-    mapless::atomic::write(tables.join("table4.csv"), csv.as_bytes())?;
+    mapless::output::write(tables.join("table4.md"), md.as_bytes())?;
+    mapless::output::write(tables.join("table4.csv"), csv.as_bytes())?;
     println!("\nTable 4:\n{md}");
 
     // Fig. 15: a success and a failure of the dynamic-map ER+MNR policy (seed 0) against the obstacle.
     let figures = out.join("figures");
     let policy_dir = out.join("runs/dynamic_map").join(method_slug(RewardKind::ErMnr)).join("seed_0/policy");
     let agent = ppo::PpoAgent::load(&policy_dir)?;
-    let map = Arc::new(navsim::builtin::map("dynamic_map")?);
+    let map = navsim::builtin::map("dynamic_map")?;
     let config = navsim::EnvConfig::for_map(&map);
-    let mut env = navsim::Env::new(map.clone(), config.clone())?;
-    let mut input = vec![0.0; mapless::features::policy_input_len(&config)];
     let mut found: [Option<(u64, Vec<Frame>)>; 2] = [None, None];
     for seed in 0..200u64 {
-        let mut flat = env.reset(Some(30_000 + seed))?.to_flat();
-        let mut frames = vec![Frame { pose: env.pose(), scan: env.scan().to_vec(), time: 0.0, obstacle_clock: env.obstacle_clock() }];
-        let outcome = loop {
-            mapless::features::policy_input(&flat, &config, &mut input);
-            let a = agent.act_deterministic(&input)?;
-            let step = env.step(navsim::Action::new(a[0], a[1]))?;
-            flat = step.observation.to_flat();
-            frames.push(Frame {
-                pose: step.info.pose,
-                scan: step.observation.scan.clone(),
-                time: step.info.time,
-                obstacle_clock: env.obstacle_clock(),
-            });
-            if step.outcome != navsim::Outcome::Running {
-                break step.outcome;
-            }
-        };
-        let slot = if outcome == navsim::Outcome::Arrived { 0 } else { 1 };
+        let episode = mapless::rollout::policy_episode(&agent, "dynamic_map", 30_000 + seed, false)?;
+        let slot = if episode.arrived() { 0 } else { 1 };
         if found[slot].is_none() {
-            found[slot] = Some((30_000 + seed, frames));
+            found[slot] = Some((30_000 + seed, mapless::rollout::frames(&episode, config.laser.beams)));
         }
         if found.iter().all(Option::is_some) {
             break;
@@ -189,10 +171,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     let total = started.elapsed().as_secs_f64();
     let timing = format!("training sweep {training_seconds:.0} s, whole example {total:.0} s ({:.1} min), jobs {jobs}\n", total / 60.0);
-    mapless::atomic::write(tables.join("wall_time.txt"), timing.as_bytes())?;
+    mapless::output::write(tables.join("wall_time.txt"), timing.as_bytes())?;
     println!("{timing}");
     if let Some(dir) = publish {
-        mapless::pipeline::publish(&out, &dir)?;
+        mapless::report::publish(&out, &dir)?;
         println!("published figures and tables to {}", dir.display());
     }
     Ok(())

@@ -13,13 +13,13 @@
 
 use std::path::PathBuf;
 
-use mapless::bridge::{expert_controller, phi_along, record_episode, straight_to_goal, to_mn_dataset};
+use mapless::rollout::{agent_episode, mn_trajectory, phi_along, to_mn_dataset, ExpertAgent, StraightToGoal};
 use mapless::dataset::{self, CollectConfig, PreDataset};
-use mapless::figures::{save_panels, LineChart, Series};
-use mapless::pipeline::{ensure_pretrained, PretrainPlan};
+use mapless::report::figures::{save_panels, LineChart, Series};
+use mapless::run::cache::{ensure_pretrained, PretrainPlan};
 use mnreward::{CamlScorer, CamlTrainConfig, MnScorer, ScorerConfig};
 
-use mapless::pipeline::HELD_OUT_MAP as HELD_OUT;
+use mapless::run::cache::HELD_OUT_MAP as HELD_OUT;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     mapless::init_runtime();
@@ -123,8 +123,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     ));
     report("held-out", &a, &b);
     // T-MAP 2, never seen: the expert's path and a straight-at-the-goal run into the wall.
-    let expert = record_episode("t_map_2", seed, expert_controller("t_map_2")?)?;
-    let crash = record_episode("t_map_2", seed, straight_to_goal)?;
+    let t_map_2 = navsim::builtin::map("t_map_2")?;
+    let expert = agent_episode("t_map_2", seed, &mut ExpertAgent::for_map(&t_map_2)?)?;
+    let crash = agent_episode("t_map_2", seed, &mut StraightToGoal)?;
+    let as_mn = |e: &navsim::rollout::EpisodeRecord| mn_trajectory(&e.observations, beams, e.arrived(), "t_map_2");
     println!(
         "t_map_2: expert {:?} in {} steps, straight-to-goal {:?} in {} steps",
         expert.outcome,
@@ -132,10 +134,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         crash.outcome,
         crash.poses.len() - 1
     );
-    let a = phi_along(&mut phi_mn, &expert.trajectory(beams))?;
-    let b = phi_along(&mut phi_mn, &crash.trajectory(beams))?;
-    let c = phi_along(&mut caml_scorer, &expert.trajectory(beams))?;
-    let d = phi_along(&mut caml_scorer, &crash.trajectory(beams))?;
+    let a = phi_along(&mut phi_mn, &as_mn(&expert))?;
+    let b = phi_along(&mut phi_mn, &as_mn(&crash))?;
+    let c = phi_along(&mut caml_scorer, &as_mn(&expert))?;
+    let d = phi_along(&mut caml_scorer, &as_mn(&crash))?;
     panels.push(phi_chart(
         "Fig. 6b: t_map_2 (unseen)".into(),
         &[("MN, expert", &a), ("MN, straight to goal (collides)", &b), ("CAML, expert", &c), ("CAML, straight to goal", &d)],

@@ -16,12 +16,13 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use mapless::bridge::{expert_controller, phi_along, policy_controller, record_episode};
-use mapless::experiment::{map_label, method_slug, DataSettings, ExperimentConfig, RunSpec, TrainSettings};
-use mapless::figures::{mean_and_band, save_panels, LineChart, Series};
-use mapless::pipeline::{ensure_mn_data, ensure_pretrained, fmt_iterations, fmt_rate, table_rows, PretrainPlan};
-use mapless::sweep::{run_experiment, run_one, RunSummary};
-use mapless::trainer::evaluate;
+use mapless::rollout::{agent_episode, mn_trajectory, phi_along, policy_episode, ExpertAgent};
+use mapless::config::{map_label, method_slug, DataConfig, ExperimentConfig, RunSpec, TrainConfig};
+use mapless::report::figures::{mean_and_band, save_panels, LineChart, Series};
+use mapless::report::{fmt_iterations, fmt_rate, table_rows};
+use mapless::run::cache::{ensure_mn_data, ensure_pretrained, PretrainPlan};
+use mapless::run::{run_experiment, run_one, RunSummary};
+use mapless::train::evaluate;
 use mnreward::{Caml, CamlScorer, MatchingNetwork, MnScorer, OnlinePotential};
 use navsim::render::MapFigure;
 use shaping::RewardKind;
@@ -74,7 +75,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("pre-trained MN and CAML in {} ({:.0} s)", pretrain_dir.display(), pre.seconds);
 
     // 2. Table 2 / Fig. 10: every method on both T-MAPs.
-    let mut train = TrainSettings::default();
+    let mut train = TrainConfig::default();
     train.mn.checkpoint = pre.mn.clone();
     train.caml.checkpoint = pre.caml.clone();
     if o.quick {
@@ -89,7 +90,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         seeds: seeds.clone(),
         output: Some(o.out.join("runs")),
         jobs: o.jobs,
-        data: DataSettings { pre_dataset: data_prefix.clone() },
+        data: DataConfig { pre_dataset: data_prefix.clone() },
         train: train.clone(),
     };
     experiment.validate("static_maps")?;
@@ -107,10 +108,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         |map: &str, method: RewardKind, seed: u64| o.out.join("runs").join(map).join(method_slug(method)).join(format!("seed_{seed}"));
     for map in MAPS {
         let agent = ppo::PpoAgent::load(run_dir(map, RewardKind::ErMnr, 0).join("policy"))?;
-        let cfg = navsim::EnvConfig::for_map(&navsim::builtin::map(map)?);
-        let ep = record_episode(map, 0, policy_controller(&agent, &cfg, None))?;
-        let expert = record_episode(map, 0, expert_controller(map)?)?;
         let m = navsim::builtin::map(map)?;
+        let ep = policy_episode(&agent, map, 0, false)?;
+        let expert = agent_episode(map, 0, &mut ExpertAgent::for_map(&m)?)?;
         MapFigure::new(&m)
             .title(format!("Fig. 11: {map}, ER+MNR policy (seed 0): {:?} in {} steps", ep.outcome, ep.poses.len() - 1))
             .trajectory(&ep.poses, "ER+MNR policy (mean action)")
@@ -140,7 +140,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             rows3.push((gt, method, mean(&det), mean(&sto)));
         }
     }
-    mapless::atomic::write(tables.join("table3.csv"), t3.as_bytes())?;
+    mapless::output::write(tables.join("table3.csv"), t3.as_bytes())?;
     let mut md3 = format!(
         "| map | method | success, stochastic policy ({episodes} episodes × {} seeds) | success, mean action (1 episode × {} seeds) |\n|---|---|---|---|\n",
         seeds.len(),
@@ -149,7 +149,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for (gt, method, d, s) in &rows3 {
         md3.push_str(&format!("| {gt} | {} | {} | {} |\n", method.label(), fmt_rate(*s), fmt_rate(*d)));
     }
-    mapless::atomic::write(tables.join("table3.md"), md3.as_bytes())?;
+    mapless::output::write(tables.join("table3.md"), md3.as_bytes())?;
     println!("\nTable 3 (t_map_1 policies on the GT-MAPs):\n{md3}");
 
     // 6. Fig. 13: ER+MNR on gt_map_2 from the t_map_1 model versus from scratch.
@@ -184,10 +184,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     let total = started.elapsed().as_secs_f64();
     let timing = format!("training sweep {training_seconds:.0} s, whole example {total:.0} s ({:.1} min), jobs {}\n", total / 60.0, o.jobs);
-    mapless::atomic::write(tables.join("wall_time.txt"), timing.as_bytes())?;
+    mapless::output::write(tables.join("wall_time.txt"), timing.as_bytes())?;
     println!("{timing}");
     if let Some(dir) = &o.publish {
-        mapless::pipeline::publish(&o.out, dir)?;
+        mapless::report::publish(&o.out, dir)?;
         println!("published figures and tables to {}", dir.display());
     }
     Ok(())
@@ -196,7 +196,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 fn write_table2(summaries: &[RunSummary], tables: &Path) -> Result<(), Box<dyn std::error::Error>> {
     let maps: Vec<String> = MAPS.iter().map(|s| s.to_string()).collect();
     let rows = table_rows(summaries, &maps, &METHODS);
-    let (md, csv) = mapless::pipeline::format_table(&rows);
+    let (md, csv) = mapless::report::format_table(&rows);
     let mut per_run =
         String::from("map,method,seed,max_success_rate,training_iterations,iterations,eval_success_rate,wall_seconds,env_steps\n");
     for s in summaries {
@@ -213,9 +213,9 @@ fn write_table2(summaries: &[RunSummary], tables: &Path) -> Result<(), Box<dyn s
             s.env_steps
         ));
     }
-    mapless::atomic::write(tables.join("table2.csv"), csv.as_bytes())?;
-    mapless::atomic::write(tables.join("table2.md"), md.as_bytes())?;
-    mapless::atomic::write(tables.join("runs.csv"), per_run.as_bytes())?;
+    mapless::output::write(tables.join("table2.csv"), csv.as_bytes())?;
+    mapless::output::write(tables.join("table2.md"), md.as_bytes())?;
+    mapless::output::write(tables.join("runs.csv"), per_run.as_bytes())?;
     println!("\nTable 2:\n{md}");
     Ok(())
 }
@@ -272,7 +272,8 @@ fn fig9(
     let _ = o;
     let agent = ppo::PpoAgent::load(mnr_run.join("policy"))?;
     let cfg = navsim::EnvConfig::for_map(&navsim::builtin::map("t_map_1")?);
-    let path = record_episode("t_map_1", 0, policy_controller(&agent, &cfg, None))?.trajectory(cfg.laser.beams);
+    let episode = policy_episode(&agent, "t_map_1", 0, false)?;
+    let path = mn_trajectory(&episode.observations, cfg.laser.beams, episode.arrived(), "t_map_1");
     let before = phi_along(&mut mn_scorer(mn, data)?, &path)?;
     let after = phi_along(&mut mn_scorer(&mnr_run.join("potential.safetensors"), data)?, &path)?;
     let caml_before = phi_along(&mut caml_scorer(caml, data)?, &path)?;
@@ -315,7 +316,9 @@ fn fig13(
 ) -> Result<(), Box<dyn std::error::Error>> {
     let _ = o;
     // (a) φ on gt_map_2 along the expert's path: the pre-trained MN and the MN evolved on t_map_1.
-    let expert = record_episode("gt_map_2", 0, expert_controller("gt_map_2")?)?.trajectory(90);
+    let gt_map_2 = navsim::builtin::map("gt_map_2")?;
+    let episode = agent_episode("gt_map_2", 0, &mut ExpertAgent::for_map(&gt_map_2)?)?;
+    let expert = mn_trajectory(&episode.observations, navsim::EnvConfig::for_map(&gt_map_2).laser.beams, episode.arrived(), "gt_map_2");
     let pre = phi_along(&mut mn_scorer(pretrained_mn, data)?, &expert)?;
     let evolved = phi_along(&mut mn_scorer(&t_map_1_run.join("potential.safetensors"), data)?, &expert)?;
     let a = LineChart::new("Fig. 13a: φ along the expert path on gt_map_2", "step", "φ")
@@ -347,7 +350,7 @@ fn fig13(
         fmt_rate(sr),
         fmt_iterations(si)
     );
-    mapless::atomic::write(tables.join("fig13.md"), md.as_bytes())?;
+    mapless::output::write(tables.join("fig13.md"), md.as_bytes())?;
     println!("\nFig. 13 (gt_map_2):\n{md}");
     Ok(())
 }

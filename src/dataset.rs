@@ -678,10 +678,10 @@ impl PreDataset {
         let bytes = safetensors::tensor::serialize(views, None).map_err(|e| tensor_err(e.to_string()))?;
         self.manifest.tensors_file = tensors_path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         self.manifest.tensors_checksum = fnv1a(&bytes);
-        crate::atomic::write(&tensors_path, &bytes).map_err(|source| DatasetError::Io { file: tensors_path.clone(), source })?;
+        crate::output::write(&tensors_path, &bytes).map_err(|source| DatasetError::Io { file: tensors_path.clone(), source })?;
         let text = ron::ser::to_string_pretty(&self.manifest, ron::ser::PrettyConfig::new().depth_limit(3))
             .map_err(|e| DatasetError::Manifest { file: manifest_path.clone(), message: e.to_string() })?;
-        crate::atomic::write(&manifest_path, text.as_bytes()).map_err(|source| DatasetError::Io { file: manifest_path.clone(), source })?;
+        crate::output::write(&manifest_path, text.as_bytes()).map_err(|source| DatasetError::Io { file: manifest_path.clone(), source })?;
         Ok((manifest_path, tensors_path))
     }
 

@@ -5,25 +5,32 @@
 //! (`shaping`) together into the experiments of *Learning Reward Function with Matching Network
 //! for Mapless Navigation*.
 //!
-//! * [`dataset`] — the Pre-data set: expert and random-agent trajectories on the Pre-MAPs.
-//! * [`experiment`] — RON experiment configs and the runs they expand to.
-//! * [`trainer`] — Algorithm 2: PPO with the ER / MNR / ER+CAML / ER+MNR reward and online
-//!   fine-tuning of the potential network.
+//! Its modules, each importing only those above it:
+//!
+//! * [`config`] — the experiment schema: RON experiment files, the training settings, and the
+//!   runs (map × method × seed) an experiment expands to.
+//! * [`output`] — atomic file writes (temporary file, fsync, rename).
 //! * [`metrics`] — the paper's success rate and training iterations (§6.1.2).
+//! * [`dataset`] — the Pre-data set: expert and random-agent trajectories on the Pre-MAPs.
+//! * [`rollout`] — controllers (the policy, the expert), what each learner sees of an
+//!   observation, and single episodes for figures and replays, all on navsim's one episode
+//!   driver.
+//! * [`train`] — Algorithm 2 as a [`train::Trainer`]: collect episodes → update the policy →
+//!   update the potential → checkpoint if due; evaluation; the checkpoint format.
+//! * [`run`] — experiments: run directories, caches, shards, resume and progress.
+//! * [`report`] — tables and figures of finished runs.
 
 #![warn(missing_docs)]
 
-pub mod atomic;
-pub mod bridge;
+pub mod config;
 pub mod dataset;
 mod error;
-pub mod experiment;
-pub mod features;
-pub mod figures;
 pub mod metrics;
-pub mod pipeline;
-pub mod sweep;
-pub mod trainer;
+pub mod output;
+pub mod report;
+pub mod rollout;
+pub mod run;
+pub mod train;
 
 pub use error::{Error, Result};
 

@@ -66,8 +66,8 @@ fn tiny_scorer() -> MnScorer {
 fn run_one(dir: &Path, data: &[u8]) -> bool {
     let Some((flags, ron, tensors)) = split(data) else { return false };
     if flags & 2 != 0 {
-        std::fs::write(dir.join(mapless::trainer::TRAINER_STATE), ron).unwrap();
-        return mapless::trainer::TrainerState::load(dir).is_ok();
+        std::fs::write(dir.join(mapless::train::TRAINER_STATE), ron).unwrap();
+        return mapless::train::TrainerState::load(dir).is_ok();
     }
     let ron = if flags & 1 == 0 { fix_checksum(ron, tensors) } else { ron.to_vec() };
     std::fs::write(dir.join(state::STATE_META), ron).unwrap();

@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use mapless::experiment::ExperimentConfig;
-use mapless::sweep::run_checkpoints;
+use mapless::config::ExperimentConfig;
+use mapless::run::run_checkpoints;
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("mapless-resume-{name}-{}", std::process::id()));
@@ -73,7 +73,7 @@ fn sigkill_then_resume_gives_the_uninterrupted_run() {
     let root = tmp("root");
     let res = root.join("resources");
     std::fs::create_dir_all(&res).unwrap();
-    mapless::pipeline::ensure_pre_data(&res.join("pre")).unwrap();
+    mapless::run::cache::ensure_pre_data(&res.join("pre")).unwrap();
     // Untrained (seeded) networks: this test is about the state, not about what they learnt.
     mnreward::MatchingNetwork::seeded(&mnreward::MnConfig::default()).unwrap().save(res.join("mn.safetensors")).unwrap();
     mnreward::Caml::seeded(&mnreward::CamlConfig::default()).unwrap().save(res.join("caml.safetensors")).unwrap();
@@ -134,7 +134,7 @@ fn resume_refuses_a_checkpoint_made_with_other_settings() {
     let spec = experiment.runs().remove(0);
     // Kill the run in-process at iteration 4 by failing the observer: the checkpoint of 4 stays.
     let stop = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        mapless::sweep::run_one(&spec, &experiment.train, None, false, &mut |log| assert!(log.iteration < 5, "stop"))
+        mapless::run::run_one(&spec, &experiment.train, None, false, &mut |log| assert!(log.iteration < 5, "stop"))
     }));
     assert!(stop.is_err());
     let checkpoints = run_checkpoints(&spec, &experiment.train, true);
@@ -153,14 +153,14 @@ fn resume_refuses_a_checkpoint_made_with_other_settings() {
 mod corrupted_trainer_state {
     //! Property pass: a resume from a checkpoint whose `trainer.ron` has flipped bytes is an error
     //! naming the file, or a run that continues; never a panic.
-    use mapless::experiment::{RunSpec, TrainSettings};
-    use mapless::trainer::{train_run_checkpointed, Checkpoints};
+    use mapless::config::{RunSpec, TrainConfig};
+    use mapless::train::{train_run_checkpointed, Checkpoints};
     use proptest::prelude::*;
     use shaping::RewardKind;
     use std::sync::OnceLock;
 
-    fn settings(max_iterations: usize) -> TrainSettings {
-        let mut s = TrainSettings { max_iterations, stop_when_solved: false, checkpoint_every: 2, ..TrainSettings::default() };
+    fn settings(max_iterations: usize) -> TrainConfig {
+        let mut s = TrainConfig { max_iterations, stop_when_solved: false, checkpoint_every: 2, ..TrainConfig::default() };
         s.ppo = s.ppo.hidden(vec![8]).epochs(1);
         s
     }
@@ -193,11 +193,13 @@ mod corrupted_trainer_state {
 
     /// With `MAPLESS_FUZZ_SEEDS=DIR`, writes the reference `trainer.ron` as a seed of the
     /// `run_checkpoint` fuzz target (flags bit 1 set: the input is a trainer state).
+    /// On demand: `MAPLESS_FUZZ_SEEDS=fuzz/corpus/run_checkpoint cargo test --release --test resume -- --ignored`.
     #[test]
+    #[ignore = "writes a fuzz seed; run on demand with MAPLESS_FUZZ_SEEDS=DIR and --ignored"]
     fn write_fuzz_seed_when_asked() {
-        let Some(dir) = std::env::var_os("MAPLESS_FUZZ_SEEDS") else { return };
+        let dir = std::env::var_os("MAPLESS_FUZZ_SEEDS").expect("set MAPLESS_FUZZ_SEEDS to the corpus directory");
         let mut seed = vec![2u8];
-        seed.extend(std::fs::read(reference().join(mapless::trainer::TRAINER_STATE)).unwrap());
+        seed.extend(std::fs::read(reference().join(mapless::train::TRAINER_STATE)).unwrap());
         std::fs::create_dir_all(&dir).unwrap();
         std::fs::write(std::path::Path::new(&dir).join("trainer_state"), seed).unwrap();
     }

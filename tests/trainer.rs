@@ -2,13 +2,13 @@
 //! the reward, φ is stored per step from one network snapshot, and the MN is fine-tuned every
 //! third iteration.
 
-use mapless::experiment::{RunSpec, TrainSettings};
-use mapless::trainer::{train_run, BoxedPotential};
+use mapless::config::{RunSpec, TrainConfig};
+use mapless::train::{train_run, BoxedPotential};
 use mnreward::{synthetic_dataset, MatchingNetwork, MnConfig, MnScorer, ScorerConfig};
 use shaping::RewardKind;
 
-fn small_settings() -> TrainSettings {
-    let mut s = TrainSettings::default();
+fn small_settings() -> TrainConfig {
+    let mut s = TrainConfig::default();
     s.max_iterations = 36;
     s.record_steps = true;
     s.ppo = s.ppo.hidden(vec![32, 32]).epochs(2);
@@ -103,7 +103,7 @@ fn same_seed_same_run() {
     settings.max_iterations = 8;
     let a = train_run(&spec(RewardKind::ErMnr), &settings, Some(mn_potential(1)), &mut |_| {}).unwrap();
     let b = train_run(&spec(RewardKind::ErMnr), &settings, Some(mn_potential(1)), &mut |_| {}).unwrap();
-    let key = |r: &mapless::trainer::TrainedRun| {
+    let key = |r: &mapless::train::TrainedRun| {
         r.iterations.iter().map(|l| (l.steps, l.episode_return.to_bits(), l.phi_mean.to_bits())).collect::<Vec<_>>()
     };
     assert_eq!(key(&a), key(&b));

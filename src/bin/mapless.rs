@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use mapless::experiment::ExperimentConfig;
+use mapless::config::ExperimentConfig;
 
 #[derive(Parser)]
 #[command(name = "mapless", version, about = "Mapless navigation with PPO and a matching-network reward")]
@@ -184,13 +184,13 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
             }
             MapsAction::Validate { maps } => {
                 for m in &maps {
-                    let map = mapless::experiment::load_map(m)?;
+                    let map = mapless::config::load_map(m)?;
                     println!("{m}: ok ({} obstacles, {} moving)", map.spec().obstacles.len(), map.spec().moving_obstacles.len());
                 }
             }
             MapsAction::Render { maps, out, format } => {
                 for m in &maps {
-                    let map = mapless::experiment::load_map(m)?;
+                    let map = mapless::config::load_map(m)?;
                     let path = out.join(format!("{}.{format}", map.name()));
                     navsim::render::MapFigure::new(&map).title(map.name().to_string()).save(&path)?;
                     println!("{}", path.display());
@@ -219,15 +219,15 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
         }
         Command::Pretrain { data, out, seed, mn_iterations, caml_iterations, force } => {
             let pre = mapless::dataset::PreDataset::load(&data)?;
-            let dataset = mapless::bridge::to_mn_dataset(&pre);
+            let dataset = mapless::rollout::to_mn_dataset(&pre);
             if force {
                 for f in ["mn.safetensors", "mn.ron", "caml.safetensors", "caml.ron"] {
                     let _ = std::fs::remove_file(out.join(f));
                 }
             }
             let reused = out.join("mn.safetensors").exists() && out.join("caml.safetensors").exists();
-            let plan = mapless::pipeline::PretrainPlan { mn_iterations, caml_iterations, seed };
-            let trained = mapless::pipeline::ensure_pretrained(&out, &dataset, plan)?;
+            let plan = mapless::run::cache::PretrainPlan { mn_iterations, caml_iterations, seed };
+            let trained = mapless::run::cache::ensure_pretrained(&out, &dataset, plan)?;
             let last = |h: &mnreward::History| h.last().and_then(|e| e.val_accuracy).map_or("-".to_string(), |a| format!("{:.3}", a));
             println!(
                 "MN -> {} (held-out accuracy {}), CAML -> {} (held-out accuracy {}), seed {seed}, {:.1} s{}",
@@ -245,13 +245,13 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
             if let Some(jobs) = jobs {
                 experiment.jobs = jobs.max(1);
             }
-            let shard = shard.map(|s| mapless::sweep::parse_shard(&s)).transpose()?;
+            let shard = shard.map(|s| mapless::run::parse_shard(&s)).transpose()?;
             tracing::info!(config = %config.display(), runs = experiment.runs().len(), ?shard, "experiment");
-            let summaries = mapless::sweep::run_experiment_shard(&experiment, shard, resume)?;
+            let summaries = mapless::run::run_experiment_shard(&experiment, shard, resume)?;
             for s in &summaries {
                 println!(
                     "{} {} seed {}: max success {:.0} % at {}, {} iterations, eval {:.0} %, {:.1} s",
-                    mapless::experiment::map_label(&s.spec.map),
+                    mapless::config::map_label(&s.spec.map),
                     s.spec.method,
                     s.spec.seed,
                     100.0 * s.max_success_rate,
@@ -264,10 +264,10 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
         }
         Command::Report { config } => {
             let experiment = ExperimentConfig::load(&config)?;
-            let (md, csv, missing) = mapless::sweep::report(&experiment)?;
+            let (md, csv, missing) = mapless::report::experiment_report(&experiment)?;
             let out = experiment.output_dir();
-            mapless::atomic::write(out.join("report.md"), md.as_bytes())?;
-            mapless::atomic::write(out.join("report.csv"), csv.as_bytes())?;
+            mapless::output::write(out.join("report.md"), md.as_bytes())?;
+            mapless::output::write(out.join("report.csv"), csv.as_bytes())?;
             print!("{md}");
             if missing > 0 {
                 println!("({missing} of {} runs not finished yet)", experiment.runs().len());
@@ -276,7 +276,7 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
         }
         Command::Eval { run, map, episodes, stochastic, seed } => {
             let agent = ppo::PpoAgent::load(run.join("policy"))?;
-            let eval = mapless::trainer::evaluate(&agent, &map, episodes, stochastic, seed)?;
+            let eval = mapless::train::evaluate(&agent, &map, episodes, stochastic, seed)?;
             println!(
                 "{}: success {:.1} %, collision {:.1} %, timeout {:.1} % over {episodes} episodes (seed {seed}, {})",
                 eval.map,
@@ -292,7 +292,7 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
 
 fn replay(args: ReplayArgs) -> Result<(), Box<dyn std::error::Error>> {
     let policy = if args.latest_checkpoint {
-        let checkpoints = mapless::trainer::Checkpoints { dir: args.run.join("checkpoint"), every: 0, resume: true };
+        let checkpoints = mapless::train::Checkpoints { dir: args.run.join("checkpoint"), every: 0, resume: true };
         checkpoints
             .latest()?
             .ok_or_else(|| format!("{}: no checkpoint (the run finished, or never reached one)", checkpoints.dir.display()))?
@@ -307,15 +307,17 @@ fn replay(args: ReplayArgs) -> Result<(), Box<dyn std::error::Error>> {
         None => {
             let path = args.run.join("config.ron");
             let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e} (pass --map)", path.display()))?;
-            let (spec, _): (mapless::experiment::RunSpec, ron::Value) =
+            let (spec, _): (mapless::config::RunSpec, ron::Value) =
                 ron::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
             spec.map
         }
     };
     let agent = ppo::PpoAgent::load(&policy)?;
-    let (frames, outcome, map) = mapless::bridge::replay_episode(&agent, &map, args.seed, args.stochastic)?;
+    let episode = mapless::rollout::policy_episode(&agent, &map, args.seed, args.stochastic)?;
+    let map = mapless::config::load_map(&map)?;
     let config = navsim::EnvConfig::for_map(&map);
-    let title = format!("{}, seed {}: {:?} after {} steps", map.name(), args.seed, outcome, frames.len() - 1);
+    let frames = mapless::rollout::frames(&episode, config.laser.beams);
+    let title = format!("{}, seed {}: {:?} after {} steps", map.name(), args.seed, episode.outcome, episode.steps());
     navsim::render::episode_gif(&args.out, &map, &config.laser, &frames, args.frame_ms, &title)?;
     println!("{title} -> {}", args.out.display());
     Ok(())

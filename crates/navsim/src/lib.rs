@@ -53,6 +53,7 @@ pub mod map;
 pub mod map_server;
 pub mod reference;
 pub mod render;
+pub mod rollout;
 mod vec_env;
 
 pub use env::{integrate_unicycle, Action, CollisionKind, Env, EnvConfig, Observation, Outcome, RobotConfig, Step, StepInfo};

@@ -1,4 +1,5 @@
-//! Running experiments: building each run's potential network, training, evaluating, writing the
+//! Running experiments (the [`cache`] of the Pre-data set and the pre-trained networks, then every
+//! run): building each run's potential network, training, evaluating, writing the
 //! run directory atomically, skipping runs that already finished, and running independent runs
 //! in parallel with progress bars.
 //!
@@ -8,19 +9,19 @@
 //! and, written last, `summary.ron`: a directory with `summary.ron` is finished and is skipped
 //! when the experiment is run again.
 
+pub mod cache;
+
 use std::path::Path;
 use std::sync::Arc;
 
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
-use mnreward::{Caml, CamlScorer, Dataset, MatchingNetwork, MnScorer, OnlinePotential};
+use mnreward::Dataset;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use shaping::PotentialSource;
 
-use crate::atomic;
 use crate::error::{io_err, Error, Result};
-use crate::experiment::{ExperimentConfig, RunSpec, TrainSettings};
-use crate::trainer::{evaluate, train_run_checkpointed, BoxedPotential, Checkpoints, Evaluation, IterationLog, TrainedRun};
+use crate::config::{ExperimentConfig, RunSpec, TrainConfig};
+use crate::train::{build_potential, evaluate, train_run_checkpointed, Checkpoints, Evaluation, IterationLog, TrainedRun};
 
 /// What a finished run reports (`summary.ron`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -45,46 +46,8 @@ pub struct RunSummary {
     pub eval: Evaluation,
 }
 
-/// The Pre-data set, loaded once per experiment when a method needs it.
-pub fn load_pre_data(prefix: &Path) -> Result<Dataset> {
-    let data = crate::dataset::PreDataset::load(prefix)?;
-    Ok(crate::bridge::to_mn_dataset(&data))
-}
-
-/// Builds the potential network a run's method needs (or `None` for ER): the pre-trained MN or
-/// CAML from the configured checkpoint, scoring `episodes_per_update` envs, seeded by the run.
-/// For ER+CAML the classifier is first adapted on `expert_positives` expert successes on the
-/// run's map, the paper's "artificially provided positive samples".
-pub fn build_potential(spec: &RunSpec, settings: &TrainSettings, pre_data: Option<&Dataset>) -> Result<Option<BoxedPotential>> {
-    let Some(source) = spec.method.potential_source() else { return Ok(None) };
-    let pre = pre_data.ok_or_else(|| Error::Config {
-        file: spec.dir.display().to_string(),
-        message: format!("method {} needs the Pre-data set", spec.method),
-    })?;
-    let n = settings.episodes_per_update;
-    match source {
-        PotentialSource::MatchingNetwork => {
-            let model = MatchingNetwork::load(&settings.mn.checkpoint)?;
-            let mut cfg = settings.mn.scorer.clone();
-            cfg.seed = spec.seed;
-            Ok(Some(Box::new(MnScorer::new(model, pre.clone(), n, cfg)?)))
-        }
-        PotentialSource::Caml => {
-            let meta = Caml::load(&settings.caml.checkpoint)?;
-            let mut cfg = settings.caml.adapt.clone();
-            cfg.seed = spec.seed;
-            let mut scorer = CamlScorer::new(meta, pre.clone(), n, cfg)?;
-            for trajectory in crate::bridge::expert_demonstrations(&spec.map, settings.caml.expert_positives, spec.seed)? {
-                scorer.add_trajectory(trajectory)?;
-            }
-            scorer.update()?;
-            Ok(Some(Box::new(scorer)))
-        }
-    }
-}
-
 fn write_text(path: &Path, text: &str) -> Result<()> {
-    atomic::write(path, text.as_bytes()).map_err(io_err(path))
+    crate::output::write(path, text.as_bytes()).map_err(io_err(path))
 }
 
 fn to_ron<T: Serialize>(value: &T) -> String {
@@ -141,7 +104,7 @@ pub fn finished_run(dir: &Path) -> Result<Option<RunSummary>> {
 }
 
 /// The checkpoints of a run directory.
-pub fn run_checkpoints(spec: &RunSpec, settings: &TrainSettings, resume: bool) -> Checkpoints {
+pub fn run_checkpoints(spec: &RunSpec, settings: &TrainConfig, resume: bool) -> Checkpoints {
     Checkpoints { dir: spec.dir.join("checkpoint"), every: settings.checkpoint_every, resume }
 }
 
@@ -151,7 +114,7 @@ pub fn run_checkpoints(spec: &RunSpec, settings: &TrainSettings, resume: bool) -
 /// made with the same settings), without it an unfinished run starts again from scratch.
 pub fn run_one(
     spec: &RunSpec,
-    settings: &TrainSettings,
+    settings: &TrainConfig,
     pre_data: Option<&Dataset>,
     resume: bool,
     observer: &mut dyn FnMut(&IterationLog),
@@ -246,7 +209,7 @@ pub fn shard_runs(config: &ExperimentConfig, shard: Option<(usize, usize)>) -> V
 pub fn run_experiment_shard(config: &ExperimentConfig, shard: Option<(usize, usize)>, resume: bool) -> Result<Vec<RunSummary>> {
     let runs = shard_runs(config, shard);
     let needs_data = config.methods.iter().any(|m| m.needs_potential());
-    let pre_data = if needs_data { Some(Arc::new(load_pre_data(&config.data.pre_dataset)?)) } else { None };
+    let pre_data = if needs_data { Some(Arc::new(cache::load_mn_data(&config.data.pre_dataset)?)) } else { None };
     let out = config.output_dir();
     std::fs::create_dir_all(&out).map_err(io_err(&out))?;
     write_text(&out.join("experiment.ron"), &to_ron(config))?;
@@ -267,7 +230,7 @@ pub fn run_experiment_shard(config: &ExperimentConfig, shard: Option<(usize, usi
             .map(|spec| {
                 let bar = multi.add(ProgressBar::new(config.train.max_iterations as u64));
                 bar.set_style(style.clone());
-                bar.set_prefix(format!("{} {} s{}", crate::experiment::map_label(&spec.map), spec.method, spec.seed));
+                bar.set_prefix(format!("{} {} s{}", crate::config::map_label(&spec.map), spec.method, spec.seed));
                 let result = run_one(spec, &config.train, pre_data.as_deref(), resume, &mut |log| {
                     bar.set_position(log.iteration as u64);
                     if let Some(rate) = log.success_rate {
@@ -296,14 +259,6 @@ pub fn collect_finished(config: &ExperimentConfig) -> Result<(Vec<RunSummary>, u
         }
     }
     Ok((done, missing))
-}
-
-/// A Table-2 style report of the finished runs: Markdown and CSV.
-pub fn report(config: &ExperimentConfig) -> Result<(String, String, usize)> {
-    let (done, missing) = collect_finished(config)?;
-    let rows = crate::pipeline::table_rows(&done, &config.maps, &config.methods);
-    let (md, csv) = crate::pipeline::format_table(&rows);
-    Ok((md, csv, missing))
 }
 
 #[cfg(test)]

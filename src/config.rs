@@ -13,6 +13,17 @@ use shaping::{RewardConfig, RewardKind};
 
 use crate::error::{io_err, Error, Result};
 
+/// Largest iteration budget a config may ask for (the paper's is 1500).
+pub const MAX_ITERATIONS: usize = 10_000_000;
+/// Most envs stepped in lockstep per PPO update.
+pub const MAX_ENVS: usize = 4096;
+/// Most evaluation episodes after training.
+pub const MAX_EVAL_EPISODES: usize = 1_000_000;
+/// Most expert demonstrations given to CAML.
+pub const MAX_EXPERT_POSITIVES: usize = 10_000;
+/// Most parallel runs.
+pub const MAX_JOBS: usize = 1024;
+
 /// The reward terms of eq. 7 and their scales (the method is chosen per run).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -62,7 +73,7 @@ fn fine_tune_defaults() -> ScorerConfig {
 /// The matching network used by MNR and ER+MNR.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct MnSettings {
+pub struct MnRewardConfig {
     /// Pre-trained weights (safetensors; the RON config beside them), from `pretrain_mn`.
     pub checkpoint: PathBuf,
     /// Fine-tune every this many iterations (3 in Algorithm 2).
@@ -71,16 +82,16 @@ pub struct MnSettings {
     pub scorer: ScorerConfig,
 }
 
-impl Default for MnSettings {
+impl Default for MnRewardConfig {
     fn default() -> Self {
-        MnSettings { checkpoint: PathBuf::from("results/pretrain/mn.safetensors"), update_every: 3, scorer: fine_tune_defaults() }
+        MnRewardConfig { checkpoint: PathBuf::from("results/pretrain/mn.safetensors"), update_every: 3, scorer: fine_tune_defaults() }
     }
 }
 
 /// The CAML classifier used by ER+CAML.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct CamlSettings {
+pub struct CamlRewardConfig {
     /// Meta-trained weights (safetensors; the RON config beside them), from `pretrain_mn`.
     pub checkpoint: PathBuf,
     /// Adapt every this many iterations.
@@ -92,9 +103,9 @@ pub struct CamlSettings {
     pub adapt: CamlTrainConfig,
 }
 
-impl Default for CamlSettings {
+impl Default for CamlRewardConfig {
     fn default() -> Self {
-        CamlSettings {
+        CamlRewardConfig {
             checkpoint: PathBuf::from("results/pretrain/caml.safetensors"),
             update_every: 3,
             expert_positives: 5,
@@ -106,7 +117,7 @@ impl Default for CamlSettings {
 /// How a trained policy is evaluated after training.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct EvalSettings {
+pub struct EvalConfig {
     /// Number of episodes.
     pub episodes: usize,
     /// Sample actions from the policy instead of taking its mean.
@@ -115,16 +126,16 @@ pub struct EvalSettings {
     pub seed: u64,
 }
 
-impl Default for EvalSettings {
+impl Default for EvalConfig {
     fn default() -> Self {
-        EvalSettings { episodes: 20, stochastic: false, seed: 1_000_000 }
+        EvalConfig { episodes: 20, stochastic: false, seed: 1_000_000 }
     }
 }
 
 /// Settings shared by every run of an experiment.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct TrainSettings {
+pub struct TrainConfig {
     /// Iteration (episode) budget: 1500 in the paper.
     pub max_iterations: usize,
     /// Stop a run once it records a 100 % success rate, as the paper does.
@@ -142,11 +153,11 @@ pub struct TrainSettings {
     /// Reward terms.
     pub reward: RewardTermsConfig,
     /// Matching network (MNR, ER+MNR).
-    pub mn: MnSettings,
+    pub mn: MnRewardConfig,
     /// CAML (ER+CAML).
-    pub caml: CamlSettings,
+    pub caml: CamlRewardConfig,
     /// Evaluation after training.
-    pub eval: EvalSettings,
+    pub eval: EvalConfig,
     /// Record every step's φ and reward terms in memory (tests and figures; costs memory).
     pub record_steps: bool,
     /// Start from this PPO checkpoint directory instead of a fresh policy (transfer, Fig. 13).
@@ -157,9 +168,9 @@ pub struct TrainSettings {
     pub checkpoint_every: usize,
 }
 
-impl Default for TrainSettings {
+impl Default for TrainConfig {
     fn default() -> Self {
-        TrainSettings {
+        TrainConfig {
             max_iterations: 1500,
             stop_when_solved: true,
             episodes_per_update: 1,
@@ -167,9 +178,9 @@ impl Default for TrainSettings {
             reward_scale: 0.01,
             ppo: PpoConfig::default().hidden(vec![64, 64]).learning_rate(3e-4).epochs(10).minibatch_size(64).ent_coef(0.0),
             reward: RewardTermsConfig::default(),
-            mn: MnSettings::default(),
-            caml: CamlSettings::default(),
-            eval: EvalSettings::default(),
+            mn: MnRewardConfig::default(),
+            caml: CamlRewardConfig::default(),
+            eval: EvalConfig::default(),
             record_steps: false,
             init_policy: None,
             checkpoint_every: 50,
@@ -180,14 +191,14 @@ impl Default for TrainSettings {
 /// Where the Pre-data set lives.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct DataSettings {
+pub struct DataConfig {
     /// Path prefix of the Pre-data set (`PREFIX.safetensors` + `PREFIX.ron`).
     pub pre_dataset: PathBuf,
 }
 
-impl Default for DataSettings {
+impl Default for DataConfig {
     fn default() -> Self {
-        DataSettings { pre_dataset: PathBuf::from("data/pre_dataset") }
+        DataConfig { pre_dataset: PathBuf::from("data/pre_dataset") }
     }
 }
 
@@ -211,10 +222,10 @@ pub struct ExperimentConfig {
     pub jobs: usize,
     /// Data paths.
     #[serde(default)]
-    pub data: DataSettings,
+    pub data: DataConfig,
     /// Training settings.
     #[serde(default)]
-    pub train: TrainSettings,
+    pub train: TrainConfig,
 }
 
 fn default_jobs() -> usize {
@@ -321,8 +332,8 @@ impl ExperimentConfig {
                 return bad(format!("field `maps[{i}]`: {e}"));
             }
         }
-        if self.jobs == 0 {
-            return bad("field `jobs` must be at least 1".into());
+        if self.jobs == 0 || self.jobs > MAX_JOBS {
+            return bad(format!("field `jobs` must be in 1..={MAX_JOBS}, got {}", self.jobs));
         }
         self.train.validate().or_else(bad)
     }
@@ -348,7 +359,7 @@ impl ExperimentConfig {
     }
 }
 
-impl TrainSettings {
+impl TrainConfig {
     /// Checks ranges and the one-discount rule; the message names the field.
     pub fn validate(&self) -> std::result::Result<(), String> {
         if !(self.gamma > 0.0 && self.gamma <= 1.0) {
@@ -362,11 +373,17 @@ impl TrainSettings {
                 self.ppo.gamma, self.gamma
             ));
         }
-        if self.max_iterations == 0 {
-            return Err("field `train.max_iterations` must be at least 1".into());
-        }
-        if self.episodes_per_update == 0 {
-            return Err("field `train.episodes_per_update` must be at least 1".into());
+        // Sizes are checked before anything is allocated: an absurd one is an error, not an abort.
+        let sized = [
+            ("train.max_iterations", self.max_iterations, MAX_ITERATIONS),
+            ("train.episodes_per_update", self.episodes_per_update, MAX_ENVS),
+            ("train.eval.episodes", self.eval.episodes.max(1), MAX_EVAL_EPISODES),
+            ("train.caml.expert_positives", self.caml.expert_positives.max(1), MAX_EXPERT_POSITIVES),
+        ];
+        for (field, value, max) in sized {
+            if value == 0 || value > max {
+                return Err(format!("field `{field}` must be in 1..={max}, got {value}"));
+            }
         }
         if !(self.reward_scale.is_finite() && self.reward_scale > 0.0) {
             return Err(format!("field `train.reward_scale` must be > 0, got {}", self.reward_scale));
@@ -400,6 +417,21 @@ mod tests {
         let runs = c.runs();
         assert_eq!(runs.len(), 4);
         assert_eq!(runs[3].dir, PathBuf::from("results/x/t_map_1/er_mnr/seed_1"));
+    }
+
+    #[test]
+    fn absurd_sizes_are_errors_naming_the_field() {
+        for (fields, named) in [
+            ("train: (episodes_per_update: 1000000000)", "train.episodes_per_update"),
+            ("train: (max_iterations: 100000000000)", "train.max_iterations"),
+            ("train: (eval: (episodes: 1000000000))", "train.eval.episodes"),
+            ("train: (caml: (expert_positives: 1000000000))", "train.caml.expert_positives"),
+            ("jobs: 1000000", "jobs"),
+        ] {
+            let text = format!(r#"(name: "x", maps: ["t_map_1"], methods: [Er], seeds: [0], {fields})"#);
+            let err = ExperimentConfig::from_ron_str(&text, "big.ron").unwrap_err().to_string();
+            assert!(err.contains("big.ron") && err.contains(named), "{fields}: {err}");
+        }
     }
 
     #[test]

@@ -4,7 +4,7 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use crate::atomic;
+use crate::output;
 use crate::error::{io_err, Error, Result};
 
 /// One curve: points, an optional band (lower, upper per point), a label.
@@ -177,7 +177,7 @@ pub fn save_panels(path: impl AsRef<Path>, panels: &[LineChart], panel_width: u3
         }
         root.present().map_err(|e| fig_err(path, e))?;
     }
-    std::fs::rename(&tmp, path).map_err(io_err(path))?;
+    output::persist(&tmp, path).map_err(io_err(path))?;
     let mut csv = String::from("panel,series,x,y,lower,upper\n");
     for (i, chart) in panels.iter().enumerate() {
         for line in chart.csv().lines().skip(1) {
@@ -185,7 +185,7 @@ pub fn save_panels(path: impl AsRef<Path>, panels: &[LineChart], panel_width: u3
         }
     }
     let csv_path = path.with_extension("csv");
-    atomic::write(&csv_path, csv.as_bytes()).map_err(io_err(&csv_path))
+    output::write(&csv_path, csv.as_bytes()).map_err(io_err(&csv_path))
 }
 
 /// (x, y) points of a curve.

@@ -1,0 +1,93 @@
+//! Reports: the paper's tables of finished runs (Table 2 and the like, in Markdown and CSV),
+//! the [`figures`], and publishing them into `docs/`.
+
+pub mod figures;
+
+use std::path::Path;
+
+use shaping::RewardKind;
+
+use crate::config::{map_label, ExperimentConfig};
+use crate::error::{io_err, Result};
+use crate::metrics::{RunsSummary, SuccessTracker};
+use crate::run::{collect_finished, RunSummary};
+
+/// A Table-2 style report of an experiment's finished runs (whichever shards wrote them):
+/// Markdown, CSV, and the number of runs not finished yet.
+pub fn experiment_report(config: &ExperimentConfig) -> Result<(String, String, usize)> {
+    let (done, missing) = collect_finished(config)?;
+    let rows = table_rows(&done, &config.maps, &config.methods);
+    let (md, csv) = format_table(&rows);
+    Ok((md, csv, missing))
+}
+
+/// Table-2 rows: per map and method, the mean maximum success rate and training iterations.
+pub fn table_rows(summaries: &[RunSummary], maps: &[String], methods: &[RewardKind]) -> Vec<(String, RewardKind, RunsSummary)> {
+    let mut rows = Vec::new();
+    for map in maps {
+        for &method in methods {
+            let runs: Vec<SuccessTracker> = summaries
+                .iter()
+                .filter(|s| &s.spec.map == map && s.spec.method == method)
+                .map(|s| {
+                    let mut t = SuccessTracker::new();
+                    // Rebuild the tracker's curve from the summary (outcomes are not needed here).
+                    t.set_curve(s.curve.clone());
+                    t
+                })
+                .collect();
+            if !runs.is_empty() {
+                rows.push((map_label(map), method, RunsSummary::of(&runs)));
+            }
+        }
+    }
+    rows
+}
+
+/// Table-2 rows as Markdown and CSV (one row per map and method).
+pub fn format_table(rows: &[(String, RewardKind, RunsSummary)]) -> (String, String) {
+    let mut md = String::from(
+        "| map | method | runs | average maximum success rate | average training iterations | runs reaching 100 % |\n|---|---|---|---|---|---|\n",
+    );
+    let mut csv = csv::Writer::from_writer(Vec::new());
+    csv.write_record(["map", "method", "runs", "mean_max_success_rate", "mean_training_iterations", "solved_runs"]).expect("in memory");
+    for (map, method, s) in rows {
+        md.push_str(&format!(
+            "| {map} | {} | {} | {} | {} | {} |\n",
+            method.label(),
+            s.runs,
+            fmt_rate(s.mean_max_success_rate),
+            fmt_iterations(s.mean_training_iterations),
+            s.solved_runs
+        ));
+        let iterations = s.mean_training_iterations.map(|v| v.to_string()).unwrap_or_default();
+        let cells = [map.clone(), method.label().to_string(), s.runs.to_string(), s.mean_max_success_rate.to_string(), iterations, s.solved_runs.to_string()];
+        csv.write_record(&cells).expect("in memory");
+    }
+    (md, String::from_utf8(csv.into_inner().expect("in memory")).expect("UTF-8 cells"))
+}
+
+/// Formats a rate as a percentage, and training iterations as the paper does ("/" for none).
+pub fn fmt_rate(r: f64) -> String {
+    format!("{:.0} %", 100.0 * r)
+}
+
+/// "/" when no run succeeded, else the mean rounded.
+pub fn fmt_iterations(i: Option<f64>) -> String {
+    i.map_or("/".to_string(), |v| format!("{v:.0}"))
+}
+
+/// Copies `out/figures` and `out/tables` into `dir/figures` and `dir/tables` (atomically per file).
+pub fn publish(out: &Path, dir: &Path) -> Result<()> {
+    for sub in ["figures", "tables"] {
+        let (from, to) = (out.join(sub), dir.join(sub));
+        std::fs::create_dir_all(&to).map_err(io_err(&to))?;
+        for entry in std::fs::read_dir(&from).map_err(io_err(&from))? {
+            let path = entry.map_err(io_err(&from))?.path();
+            let bytes = std::fs::read(&path).map_err(io_err(&path))?;
+            let target = to.join(path.file_name().unwrap_or_default());
+            crate::output::write(&target, &bytes).map_err(io_err(&target))?;
+        }
+    }
+    Ok(())
+}

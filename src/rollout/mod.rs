@@ -1,0 +1,189 @@
+//! Episodes on navsim maps: the controllers the experiments drive with (the PPO policy, the A* +
+//! DWA expert, a straight-to-goal script), what each learner sees of an observation
+//! ([`inputs`]), and the episodes that figures, replays and CAML's demonstrations need.
+//!
+//! Every episode runs through navsim's one driver, [`navsim::rollout::drive`]; training adds its
+//! learning controller on top of it in [`crate::train`].
+
+pub mod inputs;
+
+use std::sync::Arc;
+
+use mnreward::Trajectory;
+use navsim::rollout::{drive_agent, drive_one, Agent, Controller, EpisodeRecord};
+use navsim::{Action, Env, EnvConfig, Map};
+use planners::{Expert, ExpertConfig};
+use ppo::PpoAgent;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+pub use inputs::{mn_trajectory, policy_input, policy_input_len, to_mn_dataset};
+
+use crate::config::load_map;
+use crate::error::{Error, Result};
+
+/// The trained policy as a controller of any number of envs: the policy mean, or actions sampled
+/// from a ChaCha8 stream.
+pub struct PolicyController<'a> {
+    agent: &'a PpoAgent,
+    config: &'a EnvConfig,
+    rng: Option<ChaCha8Rng>,
+    batch: Vec<f32>,
+}
+
+impl<'a> PolicyController<'a> {
+    /// Takes the policy mean (deterministic).
+    pub fn mean(agent: &'a PpoAgent, config: &'a EnvConfig) -> Result<PolicyController<'a>> {
+        Self::new(agent, config, None)
+    }
+
+    /// Samples actions, drawing from `ChaCha8Rng::seed_from_u64(seed)`.
+    pub fn sampled(agent: &'a PpoAgent, config: &'a EnvConfig, seed: u64) -> Result<PolicyController<'a>> {
+        Self::new(agent, config, Some(ChaCha8Rng::seed_from_u64(seed)))
+    }
+
+    fn new(agent: &'a PpoAgent, config: &'a EnvConfig, rng: Option<ChaCha8Rng>) -> Result<PolicyController<'a>> {
+        check_policy_fits(agent, config, "the environment")?;
+        Ok(PolicyController { agent, config, rng, batch: Vec::new() })
+    }
+}
+
+impl Controller for PolicyController<'_> {
+    type Error = Error;
+
+    fn act(&mut self, envs: &[Env], running: &[usize]) -> Result<Vec<Action>> {
+        let width = policy_input_len(self.config);
+        self.batch.resize(running.len() * width, 0.0);
+        for (row, &i) in self.batch.chunks_exact_mut(width).zip(running) {
+            inputs::env_policy_input(&envs[i], self.config, row);
+        }
+        let actions = match self.rng.as_mut() {
+            Some(rng) => self.agent.act(&self.batch, rng)?.actions,
+            None => self.agent.act_deterministic(&self.batch)?,
+        };
+        Ok(actions.chunks_exact(2).map(|a| Action::new(a[0], a[1])).collect())
+    }
+}
+
+/// An error unless `agent` takes the observation of `config` (`what` names the map in it).
+pub fn check_policy_fits(agent: &PpoAgent, config: &EnvConfig, what: &str) -> Result<()> {
+    let width = policy_input_len(config);
+    if agent.dims().obs_dim != width {
+        return Err(Error::Config {
+            file: what.to_string(),
+            message: format!("the policy takes {} inputs, this map's observation has {width}", agent.dims().obs_dim),
+        });
+    }
+    Ok(())
+}
+
+/// The A* + DWA expert of a map as a one-env [`Agent`] of this package's error type.
+pub struct ExpertAgent(pub Expert);
+
+impl ExpertAgent {
+    /// The expert for `map` with the default config.
+    pub fn for_map(map: &Map) -> Result<ExpertAgent> {
+        Ok(ExpertAgent(Expert::for_map(map, ExpertConfig::default())?))
+    }
+}
+
+impl Agent for ExpertAgent {
+    type Error = Error;
+    fn begin(&mut self, env: &Env) -> Result<()> {
+        Ok(planners::Agent::begin(&mut self.0, env)?)
+    }
+    fn act(&mut self, env: &Env) -> Result<Action> {
+        Ok(planners::Agent::act(&mut self.0, env)?)
+    }
+}
+
+/// Turns toward the goal and drives at full speed: on maps whose straight line is blocked it
+/// collides, which makes the "colliding path" of Fig. 6.
+pub struct StraightToGoal;
+
+impl Agent for StraightToGoal {
+    type Error = Error;
+    fn act(&mut self, env: &Env) -> Result<Action> {
+        let robot = &env.config().robot;
+        let bearing = env.observation().goal_bearing;
+        Ok(Action::new(robot.max_linear, (2.0 * bearing).clamp(-robot.max_angular, robot.max_angular)))
+    }
+}
+
+/// A fresh env on `map` (a built-in name or a file) reset with `seed`.
+pub fn reset_env(map: &str, seed: u64) -> Result<Env> {
+    let map = Arc::new(load_map(map)?);
+    let mut env = Env::new(map.clone(), EnvConfig::for_map(&map))?;
+    env.reset(Some(seed))?;
+    Ok(env)
+}
+
+/// One episode of `agent` on `map`, reset with `seed`.
+pub fn agent_episode(map: &str, seed: u64, agent: &mut impl Agent<Error = Error>) -> Result<EpisodeRecord> {
+    drive_agent(&mut reset_env(map, seed)?, agent)
+}
+
+/// One episode of the trained policy on `map`, reset with `seed`: the policy mean, or with
+/// `stochastic` actions sampled from a ChaCha8 stream seeded with `seed`.
+pub fn policy_episode(agent: &PpoAgent, map: &str, seed: u64, stochastic: bool) -> Result<EpisodeRecord> {
+    let mut env = reset_env(map, seed)?;
+    let config = env.config().clone();
+    check_policy_fits(agent, &config, env.map().origin())?;
+    let mut policy = if stochastic { PolicyController::sampled(agent, &config, seed)? } else { PolicyController::mean(agent, &config)? };
+    drive_one(&mut env, &mut policy)
+}
+
+/// Up to `count` successful A* + DWA expert episodes on a map (reset seeds `seed`, `seed + 1`, …;
+/// at most `20 × count` attempts), as labelled trajectories: the "positive samples provided
+/// manually" that the paper gives CAML on a new map.
+pub fn expert_demonstrations(map: &str, count: usize, seed: u64) -> Result<Vec<Trajectory>> {
+    if count == 0 {
+        return Ok(Vec::new());
+    }
+    let map = Arc::new(load_map(map)?);
+    let config = EnvConfig::for_map(&map);
+    let beams = config.laser.beams;
+    let mut env = Env::new(map.clone(), config)?;
+    let mut expert = ExpertAgent::for_map(&map)?;
+    let mut out = Vec::with_capacity(count);
+    for attempt in 0..(20 * count as u64) {
+        env.reset(Some(seed.wrapping_add(attempt)))?;
+        let episode = drive_agent(&mut env, &mut expert)?;
+        if episode.arrived() {
+            out.push(mn_trajectory(&episode.observations, beams, true, map.name()));
+            if out.len() == count {
+                return Ok(out);
+            }
+        }
+    }
+    Err(Error::Config {
+        file: map.origin().to_string(),
+        message: format!("the expert succeeded only {} times in {} attempts; {count} demonstrations were asked for", out.len(), 20 * count),
+    })
+}
+
+/// φ along a trajectory, state by state, from a fresh episode of env 0 of `potential` (which must
+/// score one env): the potential curve of Figs. 6, 9 and 13.
+pub fn phi_along(potential: &mut dyn mnreward::OnlinePotential, trajectory: &Trajectory) -> Result<Vec<f32>> {
+    let beams = trajectory.scans.len() / trajectory.len.max(1);
+    let extra = trajectory.extras.len() / trajectory.len.max(1);
+    potential.reset_env(0)?;
+    let mut out = Vec::with_capacity(trajectory.len);
+    for t in 0..trajectory.len {
+        let phi = potential.step(&trajectory.scans[t * beams..(t + 1) * beams], &trajectory.extras[t * extra..(t + 1) * extra])?;
+        out.push(phi[0]);
+    }
+    Ok(out)
+}
+
+/// The frames of a recorded episode, for [`navsim::render::episode_gif`].
+pub fn frames(episode: &EpisodeRecord, beams: usize) -> Vec<navsim::render::Frame> {
+    (0..episode.poses.len())
+        .map(|t| navsim::render::Frame {
+            pose: episode.poses[t],
+            scan: episode.observations[t][..beams].to_vec(),
+            time: episode.times[t],
+            obstacle_clock: episode.obstacle_clocks[t],
+        })
+        .collect()
+}

@@ -1,0 +1,206 @@
+//! Collecting one batch of episodes for PPO: the learning controller that navsim's driver steps
+//! in lockstep. Per step it samples actions for the running envs in one forward pass, then, once
+//! every env has stepped, scores φ(s_t) for all envs with the same potential snapshot as
+//! φ(s_{t−1}), computes the reward terms and stores the transitions.
+
+use std::time::Instant;
+
+use navsim::rollout::Controller;
+use navsim::{Action, Env, EnvConfig, Outcome, Step};
+use ppo::{ActOutput, PpoAgent, RolloutBuffer, Transition as PpoTransition};
+use rand_chacha::ChaCha8Rng;
+use shaping::{RewardFunction, RewardTerms, StepOutcome, Transition};
+
+use super::potential::BoxedPotential;
+use super::{StepRecord, Timings};
+use crate::error::{Error, Result};
+use crate::rollout::inputs::{policy_input, split_inputs};
+
+/// What the trainer keeps of each env's episode besides navsim's record.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct EpisodeExtras {
+    /// φ at every observation (NaN without a potential).
+    pub phis: Vec<f32>,
+    /// Sums of the reward terms.
+    pub terms: RewardTerms,
+    /// Every step, with `record_steps`.
+    pub records: Vec<StepRecord>,
+}
+
+/// The learning controller of one batch of episodes.
+pub(crate) struct Collector<'a> {
+    pub agent: &'a PpoAgent,
+    pub rng: &'a mut ChaCha8Rng,
+    pub buffer: &'a mut RolloutBuffer,
+    pub reward: &'a RewardFunction,
+    pub potential: Option<&'a mut BoxedPotential>,
+    pub env_config: &'a EnvConfig,
+    pub reward_scale: f32,
+    pub record_steps: bool,
+    pub timings: &'a mut Timings,
+    /// Each env's latest flat observation (finished envs keep their last one).
+    pub flats: Vec<Vec<f32>>,
+    /// φ of each env's latest observation.
+    pub phi: Vec<f32>,
+    /// Version of the potential network that scores this batch.
+    pub version: u64,
+    pub extras: Vec<EpisodeExtras>,
+    /// The policy's inputs and outputs of the step in flight.
+    batch: Vec<f32>,
+    act: Option<ActOutput>,
+    input: Vec<f32>,
+}
+
+impl<'a> Collector<'a> {
+    /// Starts a batch on envs just reset: scores φ(s_0) of every env.
+    #[allow(clippy::too_many_arguments)]
+    pub fn start(
+        envs: &[Env],
+        agent: &'a PpoAgent,
+        rng: &'a mut ChaCha8Rng,
+        buffer: &'a mut RolloutBuffer,
+        reward: &'a RewardFunction,
+        mut potential: Option<&'a mut BoxedPotential>,
+        env_config: &'a EnvConfig,
+        (reward_scale, record_steps): (f32, bool),
+        timings: &'a mut Timings,
+    ) -> Result<Collector<'a>> {
+        let clock = Instant::now();
+        let flats: Vec<Vec<f32>> = envs.iter().map(|e| e.observation().to_flat()).collect();
+        let phi = match potential.as_deref_mut() {
+            Some(p) => {
+                (0..envs.len()).try_for_each(|i| p.reset_env(i))?;
+                potential_step(p, &flats, env_config.laser.beams)?
+            }
+            None => vec![f32::NAN; envs.len()],
+        };
+        timings.potential += clock.elapsed().as_secs_f64();
+        let version = potential.as_deref().map_or(0, |p| p.version());
+        let extras = phi.iter().map(|&p| EpisodeExtras { phis: vec![p], ..EpisodeExtras::default() }).collect();
+        let width = policy_input_len(env_config);
+        Ok(Collector {
+            agent,
+            rng,
+            buffer,
+            reward,
+            potential,
+            env_config,
+            reward_scale,
+            record_steps,
+            timings,
+            flats,
+            phi,
+            version,
+            extras,
+            batch: Vec::new(),
+            act: None,
+            input: vec![0.0; width],
+        })
+    }
+
+    /// The reward terms, the transition and the episode bookkeeping of one env's step.
+    fn store(&mut self, k: usize, i: usize, step: &Step, phi_next: f32) -> Result<()> {
+        let mut transition = Transition::new(step_outcome(step.outcome), step.info.prev_goal_distance, step.info.goal_distance);
+        if self.potential.is_some() {
+            transition = transition.with_potential(self.phi[i], phi_next);
+        }
+        let terms = self.reward.reward(&transition)?;
+        let learner_reward = terms.total * self.reward_scale;
+        // Truncation is not termination: bootstrap from V of the real last state.
+        let final_value = if step.truncated {
+            policy_input(&self.flats[i], self.env_config, &mut self.input);
+            Some(self.agent.value(&self.input)?[0])
+        } else {
+            None
+        };
+        let obs_len = self.input.len();
+        let act = self.act.as_ref().expect("observe follows act");
+        self.buffer.push(
+            i,
+            PpoTransition {
+                obs: &self.batch[k * obs_len..(k + 1) * obs_len],
+                raw_action: &act.raw_actions[2 * k..2 * k + 2],
+                log_prob: act.log_probs[k],
+                value: act.values[k],
+                reward: learner_reward,
+                terminated: step.terminated,
+                truncated: step.truncated,
+                final_value,
+            },
+        )?;
+        let ep = &mut self.extras[i];
+        ep.phis.push(phi_next);
+        add_terms(&mut ep.terms, &terms);
+        if self.record_steps {
+            ep.records.push(StepRecord { phi_prev: self.phi[i], phi_next, potential_version: self.version, terms, learner_reward });
+        }
+        Ok(())
+    }
+}
+
+impl Controller for Collector<'_> {
+    type Error = Error;
+
+    fn act(&mut self, _envs: &[Env], running: &[usize]) -> Result<Vec<Action>> {
+        let clock = Instant::now();
+        let width = self.input.len();
+        self.batch.clear();
+        for &i in running {
+            policy_input(&self.flats[i], self.env_config, &mut self.input);
+            self.batch.extend_from_slice(&self.input);
+        }
+        debug_assert_eq!(self.batch.len(), running.len() * width);
+        let act = self.agent.act(&self.batch, self.rng)?;
+        let actions = act.actions.chunks_exact(2).map(|a| Action::new(a[0], a[1])).collect();
+        self.act = Some(act);
+        self.timings.policy += clock.elapsed().as_secs_f64();
+        Ok(actions)
+    }
+
+    fn observe(&mut self, _envs: &[Env], steps: &[(usize, &Step)]) -> Result<()> {
+        let clock = Instant::now();
+        for (i, step) in steps {
+            self.flats[*i] = step.observation.to_flat();
+        }
+        // φ(s_t) from the same snapshot as φ(s_{t−1}); finished envs just repeat their last state.
+        let phi_next = match self.potential.as_deref_mut() {
+            Some(p) => potential_step(p, &self.flats, self.env_config.laser.beams)?,
+            None => vec![f32::NAN; self.flats.len()],
+        };
+        let scored = Instant::now();
+        self.timings.potential += (scored - clock).as_secs_f64();
+        for (k, (i, step)) in steps.iter().enumerate() {
+            self.store(k, *i, step, phi_next[*i])?;
+        }
+        self.phi = phi_next;
+        self.timings.bookkeeping += scored.elapsed().as_secs_f64();
+        Ok(())
+    }
+}
+
+fn policy_input_len(config: &EnvConfig) -> usize {
+    crate::rollout::inputs::policy_input_len(config)
+}
+
+/// Feeds every env's current observation to the potential and returns φ per env.
+fn potential_step(potential: &mut BoxedPotential, flats: &[Vec<f32>], beams: usize) -> Result<Vec<f32>> {
+    let (scans, extras) = split_inputs(flats, beams);
+    Ok(potential.step(&scans, &extras)?)
+}
+
+fn step_outcome(o: Outcome) -> StepOutcome {
+    match o {
+        Outcome::Running => StepOutcome::Running,
+        Outcome::Arrived => StepOutcome::Arrived,
+        Outcome::Collided => StepOutcome::Collided,
+        Outcome::TimedOut => StepOutcome::TimedOut,
+    }
+}
+
+fn add_terms(sum: &mut RewardTerms, t: &RewardTerms) {
+    sum.arrival += t.arrival;
+    sum.collision += t.collision;
+    sum.euclidean += t.euclidean;
+    sum.potential += t.potential;
+    sum.total += t.total;
+}

@@ -1,0 +1,73 @@
+//! Evaluation of a trained policy: episodes without learning, and their outcome rates.
+
+use std::sync::Arc;
+
+use navsim::rollout::drive_one;
+use navsim::{Env, EnvConfig, Outcome};
+use ppo::PpoAgent;
+use serde::{Deserialize, Serialize};
+
+use crate::config::load_map;
+use crate::error::Result;
+use crate::rollout::PolicyController;
+
+/// The outcome of evaluation episodes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    /// Map evaluated on.
+    pub map: String,
+    /// Episodes run.
+    pub episodes: usize,
+    /// Fraction that arrived.
+    pub success_rate: f64,
+    /// Fraction that collided.
+    pub collision_rate: f64,
+    /// Fraction that timed out.
+    pub timeout_rate: f64,
+    /// Mean steps of the successful episodes (NaN if none).
+    pub mean_success_steps: f64,
+    /// Whether actions were sampled (else the policy mean).
+    pub stochastic: bool,
+    /// Seed of the first episode.
+    pub seed: u64,
+    /// Per-episode outcomes.
+    pub outcomes: Vec<Outcome>,
+    /// Poses of each episode, for figures.
+    #[serde(skip)]
+    pub paths: Vec<Vec<navsim::Pose>>,
+}
+
+/// Runs `episodes` episodes of `agent` on `map` without learning. Episode i is reset with
+/// `seed + i` (random tasks, laser noise and obstacle phase follow it); with `stochastic`, actions
+/// are sampled from one ChaCha8 stream seeded with `seed` across all episodes.
+pub fn evaluate(agent: &PpoAgent, map_name_or_path: &str, episodes: usize, stochastic: bool, seed: u64) -> Result<Evaluation> {
+    let map = Arc::new(load_map(map_name_or_path)?);
+    let config = EnvConfig::for_map(&map);
+    let mut env = Env::new(map.clone(), config.clone())?;
+    let mut policy = if stochastic { PolicyController::sampled(agent, &config, seed)? } else { PolicyController::mean(agent, &config)? };
+    let mut outcomes = Vec::with_capacity(episodes);
+    let mut paths = Vec::with_capacity(episodes);
+    let mut success_steps = Vec::new();
+    for e in 0..episodes {
+        env.reset(Some(seed.wrapping_add(e as u64)))?;
+        let episode = drive_one(&mut env, &mut policy)?;
+        if episode.arrived() {
+            success_steps.push(episode.steps() as f64);
+        }
+        outcomes.push(episode.outcome);
+        paths.push(episode.poses);
+    }
+    let rate = |o: Outcome| outcomes.iter().filter(|&&x| x == o).count() as f64 / episodes.max(1) as f64;
+    Ok(Evaluation {
+        map: map.name().to_string(),
+        episodes,
+        success_rate: rate(Outcome::Arrived),
+        collision_rate: rate(Outcome::Collided),
+        timeout_rate: rate(Outcome::TimedOut),
+        mean_success_steps: if success_steps.is_empty() { f64::NAN } else { success_steps.iter().sum::<f64>() / success_steps.len() as f64 },
+        stochastic,
+        seed,
+        outcomes,
+        paths,
+    })
+}

@@ -1,0 +1,423 @@
+//! Algorithm 2: PPO on navsim with the ER, MNR, ER+CAML or ER+MNR reward, and online
+//! fine-tuning of the potential network on the agent's own labelled trajectories.
+//!
+//! One *iteration* is one episode. `episodes_per_update` envs each run one whole episode in
+//! lockstep, then PPO updates on all of them (1 = the paper's update after every episode). After
+//! each episode its trajectory, labelled by its outcome, joins the new map's set L′; every
+//! `update_every` iterations the potential network learns from L′ (MN fine-tuning, CAML
+//! adaptation). All of a transition's φ values come from the network snapshot that collected it:
+//! updates happen only between episodes, and φ is stored with the step, never recomputed.
+//!
+//! * [`Trainer`] — the loop, which reads top to bottom in [`Trainer::run`];
+//! * `collect` — the learning controller that navsim's episode driver steps;
+//! * [`potential`] — building the run's MN or CAML scorer;
+//! * [`checkpoint`] — the checkpoint format and the resume protocol;
+//! * [`evaluate`](mod@evaluate) — episodes of a trained policy without learning.
+
+pub mod checkpoint;
+mod collect;
+pub mod evaluate;
+pub mod potential;
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use mnreward::state::RngState;
+use navsim::rollout::{drive, EpisodeRecord};
+use navsim::{Env, EnvConfig, Outcome};
+use ppo::{ActionSpace, PpoAgent, RolloutBuffer, UpdateStats};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use shaping::{RewardFunction, RewardKind, RewardTerms};
+
+pub use checkpoint::{Checkpoints, TrainerState, LATEST, TRAINER_STATE};
+pub use evaluate::{evaluate, Evaluation};
+pub use potential::{build_potential, BoxedPotential, SavablePotential};
+
+use crate::config::{load_map, RunSpec, TrainConfig};
+use crate::error::{Error, Result};
+use crate::metrics::SuccessTracker;
+use crate::rollout::{check_policy_fits, mn_trajectory, policy_input_len};
+use collect::{Collector, EpisodeExtras};
+
+/// One step as the trainer saw it (kept only with `record_steps`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StepRecord {
+    /// φ(s_{t−1}) as stored with the transition.
+    pub phi_prev: f32,
+    /// φ(s_t) from the same network snapshot (the network's value; the shaping term uses 0 on
+    /// terminal steps).
+    pub phi_next: f32,
+    /// Version of the potential network that produced both.
+    pub potential_version: u64,
+    /// The decomposed reward, in the paper's units.
+    pub terms: RewardTerms,
+    /// What PPO was given: `terms.total × reward_scale`.
+    pub learner_reward: f32,
+}
+
+/// What happened in one iteration (episode).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct IterationLog {
+    /// 1-based iteration number.
+    pub iteration: usize,
+    /// How the episode ended.
+    pub outcome: Outcome,
+    /// Steps in the episode.
+    pub steps: usize,
+    /// Undiscounted return in the paper's units.
+    pub episode_return: f32,
+    /// Sums of each reward term over the episode.
+    pub terms: RewardTerms,
+    /// φ at the first state, the mean over the episode and at the last state (NaN without a potential).
+    pub phi_first: f32,
+    /// Mean φ over the episode's states.
+    pub phi_mean: f32,
+    /// φ at the last state.
+    pub phi_last: f32,
+    /// Success rate over the last 25 iterations when this iteration is a recording one (30, 40, …).
+    pub success_rate: Option<f64>,
+    /// Statistics of the PPO update this episode fed.
+    pub policy_loss: f32,
+    /// Value loss of that update.
+    pub value_loss: f32,
+    /// Policy entropy after that update.
+    pub entropy: f32,
+    /// Approximate KL of that update.
+    pub approx_kl: f32,
+    /// Whether the potential network was updated after this iteration.
+    pub potential_updated: bool,
+    /// Poses of the episode (start included), for figures.
+    #[serde(skip)]
+    pub poses: Vec<navsim::Pose>,
+    /// Every step, with `record_steps`.
+    #[serde(skip)]
+    pub step_records: Vec<StepRecord>,
+}
+
+/// Where a run's wall time went (seconds).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Timings {
+    /// navsim resets and steps.
+    pub sim: f64,
+    /// Policy inference (act, and V(s_T) on truncation).
+    pub policy: f64,
+    /// Online potential: φ of every state.
+    pub potential: f64,
+    /// Reward terms and buffer pushes.
+    pub bookkeeping: f64,
+    /// PPO updates.
+    pub ppo_update: f64,
+    /// Potential-network fine-tuning / adaptation.
+    pub potential_update: f64,
+    /// Writing checkpoints.
+    #[serde(default)]
+    pub checkpoint: f64,
+}
+
+/// The result of a training run.
+pub struct TrainedRun {
+    /// The success-rate curve and outcomes.
+    pub tracker: SuccessTracker,
+    /// One log per iteration.
+    pub iterations: Vec<IterationLog>,
+    /// The trained policy.
+    pub agent: PpoAgent,
+    /// The potential network as fine-tuned by the run.
+    pub potential: Option<BoxedPotential>,
+    /// Environment steps taken.
+    pub env_steps: u64,
+    /// Wall time of the run (s).
+    pub wall_seconds: f64,
+    /// How the wall time splits.
+    pub timings: Timings,
+}
+
+/// Trains one run. `potential` must be given when the run's method uses one (see
+/// [`build_potential`]); `observer` sees every iteration.
+pub fn train_run(
+    spec: &RunSpec,
+    settings: &TrainConfig,
+    potential: Option<BoxedPotential>,
+    observer: &mut dyn FnMut(&IterationLog),
+) -> Result<TrainedRun> {
+    train_run_checkpointed(spec, settings, potential, observer, None)
+}
+
+/// [`train_run`] that saves its whole state into `checkpoints` every `checkpoints.every`
+/// iterations and, with `checkpoints.resume`, first continues from the latest one there. A resumed
+/// run gives exactly the iterations, metrics and weights of an uninterrupted one (the observer
+/// sees only the iterations run after the resume; `poses` and `step_records` of the iterations
+/// before it are not kept).
+pub fn train_run_checkpointed(
+    spec: &RunSpec,
+    settings: &TrainConfig,
+    potential: Option<BoxedPotential>,
+    observer: &mut dyn FnMut(&IterationLog),
+    checkpoints: Option<&Checkpoints>,
+) -> Result<TrainedRun> {
+    let mut trainer = Trainer::new(spec, settings, potential)?;
+    if let Some(c) = checkpoints.filter(|c| c.resume) {
+        trainer.resume(c)?;
+    }
+    trainer.run(observer, checkpoints)
+}
+
+/// The state of one training run between iterations.
+pub struct Trainer<'a> {
+    settings: &'a TrainConfig,
+    started: Instant,
+    map_name: String,
+    env_config: EnvConfig,
+    envs: Vec<Env>,
+    reward: RewardFunction,
+    agent: PpoAgent,
+    buffer: RolloutBuffer,
+    potential: Option<BoxedPotential>,
+    /// Potential updates every this many iterations.
+    update_every: usize,
+    /// Action sampling; episode seeds come from their own counter, both from the run's seed.
+    action_rng: ChaCha8Rng,
+    next_episode_seed: u64,
+    tracker: SuccessTracker,
+    logs: Vec<IterationLog>,
+    env_steps: u64,
+    timings: Timings,
+    /// Wall time of the run before a resume (s).
+    wall_before: f64,
+}
+
+impl<'a> Trainer<'a> {
+    /// Builds the envs, the reward, the policy (fresh, or `settings.init_policy` for transfer) and
+    /// the buffer, and checks that `potential` is what the run's method needs.
+    pub fn new(spec: &'a RunSpec, settings: &'a TrainConfig, potential: Option<BoxedPotential>) -> Result<Trainer<'a>> {
+        let started = Instant::now();
+        let bad = |message: String| Error::Config { file: spec.dir.display().to_string(), message };
+        let map = Arc::new(load_map(&spec.map)?);
+        let env_config = EnvConfig::for_map(&map);
+        let num_envs = settings.episodes_per_update;
+        let needs_potential = spec.method.needs_potential();
+        if needs_potential != potential.is_some() {
+            let verb = if needs_potential { "needs" } else { "takes no" };
+            return Err(bad(format!("method {} {verb} a potential network", spec.method)));
+        }
+        if let Some(p) = potential.as_ref().filter(|p| p.n_envs() != num_envs) {
+            return Err(bad(format!("the potential scores {} envs, episodes_per_update is {num_envs}", p.n_envs())));
+        }
+        let envs = (0..num_envs).map(|_| Env::new(map.clone(), env_config.clone())).collect::<navsim::Result<_>>()?;
+        let reward = RewardFunction::new(settings.reward.for_kind(spec.method), settings.gamma)?;
+        let obs_len = policy_input_len(&env_config);
+        let agent = match &settings.init_policy {
+            // Transfer: the trained weights (and optimiser state) of another run.
+            Some(dir) => PpoAgent::load(dir)?,
+            // The action box is the map's robot's, not the default robot's.
+            None => PpoAgent::new(obs_len, action_space(&env_config)?, settings.ppo_for(spec.seed))?,
+        };
+        check_policy_fits(&agent, &env_config, &spec.dir.display().to_string())?;
+        let update_every = if spec.method == RewardKind::ErCaml { settings.caml.update_every } else { settings.mn.update_every };
+        Ok(Trainer {
+            settings,
+            started,
+            map_name: map.name().to_string(),
+            buffer: RolloutBuffer::new(num_envs, obs_len, 2)?,
+            env_config,
+            envs,
+            reward,
+            agent,
+            potential,
+            update_every,
+            action_rng: ChaCha8Rng::seed_from_u64(spec.seed),
+            next_episode_seed: spec.seed.wrapping_mul(1_000_003),
+            tracker: SuccessTracker::new(),
+            logs: Vec::new(),
+            env_steps: 0,
+            timings: Timings::default(),
+            wall_before: 0.0,
+        })
+    }
+
+    /// Continues from the latest checkpoint in `checkpoints`, if there is one.
+    pub fn resume(&mut self, checkpoints: &Checkpoints) -> Result<()> {
+        let Some(saved) = checkpoints.latest()? else { return Ok(()) };
+        let state = TrainerState::load(&saved)?;
+        self.agent = PpoAgent::load(saved.join("policy"))?;
+        if let Some(p) = self.potential.as_mut() {
+            p.restore_state(&saved.join("potential"))?;
+        }
+        self.action_rng = state.action_rng.to_rng().ok_or_else(|| Error::Config {
+            file: saved.join(TRAINER_STATE).display().to_string(),
+            message: "field `action_rng.seed` is not 32 bytes".into(),
+        })?;
+        self.next_episode_seed = state.next_episode_seed;
+        self.env_steps = state.env_steps;
+        self.tracker = state.tracker;
+        self.logs = state.logs;
+        self.timings = state.timings;
+        self.wall_before = state.wall_seconds;
+        tracing::info!(dir = %saved.display(), iteration = self.tracker.iterations(), "resumed from checkpoint");
+        Ok(())
+    }
+
+    /// Algorithm 2, until the iteration budget is spent or (with `stop_when_solved`) the run
+    /// records 100 %.
+    pub fn run(mut self, observer: &mut dyn FnMut(&IterationLog), checkpoints: Option<&Checkpoints>) -> Result<TrainedRun> {
+        while !self.finished() {
+            // Collect one whole episode in each env (lockstep).
+            let episodes = self.collect_episodes()?;
+            // PPO update on the collected episodes.
+            let clock = Instant::now();
+            let stats = self.agent.update(&self.buffer)?;
+            self.buffer.clear();
+            self.timings.ppo_update += clock.elapsed().as_secs_f64();
+            // Label the episodes, grow L′, update the potential network every `update_every`.
+            self.learn_from_episodes(episodes, &stats, observer)?;
+            // Save the whole state when due (between updates: nothing is in flight).
+            if let Some(c) = checkpoints {
+                self.checkpoint_if_due(c)?;
+            }
+        }
+        let wall_seconds = self.wall_seconds();
+        Ok(TrainedRun {
+            tracker: self.tracker,
+            iterations: self.logs,
+            agent: self.agent,
+            potential: self.potential,
+            env_steps: self.env_steps,
+            wall_seconds,
+            timings: self.timings,
+        })
+    }
+
+    fn finished(&self) -> bool {
+        self.tracker.iterations() >= self.settings.max_iterations || (self.settings.stop_when_solved && self.tracker.solved())
+    }
+
+    fn wall_seconds(&self) -> f64 {
+        self.wall_before + self.started.elapsed().as_secs_f64()
+    }
+
+    /// Resets every env with the next episode seeds and drives them to the end of their episodes,
+    /// filling the rollout buffer.
+    fn collect_episodes(&mut self) -> Result<Vec<(EpisodeRecord, EpisodeExtras)>> {
+        let clock = Instant::now();
+        for env in self.envs.iter_mut() {
+            env.reset(Some(self.next_episode_seed))?;
+            self.next_episode_seed = self.next_episode_seed.wrapping_add(1);
+        }
+        self.timings.sim += clock.elapsed().as_secs_f64();
+        let mut collector = Collector::start(
+            &self.envs,
+            &self.agent,
+            &mut self.action_rng,
+            &mut self.buffer,
+            &self.reward,
+            self.potential.as_mut(),
+            &self.env_config,
+            (self.settings.reward_scale, self.settings.record_steps),
+            &mut self.timings,
+        )?;
+        let rollout = drive(&mut self.envs, &mut collector)?;
+        let extras = std::mem::take(&mut collector.extras);
+        drop(collector);
+        self.timings.sim += rollout.sim_seconds;
+        self.env_steps += rollout.episodes.iter().map(|e| e.steps() as u64).sum::<u64>();
+        Ok(rollout.episodes.into_iter().zip(extras).collect())
+    }
+
+    /// Counts each episode as an iteration, adds it to L′ and updates the potential network when
+    /// due; logs it.
+    fn learn_from_episodes(
+        &mut self,
+        episodes: Vec<(EpisodeRecord, EpisodeExtras)>,
+        stats: &UpdateStats,
+        observer: &mut dyn FnMut(&IterationLog),
+    ) -> Result<()> {
+        let beams = self.env_config.laser.beams;
+        for (episode, extras) in episodes {
+            let success = episode.arrived();
+            let point = self.tracker.push(success);
+            let iteration = self.tracker.iterations();
+            let mut potential_updated = false;
+            if let Some(p) = self.potential.as_mut() {
+                let clock = Instant::now();
+                p.add_trajectory(mn_trajectory(&episode.observations, beams, success, &self.map_name))?;
+                if iteration % self.update_every == 0 {
+                    // Only between episodes: no transition mixes two snapshots.
+                    p.update()?;
+                    potential_updated = true;
+                }
+                self.timings.potential_update += clock.elapsed().as_secs_f64();
+            }
+            let log = IterationLog::new(iteration, &episode, extras, point.map(|p| p.success_rate), stats, potential_updated);
+            observer(&log);
+            self.logs.push(log);
+            if self.finished() {
+                break;
+            }
+        }
+        Ok(())
+    }
+
+    /// Saves the whole state when the last batch crossed a multiple of `checkpoints.every` and the
+    /// run goes on.
+    fn checkpoint_if_due(&mut self, checkpoints: &Checkpoints) -> Result<()> {
+        let done = self.tracker.iterations();
+        let batch = self.envs.len().min(done);
+        if checkpoints.every == 0 || self.finished() || done / checkpoints.every <= (done - batch) / checkpoints.every {
+            return Ok(());
+        }
+        let clock = Instant::now();
+        let state = TrainerState {
+            format_version: checkpoint::TRAINER_STATE_VERSION,
+            iterations: done,
+            action_rng: RngState::of(&self.action_rng),
+            next_episode_seed: self.next_episode_seed,
+            env_steps: self.env_steps,
+            tracker: self.tracker.clone(),
+            logs: self.logs.clone(),
+            timings: self.timings,
+            wall_seconds: self.wall_seconds(),
+        };
+        checkpoints.save(&state, &self.agent, self.potential.as_deref())?;
+        self.timings.checkpoint += clock.elapsed().as_secs_f64();
+        Ok(())
+    }
+}
+
+/// The PPO action box of the env's robot: v ∈ [0, max_linear], w ∈ [−max_angular, max_angular].
+pub fn action_space(config: &EnvConfig) -> Result<ActionSpace> {
+    let robot = &config.robot;
+    Ok(ActionSpace::new(vec![0.0, -robot.max_angular], vec![robot.max_linear, robot.max_angular])?)
+}
+
+impl IterationLog {
+    fn new(
+        iteration: usize,
+        episode: &EpisodeRecord,
+        extras: EpisodeExtras,
+        success_rate: Option<f64>,
+        stats: &UpdateStats,
+        potential_updated: bool,
+    ) -> IterationLog {
+        let phis = &extras.phis;
+        IterationLog {
+            iteration,
+            outcome: episode.outcome,
+            steps: episode.steps(),
+            episode_return: extras.terms.total,
+            terms: extras.terms,
+            phi_first: phis[0],
+            phi_mean: phis.iter().sum::<f32>() / phis.len() as f32,
+            phi_last: phis[phis.len() - 1],
+            success_rate,
+            policy_loss: stats.policy_loss,
+            value_loss: stats.value_loss,
+            entropy: stats.entropy,
+            approx_kl: stats.approx_kl,
+            potential_updated,
+            poses: episode.poses.clone(),
+            step_records: extras.records,
+        }
+    }
+}
