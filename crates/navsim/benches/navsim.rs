@@ -9,10 +9,12 @@ use std::sync::Arc;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use navsim::geometry::{StaticGeometry, Vec2};
-use navsim::reference::ReferenceWorld;
+#[path = "../tests/support/reference.rs"]
+mod reference;
 use navsim::{builtin, Action, Env, EnvConfig, Laser, LaserConfig, Pose, VecEnv};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use reference::ReferenceWorld;
 
 fn free_poses(map: &navsim::Map, n: usize) -> Vec<Pose> {
     let geometry = StaticGeometry::build(map);

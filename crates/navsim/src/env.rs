@@ -11,6 +11,7 @@ use crate::error::{Error, Result};
 use crate::geometry::{wrap_angle, Mover, Pose, Primitives, StaticGeometry, Vec2};
 use crate::laser::{Laser, LaserConfig};
 use crate::map::{Map, RobotOverrides, TaskSpec};
+use crate::task::TaskSampler;
 
 /// Range (s) of the random obstacle phase drawn at reset on maps with `random_obstacle_phase`.
 const OBSTACLE_CLOCK_RANGE: f32 = 100.0;
@@ -400,26 +401,12 @@ impl Env {
         d
     }
 
+    /// A random task at the episode's obstacle phase (see [`crate::task`] for the draw order).
     fn sample_task(&mut self, min_distance: f32, clearance: f32) -> Result<(Pose, Vec2)> {
-        // Bounded rejection sampling: an over-constrained map gives an error, never a hang.
-        const ATTEMPTS: usize = 100_000;
-        let (lo, hi) = self.map.bounds();
-        let mut start = None;
-        for _ in 0..ATTEMPTS {
-            let p = Vec2::new(self.rng.random_range(lo.x..hi.x), self.rng.random_range(lo.y..hi.y));
-            if self.free_clearance(p, self.clock_offset) < clearance {
-                continue;
-            }
-            match start {
-                None => start = Some(p),
-                Some(s) if s.distance(p) >= min_distance => {
-                    let heading = self.rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
-                    return Ok((Pose::new(s.x, s.y, heading), p));
-                }
-                Some(_) => {}
-            }
-        }
-        Err(Error::TaskSampling { map: self.map.name().to_string(), attempts: ATTEMPTS, min_distance, clearance })
+        let sampler = TaskSampler::new(min_distance, clearance);
+        let (geometry, movers, t) = (&self.geometry, &self.movers, self.clock_offset);
+        let clearance_at = |p: Vec2| movers.iter().fold(geometry.clearance(p), |d, m| d.min(m.distance_at(p, t)));
+        sampler.sample(self.map.bounds(), &mut self.rng, clearance_at).ok_or_else(|| sampler.failure(self.map.name()))
     }
 
     fn update_scan(&mut self) {

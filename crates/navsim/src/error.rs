@@ -95,6 +95,14 @@ pub enum Error {
         /// Why it is invalid.
         reason: String,
     },
+    /// A map_server YAML file has no task file beside it (see `map_server::task_path`).
+    #[error("{}: no task file: expected {} (start, goal, moving obstacles; see docs/maps.md)", yaml.display(), expected.display())]
+    MissingTaskFile {
+        /// The YAML file.
+        yaml: PathBuf,
+        /// The task file it should have: `STEM.task.ron` beside it.
+        expected: PathBuf,
+    },
     /// The occupancy image (PGM or PNG) of a map_server map cannot be decoded.
     #[error("{file}: invalid occupancy image ({field}): {reason}")]
     MapImage {

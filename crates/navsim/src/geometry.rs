@@ -133,21 +133,49 @@ pub fn segments_intersect(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> bool {
     on(a, b, c, d1) || on(a, b, d, d2) || on(c, d, a, d3) || on(c, d, b, d4)
 }
 
-/// The first pair of non-adjacent edges of a closed polygon that intersect, if any.
+/// The first pair `(i, j)`, `i < j`, of non-adjacent edges of a closed polygon that intersect
+/// ([`segments_intersect`], touching included), if any; edge `i` runs from vertex `i` to `i + 1`.
+///
+/// A sweep over x (sort and prune): edges sorted by their left end, each tested only against
+/// the earlier edges whose x and y extents overlap its own, so a simple polygon of n vertices
+/// costs O(n log n) plus the overlapping pairs (20,000 vertices validate in milliseconds instead
+/// of the seconds of all n²/2 pairs). Edges whose boxes do not overlap cannot intersect, so the
+/// answer is the all-pairs one; only a comb of many long edges stacked over one x range
+/// approaches n² work again.
 pub fn self_intersection(poly: &[Vec2]) -> Option<(usize, usize)> {
     let n = poly.len();
-    for i in 0..n {
-        for j in i + 1..n {
-            let adjacent = j == i + 1 || (i == 0 && j == n - 1);
-            if adjacent {
+    let edge = |i: usize| (poly[i], poly[(i + 1) % n]);
+    let left = |i: usize| {
+        let (a, b) = edge(i);
+        a.x.min(b.x)
+    };
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &j| left(i).total_cmp(&left(j)));
+    // Edges already swept whose right end is not left of the current edge's left end.
+    let mut active: Vec<usize> = Vec::new();
+    let mut first: Option<(usize, usize)> = None;
+    for &k in &order {
+        let (a, b) = edge(k);
+        let (x0, y0, y1) = (a.x.min(b.x), a.y.min(b.y), a.y.max(b.y));
+        active.retain(|&m| {
+            let (c, d) = edge(m);
+            c.x.max(d.x) >= x0
+        });
+        for &m in &active {
+            let (c, d) = edge(m);
+            if c.y.max(d.y) < y0 || c.y.min(d.y) > y1 {
                 continue;
             }
-            if segments_intersect(poly[i], poly[(i + 1) % n], poly[j], poly[(j + 1) % n]) {
-                return Some((i, j));
+            let (i, j) = (k.min(m), k.max(m));
+            let adjacent = j == i + 1 || (i == 0 && j == n - 1);
+            // The same argument order as an all-pairs scan, so the same floating-point answer.
+            if !adjacent && segments_intersect(poly[i], poly[(i + 1) % n], poly[j], poly[(j + 1) % n]) {
+                first = Some(first.map_or((i, j), |f| f.min((i, j))));
             }
         }
+        active.push(k);
     }
-    None
+    first
 }
 
 /// Even–odd point-in-polygon test.

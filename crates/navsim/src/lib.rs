@@ -1,21 +1,21 @@
-//! # navsim — a fast 2-D simulator for mapless navigation
+#![doc = include_str!("../README.md")]
 //!
-//! The world of *Learning Reward Function with Matching Network for Mapless Navigation*
-//! (Sensors 2020) without ROS and Gazebo: a disc robot driven as a unicycle
-//! (v ∈ [0, 0.8] m/s, w ∈ [−0.5, 0.5] rad/s, 0.5 s per step, 200 steps), a 270° laser
-//! (0.1–10 m), static and moving obstacles, and the paper's ten maps as RON files.
+//! ## Crate map
 //!
 //! * [`Map`] — RON map files ([`map`] has the schema), validated with errors that name the file
-//!   and the field; [`builtin`] embeds the paper's maps.
+//!   and the field; [`builtin`] embeds the paper's maps; [`load_map`] takes a built-in name, a RON
+//!   path or a map_server YAML; [`validate`] has the checks `maps validate` adds (reachability).
 //! * [`map_server`] — ROS `map_server` maps (YAML + PGM/PNG occupancy image) with a RON task
 //!   file, as validated [`Map`]s whose occupied and unknown cells become merged boxes; the
 //!   classified cells ([`map_server::OccupancyImage`]) are there for planners.
 //! * [`Env`] — Gymnasium-style `reset(seed)` / `step(action)`; each [`Step`] says whether the
 //!   episode is *terminated* (arrived, collided) or *truncated* (step limit).
-//! * [`VecEnv`] — N envs with autoreset, one contiguous `f32` observation buffer, optional
+//! * [`task`] — the one random task sampler: the env's resets and dataset collection use it.
+//! * [`VecEnv`] — `num_envs` envs with autoreset, one contiguous `f32` observation buffer, optional
 //!   parallel stepping with identical results.
-//! * [`laser`] — the angular-sweep scan kernel; [`reference`] — the rapier2d world it is tested
-//!   against; [`render`] — PNG/SVG/GIF figures.
+//! * [`laser`] — the angular-sweep scan kernel (tested against rapier2d's `cast_ray` in
+//!   `tests/laser.rs`); `render` (feature `render`) — PNG/SVG/GIF figures; [`atomic_file`] —
+//!   how every file navsim writes is written (temporary file, fsync, rename).
 //!
 //! navsim computes no learning reward: each step reports d_{t−1} and d_t, and rewards belong to
 //! the `shaping` crate.
@@ -44,20 +44,25 @@
 
 #![warn(missing_docs)]
 
+pub mod atomic_file;
 pub mod builtin;
 mod env;
 mod error;
 pub mod geometry;
 pub mod laser;
+mod load;
 pub mod map;
 pub mod map_server;
-pub mod reference;
+#[cfg(feature = "render")]
 pub mod render;
+pub mod task;
+pub mod validate;
 mod vec_env;
 
 pub use env::{integrate_unicycle, Action, CollisionKind, Env, EnvConfig, Observation, Outcome, RobotConfig, Step, StepInfo};
 pub use error::{Error, Result};
 pub use geometry::{Pose, Vec2};
 pub use laser::{Laser, LaserConfig};
+pub use load::{is_map_server_yaml, load_map};
 pub use map::{Map, MapSpec};
 pub use vec_env::{EnvStepResult, VecEnv, VecStep};

@@ -1,9 +1,11 @@
 //! Figures of maps, trajectories and scans (PNG or SVG), and animated GIFs of episodes.
 //!
-//! Every file is written atomically: drawn to a temporary file in the same directory, then
-//! renamed, so an interrupted run never leaves a half-written figure.
+//! Every file is written atomically ([`crate::atomic_file`]): drawn to a temporary file in the
+//! same directory, fsynced, then renamed, so an interrupted run never leaves a half-written figure.
+//!
+//! Needs the `render` feature (on by default), which brings in plotters.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -27,34 +29,19 @@ pub fn register_font() {
     });
 }
 
-/// A path of `path` with a temporary name in the same directory and the same extension.
-pub fn temp_path_for(path: &Path) -> PathBuf {
-    let dir = path.parent().unwrap_or_else(|| Path::new("."));
-    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("out");
-    let ext = path.extension().and_then(|s| s.to_str()).unwrap_or("tmp");
-    dir.join(format!(".{stem}.tmp-{}.{ext}", std::process::id()))
-}
-
 fn render_err(file: &Path, e: impl std::fmt::Display) -> Error {
     Error::Render { file: file.to_path_buf(), message: e.to_string() }
 }
 
-/// Renders into a temporary file with `draw`, then renames it to `path`.
+/// Renders into a temporary file with `draw`, then fsyncs and renames it to `path`.
 fn write_atomically(path: &Path, draw: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| render_err(path, e))?;
-    }
-    let tmp = temp_path_for(path);
-    let result = draw(&tmp).and_then(|_| std::fs::rename(&tmp, path).map_err(|e| render_err(path, e)));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    crate::atomic_file::write_via_path(path, draw, |e| render_err(path, e))
 }
 
-/// A trajectory to draw, with a label for the legend.
+/// A path of poses to draw, with a label for the legend (a figure's trajectory; not to be
+/// confused with a recorded episode).
 #[derive(Debug, Clone)]
-pub struct Trajectory {
+pub struct PoseTrack {
     /// Poses in order.
     pub poses: Vec<Pose>,
     /// Legend label.
@@ -83,7 +70,7 @@ pub struct MapFigure<'a> {
     goal: Option<Vec2>,
     goal_radius: f32,
     robot_radius: f32,
-    trajectories: Vec<Trajectory>,
+    trajectories: Vec<PoseTrack>,
     scan: Option<ScanDrawing>,
     robot: Option<Pose>,
     movers_time: Option<f32>,
@@ -168,7 +155,7 @@ impl<'a> MapFigure<'a> {
     /// Adds a trajectory.
     pub fn trajectory(mut self, poses: &[Pose], label: impl Into<String>) -> Self {
         let color = palette::SERIES[self.trajectories.len() % palette::SERIES.len()];
-        self.trajectories.push(Trajectory { poses: poses.to_vec(), label: label.into(), color });
+        self.trajectories.push(PoseTrack { poses: poses.to_vec(), label: label.into(), color });
         self
     }
     /// Draws the robot at `pose`.

@@ -27,13 +27,13 @@ pub struct EnvStepResult {
 /// The result of a [`VecEnv::step`]: borrowed views into the vector env's buffers.
 #[derive(Debug)]
 pub struct VecStep<'a> {
-    /// `n_envs × obs_len` flat observations (row `i` = env `i`), after any autoreset.
+    /// `num_envs × obs_len` flat observations (row `i` = env `i`), after any autoreset.
     pub observations: &'a [f32],
     /// Per-env results.
     pub results: &'a [EnvStepResult],
 }
 
-/// `N` independent copies of one environment, stepped together.
+/// `num_envs` independent copies of one environment, stepped together.
 ///
 /// Autoreset follows Gymnasium's "same-step" mode (as Stable-Baselines3): when an env's episode
 /// ends, its result carries the final observation and its buffer row already holds the first
@@ -49,14 +49,14 @@ pub struct VecEnv {
 }
 
 impl VecEnv {
-    /// `n` envs on `map`; sequential stepping until [`VecEnv::with_threads`].
-    pub fn new(map: Arc<Map>, config: EnvConfig, n: usize) -> Result<VecEnv> {
-        if n == 0 {
-            return Err(Error::InvalidConfig { field: "n_envs", reason: "must be at least 1".into() });
+    /// `num_envs` envs on `map`; sequential stepping until [`VecEnv::with_threads`].
+    pub fn new(map: Arc<Map>, config: EnvConfig, num_envs: usize) -> Result<VecEnv> {
+        if num_envs == 0 {
+            return Err(Error::InvalidConfig { field: "num_envs", reason: "must be at least 1".into() });
         }
         let first = Env::new(map, config)?;
         let obs_len = first.observation_len();
-        let envs = vec![first; n];
+        let envs = vec![first; num_envs];
         let results = envs
             .iter()
             .map(|e| EnvStepResult {
@@ -76,7 +76,7 @@ impl VecEnv {
                 final_observation: None,
             })
             .collect();
-        Ok(VecEnv { envs, obs: vec![0.0; n * obs_len], obs_len, results, pool: None })
+        Ok(VecEnv { envs, obs: vec![0.0; num_envs * obs_len], obs_len, results, pool: None })
     }
 
     /// Steps the envs in parallel on a dedicated rayon pool of `threads` threads

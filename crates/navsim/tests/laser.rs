@@ -1,10 +1,12 @@
 //! The angular-sweep scan kernel against rapier's `cast_ray` (the reference) and brute force.
 
 use navsim::geometry::{Mover, Primitives, StaticGeometry, Vec2};
-use navsim::reference::ReferenceWorld;
+#[path = "support/reference.rs"]
+mod reference;
 use navsim::{builtin, Laser, LaserConfig, Map, Pose};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use reference::ReferenceWorld;
 
 /// A random pose whose robot disc is in free space at time `t`.
 fn random_free_pose(rng: &mut ChaCha8Rng, map: &Map, geometry: &StaticGeometry, movers: &[Mover], t: f32) -> Pose {

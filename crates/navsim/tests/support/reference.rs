@@ -1,4 +1,5 @@
-//! The rapier2d world of a map: the reference the fast kernels are tested against.
+//! The rapier2d world of a map: the reference the fast kernels are tested against (shared by
+//! `tests/laser.rs` and `benches/navsim.rs` through `#[path]`; rapier2d is a dev-dependency only).
 //!
 //! Every static obstacle becomes a fixed collider (cuboid, ball or convex hull), the boundary a
 //! ring of thin walls outside its edges, and each moving obstacle a collider placed where it is at the requested
@@ -7,9 +8,9 @@
 
 use rapier2d::prelude::*;
 
-use crate::geometry::{Mover, Pose as NavPose};
-use crate::map::{Map, MovingShape, Obstacle};
-use crate::LaserConfig;
+use navsim::geometry::{Mover, Pose as NavPose};
+use navsim::map::{Map, MovingShape, Obstacle};
+use navsim::LaserConfig;
 
 /// A rapier2d world frozen at one instant.
 pub struct ReferenceWorld {
@@ -36,7 +37,7 @@ impl ReferenceWorld {
             let (prev, a, c, next) = (b[(i + n - 1) % n], b[i], b[(i + 1) % n], b[(i + 2) % n]);
             let d = c - a;
             let len = d.length();
-            let out = crate::Vec2::new(d.y / len, -d.x / len);
+            let out = navsim::Vec2::new(d.y / len, -d.x / len);
             // Extend past convex corners so the walls close; at reflex corners that would poke inside.
             let ext_a = if (a - prev).cross(d) > 0.0 { WALL } else { 0.0 };
             let ext_c = if d.cross(next - c) > 0.0 { WALL } else { 0.0 };
