@@ -82,18 +82,25 @@ fn run_one_map_server(data: &[u8]) -> bool {
     true
 }
 
-fn files(sub: &str, target: &str) -> Vec<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz").join(sub).join(target);
-    let mut v: Vec<PathBuf> = match std::fs::read_dir(dir) {
-        Ok(rd) => rd.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.is_file()).collect(),
-        Err(_) => Vec::new(),
-    };
+fn fuzz_dir(sub: &str, target: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz").join(sub).join(target)
+}
+
+/// The files of a fuzz directory; `None` when the directory cannot be read.
+fn files(dir: &Path) -> Option<Vec<PathBuf>> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir).ok()?.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.is_file()).collect();
     v.sort();
-    v
+    Some(v)
 }
 
 fn replay(target: &str, run: fn(&[u8]) -> bool) {
-    let inputs = [files("corpus", target), files("regressions", target)].concat();
+    // A missing or empty corpus must fail: a replay of zero inputs checks nothing.
+    let corpus_dir = fuzz_dir("corpus", target);
+    let corpus = files(&corpus_dir).unwrap_or_else(|| panic!("the fuzz corpus {} is missing", corpus_dir.display()));
+    assert!(!corpus.is_empty(), "the fuzz corpus {} holds no inputs", corpus_dir.display());
+    // Minimised crashes are optional: a target may never have crashed.
+    let regressions = files(&fuzz_dir("regressions", target)).unwrap_or_default();
+    let inputs = [corpus, regressions].concat();
     let mut valid = 0;
     for path in &inputs {
         // A file may vanish while a fuzzer is running on the corpus (it replaces reduced inputs).
@@ -108,9 +115,7 @@ fn replay(target: &str, run: fn(&[u8]) -> bool) {
             Err(_) => panic!("fuzz input {} panicked", path.display()),
         }
     }
-    if !inputs.is_empty() {
-        assert!(valid > 0, "the {target} corpus holds real maps, some must validate");
-    }
+    assert!(valid > 0, "the {target} corpus holds real maps, some must validate");
 }
 
 #[test]

@@ -162,3 +162,26 @@ fn ranges_are_clamped_and_beams_are_ordered_right_to_left() {
     assert_eq!(out[45], 10.0, "straight ahead is 10 m away: clamped to range_max");
     assert!(out.iter().all(|&r| (0.1..=10.0).contains(&r)));
 }
+
+#[test]
+fn reference_contact_agrees_with_the_static_clearance() {
+    // The oracle's disc test against the compiled geometry, away from the 1e-3 m ambiguity band.
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let static_maps = builtin::all().unwrap().into_iter().filter(|m| m.spec().moving_obstacles.is_empty());
+    for map in static_maps.take(4) {
+        let name = map.name().to_string();
+        let world = ReferenceWorld::new(&map, 0.0);
+        let geometry = StaticGeometry::build(&map);
+        let (lo, hi) = map.bounds();
+        let mut checked = 0;
+        while checked < 2000 {
+            let p = Vec2::new(rng.random_range(lo.x..hi.x), rng.random_range(lo.y..hi.y));
+            let c = geometry.clearance(p);
+            if c < 0.0 || (c - 0.15).abs() < 1e-3 {
+                continue;
+            }
+            assert_eq!(world.robot_intersects(Pose::new(p.x, p.y, 0.0), 0.15), c < 0.15, "{name} at {p:?}: clearance {c}");
+            checked += 1;
+        }
+    }
+}

@@ -678,8 +678,14 @@ fn mutated_inputs_never_panic() {
             ok += 1;
         }
         let image = if rng.random_bool(0.5) { mutate(&pgm, &mut rng, 64) } else { mutate(&png, &mut rng, png.len()) };
-        let _ = map_server::from_memory(&yaml, "y", &image, "i", &task, "t");
-        let _: Option<DecodedImage> = map_server::decode_image(&image, "i").ok();
+        if let Err(e) = map_server::from_memory(&yaml, "maps/y.yaml", &image, "maps/i.img", &task, "maps/t.ron") {
+            let msg = e.to_string();
+            assert!(msg.contains("maps/i.img") || msg.contains("maps/t.ron") || msg.contains("maps/y.yaml"), "{msg}");
+        }
+        let decoded: navsim::Result<DecodedImage> = map_server::decode_image(&image, "maps/i.img");
+        if let Err(e) = decoded {
+            assert!(matches!(e, Error::MapImage { .. }) && e.to_string().contains("maps/i.img"), "{e}");
+        }
     }
     assert!(ok > 0, "some YAML mutations (in comments, trailing space) still load");
 }

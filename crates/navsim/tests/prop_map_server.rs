@@ -161,6 +161,15 @@ proptest! {
     }
 }
 
+/// An `Ok`, or an error whose message names `file` (and so the field: every error names both).
+fn assert_ok_or_names<T>(result: navsim::Result<T>, file: &str) -> Result<(), TestCaseError> {
+    if let Err(e) = result {
+        let msg = e.to_string();
+        prop_assert!(msg.contains(file), "error does not name {}: {}", file, msg);
+    }
+    Ok(())
+}
+
 const MAGICS: &[&[u8]] = &[b"", b"P5 ", b"P2\n", b"\x89PNG\r\n\x1a\n", b"P5\n3 2\n255\n", b"P2 2 2 65535\n"];
 
 proptest! {
@@ -168,7 +177,7 @@ proptest! {
 
     #[test]
     fn yaml_soup_never_panics(tokens in prop::collection::vec(prop::sample::select(YAML_TOKENS), 0..60)) {
-        let _ = map_server::parse_yaml(&tokens.concat(), "soup.yaml");
+        assert_ok_or_names(map_server::parse_yaml(&tokens.concat(), "soup.yaml"), "soup.yaml")?;
     }
 
     #[test]
@@ -177,11 +186,14 @@ proptest! {
         body in prop::collection::vec(any::<u8>(), 0..300),
     ) {
         let bytes = [magic, &body[..]].concat();
-        if let Ok(img) = map_server::decode_image(&bytes, "random") {
-            prop_assert!(img.width() >= 1 && img.height() >= 1);
-            prop_assert!((0.0..=1.0).contains(&img.shade(img.width() - 1, img.height() - 1)));
+        match map_server::decode_image(&bytes, "random.img") {
+            Ok(img) => {
+                prop_assert!(img.width() >= 1 && img.height() >= 1);
+                prop_assert!((0.0..=1.0).contains(&img.shade(img.width() - 1, img.height() - 1)));
+            }
+            Err(e) => prop_assert!(e.to_string().contains("random.img"), "{}", e),
         }
-        let _ = map_server::parse_yaml(&String::from_utf8_lossy(&body), "random.yaml");
-        let _ = MapTask::from_ron_str(&String::from_utf8_lossy(&body), "random.task.ron");
+        assert_ok_or_names(map_server::parse_yaml(&String::from_utf8_lossy(&body), "random.yaml"), "random.yaml")?;
+        assert_ok_or_names(MapTask::from_ron_str(&String::from_utf8_lossy(&body), "random.task.ron"), "random.task.ron")?;
     }
 }

@@ -13,12 +13,13 @@
 //! mode: trinary                # optional: trinary (default), scale or raw
 //! ```
 //!
-//! Every key but `mode` is required; unknown keys are ignored. The reader is hand-written for this
-//! flat schema: comments, plain and quoted scalars, flow lists (`[a, b, c]`, also over several
-//! lines), block lists (`- a` lines) and `---`/`...` markers are understood, type tags
-//! (`!!float`) are skipped; anchors, aliases and nested collections under known keys are errors
-//! (under unknown keys they are skipped). The image is a PGM (`P5` binary or
-//! `P2` ASCII, `maxval` up to 65535) or a PNG (gray, gray + alpha, RGB, RGBA, palette; 1 to 16
+//! Every key but `mode` is required; unknown keys are ignored. The YAML is read by
+//! [yaml-rust2](https://docs.rs/yaml-rust2) (YAML 1.2), one top-level entry at a time so that
+//! errors name the key and a value under an unknown key cannot fail the file; anchors, aliases,
+//! block scalars and collections under known keys are type errors, type tags (`!!float`) are
+//! ignored, and quoted numbers are numbers (as yaml-cpp, which ROS uses, reads them). The image
+//! is a PGM (`P5` binary or `P2` ASCII, `maxval` up to 65535) or, with the `png` feature (on by
+//! default), a PNG (gray, gray + alpha, RGB, RGBA, palette; 1 to 16
 //! bits), at most [`MAX_SIDE`] pixels a side.
 //!
 //! # Semantics

@@ -4,6 +4,9 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use yaml_rust2::parser::{Event, Parser};
+use yaml_rust2::scanner::{ScanError, TScalarStyle};
+
 use super::{yaml_err, MAX_SIDE};
 use crate::error::Result;
 
@@ -51,8 +54,9 @@ impl MapYaml {
     }
 }
 
-/// A scalar as written: its text, quotes removed and escapes resolved (YAML would type a quoted
-/// `"0.05"` as a string; yaml-cpp, which ROS uses, converts it anyway, and so does this reader).
+/// A scalar as parsed: its text, quotes removed and escapes resolved. Its style is not kept:
+/// YAML would type a quoted `"0.05"` as a string, but yaml-cpp, which ROS uses, converts it
+/// anyway, and so do we.
 #[derive(Debug, Clone)]
 struct Scalar {
     text: String,
@@ -63,8 +67,8 @@ struct Scalar {
 enum Value {
     Scalar(Scalar),
     List(Vec<Scalar>),
-    /// Something this reader does not interpret (a mapping, a nested list, a block scalar, …);
-    /// fine for unknown keys, a type error for known ones.
+    /// Something the schema has no use for (a mapping, a nested list, a block scalar, an alias,
+    /// an empty value); fine under unknown keys, a type error under known ones.
     Other(&'static str),
 }
 
@@ -78,230 +82,55 @@ impl Value {
     }
 }
 
+/// One top-level `key: value` entry: its key, and its value or why the value did not parse.
 #[derive(Debug)]
 struct Entry {
     key: String,
-    value: Value,
-}
-
-/// Scanner state carried across the lines of one entry.
-#[derive(Debug, Clone, Copy, Default)]
-struct ScanState {
-    quote: Option<char>,
-    /// `[` / `{` nesting depth outside quotes.
-    depth: usize,
-}
-
-/// Removes a trailing comment (a `#` outside quotes at the start or after whitespace) and tracks
-/// quotes and brackets. `state` carries over to the next line of the same entry.
-fn strip_comment(line: &str, state: &mut ScanState) -> String {
-    let mut out = String::with_capacity(line.len());
-    let mut prev_space = true;
-    let mut chars = line.chars().peekable();
-    while let Some(c) = chars.next() {
-        match state.quote {
-            Some('"') => {
-                out.push(c);
-                if c == '\\' {
-                    if let Some(n) = chars.next() {
-                        out.push(n);
-                    }
-                } else if c == '"' {
-                    state.quote = None;
-                }
-            }
-            Some(_) => {
-                out.push(c);
-                if c == '\'' {
-                    if chars.peek() == Some(&'\'') {
-                        out.push(chars.next().unwrap_or('\''));
-                    } else {
-                        state.quote = None;
-                    }
-                }
-            }
-            None => {
-                if c == '#' && prev_space {
-                    break;
-                }
-                match c {
-                    '"' | '\'' if prev_space || matches!(out.chars().last(), Some('[' | '{' | ',' | ':')) => state.quote = Some(c),
-                    // Brackets open a flow collection only at the start of a value (or inside
-                    // one): `map[1].pgm` is a plain scalar.
-                    '[' | '{' if state.depth > 0 || out.trim().is_empty() => state.depth += 1,
-                    ']' | '}' => state.depth = state.depth.saturating_sub(1),
-                    _ => {}
-                }
-                out.push(c);
-            }
-        }
-        prev_space = c.is_whitespace();
-    }
-    out
+    value: std::result::Result<Value, String>,
 }
 
 fn indentation(line: &str) -> usize {
     line.chars().take_while(|c| *c == ' ' || *c == '\t').count()
 }
 
-/// Parses a quoted scalar at the start of `s`; returns its text and the rest after the closing
-/// quote.
-fn parse_quoted(s: &str) -> std::result::Result<(String, &str), String> {
-    let mut chars = s.char_indices();
-    let Some((_, q)) = chars.next() else { return Err("empty value".into()) };
-    let mut out = String::new();
-    while let Some((i, c)) = chars.next() {
-        if c == q {
-            if q == '\'' && s[i + 1..].starts_with('\'') {
-                chars.next();
-                out.push('\'');
-                continue;
-            }
-            return Ok((out, &s[i + 1..]));
-        }
-        if q == '"' && c == '\\' {
-            let Some((_, e)) = chars.next() else { break };
-            let hex = |chars: &mut std::str::CharIndices, n: usize| -> std::result::Result<char, String> {
-                let digits: String = (0..n).filter_map(|_| chars.next().map(|(_, c)| c)).collect();
-                u32::from_str_radix(&digits, 16)
-                    .ok()
-                    .filter(|_| digits.len() == n)
-                    .and_then(char::from_u32)
-                    .ok_or_else(|| format!("bad escape `\\{e}{digits}` in a quoted string"))
-            };
-            out.push(match e {
-                'n' => '\n',
-                't' => '\t',
-                'r' => '\r',
-                '0' => '\0',
-                ' ' => ' ',
-                '"' => '"',
-                '\\' => '\\',
-                '/' => '/',
-                'x' => hex(&mut chars, 2)?,
-                'u' => hex(&mut chars, 4)?,
-                'U' => hex(&mut chars, 8)?,
-                other => return Err(format!("unknown escape `\\{other}` in a quoted string")),
-            });
-            continue;
-        }
-        out.push(c);
-    }
-    Err("unterminated quoted string".into())
-}
-
-/// Parses one scalar (plain or quoted) that must make up all of `s`.
-fn parse_scalar(s: &str) -> std::result::Result<Value, String> {
-    let s = s.trim();
-    let s = strip_tag(s);
-    if s.starts_with('"') || s.starts_with('\'') {
-        let (text, rest) = parse_quoted(s)?;
-        if !rest.trim().is_empty() {
-            return Err(format!("unexpected `{}` after the quoted string", rest.trim()));
-        }
-        return Ok(Value::Scalar(Scalar { text }));
-    }
-    Ok(match s.chars().next() {
-        Some('[') => match parse_flow_list(s)? {
-            Some(items) => Value::List(items),
-            None => Value::Other("a nested list"),
-        },
-        Some('{') => Value::Other("a mapping"),
-        Some('|' | '>') => Value::Other("a block scalar"),
-        Some('&' | '*') => Value::Other("an anchor or alias"),
-        Some('-') if s == "-" || s.starts_with("- ") => Value::Other("a list item"),
-        _ if s.contains(": ") || s.ends_with(':') => Value::Other("a mapping"),
-        _ => Value::Scalar(Scalar { text: s.to_string() }),
-    })
-}
-
-/// Drops a leading type tag (`!!float 0.05`, `!!str a.pgm`): tags only name the type we infer.
-fn strip_tag(s: &str) -> &str {
-    if s.starts_with('!') {
-        s.split_once(char::is_whitespace).map(|(_, rest)| rest.trim_start()).unwrap_or("")
-    } else {
-        s
-    }
-}
-
-/// Parses a flow list `[a, "b", c]` of scalars; `Ok(None)` for a list that nests collections.
-fn parse_flow_list(s: &str) -> std::result::Result<Option<Vec<Scalar>>, String> {
-    let mut rest = s.strip_prefix('[').ok_or("expected `[`")?;
-    let mut items = Vec::new();
-    loop {
-        rest = rest.trim_start();
-        if let Some(after) = rest.strip_prefix(']') {
-            if !after.trim().is_empty() {
-                return Err(format!("unexpected `{}` after the list", after.trim()));
-            }
-            return Ok(Some(items));
-        }
-        let item;
-        if rest.starts_with('"') || rest.starts_with('\'') {
-            let (text, after) = parse_quoted(rest)?;
-            item = text;
-            rest = after.trim_start();
-        } else if rest.starts_with('[') || rest.starts_with('{') {
-            return Ok(None);
-        } else {
-            let end = rest.find([',', ']', '[', '{', '}']).ok_or("unclosed `[`")?;
-            let text = strip_tag(rest[..end].trim());
-            if text.is_empty() {
-                return Err("empty list item".into());
-            }
-            item = text.to_string();
-            rest = &rest[end..];
-        }
-        items.push(Scalar { text: item });
-        if let Some(after) = rest.strip_prefix(',') {
-            rest = after;
-        } else if !rest.starts_with(']') {
-            return Err(match rest.chars().next() {
-                Some(c) => format!("expected `,` or `]` in the list, got `{c}`"),
-                None => "unclosed `[`".into(),
-            });
-        }
-    }
-}
-
-/// Splits `key: value` at the first `:` followed by whitespace or the end of the line.
-fn split_key(content: &str) -> Option<(String, &str)> {
-    if content.starts_with('"') || content.starts_with('\'') {
-        let (key, rest) = parse_quoted(content).ok()?;
-        let rest = rest.trim_start().strip_prefix(':')?;
-        if !(rest.is_empty() || rest.starts_with(char::is_whitespace)) {
-            return None;
-        }
-        return Some((key, rest));
-    }
+/// The key of a top-level line (`key: …`, `'key': …`, `"key": …`), as written, if it is one.
+/// Used to name the entry when its value does not parse; yaml-rust2's key wins when it does.
+fn line_key(content: &str) -> Option<String> {
     let bytes = content.as_bytes();
-    let pos = (0..bytes.len()).find(|&i| bytes[i] == b':' && bytes.get(i + 1).is_none_or(|b| b.is_ascii_whitespace()))?;
-    let key = content[..pos].trim_end();
-    if key.is_empty() {
-        return None;
-    }
-    Some((key.to_string(), &content[pos + 1..]))
+    let (key, after) = match bytes.first() {
+        Some(&q @ (b'"' | b'\'')) => {
+            let close = (1..bytes.len()).find(|&i| bytes[i] == q && bytes[i - 1] != b'\\')?;
+            (&content[1..close], &content[close + 1..])
+        }
+        _ => {
+            let pos = (0..bytes.len()).find(|&i| bytes[i] == b':' && bytes.get(i + 1).is_none_or(|b| b.is_ascii_whitespace()))?;
+            (content[..pos].trim_end(), &content[pos..])
+        }
+    };
+    let after = after.trim_start().strip_prefix(':')?;
+    (!key.is_empty() && (after.is_empty() || after.starts_with(char::is_whitespace))).then(|| key.to_string())
 }
 
-/// Reads the top-level `key: value` entries of a flat YAML mapping.
+/// Splits the text into its top-level entries: a line at the keys' indentation starts one, and
+/// the deeper-indented lines after it continue it (YAML requires a value's continuation lines to
+/// be indented deeper than its key). Each entry's text is then parsed on its own by yaml-rust2,
+/// so that an error is reported under its key, and a value we do not read (under an unknown
+/// key) cannot fail the file. Comments, `%` directives, a leading `---` and a closing `...` are
+/// handled here; a second document is an error.
 fn parse_entries(text: &str, file: &str) -> Result<Vec<Entry>> {
+    // yaml-rust2 reads a byte-order mark as content.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let lines: Vec<&str> = text.split('\n').map(|l| l.strip_suffix('\r').unwrap_or(l)).collect();
     let mut entries: Vec<Entry> = Vec::new();
-    let mut seen = std::collections::HashSet::new();
     let mut base: Option<usize> = None;
     let mut seen_document_start = false;
     let mut i = 0;
     while i < lines.len() {
-        let line = lines[i];
-        let line_no = i + 1;
+        let (line, line_no) = (lines[i], i + 1);
         i += 1;
         let trimmed = line.trim();
-        if trimmed.is_empty() || trimmed.starts_with('#') {
+        if trimmed.is_empty() || trimmed.starts_with('#') || (base.is_none() && trimmed.starts_with('%')) {
             continue;
-        }
-        if base.is_none() && trimmed.starts_with('%') {
-            continue; // a directive such as `%YAML 1.2`
         }
         if trimmed == "---" || trimmed.starts_with("--- ") {
             if entries.is_empty() && !seen_document_start {
@@ -311,7 +140,7 @@ fn parse_entries(text: &str, file: &str) -> Result<Vec<Entry>> {
             return Err(yaml_err(file, format!("line {line_no}"), "a second YAML document is not supported"));
         }
         if trimmed == "..." {
-            break; // end of the document
+            break; // the end of the document: what follows is not read
         }
         let indent = indentation(line);
         let base_indent = *base.get_or_insert(indent);
@@ -326,76 +155,116 @@ fn parse_entries(text: &str, file: &str) -> Result<Vec<Entry>> {
         if content == "-" || content.starts_with("- ") {
             return Err(yaml_err(file, format!("line {line_no}"), "expected a mapping of `key: value` lines, got a list item"));
         }
-        let Some((key, rest)) = split_key(content) else {
+        let Some(key) = line_key(content) else {
             let shown: String = content.chars().take(40).collect();
             return Err(yaml_err(file, format!("line {line_no}"), format!("expected `key: value`, got `{shown}`")));
         };
-        // The value: the rest of this line plus every following line that is indented deeper,
-        // or that continues an open quote or bracket.
-        let mut state = ScanState::default();
-        let inline = strip_comment(rest, &mut state).trim().to_string();
-        let mut continuation: Vec<String> = Vec::new();
+        let first = i - 1;
         while i < lines.len() {
-            let next = lines[i];
-            let open = state.quote.is_some() || state.depth > 0;
-            if !open {
-                let t = next.trim();
-                if t.is_empty() || t.starts_with('#') {
-                    i += 1;
-                    continue;
-                }
-                if indentation(next) <= base_indent {
-                    break;
-                }
-            }
-            let piece = strip_comment(next, &mut state);
-            let piece = piece.trim();
-            if !piece.is_empty() {
-                continuation.push(piece.to_string());
+            let next = lines[i].trim();
+            if !(next.is_empty() || next.starts_with('#')) && indentation(lines[i]) <= base_indent {
+                break;
             }
             i += 1;
         }
-        if state.quote.is_some() {
-            return Err(yaml_err(file, &key, "unterminated quoted string"));
+        let entry = parse_entry(&lines[first..i].join("\n"), first, key);
+        if entries.iter().any(|e| e.key == entry.key) {
+            return Err(yaml_err(file, &entry.key, "duplicate key"));
         }
-        if state.depth > 0 {
-            return Err(yaml_err(file, &key, "unclosed `[` or `{`"));
-        }
-        let value = if inline.is_empty() && !continuation.is_empty() && continuation.iter().all(|p| p == "-" || p.starts_with("- ")) {
-            // A block list: one `- item` per line.
-            let mut items = Vec::new();
-            let mut nested = false;
-            for p in &continuation {
-                match parse_scalar(p[1..].trim()).map_err(|r| yaml_err(file, &key, r))? {
-                    Value::Scalar(s) => items.push(s),
-                    _ => nested = true,
-                }
-            }
-            if nested {
-                Value::Other("a list of collections")
-            } else {
-                Value::List(items)
-            }
-        } else {
-            let mut joined = inline;
-            for p in &continuation {
-                if !joined.is_empty() {
-                    joined.push(' ');
-                }
-                joined.push_str(p);
-            }
-            if joined.is_empty() {
-                Value::Other("an empty value")
-            } else {
-                parse_scalar(&joined).map_err(|r| yaml_err(file, &key, r))?
-            }
-        };
-        if !seen.insert(key.clone()) {
-            return Err(yaml_err(file, &key, "duplicate key"));
-        }
-        entries.push(Entry { key, value });
+        entries.push(entry);
     }
     Ok(entries)
+}
+
+/// Parses one entry's text (`key: value` plus its continuation lines, which start at line
+/// `first + 1` of the file) with yaml-rust2's event parser.
+fn parse_entry(text: &str, first: usize, line_key: String) -> Entry {
+    let mut parser = Parser::new_from_str(text);
+    let mut events = Vec::new();
+    let error = loop {
+        match parser.next_token() {
+            Ok((Event::StreamEnd, _)) => break None,
+            Ok((event, _)) => events.push(event),
+            Err(e) => break Some(e),
+        }
+    };
+    // StreamStart, DocumentStart, MappingStart, the key, the value…, MappingEnd, DocumentEnd.
+    let key = match events.get(3) {
+        Some(Event::Scalar(key, ..)) => key.clone(),
+        _ => line_key,
+    };
+    let value = match error {
+        Some(e) => Err(explain(&e, &events, text, first)),
+        None => match &events[..] {
+            [Event::StreamStart, Event::DocumentStart, Event::MappingStart(..), _, value @ .., Event::MappingEnd, Event::DocumentEnd]
+                if !value.is_empty() =>
+            {
+                Ok(value_of(value))
+            }
+            _ => Err("expected one `key: value` entry".into()),
+        },
+    };
+    Entry { key, value }
+}
+
+/// The value of the events after the key (up to the mapping's end).
+fn value_of(events: &[Event]) -> Value {
+    let scalar = |text: &str, style: TScalarStyle, anchor: usize| match style {
+        _ if anchor != 0 => Value::Other("an anchor or alias"),
+        TScalarStyle::Literal | TScalarStyle::Folded => Value::Other("a block scalar"),
+        TScalarStyle::Plain if text.is_empty() => Value::Other("an empty value"),
+        _ => Value::Scalar(Scalar { text: text.to_string() }),
+    };
+    match events {
+        [Event::Scalar(text, style, anchor, _)] => scalar(text, *style, *anchor),
+        [Event::Alias(_)] => Value::Other("an anchor or alias"),
+        [Event::MappingStart(..), ..] => Value::Other("a mapping"),
+        [Event::SequenceStart(anchor, _), items @ .., Event::SequenceEnd] if *anchor == 0 => {
+            let mut list = Vec::new();
+            for item in items {
+                match item {
+                    Event::Scalar(text, style, anchor, _) => match scalar(text, *style, *anchor) {
+                        Value::Scalar(s) => list.push(s),
+                        _ => return Value::Other("a list of collections or aliases"),
+                    },
+                    Event::SequenceStart(..) => return Value::Other("a nested list"),
+                    _ => return Value::Other("a list of collections or aliases"),
+                }
+            }
+            Value::List(list)
+        }
+        _ => Value::Other("an anchor or alias"),
+    }
+}
+
+/// Says what a yaml-rust2 error in an entry means in terms of the value (the parser's own
+/// words follow, with the position in the file).
+fn explain(e: &ScanError, events: &[Event], text: &str, first: usize) -> String {
+    let info = e.info();
+    let m = e.marker();
+    let rest: String = text.get(m.index()..).unwrap_or("").lines().next().unwrap_or("").trim().chars().take(20).collect();
+    // Open flow sequences at the error (the key's mapping is the one open mapping of the entry).
+    let depth = events.iter().fold(0i64, |d, ev| match ev {
+        Event::SequenceStart(..) => d + 1,
+        Event::SequenceEnd => d - 1,
+        _ => d,
+    });
+    let what = if info.contains("unknown escape") {
+        "unknown escape in a quoted string".to_string()
+    } else if info.contains("trailing content after") {
+        format!("unexpected `{rest}` after the quoted string")
+    } else if info.contains("quoted scalar") {
+        "unterminated quoted string".to_string()
+    } else if depth > 0 && info.contains("did not find expected node content") {
+        "empty list item".to_string()
+    } else if depth > 0 {
+        "unclosed `[`".to_string()
+    } else if matches!(events.last(), Some(Event::SequenceEnd)) && !rest.is_empty() {
+        format!("unexpected `{rest}` after the list")
+    } else {
+        "not valid YAML".to_string()
+    };
+    format!("{what} (yaml-rust2: {info} at line {}, column {})", first + m.line(), m.col() + 1)
 }
 
 fn parse_number(text: &str) -> Option<f64> {
@@ -426,12 +295,18 @@ struct Fields<'a> {
 }
 
 impl Fields<'_> {
-    fn get(&self, key: &str) -> Option<&Value> {
-        self.entries.iter().find(|e| e.key == key).map(|e| &e.value)
+    /// The value of `key`, if present; an error if it did not parse (only keys the schema reads
+    /// get here, so a broken value under an unknown key is ignored).
+    fn get(&self, key: &str) -> Result<Option<&Value>> {
+        match self.entries.iter().find(|e| e.key == key).map(|e| &e.value) {
+            None => Ok(None),
+            Some(Ok(value)) => Ok(Some(value)),
+            Some(Err(reason)) => Err(yaml_err(self.file, key, reason.clone())),
+        }
     }
 
     fn required(&self, key: &str) -> Result<&Value> {
-        self.get(key).ok_or_else(|| yaml_err(self.file, key, "missing (map_server requires it)"))
+        self.get(key)?.ok_or_else(|| yaml_err(self.file, key, "missing (map_server requires it)"))
     }
 
     fn scalar<'v>(&self, key: &str, value: &'v Value, what: &str) -> Result<&'v Scalar> {
@@ -527,7 +402,7 @@ pub fn parse_yaml(text: &str, origin: &str) -> Result<MapYaml> {
         return Err(yaml_err(file, "free_thresh", format!("{free_thresh} is above occupied_thresh {occupied_thresh}")));
     }
     let negate = fields.bool("negate")?;
-    let mode = match fields.get("mode") {
+    let mode = match fields.get("mode")? {
         None => MapMode::Trinary,
         Some(v) => {
             let s = fields.scalar("mode", v, "trinary, scale or raw")?;
