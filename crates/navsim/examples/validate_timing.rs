@@ -12,10 +12,21 @@ use navsim::Map;
 
 fn main() -> Result<(), navsim::Error> {
     let n = 20_000;
+    let star = std::env::var_os("STAR").is_some();
     let boundary: Vec<(f32, f32)> = (0..n)
         .map(|i| {
             let a = i as f64 / n as f64 * std::f64::consts::TAU;
-            let r = if i % 2 == 0 { 10.0 } else { 9.0 };
+            // A wavy circle (short edges, like a traced contour); STAR=1 gives 1 m radial spikes
+            // 3 mm apart, the worst case for any bounding-box sweep.
+            let r = if star {
+                if i % 2 == 0 {
+                    10.0
+                } else {
+                    9.0
+                }
+            } else {
+                10.0 + 0.3 * (40.0 * a).sin()
+            };
             ((r * a.cos()) as f32, (r * a.sin()) as f32)
         })
         .collect();
@@ -37,6 +48,7 @@ fn main() -> Result<(), navsim::Error> {
         })
         .collect::<Result<_, _>>()?;
     times.sort();
-    println!("{n}-vertex boundary: median validation time {:?} (min {:?}, max {:?})", times[5], times[0], times[10]);
+    let shape = if star { "star" } else { "wavy circle" };
+    println!("{n}-vertex {shape} boundary: median validation time {:?} (min {:?}, max {:?})", times[5], times[0], times[10]);
     Ok(())
 }

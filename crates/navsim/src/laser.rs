@@ -7,8 +7,8 @@
 //!
 //! The kernel visits each visible segment and disc once, works out the (few) beams whose
 //! direction falls inside its angular span, and intersects only those: far fewer ray/edge tests
-//! than casting every ray against every edge or through a BVH. [`crate::reference`] holds the
-//! rapier `cast_ray` scan it is tested against.
+//! than casting every ray against every edge or through a BVH. `tests/support/reference.rs` holds
+//! the rapier `cast_ray` scan it is tested against.
 
 use serde::{Deserialize, Serialize};
 

@@ -54,7 +54,9 @@ impl TaskSampler {
         let mut start = None;
         for _ in 0..self.attempts {
             let p = Vec2::new(rng.random_range(lo.x..hi.x), rng.random_range(lo.y..hi.y));
-            if !(clearance_at(p) >= self.clearance) {
+            // `>=` rather than `<`: a NaN clearance rejects the point.
+            let free = clearance_at(p) >= self.clearance;
+            if !free {
                 continue;
             }
             match start {
@@ -79,7 +81,8 @@ impl TaskSampler {
         let clearance_at = |p: Vec2| {
             // Static geometry first: a point it rejects needs no mover distances.
             let d = geometry.clearance(p);
-            if !(d >= self.clearance) {
+            let statically_free = d >= self.clearance;
+            if !statically_free {
                 return d;
             }
             movers.iter().fold(d, |d, m| d.min(m.distance_to_swept_path(p)))

@@ -84,7 +84,7 @@ fn check_dimensions(file: &str, width: u64, height: u64) -> Result<()> {
 }
 
 /// Decodes a PGM (`P5`/`P2`) or PNG occupancy image, told apart by their magic bytes; `origin`
-/// names it in errors ([`Error::MapImage`]: bad magic, header, dimensions, truncated or corrupt
+/// names it in errors ([`Error::MapImage`](crate::Error::MapImage): bad magic, header, dimensions, truncated or corrupt
 /// data). Never panics, whatever the bytes; images over [`MAX_SIDE`] pixels a side are refused
 /// before anything is allocated for them.
 pub fn decode_image(bytes: &[u8], origin: &str) -> Result<DecodedImage> {

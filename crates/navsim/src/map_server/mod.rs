@@ -45,7 +45,7 @@
 //! # The Map
 //!
 //! The boundary is the image's extent; occupied and unknown cells are merged into axis-aligned
-//! [`Obstacle::Box`]es, greedily, as large as possible (fewer boxes make a faster laser). The
+//! [`Obstacle::Box`](crate::map::Obstacle::Box)es, greedily, as large as possible (fewer boxes make a faster laser). The
 //! task file ([`MapTask`]) adds the task, moving obstacles, robot and laser overrides, a name and
 //! a description. The result goes through [`Map::from_spec`]'s validation; errors about fields
 //! the task file holds (`task.*`, `moving_obstacles[…]`, `robot.*`, `laser.*`) name the task

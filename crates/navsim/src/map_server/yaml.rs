@@ -360,7 +360,7 @@ impl Fields<'_> {
 
 /// Parses and checks a map_server YAML file's text; `origin` names it in errors.
 ///
-/// Errors are [`Error::MapYaml`] naming `origin` and the key (or `line N` for a line that is not
+/// Errors are [`Error::MapYaml`](crate::Error::MapYaml) naming `origin` and the key (or `line N` for a line that is not
 /// `key: value`): missing required keys, values of the wrong type, numbers out of range.
 pub fn parse_yaml(text: &str, origin: &str) -> Result<MapYaml> {
     let fields = Fields { file: origin, entries: parse_entries(text, origin)? };

@@ -95,7 +95,7 @@ impl ReferenceWorld {
     }
 
     /// Whether a disc of `radius` at `pose` touches any collider.
-    #[cfg_attr(not(test), allow(dead_code))] // the benchmarks scan only
+    #[allow(dead_code)] // tests/laser.rs uses it; the benchmarks scan only
     pub fn robot_intersects(&self, pose: NavPose, radius: f32) -> bool {
         let qp = self.world.query_pipeline();
         let ball = Ball::new(radius);
