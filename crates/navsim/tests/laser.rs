@@ -1,10 +1,12 @@
 //! The angular-sweep scan kernel against rapier's `cast_ray` (the reference) and brute force.
 
 use navsim::geometry::{Mover, Primitives, StaticGeometry, Vec2};
-use navsim::reference::ReferenceWorld;
+#[path = "support/reference.rs"]
+mod reference;
 use navsim::{builtin, Laser, LaserConfig, Map, Pose};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use reference::ReferenceWorld;
 
 /// A random pose whose robot disc is in free space at time `t`.
 fn random_free_pose(rng: &mut ChaCha8Rng, map: &Map, geometry: &StaticGeometry, movers: &[Mover], t: f32) -> Pose {
@@ -159,4 +161,27 @@ fn ranges_are_clamped_and_beams_are_ordered_right_to_left() {
     assert!((out[right as usize] - 0.5).abs() < 1e-4, "{}", out[right as usize]);
     assert_eq!(out[45], 10.0, "straight ahead is 10 m away: clamped to range_max");
     assert!(out.iter().all(|&r| (0.1..=10.0).contains(&r)));
+}
+
+#[test]
+fn reference_contact_agrees_with_the_static_clearance() {
+    // The oracle's disc test against the compiled geometry, away from the 1e-3 m ambiguity band.
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let static_maps = builtin::all().unwrap().into_iter().filter(|m| m.spec().moving_obstacles.is_empty());
+    for map in static_maps.take(4) {
+        let name = map.name().to_string();
+        let world = ReferenceWorld::new(&map, 0.0);
+        let geometry = StaticGeometry::build(&map);
+        let (lo, hi) = map.bounds();
+        let mut checked = 0;
+        while checked < 2000 {
+            let p = Vec2::new(rng.random_range(lo.x..hi.x), rng.random_range(lo.y..hi.y));
+            let c = geometry.clearance(p);
+            if c < 0.0 || (c - 0.15).abs() < 1e-3 {
+                continue;
+            }
+            assert_eq!(world.robot_intersects(Pose::new(p.x, p.y, 0.0), 0.15), c < 0.15, "{name} at {p:?}: clearance {c}");
+            checked += 1;
+        }
+    }
 }
