@@ -255,44 +255,10 @@ pub fn method_slug(kind: RewardKind) -> &'static str {
     }
 }
 
-/// Loads a navsim map: a built-in name, a RON map file, or a ROS map_server YAML file (`.yaml`,
-/// `.yml`) whose task is in [`map_server_task_path`].
+/// Loads a navsim map: a built-in name, a RON map file, or a ROS map_server YAML file with its
+/// task file ([`navsim::load_map`]).
 pub fn load_map(name_or_path: &str) -> Result<navsim::Map> {
-    if navsim::builtin::NAMES.contains(&name_or_path) {
-        Ok(navsim::builtin::map(name_or_path)?)
-    } else if is_map_server_yaml(name_or_path) {
-        let yaml = Path::new(name_or_path);
-        Ok(navsim::map_server::load(yaml, map_server_task_path(yaml)?)?)
-    } else {
-        Ok(navsim::Map::load(name_or_path)?)
-    }
-}
-
-fn is_map_server_yaml(path: &str) -> bool {
-    matches!(Path::new(path).extension().and_then(|e| e.to_str()), Some("yaml" | "yml"))
-}
-
-/// The task file of a map_server map: `STEM.task.ron` beside `STEM.yaml`, or else beside it
-/// named after the image (`office_png.yaml` with `image: office.png` → `office.task.ron`), so
-/// that several encodings of one map share a task.
-pub fn map_server_task_path(yaml: &Path) -> Result<PathBuf> {
-    let beside = |stem: &std::ffi::OsStr| yaml.with_file_name(format!("{}.task.ron", stem.to_string_lossy()));
-    let own = beside(yaml.file_stem().unwrap_or_default());
-    if own.exists() {
-        return Ok(own);
-    }
-    let text = std::fs::read_to_string(yaml).map_err(io_err(yaml))?;
-    let parsed = navsim::map_server::parse_yaml(&text, &yaml.display().to_string())?;
-    if let Some(stem) = Path::new(&parsed.image).file_stem() {
-        let by_image = beside(stem);
-        if by_image.exists() {
-            return Ok(by_image);
-        }
-    }
-    Err(Error::Config {
-        file: yaml.display().to_string(),
-        message: format!("no task file: expected {} (start, goal, moving obstacles; see docs/maps.md)", own.display()),
-    })
+    Ok(navsim::load_map(name_or_path)?)
 }
 
 /// Short name of a map argument (file stem for paths).

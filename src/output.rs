@@ -22,13 +22,6 @@ pub fn write_with(path: impl AsRef<Path>, fill: impl FnOnce(&mut std::fs::File) 
     Ok(())
 }
 
-/// Moves a finished temporary file (one a library wrote by path, such as a plotters bitmap) over
-/// `path` after flushing it to disk.
-pub fn persist(tmp: &Path, path: &Path) -> std::io::Result<()> {
-    std::fs::File::open(tmp)?.sync_all()?;
-    std::fs::rename(tmp, path)
-}
-
 /// A value as pretty RON (the run directory's files).
 pub fn to_ron<T: serde::Serialize>(value: &T) -> String {
     ron::ser::to_string_pretty(value, ron::ser::PrettyConfig::default()).expect("plain data serialises")

@@ -167,17 +167,20 @@ pub fn save_panels(path: impl AsRef<Path>, panels: &[LineChart], panel_width: u3
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(io_err(dir))?;
     }
-    let tmp = navsim::render::temp_path_for(path);
-    {
-        let root = BitMapBackend::new(&tmp, (panel_width * panels.len().max(1) as u32, height)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| fig_err(path, e))?;
-        let areas = root.split_evenly((1, panels.len().max(1)));
-        for (chart, area) in panels.iter().zip(areas.iter()) {
-            chart.draw_on(area, path)?;
-        }
-        root.present().map_err(|e| fig_err(path, e))?;
-    }
-    output::persist(&tmp, path).map_err(io_err(path))?;
+    let size = (panel_width * panels.len().max(1) as u32, height);
+    navsim::atomic_file::write_via_path(
+        path,
+        |tmp| {
+            let root = BitMapBackend::new(tmp, size).into_drawing_area();
+            root.fill(&WHITE).map_err(|e| fig_err(path, e))?;
+            let areas = root.split_evenly((1, panels.len().max(1)));
+            for (chart, area) in panels.iter().zip(areas.iter()) {
+                chart.draw_on(area, path)?;
+            }
+            root.present().map_err(|e| fig_err(path, e))
+        },
+        io_err(path),
+    )?;
     let mut csv = String::from("panel,series,x,y,lower,upper\n");
     for (i, chart) in panels.iter().enumerate() {
         for line in chart.csv().lines().skip(1) {
