@@ -135,9 +135,9 @@ impl Default for PlanConfig {
     }
 }
 
-/// A world-frame path.
+/// A world-frame path: what [`plan`] returns (the cells A* found are a [`GridPath`]).
 #[derive(Debug, Clone, PartialEq)]
-pub struct Path {
+pub struct WorldPath {
     /// Waypoints from the exact start to the exact goal (m).
     pub waypoints: Vec<Vec2>,
     /// Cost of the grid path (m): optimal on the grid, before pruning.
@@ -149,7 +149,7 @@ pub struct Path {
 /// Plans from world point `start` to world point `goal`: A* between their cells, cell centres as
 /// waypoints (the first and last replaced by the exact points), optionally pruned by line of
 /// sight. Errors as [`astar`], with world coordinates.
-pub fn plan(grid: &OccupancyGrid, start: Vec2, goal: Vec2, config: &PlanConfig) -> Result<Path> {
+pub fn plan(grid: &OccupancyGrid, start: Vec2, goal: Vec2, config: &PlanConfig) -> Result<WorldPath> {
     let sc = grid.world_to_cell(start).ok_or(Error::OutOfGrid { what: "start", x: start.x, y: start.y })?;
     let gc = grid.world_to_cell(goal).ok_or(Error::OutOfGrid { what: "goal", x: goal.x, y: goal.y })?;
     let path = astar(grid, sc, gc).map_err(|e| match e {
@@ -166,7 +166,7 @@ pub fn plan(grid: &OccupancyGrid, start: Vec2, goal: Vec2, config: &PlanConfig) 
     points[last] = goal;
     let waypoints = if config.line_of_sight { prune(grid, &points) } else { points };
     let length = waypoints.windows(2).map(|w| w[0].distance(w[1])).sum();
-    Ok(Path { waypoints, grid_cost: path.cost as f32 * grid.resolution(), length })
+    Ok(WorldPath { waypoints, grid_cost: path.cost as f32 * grid.resolution(), length })
 }
 
 /// Greedy line-of-sight pruning: keep a waypoint only when the last kept one cannot see the

@@ -35,7 +35,7 @@ pub mod expert;
 pub mod grid;
 pub mod random;
 
-pub use astar::{astar, plan, GridPath, Path, PlanConfig};
+pub use astar::{astar, plan, GridPath, PlanConfig, WorldPath};
 pub use dwa::{Dwa, DwaChoice, DwaConfig};
 pub use error::{Error, Result};
 pub use expert::{run_episode, Agent, EpisodeResult, Expert, ExpertConfig, ExpertStats};
