@@ -7,7 +7,7 @@
 //! ```
 //!
 //! Tuning knobs (environment variables, for experiments): `DWA_H`, `DWA_C`, `DWA_S`, `DWA_P`
-//! (heading, clearance, speed, progress weights), `DWA_CAP`, `HT` (heading time), `HOR`
+//! (heading, clearance, speed, progress weights), `DWA_CAP`, `HT` (heading time, in control periods), `HOR`
 //! (horizon), `DWA_M` (safety margin, m), `LOOK` (look-ahead), `NOISE` (laser noise std, m); `VERBOSE=1` lists failures.
 
 use std::collections::BTreeMap;
@@ -39,7 +39,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             config.lookahead = x;
         }
         if let Some(x) = var("HT") {
-            config.dwa.heading_time = x;
+            config.dwa.heading_periods = x;
         }
         if let Some(x) = var("DWA_P") {
             config.dwa.progress_weight = x;

@@ -6,11 +6,15 @@
 //! in [−1, 1]:
 //!
 //! ```text
-//! G(v, w) = heading_weight   · (1 − |bearing of the target from the pose at heading_time| / π)
+//! G(v, w) = heading_weight   · (1 − |bearing of the target from the pose after heading_periods · dt| / π)
 //!         + clearance_weight · min(clearance along the arc − collision distance, cap) / cap
 //!         + speed_weight     · v / max_v
 //!         + progress_weight  · (d(now, target) − d(arc end, target)) / (max_v · horizon)
 //! ```
+//!
+//! `max_v`, `max_w` and the control period `dt` are the robot's (navsim's `RobotConfig` and
+//! `EnvConfig::dt`, map overrides applied), and so is the collision distance
+//! ([`collision_distance`]): nothing here assumes the default robot.
 //!
 //! Default weights: heading 1.0, clearance 0.2 (cap 0.2 m), speed 0.2, progress 1.0. Heading and
 //! progress dominate, so the robot follows the A* path; the clearance term only acts within
@@ -24,44 +28,43 @@
 //! `collision_distance + safety_margin` to any obstacle.
 
 use navsim::geometry::wrap_angle;
-use navsim::{integrate_unicycle, Action, Pose, Vec2};
+use navsim::{integrate_unicycle, Action, EnvConfig, Pose, Vec2};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 
-/// DWA parameters. Defaults fit navsim's robot (v ∈ [0, 0.8] m/s, |w| ≤ 0.5 rad/s, 0.5 s steps).
+/// DWA parameters. The robot's limits are not here: [`Dwa::new`] takes them from navsim's
+/// config (`robot.max_linear`, `robot.max_angular`, the control period `dt` and the collision
+/// rule), so a map's `robot:` overrides reach the controller. The defaults were tuned on
+/// navsim's default robot (v ∈ [0, 0.8] m/s, |w| ≤ 0.5 rad/s, 0.5 s steps).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct DwaConfig {
     /// Minimum linear speed (m/s); navsim clips v to ≥ 0.
     pub min_v: f32,
-    /// Maximum linear speed (m/s).
-    pub max_v: f32,
-    /// Maximum |angular speed| (rad/s).
-    pub max_w: f32,
-    /// Linear acceleration limit (m/s²): the window is v₀ ± acc_v · dt. navsim applies commands
-    /// instantly, so this is a smoothness choice: 1.2 m/s² lets the robot stop from full speed
-    /// in two steps.
-    pub acc_v: f32,
-    /// Angular acceleration limit (rad/s²): 2 rad/s² spans the whole ±0.5 rad/s in one step.
-    pub acc_w: f32,
-    /// Control period (s): the time the chosen command is applied for.
-    pub dt: f32,
+    /// Half-width of the window of linear speeds as a fraction of the robot's maximum: the
+    /// window is v₀ ± `v_window_fraction` · max_v (an acceleration limit of that over one
+    /// control period). navsim applies commands instantly, so this is a smoothness choice: 0.75
+    /// lets the robot stop from full speed in two steps (1.2 m/s² for the default robot).
+    pub v_window_fraction: f32,
+    /// Half-width of the window of angular speeds as a fraction of the robot's maximum: 2 spans
+    /// the whole ±max_w in one step (2 rad/s² for the default robot).
+    pub w_window_fraction: f32,
     /// Forward-simulation horizon (s).
     pub horizon: f32,
     /// Forward-simulation step (s).
     pub sim_step: f32,
-    /// The heading term is measured at the pose reached after this time (s), as in Fox et al.
-    /// (who use one control interval): measured at the end of the whole horizon, fast arcs
-    /// overshoot a near target point and look badly aimed, and the robot crawls.
-    pub heading_time: f32,
+    /// The heading term is measured at the pose reached after this many control periods, as in
+    /// Fox et al. (who use one control interval): measured at the end of the whole horizon, fast
+    /// arcs overshoot a near target point and look badly aimed, and the robot crawls.
+    pub heading_periods: f32,
     /// Samples of v across the window (≥ 1).
     pub v_samples: usize,
     /// Samples of w across the window (≥ 1).
     pub w_samples: usize,
-    /// Centre-to-surface distance that counts as a collision (m): navsim's laser rule, 0.2 m.
-    pub collision_distance: f32,
-    /// Extra distance a candidate must keep within the horizon (m).
+    /// Extra distance beyond the collision distance a candidate must keep within the horizon
+    /// (m). The collision distance is navsim's: the larger of the robot radius (contact) and the
+    /// laser collision range (0.2 m).
     pub safety_margin: f32,
     /// Clearance beyond the collision distance at which the clearance term saturates (m).
     pub clearance_cap: f32,
@@ -82,17 +85,13 @@ impl Default for DwaConfig {
     fn default() -> Self {
         DwaConfig {
             min_v: 0.0,
-            max_v: 0.8,
-            max_w: 0.5,
-            acc_v: 1.2,
-            acc_w: 2.0,
-            dt: 0.5,
+            v_window_fraction: 0.75,
+            w_window_fraction: 2.0,
             horizon: 1.5,
             sim_step: 0.1,
-            heading_time: 0.5,
+            heading_periods: 1.0,
             v_samples: 7,
             w_samples: 11,
-            collision_distance: 0.2,
             safety_margin: 0.03,
             clearance_cap: 0.2,
             heading_weight: 1.0,
@@ -104,22 +103,20 @@ impl Default for DwaConfig {
 }
 
 impl DwaConfig {
-    /// Checks every field.
+    /// Checks every field (the robot's limits are checked by [`Dwa::new`]).
     pub fn validate(&self) -> Result<()> {
         let bad = |field, reason: String| Err(Error::InvalidConfig { field, reason });
         let nonneg = |v: f32| v.is_finite() && v >= 0.0;
         let pos = |v: f32| v.is_finite() && v > 0.0;
-        if !nonneg(self.min_v) || !pos(self.max_v) || self.min_v > self.max_v {
-            return bad("dwa.min_v/max_v", format!("need 0 ≤ min_v ≤ max_v, max_v > 0; got {} and {}", self.min_v, self.max_v));
+        if !nonneg(self.min_v) {
+            return bad("dwa.min_v", format!("must be ≥ 0, got {}", self.min_v));
         }
         for (field, v) in [
-            ("dwa.max_w", self.max_w),
-            ("dwa.acc_v", self.acc_v),
-            ("dwa.acc_w", self.acc_w),
-            ("dwa.dt", self.dt),
+            ("dwa.v_window_fraction", self.v_window_fraction),
+            ("dwa.w_window_fraction", self.w_window_fraction),
             ("dwa.horizon", self.horizon),
             ("dwa.sim_step", self.sim_step),
-            ("dwa.heading_time", self.heading_time),
+            ("dwa.heading_periods", self.heading_periods),
             ("dwa.clearance_cap", self.clearance_cap),
         ] {
             if !pos(v) {
@@ -127,7 +124,6 @@ impl DwaConfig {
             }
         }
         for (field, v) in [
-            ("dwa.collision_distance", self.collision_distance),
             ("dwa.safety_margin", self.safety_margin),
             ("dwa.heading_weight", self.heading_weight),
             ("dwa.clearance_weight", self.clearance_weight),
@@ -148,6 +144,12 @@ impl DwaConfig {
     }
 }
 
+/// The centre-to-surface distance at which navsim ends an episode: the disc touches a surface
+/// (robot radius) or a laser reading falls below the collision range, whichever comes first.
+pub fn collision_distance(env: &EnvConfig) -> f32 {
+    env.robot.radius.max(env.collision_range)
+}
+
 /// The chosen command.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DwaChoice {
@@ -161,17 +163,38 @@ pub struct DwaChoice {
     pub admissible: usize,
 }
 
-/// A DWA controller.
+/// A DWA controller for one robot.
 #[derive(Debug, Clone)]
 pub struct Dwa {
     config: DwaConfig,
+    max_v: f32,
+    max_w: f32,
+    dt: f32,
+    collision_distance: f32,
 }
 
 impl Dwa {
-    /// Builds a controller; fails on an invalid config.
-    pub fn new(config: DwaConfig) -> Result<Dwa> {
+    /// Builds a controller for the robot and control period of `env` (navsim's config, e.g.
+    /// `EnvConfig::for_map(&map)`); fails on an invalid config or robot.
+    pub fn new(config: DwaConfig, env: &EnvConfig) -> Result<Dwa> {
         config.validate()?;
-        Ok(Dwa { config })
+        let bad = |field, reason: String| Err(Error::InvalidConfig { field, reason });
+        let pos = |v: f32| v.is_finite() && v > 0.0;
+        let robot = &env.robot;
+        if !pos(robot.max_linear) || config.min_v > robot.max_linear {
+            return bad("robot.max_linear", format!("must be > 0 and ≥ dwa.min_v ({}), got {}", config.min_v, robot.max_linear));
+        }
+        if !pos(robot.max_angular) {
+            return bad("robot.max_angular", format!("must be > 0, got {}", robot.max_angular));
+        }
+        if !pos(env.dt) {
+            return bad("dt", format!("must be > 0, got {}", env.dt));
+        }
+        let collision_distance = collision_distance(env);
+        if !(collision_distance.is_finite() && collision_distance >= 0.0) {
+            return bad("robot.radius/collision_range", format!("collision distance must be ≥ 0, got {collision_distance}"));
+        }
+        Ok(Dwa { config, max_v: robot.max_linear, max_w: robot.max_angular, dt: env.dt, collision_distance })
     }
 
     /// The configuration.
@@ -179,13 +202,35 @@ impl Dwa {
         &self.config
     }
 
+    /// Maximum linear speed (m/s): the robot's.
+    pub fn max_v(&self) -> f32 {
+        self.max_v
+    }
+
+    /// Maximum |angular speed| (rad/s): the robot's.
+    pub fn max_w(&self) -> f32 {
+        self.max_w
+    }
+
+    /// Control period (s): the time the chosen command is applied for.
+    pub fn dt(&self) -> f32 {
+        self.dt
+    }
+
+    /// Centre-to-surface distance that counts as a collision (m): see [`collision_distance`].
+    pub fn collision_distance(&self) -> f32 {
+        self.collision_distance
+    }
+
     /// The dynamic window `((v_lo, v_hi), (w_lo, w_hi))` around the current velocity.
     pub fn window(&self, velocity: Action) -> ((f32, f32), (f32, f32)) {
         let c = &self.config;
-        let v0 = velocity.v.clamp(c.min_v, c.max_v);
-        let w0 = velocity.w.clamp(-c.max_w, c.max_w);
-        let v = ((v0 - c.acc_v * c.dt).max(c.min_v), (v0 + c.acc_v * c.dt).min(c.max_v));
-        let w = ((w0 - c.acc_w * c.dt).max(-c.max_w), (w0 + c.acc_w * c.dt).min(c.max_w));
+        let (max_v, max_w) = (self.max_v, self.max_w);
+        let v0 = velocity.v.clamp(c.min_v, max_v);
+        let w0 = velocity.w.clamp(-max_w, max_w);
+        let (dv, dw) = (c.v_window_fraction * max_v, c.w_window_fraction * max_w);
+        let v = ((v0 - dv).max(c.min_v), (v0 + dv).min(max_v));
+        let w = ((w0 - dw).max(-max_w), (w0 + dw).min(max_w));
         (v, w)
     }
 
@@ -198,10 +243,11 @@ impl Dwa {
         let ((v_lo, v_hi), (w_lo, w_hi)) = self.window(velocity);
         let steps = (c.horizon / c.sim_step).ceil().max(1.0) as usize;
         let h = c.horizon / steps as f32;
-        let heading_step = ((c.heading_time / h).round() as usize).clamp(1, steps);
+        let heading_time = c.heading_periods * self.dt;
+        let heading_step = ((heading_time / h).round() as usize).clamp(1, steps);
         let d_now = target.distance(pose.position());
-        let reach = c.max_v * c.horizon;
-        let reject_below = c.collision_distance + c.safety_margin;
+        let reach = self.max_v * c.horizon;
+        let reject_below = self.collision_distance + c.safety_margin;
         let lin = |lo: f32, hi: f32, n: usize, i: usize| if n == 1 { 0.5 * (lo + hi) } else { lo + (hi - lo) * i as f32 / (n - 1) as f32 };
         let mut best: Option<DwaChoice> = None;
         let mut admissible = 0;
@@ -233,8 +279,8 @@ impl Dwa {
                 let to_target = target - aim.position();
                 let err = wrap_angle(to_target.y.atan2(to_target.x) - aim.theta).abs();
                 let heading = 1.0 - err / std::f32::consts::PI;
-                let clear = ((min_clear - c.collision_distance).min(c.clearance_cap) / c.clearance_cap).max(0.0);
-                let speed = v / c.max_v;
+                let clear = ((min_clear - self.collision_distance).min(c.clearance_cap) / c.clearance_cap).max(0.0);
+                let speed = v / self.max_v;
                 let progress = (d_now - target.distance(p.position())) / reach;
                 let score = c.heading_weight * heading + c.clearance_weight * clear + c.speed_weight * speed + c.progress_weight * progress;
                 // Strictly greater: the first of equal candidates wins, so choices are reproducible.

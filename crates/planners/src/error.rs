@@ -52,6 +52,15 @@ pub enum Error {
         /// Cells A* expanded before giving up (the size of the start's free component).
         expanded: usize,
     },
+    /// The env an agent is asked to drive has another robot, control period or collision
+    /// range than the one the agent was built for.
+    #[error("the expert was built for a robot with {built_for}, but the env's has {env}: build the expert for this env's config")]
+    RobotMismatch {
+        /// The robot the agent was built for, in words.
+        built_for: String,
+        /// The env's robot, in words.
+        env: String,
+    },
     /// The simulator failed (bad action, episode over, …).
     #[error(transparent)]
     Sim(#[from] navsim::Error),

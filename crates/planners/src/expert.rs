@@ -4,11 +4,11 @@
 use std::sync::Arc;
 
 use navsim::geometry::wrap_angle;
-use navsim::{Action, Env, Map, Outcome, Pose, Vec2};
+use navsim::{Action, Env, EnvConfig, Map, Outcome, Pose, RobotConfig, Vec2};
 use serde::{Deserialize, Serialize};
 
 use crate::astar::{plan, PlanConfig};
-use crate::dwa::{Dwa, DwaConfig};
+use crate::dwa::{collision_distance, Dwa, DwaConfig};
 use crate::error::{Error, Result};
 use crate::grid::{GridConfig, OccupancyGrid};
 
@@ -58,7 +58,7 @@ impl Default for ExpertConfig {
 }
 
 impl ExpertConfig {
-    /// Checks every field.
+    /// Checks every field (the combination with a robot is checked by [`Expert::new`]).
     pub fn validate(&self) -> Result<()> {
         self.grid.validate()?;
         self.dwa.validate()?;
@@ -71,17 +71,6 @@ impl ExpertConfig {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(Error::InvalidConfig { field, reason: format!("must be ≥ 0, got {v}") });
             }
-        }
-        // The DWA must accept the cells A* plans through, or it refuses to follow the path.
-        let reject_below = self.dwa.collision_distance + self.dwa.safety_margin;
-        if reject_below >= self.grid.inflation() {
-            return Err(Error::InvalidConfig {
-                field: "expert.dwa.safety_margin",
-                reason: format!(
-                    "collision distance + safety margin ({reject_below} m) must be below the grid inflation ({} m)",
-                    self.grid.inflation()
-                ),
-            });
         }
         if self.stall_steps == 0 || self.replan_after_blocked == 0 {
             return Err(Error::InvalidConfig { field: "expert.stall_steps/replan_after_blocked", reason: "must be ≥ 1".into() });
@@ -133,6 +122,10 @@ pub struct ExpertStats {
 #[derive(Debug, Clone)]
 pub struct Expert {
     config: ExpertConfig,
+    /// The robot, control period and collision range the expert was built for.
+    built_for: (RobotConfig, f32, f32),
+    /// Grid inflation for that robot (m).
+    inflation: f32,
     dwa: Dwa,
     escape: Dwa,
     grid: Arc<OccupancyGrid>,
@@ -149,23 +142,41 @@ pub struct Expert {
 }
 
 impl Expert {
-    /// An expert on a prepared grid (share one `Arc` across experts on the same map).
-    pub fn new(grid: Arc<OccupancyGrid>, config: ExpertConfig) -> Result<Expert> {
+    /// An expert on a prepared grid (share one `Arc` across experts on the same map) for the
+    /// robot and control period of `env` (navsim's config, e.g. `EnvConfig::for_map(&map)`):
+    /// the DWA's speed limits, control period and collision distance are the robot's, and the
+    /// grid must have been inflated for it (see [`OccupancyGrid::from_geometry`]).
+    pub fn new(grid: Arc<OccupancyGrid>, config: ExpertConfig, env: &EnvConfig) -> Result<Expert> {
         config.validate()?;
-        let dwa = Dwa::new(config.dwa.clone())?;
+        let inflation = config.grid.inflation(&env.robot);
+        // The DWA must accept the cells A* plans through, or it refuses to follow the path.
+        let reject_below = collision_distance(env) + config.dwa.safety_margin;
+        if reject_below >= inflation {
+            return Err(Error::InvalidConfig {
+                field: "expert.dwa.safety_margin",
+                reason: format!("collision distance + safety margin ({reject_below} m) must be below the grid inflation ({inflation} m)"),
+            });
+        }
+        let dwa = Dwa::new(config.dwa.clone(), env)?;
         // When every normal candidate is inadmissible (the robot has drifted inside the safety
         // margin, or a moving obstacle closes in), fall back to a controller that only refuses
-        // actual collisions and mostly maximises clearance: it backs the robot out of the band.
-        let escape = Dwa::new(DwaConfig {
-            safety_margin: 0.005,
-            heading_weight: 0.2,
-            clearance_weight: 1.0,
-            speed_weight: 0.0,
-            acc_v: config.dwa.acc_v.max(config.dwa.max_v / config.dwa.dt),
-            ..config.dwa.clone()
-        })?;
+        // actual collisions and mostly maximises clearance: it backs the robot out of the band,
+        // with a window wide enough to stop at once.
+        let escape = Dwa::new(
+            DwaConfig {
+                safety_margin: 0.005,
+                heading_weight: 0.2,
+                clearance_weight: 1.0,
+                speed_weight: 0.0,
+                v_window_fraction: config.dwa.v_window_fraction.max(1.0),
+                ..config.dwa.clone()
+            },
+            env,
+        )?;
         Ok(Expert {
             config,
+            built_for: (env.robot.clone(), env.dt, env.collision_range),
+            inflation,
             dwa,
             escape,
             grid,
@@ -181,15 +192,25 @@ impl Expert {
         })
     }
 
-    /// An expert for `map`, rasterising it with `config.grid`.
+    /// An expert for `map` and its robot (navsim's default robot with the map's `robot:`
+    /// overrides, [`EnvConfig::for_map`]), rasterising the map with `config.grid`.
     pub fn for_map(map: &Map, config: ExpertConfig) -> Result<Expert> {
+        let env = EnvConfig::for_map(map);
         let grid = Arc::new(OccupancyGrid::from_map(map, &config.grid)?);
-        Expert::new(grid, config)
+        Expert::new(grid, config, &env)
     }
 
     /// The configuration.
     pub fn config(&self) -> &ExpertConfig {
         &self.config
+    }
+    /// The grid inflation the expert plans with (m): robot radius plus `config.grid.margin`.
+    pub fn inflation(&self) -> f32 {
+        self.inflation
+    }
+    /// The DWA controller (with the robot's limits).
+    pub fn dwa(&self) -> &Dwa {
+        &self.dwa
     }
     /// The static grid A* plans on.
     pub fn grid(&self) -> &Arc<OccupancyGrid> {
@@ -225,7 +246,7 @@ impl Expert {
         let pos = env.pose().position();
         let mut grid = (*self.grid).clone();
         for &q in &self.points {
-            grid.occupy_disc(q, self.config.grid.inflation());
+            grid.occupy_disc(q, self.inflation);
         }
         // Drifted into the inflation band: start from the nearest free cell instead.
         let Some(cell) = grid.world_to_cell(pos) else { return };
@@ -302,7 +323,7 @@ impl Expert {
     /// Whether the straight line `a → b` keeps the inflation clearance less one cell (the first
     /// 0.1 m excepted, so a robot already inside the band can still see out of it).
     fn visible(&self, a: Vec2, b: Vec2) -> bool {
-        let need = self.config.grid.inflation() - self.grid.resolution();
+        let need = self.inflation - self.grid.resolution();
         let len = a.distance(b);
         let k = (len / 0.05).ceil() as usize;
         (1..=k).all(|i| {
@@ -360,6 +381,15 @@ impl Expert {
 
 impl Agent for Expert {
     fn begin(&mut self, env: &Env) -> Result<()> {
+        // The grid is inflated and the DWA limited for one robot: another one is a caller error.
+        let c = env.config();
+        let (robot, dt, collision_range) = &self.built_for;
+        if (robot, *dt, *collision_range) != (&c.robot, c.dt, c.collision_range) {
+            return Err(Error::RobotMismatch {
+                built_for: describe_robot(robot, *dt, *collision_range),
+                env: describe_robot(&c.robot, c.dt, c.collision_range),
+            });
+        }
         self.angles = env.laser().angles();
         self.plan_episode(env.pose().position(), env.goal())
     }
@@ -402,7 +432,7 @@ impl Agent for Expert {
                         // Nothing is safe: stop and turn towards the target.
                         let to = target - pos;
                         let err = wrap_angle(to.y.atan2(to.x) - pose.theta);
-                        Action::new(0.0, self.config.dwa.max_w.copysign(err))
+                        Action::new(0.0, self.dwa.max_w().copysign(err))
                     }
                 }
             }
@@ -414,4 +444,12 @@ impl Agent for Expert {
         self.last = action;
         Ok(action)
     }
+}
+
+/// A robot in words, for [`Error::RobotMismatch`].
+fn describe_robot(robot: &RobotConfig, dt: f32, collision_range: f32) -> String {
+    format!(
+        "radius {} m, max_linear {} m/s, max_angular {} rad/s, dt {} s, collision_range {} m",
+        robot.radius, robot.max_linear, robot.max_angular, dt, collision_range
+    )
 }

@@ -3,35 +3,36 @@
 
 use navsim::geometry::StaticGeometry;
 use navsim::map_server::OccupancyImage;
-use navsim::{Map, Vec2};
+use navsim::{EnvConfig, Map, RobotConfig, Vec2};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 
-/// How a map is rasterised.
+/// How a map is rasterised. The robot radius is not here: it is the robot's
+/// ([`navsim::RobotConfig::radius`], with the map's `robot:` overrides applied).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GridConfig {
     /// Cell side (m). 5 cm keeps the 8 m × 5 m Pre-MAPs at 160 × 100 cells.
     pub resolution: f32,
-    /// Robot radius (m); navsim's default robot is 0.15 m.
-    pub robot_radius: f32,
-    /// Extra inflation beyond the radius (m). navsim declares a collision when a laser reading
-    /// (measured from the robot's centre) drops below 0.2 m, so the centre must stay 0.2 m from
-    /// every surface; 0.15 m of margin leaves 0.1 m more for the DWA to track the path.
+    /// Extra inflation beyond the robot radius (m). navsim declares a collision when the disc
+    /// touches a surface or a laser reading (measured from the robot's centre) drops below
+    /// 0.2 m, so the default 0.15 m robot's centre must stay 0.2 m from every surface; 0.15 m of
+    /// margin leaves it 0.1 m more for the DWA to track the path.
     pub margin: f32,
 }
 
 impl Default for GridConfig {
     fn default() -> Self {
-        GridConfig { resolution: 0.05, robot_radius: 0.15, margin: 0.15 }
+        GridConfig { resolution: 0.05, margin: 0.15 }
     }
 }
 
 impl GridConfig {
-    /// Total inflation: a cell is occupied when its centre is nearer than this to a surface.
-    pub fn inflation(&self) -> f32 {
-        self.robot_radius + self.margin
+    /// Total inflation for `robot`: a cell is occupied when its centre is nearer than the robot
+    /// radius plus [`GridConfig::margin`] to a surface.
+    pub fn inflation(&self, robot: &RobotConfig) -> f32 {
+        robot.radius + self.margin
     }
 
     /// Checks every field.
@@ -40,11 +41,17 @@ impl GridConfig {
         if !(self.resolution.is_finite() && self.resolution > 0.0) {
             return bad("grid.resolution", format!("must be > 0, got {}", self.resolution));
         }
-        if !(self.robot_radius.is_finite() && self.robot_radius >= 0.0) {
-            return bad("grid.robot_radius", format!("must be ≥ 0, got {}", self.robot_radius));
-        }
         if !(self.margin.is_finite() && self.margin >= 0.0) {
             return bad("grid.margin", format!("must be ≥ 0, got {}", self.margin));
+        }
+        Ok(())
+    }
+
+    /// Checks the fields and the robot radius the grid is inflated for.
+    fn validate_for(&self, robot: &RobotConfig) -> Result<()> {
+        self.validate()?;
+        if !(robot.radius.is_finite() && robot.radius >= 0.0) {
+            return Err(Error::InvalidConfig { field: "robot.radius", reason: format!("must be ≥ 0, got {}", robot.radius) });
         }
         Ok(())
     }
@@ -97,17 +104,23 @@ impl OccupancyGrid {
         Ok(OccupancyGrid { width, height, resolution, origin, occupied, clearance: None })
     }
 
-    /// Rasterises a map: a cell is occupied when its centre lies in an obstacle, outside the
-    /// boundary, or nearer than [`GridConfig::inflation`] to any static surface. Moving
-    /// obstacles are not in the grid (the DWA sees them through the laser).
+    /// Rasterises a map for its own robot (navsim's default robot with the map's `robot:`
+    /// overrides, as [`EnvConfig::for_map`] has it): a cell is occupied when its centre lies in
+    /// an obstacle, outside the boundary, or nearer than [`GridConfig::inflation`] to any static
+    /// surface. Moving obstacles are not in the grid (the DWA sees them through the laser).
     pub fn from_map(map: &Map, config: &GridConfig) -> Result<OccupancyGrid> {
-        OccupancyGrid::from_geometry(&StaticGeometry::build(map), map.bounds(), config)
+        OccupancyGrid::from_geometry(&StaticGeometry::build(map), map.bounds(), &EnvConfig::for_map(map).robot, config)
     }
 
     /// As [`OccupancyGrid::from_map`], from already compiled geometry (e.g. `env.geometry()`)
-    /// covering `bounds` = (min, max).
-    pub fn from_geometry(geometry: &StaticGeometry, bounds: (Vec2, Vec2), config: &GridConfig) -> Result<OccupancyGrid> {
-        config.validate()?;
+    /// covering `bounds` = (min, max), inflated for `robot` (e.g. `&env.config().robot`).
+    pub fn from_geometry(
+        geometry: &StaticGeometry,
+        bounds: (Vec2, Vec2),
+        robot: &RobotConfig,
+        config: &GridConfig,
+    ) -> Result<OccupancyGrid> {
+        config.validate_for(robot)?;
         let (lo, hi) = bounds;
         let res = config.resolution;
         let width = (((hi.x - lo.x) / res).ceil() as usize).max(1);
@@ -115,7 +128,7 @@ impl OccupancyGrid {
         if width.saturating_mul(height) > 50_000_000 {
             return Err(Error::InvalidConfig { field: "grid.resolution", reason: format!("{width} × {height} cells is too many") });
         }
-        let inflation = config.inflation();
+        let inflation = config.inflation(robot);
         let mut clearance = Vec::with_capacity(width * height);
         for y in 0..height {
             for x in 0..width {
@@ -133,11 +146,12 @@ impl OccupancyGrid {
     /// [`OccupancyGrid::from_map`] gives on the map built from the image at the same resolution
     /// and origin, clearance field included, but in O(cells) (a distance transform) instead of
     /// O(cells × obstacle edges), which matters for 4000 × 4000 SLAM maps. `config.resolution`
-    /// is not used: resampling would blur thin walls.
-    pub fn from_map_server(image: &OccupancyImage, config: &GridConfig) -> Result<OccupancyGrid> {
-        config.validate()?;
+    /// is not used: resampling would blur thin walls. `robot` is the robot the grid is inflated
+    /// for, e.g. `&EnvConfig::for_map(&loaded.map).robot`.
+    pub fn from_map_server(image: &OccupancyImage, robot: &RobotConfig, config: &GridConfig) -> Result<OccupancyGrid> {
+        config.validate_for(robot)?;
         let clearance = image.clearance_field();
-        let inflation = config.inflation();
+        let inflation = config.inflation(robot);
         let occupied = clearance.iter().map(|&c| c < inflation).collect();
         Ok(OccupancyGrid {
             width: image.width(),

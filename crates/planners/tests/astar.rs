@@ -143,7 +143,7 @@ fn map_grid_is_inflated_and_expert_rejects_blocked_tasks() {
         for x in 0..grid.width() {
             let c = Cell::new(x, y);
             if !grid.is_occupied(c) {
-                assert!(geometry.clearance(grid.cell_center(c)) >= config.inflation() - 1e-4);
+                assert!(geometry.clearance(grid.cell_center(c)) >= config.inflation(&navsim::EnvConfig::for_map(&map).robot) - 1e-4);
             }
         }
     }
@@ -167,7 +167,7 @@ fn expert_and_random_agent_are_deterministic() {
         let e = run_episode(&mut expert, &mut env).unwrap();
         let p = env.pose();
         env.reset(Some(seed)).unwrap();
-        let mut random = RandomAgent::new(RandomAgentConfig::default(), seed).unwrap();
+        let mut random = RandomAgent::new(RandomAgentConfig::default(), &env.config().robot, seed).unwrap();
         let r = run_episode(&mut random, &mut env).unwrap();
         (e, p, r, env.pose())
     };
@@ -187,7 +187,8 @@ fn inconsistent_expert_config_is_rejected() {
     let mut config = planners::ExpertConfig::default();
     config.grid.resolution = 0.0;
     assert!(matches!(planners::Expert::for_map(&map, config), Err(Error::InvalidConfig { field: "grid.resolution", .. })));
-    assert!(planners::RandomAgent::new(planners::RandomAgentConfig { reversion: 2.0, ..Default::default() }, 0).is_err());
+    let robot = navsim::RobotConfig::default();
+    assert!(planners::RandomAgent::new(planners::RandomAgentConfig { reversion: 2.0, ..Default::default() }, &robot, 0).is_err());
 }
 
 #[test]

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use navsim::map_server::{self, MapServerMap};
-use navsim::{Env, Outcome};
+use navsim::{Env, EnvConfig, Outcome};
 use planners::{run_episode, Agent, Cell, Expert, ExpertConfig, GridConfig, OccupancyGrid};
 
 fn assets() -> PathBuf {
@@ -20,7 +20,8 @@ fn office(yaml: &str) -> MapServerMap {
 fn image_grid_equals_the_rasterised_map() {
     let loaded = office("office.yaml");
     let config = GridConfig::default();
-    let from_image = OccupancyGrid::from_map_server(&loaded.occupancy, &config).unwrap();
+    let robot = EnvConfig::for_map(&loaded.map).robot;
+    let from_image = OccupancyGrid::from_map_server(&loaded.occupancy, &robot, &config).unwrap();
     let from_map = OccupancyGrid::from_map(&loaded.map, &config).unwrap();
     assert_eq!((from_image.width(), from_image.height()), (160, 160));
     assert_eq!((from_map.width(), from_map.height(), from_map.origin()), (160, 160, from_image.origin()));
@@ -47,11 +48,11 @@ fn image_grid_equals_the_rasterised_map() {
         }
     }
     // The resolution of the config is not used; the inflation is.
-    let coarse = GridConfig { resolution: 0.2, margin: 0.0, ..GridConfig::default() };
-    let thin = OccupancyGrid::from_map_server(&loaded.occupancy, &coarse).unwrap();
+    let coarse = GridConfig { resolution: 0.2, margin: 0.0 };
+    let thin = OccupancyGrid::from_map_server(&loaded.occupancy, &robot, &coarse).unwrap();
     assert_eq!(thin.resolution(), 0.05);
     assert!(thin.cells().iter().filter(|&&o| o).count() < occupied);
-    assert!(OccupancyGrid::from_map_server(&loaded.occupancy, &GridConfig { margin: -1.0, ..GridConfig::default() }).is_err());
+    assert!(OccupancyGrid::from_map_server(&loaded.occupancy, &robot, &GridConfig { margin: -1.0, ..GridConfig::default() }).is_err());
 }
 
 #[test]
@@ -59,8 +60,9 @@ fn the_expert_solves_the_office_task() {
     for yaml in ["office.yaml", "office_png.yaml"] {
         let loaded = office(yaml);
         let config = ExpertConfig::default();
-        let grid = Arc::new(OccupancyGrid::from_map_server(&loaded.occupancy, &config.grid).unwrap());
-        let mut expert = Expert::new(grid, config).unwrap();
+        let env_config = EnvConfig::for_map(&loaded.map);
+        let grid = Arc::new(OccupancyGrid::from_map_server(&loaded.occupancy, &env_config.robot, &config.grid).unwrap());
+        let mut expert = Expert::new(grid, config, &env_config).unwrap();
         let mut env = Env::for_map(loaded.map.clone()).unwrap();
         env.reset(Some(0)).unwrap();
         // The route goes round through three doors: far longer than the straight line.
@@ -96,8 +98,9 @@ fn the_expert_solves_random_office_tasks() {
     spec.task = navsim::map::TaskSpec::Random { min_distance: 3.0, clearance: 0.4 };
     let map = navsim::Map::from_spec(spec, "office random").unwrap();
     let config = ExpertConfig::default();
-    let grid = Arc::new(OccupancyGrid::from_map_server(&loaded.occupancy, &config.grid).unwrap());
-    let mut expert = Expert::new(grid, config).unwrap();
+    let env_config = EnvConfig::for_map(&map);
+    let grid = Arc::new(OccupancyGrid::from_map_server(&loaded.occupancy, &env_config.robot, &config.grid).unwrap());
+    let mut expert = Expert::new(grid, config, &env_config).unwrap();
     let mut env = Env::for_map(map).unwrap();
     let mut arrived = 0;
     for seed in 0..20 {
