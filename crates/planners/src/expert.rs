@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use navsim::geometry::wrap_angle;
-use navsim::{Action, Env, EnvConfig, Map, Outcome, Pose, RobotConfig, Vec2};
+use navsim::{Action, Env, EnvConfig, Map, Outcome, Pose, RobotConfig, Step, Vec2};
 use serde::{Deserialize, Serialize};
 
 use crate::astar::{plan, PlanConfig};
@@ -98,10 +98,16 @@ pub struct EpisodeResult {
 
 /// Drives the env's current episode to its end with `agent` (call after `env.reset…`).
 pub fn run_episode(agent: &mut dyn Agent, env: &mut Env) -> Result<EpisodeResult> {
+    run_episode_with(agent, env, &mut |_| {})
+}
+
+/// As [`run_episode`], showing every step to `on_step` (e.g. to record the trajectory).
+pub fn run_episode_with(agent: &mut dyn Agent, env: &mut Env, on_step: &mut dyn FnMut(&Step)) -> Result<EpisodeResult> {
     agent.begin(env)?;
     loop {
         let action = agent.act(env)?;
         let step = env.step(action)?;
+        on_step(&step);
         if step.outcome.is_done() {
             return Ok(EpisodeResult { outcome: step.outcome, steps: step.info.steps });
         }

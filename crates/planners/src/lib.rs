@@ -29,6 +29,7 @@
 #![warn(missing_docs)]
 
 pub mod astar;
+pub mod dataset;
 pub mod dwa;
 mod error;
 pub mod expert;
@@ -38,6 +39,6 @@ pub mod random;
 pub use astar::{astar, plan, GridPath, PlanConfig, WorldPath};
 pub use dwa::{Dwa, DwaChoice, DwaConfig};
 pub use error::{Error, Result};
-pub use expert::{run_episode, Agent, EpisodeResult, Expert, ExpertConfig, ExpertStats};
+pub use expert::{run_episode, run_episode_with, Agent, EpisodeResult, Expert, ExpertConfig, ExpertStats};
 pub use grid::{Cell, GridConfig, OccupancyGrid};
 pub use random::{RandomAgent, RandomAgentConfig, RandomMode};
