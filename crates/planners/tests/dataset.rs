@@ -246,6 +246,10 @@ fn expert_evaluation_counts_outcomes() {
     assert!(e.success_rate() >= 0.9, "{e:?}");
     let d = dataset::evaluate_expert("dynamic_map", 4, 1, &CollectConfig::default()).unwrap();
     assert_eq!(d.tasks, 4);
+    // The fixed task at four random obstacle phases: every run counted, the mover predicted.
+    assert_eq!((d.arrived + d.collided + d.timed_out + d.infeasible, d.infeasible), (4, 0), "{d:?}");
+    assert!(d.success_rate() >= 0.75, "{d:?}");
+    assert!(d.mean_steps > 0.0, "{d:?}");
 }
 
 /// The default Pre-data set (5 Pre-MAPs × 60 + 60, seed 2020) is pinned by its tensor
