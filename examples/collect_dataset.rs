@@ -8,7 +8,7 @@
 
 use std::time::Instant;
 
-use mapless::dataset::{self, CollectConfig, PreDataset};
+use planners::dataset::{self, CollectConfig, PreDataset};
 use rayon::prelude::*;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -14,7 +14,7 @@
 use std::path::PathBuf;
 
 use mapless::rollout::{agent_episode, mn_trajectory, phi_along, to_mn_dataset, ExpertAgent, StraightToGoal};
-use mapless::dataset::{self, CollectConfig, PreDataset};
+use planners::dataset::{self, CollectConfig, PreDataset};
 use mapless::report::figures::{save_panels, LineChart, Series};
 use mapless::run::cache::{ensure_pretrained, PretrainPlan};
 use mnreward::{CamlScorer, CamlTrainConfig, MnScorer, ScorerConfig};
@@ -107,7 +107,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .iter()
         .find(|t| t.meta.map == HELD_OUT && t.meta.outcome == navsim::Outcome::Collided)
         .ok_or("no held-out collision")?;
-    let as_traj = |t: &mapless::dataset::RecordedTrajectory| {
+    let as_traj = |t: &planners::dataset::RecordedTrajectory| {
         let (scans, extras, len) = t.features(true);
         mnreward::Trajectory { scans, extras, len, success: t.success(), map: t.meta.map.clone() }
     };

@@ -34,12 +34,9 @@ pub enum Error {
     /// The reward terms failed.
     #[error(transparent)]
     Shaping(#[from] shaping::Error),
-    /// The expert planner failed.
+    /// The expert planner failed, or the Pre-data set failed to collect, save or load.
     #[error(transparent)]
     Planner(#[from] planners::Error),
-    /// The Pre-data set failed to collect, save or load.
-    #[error(transparent)]
-    Dataset(#[from] crate::dataset::DatasetError),
     /// A figure could not be drawn.
     #[error("{file}: cannot draw figure: {message}")]
     Figure {

@@ -11,7 +11,6 @@
 //!   runs (map × method × seed) an experiment expands to.
 //! * [`output`] — atomic file writes (temporary file, fsync, rename).
 //! * [`metrics`] — the paper's success rate and training iterations (§6.1.2).
-//! * [`dataset`] — the Pre-data set: expert and random-agent trajectories on the Pre-MAPs.
 //! * [`rollout`] — controllers (the policy, the expert), what each learner sees of an
 //!   observation, and single episodes for figures and replays, all on navsim's one episode
 //!   driver.
@@ -23,7 +22,6 @@
 #![warn(missing_docs)]
 
 pub mod config;
-pub mod dataset;
 mod error;
 pub mod metrics;
 pub mod output;

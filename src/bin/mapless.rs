@@ -199,13 +199,13 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
         },
         Command::Collect { out, seed, maps, positives, negatives } => {
             let mut config =
-                mapless::dataset::CollectConfig { seed, positives_per_map: positives, negatives_per_map: negatives, ..Default::default() };
+                planners::dataset::CollectConfig { seed, positives_per_map: positives, negatives_per_map: negatives, ..Default::default() };
             if let Some(maps) = maps {
                 config.maps = maps;
             }
             let t0 = std::time::Instant::now();
             let mut data =
-                mapless::dataset::collect(&config, &|c| eprintln!("  {}: {} positives, {} negatives", c.map, c.positives, c.negatives))?;
+                planners::dataset::collect(&config, &|c| eprintln!("  {}: {} positives, {} negatives", c.map, c.positives, c.negatives))?;
             let (manifest, tensors) = data.save(&out)?;
             println!(
                 "{} trajectories ({} positive, {} negative), seed {seed}, {:.2} s -> {} + {}",
@@ -218,7 +218,7 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
             );
         }
         Command::Pretrain { data, out, seed, mn_iterations, caml_iterations, force } => {
-            let pre = mapless::dataset::PreDataset::load(&data)?;
+            let pre = planners::dataset::PreDataset::load(&data)?;
             let dataset = mapless::rollout::to_mn_dataset(&pre);
             if force {
                 for f in ["mn.safetensors", "mn.ron", "caml.safetensors", "caml.ron"] {

@@ -72,7 +72,7 @@ pub fn mn_trajectory(flats: &[Vec<f32>], beams: usize, success: bool, map: &str)
 
 /// The Pre-data set as the matching network's trajectories: every observation `s_0 … s_T`,
 /// the final one included, exactly as the trainer adds the agent's own episodes to L′.
-pub fn to_mn_dataset(data: &crate::dataset::PreDataset) -> Dataset {
+pub fn to_mn_dataset(data: &planners::dataset::PreDataset) -> Dataset {
     let trajectories = data
         .trajectories
         .iter()

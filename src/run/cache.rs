@@ -7,7 +7,7 @@ use std::time::Instant;
 use mnreward::{meta_train, pretrain, CamlTrainConfig, Dataset, History, PretrainConfig};
 
 use crate::rollout::to_mn_dataset;
-use crate::dataset::{self, CollectConfig, PreDataset};
+use planners::dataset::{self, CollectConfig, PreDataset};
 use crate::error::{io_err, Result};
 
 /// The Pre-MAP held out of pre-training for leave-one-map-out validation.

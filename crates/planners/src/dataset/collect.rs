@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use navsim::{builtin, Env, EnvConfig, Outcome, Pose, Vec2};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -100,32 +100,12 @@ pub fn episode_seed(base: u64, map_index: usize, driver: Driver, k: usize) -> u6
     mix(mix(mix(base) ^ map_index as u64) ^ (d << 32 | k as u64))
 }
 
-// MERGE: replace with navsim's public sampler
-/// A random task for `seed`: start and goal uniform in the map's bounds with `clearance` from
-/// static obstacles and from moving ones (anywhere on their paths), at least `min_distance`
-/// apart; heading uniform. Bounded rejection sampling: `None` when 10 000 draws find no valid
-/// pair.
+/// A random task for `seed` from navsim's one task sampler: start and goal with `clearance` from
+/// static obstacles and from moving ones anywhere on their paths (the episode's obstacle phase is
+/// not known yet), at least `min_distance` apart; `None` when 10 000 draws find no valid pair.
 pub(super) fn sample_task(env: &Env, seed: u64, min_distance: f32, clearance: f32) -> Option<(Pose, Vec2)> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let (lo, hi) = env.map().bounds();
-    // The whole swept path, not one instant: the episode's obstacle phase is not known yet.
-    let free = |p: Vec2| env.geometry().clearance(p) >= clearance && env.movers().iter().all(|m| m.distance_to_swept_path(p) >= clearance);
-    let mut start = None;
-    for _ in 0..10_000 {
-        let p = Vec2::new(rng.random_range(lo.x..hi.x), rng.random_range(lo.y..hi.y));
-        if !free(p) {
-            continue;
-        }
-        match start {
-            None => start = Some(p),
-            Some(s) if s.distance(p) >= min_distance => {
-                let heading = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
-                return Some((Pose::new(s.x, s.y, heading), p));
-            }
-            Some(_) => {}
-        }
-    }
-    None
+    let sampler = navsim::task::TaskSampler::new(min_distance, clearance).with_attempts(10_000);
+    sampler.sample_for_any_phase(env, &mut ChaCha8Rng::seed_from_u64(seed)).ok()
 }
 
 /// Runs one episode from the env's current state to its end, recording it.
