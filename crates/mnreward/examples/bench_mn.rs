@@ -55,21 +55,21 @@ fn main() -> Result<()> {
     }
 
     // online scorer
-    for n_envs in [1usize, 16] {
-        let mut sc = MnScorer::new(MatchingNetwork::seeded(&cfg.model)?, data.clone(), n_envs, ScorerConfig::default())?;
+    for num_envs in [1usize, 16] {
+        let mut sc = MnScorer::new(MatchingNetwork::seeded(&cfg.model)?, data.clone(), num_envs, ScorerConfig::default())?;
         let t = &data.trajectories[0];
         let mut times = vec![];
         for step in 0..if online_only { 2000 } else { 200 } {
             let s = step % t.len;
-            let scans: Vec<f32> = (0..n_envs).flat_map(|_| t.scans[s * 90..(s + 1) * 90].iter().copied()).collect();
-            let extras: Vec<f32> = (0..n_envs).flat_map(|_| t.extras[s * 2..(s + 1) * 2].iter().copied()).collect();
+            let scans: Vec<f32> = (0..num_envs).flat_map(|_| t.scans[s * 90..(s + 1) * 90].iter().copied()).collect();
+            let extras: Vec<f32> = (0..num_envs).flat_map(|_| t.extras[s * 2..(s + 1) * 2].iter().copied()).collect();
             let t0 = Instant::now();
             let phi = sc.step(&scans, &extras)?;
             times.push(t0.elapsed().as_secs_f64());
-            assert_eq!(phi.len(), n_envs);
+            assert_eq!(phi.len(), num_envs);
         }
         let m = median(times[20..].to_vec());
-        println!("scorer step, {n_envs:2} env(s): {:.1} µs per batched step, {:.1} µs per env", 1e6 * m, 1e6 * m / n_envs as f64);
+        println!("scorer step, {num_envs:2} env(s): {:.1} µs per batched step, {:.1} µs per env", 1e6 * m, 1e6 * m / num_envs as f64);
     }
 
     if !online_only {

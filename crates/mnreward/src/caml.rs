@@ -36,6 +36,7 @@ pub struct Caml {
 impl Caml {
     /// Builds the classifier from `vb` (names `encoder.*`, `ln.weight/bias`, `head.weight/bias`).
     pub fn new(cfg: &CamlConfig, vb: VarBuilder) -> Result<Self> {
+        cfg.validate()?;
         let encoder = Encoder::new(&cfg.encoder, vb.pp("encoder"))?;
         let mut params = encoder.params().clone();
         let h = cfg.encoder.lstm_hidden;
@@ -95,7 +96,7 @@ impl Caml {
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
         let cfg: CamlConfig = checkpoint::load_config(path)?;
-        cfg.encoder.validate().map_err(|e| Error::Checkpoint { file: checkpoint::config_path(path), msg: e.to_string() })?;
+        cfg.validate().map_err(|e| Error::Checkpoint { file: checkpoint::config_path(path), msg: e.to_string() })?;
         // Before building: a config far larger than its weights file must not allocate the model
         // (the encoder's count is a lower bound of the classifier's).
         checkpoint::check_weights_hold(path, cfg.encoder.parameter_count())?;
@@ -194,12 +195,9 @@ fn caml_eval(meta: &Caml, fast: &Caml, fvars: &[Var], trajs: &[Trajectory], task
 /// `meta_batch` tasks) to the meta weights with Adam. Trajectories on `val_map` are held out: validation adapts
 /// with `adapt_steps` steps on the held-out map's support and reports query loss/accuracy.
 pub fn meta_train(dataset: &Dataset, cfg: &CamlTrainConfig, mut progress: impl FnMut(&LogEntry)) -> Result<(Caml, History)> {
+    cfg.validate()?;
     crate::nn::tune_allocator();
-    cfg.model.encoder.validate()?;
     dataset.validate(&cfg.model.encoder)?;
-    if cfg.meta_batch == 0 || cfg.k_shot == 0 || cfg.log_every == 0 {
-        return Err(Error::Config { field: "meta_batch/k_shot/log_every".into(), msg: "must be > 0".into() });
-    }
     let trajs = &dataset.trajectories;
     let mut tasks_by_map: HashMap<String, (Vec<usize>, Vec<usize>)> = HashMap::new();
     for (i, t) in trajs.iter().enumerate() {
@@ -310,14 +308,13 @@ pub struct CamlScorer {
 }
 
 impl CamlScorer {
-    /// Scorer over `n_envs` environments; `cfg` supplies `k_shot`, `support_negatives`, `adapt_steps`,
+    /// Scorer over `num_envs` environments; `cfg` supplies `k_shot`, `support_negatives`, `adapt_steps`,
     /// `inner_lr` and `seed`. Until the first update φ comes from the meta-trained weights.
-    pub fn new(meta: Caml, pre_data: Dataset, n_envs: usize, cfg: CamlTrainConfig) -> Result<Self> {
+    pub fn new(meta: Caml, pre_data: Dataset, num_envs: usize, cfg: CamlTrainConfig) -> Result<Self> {
+        crate::config::check_num_envs(num_envs)?;
+        cfg.validate()?;
         crate::nn::tune_allocator();
         pre_data.validate(&meta.cfg.encoder)?;
-        if n_envs == 0 {
-            return Err(Error::Invalid("n_envs must be > 0".into()));
-        }
         let fast = meta.duplicate()?;
         let fvars = vars_of(&fast.params)?;
         Ok(Self {
@@ -328,7 +325,7 @@ impl CamlScorer {
             cfg,
             n_pre: pre_data.len(),
             trajs: pre_data.trajectories,
-            online: OnlineEncoder::new(n_envs),
+            online: OnlineEncoder::new(num_envs),
             version: 0,
         })
     }
@@ -379,8 +376,8 @@ impl CamlScorer {
 }
 
 impl OnlinePotential for CamlScorer {
-    fn n_envs(&self) -> usize {
-        self.online.n_envs()
+    fn num_envs(&self) -> usize {
+        self.online.num_envs()
     }
 
     fn reset_env(&mut self, env: usize) -> Result<()> {

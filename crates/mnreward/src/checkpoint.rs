@@ -1,7 +1,8 @@
-//! Checkpoints: weights as safetensors + config as RON, written atomically (temp file in the same directory,
-//! then rename).
+//! Checkpoints: weights as safetensors + config as RON, each written atomically (temp file in the same
+//! directory, fsync, rename).
 
-use std::collections::HashMap;
+use std::hash::Hasher;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use candle_core::{Device, Tensor, Var};
@@ -15,33 +16,38 @@ pub fn config_path(weights: &Path) -> PathBuf {
     weights.with_extension("ron")
 }
 
-pub(crate) fn atomic_write(path: &Path, bytes: &[u8]) -> Result<()> {
+/// FNV-1a 64 checksum of a file's bytes, as stored in a scorer state: detects corruption and mixed-up
+/// file pairs (not tampering).
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut hasher = fnv::FnvHasher::default();
+    hasher.write(bytes);
+    hasher.finish()
+}
+
+/// Writes `bytes` to `path` atomically and durably: a temp file in the same directory, fsync, rename.
+/// A crash leaves either the old file or the new one, never a torn one.
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().ok_or_else(|| Error::Invalid(format!("not a file path: {}", path.display())))?;
-    let tmp = dir.join(format!(".{}.tmp{}", name.to_string_lossy(), std::process::id()));
     let io = |e| Error::Io { file: path.to_path_buf(), source: e };
-    std::fs::write(&tmp, bytes).map_err(io)?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        io(e)
-    })
+    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
+    tmp.write_all(bytes).map_err(io)?;
+    tmp.as_file().sync_all().map_err(io)?;
+    tmp.persist(path).map_err(|e| io(e.error))?;
+    Ok(())
+}
+
+/// The safetensors file of `tensors`, in memory (the bytes candle's `save` writes).
+pub(crate) fn safetensors_bytes<'a>(tensors: impl IntoIterator<Item = (&'a String, &'a Tensor)>, file: &Path) -> Result<Vec<u8>> {
+    safetensors::serialize(tensors, None).map_err(|e| Error::Checkpoint { file: file.to_path_buf(), msg: format!("serialise: {e}") })
 }
 
 /// Writes `params` to `weights` (safetensors) and `config` to [`config_path`]`(weights)` (RON), both atomically.
 pub(crate) fn save<C: Serialize>(weights: &Path, params: &Params, config: &C) -> Result<()> {
-    let map: HashMap<String, Tensor> = params.iter().map(|(n, t)| (n.clone(), t.clone())).collect();
     let ron_s = ron::ser::to_string_pretty(config, ron::ser::PrettyConfig::default())
         .map_err(|e| Error::Checkpoint { file: config_path(weights), msg: format!("serialise config: {e}") })?;
-    let dir = weights.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = weights.file_name().ok_or_else(|| Error::Invalid(format!("not a file path: {}", weights.display())))?;
-    let tmp = dir.join(format!(".{}.tmp{}", name.to_string_lossy(), std::process::id()));
-    candle_core::safetensors::save(&map, &tmp)
-        .map_err(|e| Error::Checkpoint { file: weights.to_path_buf(), msg: format!("write: {e}") })?;
-    std::fs::rename(&tmp, weights).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        Error::Io { file: weights.to_path_buf(), source: e }
-    })?;
-    atomic_write(&config_path(weights), ron_s.as_bytes())
+    let bytes = safetensors_bytes(params.iter().map(|(n, t)| (n, t)), weights)?;
+    write_atomic(weights, &bytes)?;
+    write_atomic(&config_path(weights), ron_s.as_bytes())
 }
 
 /// Refuses, before the model is built, a config with far more parameters than `weights` can hold (4 bytes each): a

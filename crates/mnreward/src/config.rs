@@ -4,6 +4,34 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::limits::{MAX_CONV_GATHER, MAX_EPISODES, MAX_NUM_ENVS, MAX_PARAMETERS, MAX_SAMPLES_PER_CLASS, MAX_WINDOW};
+
+/// A [`Error::Config`] naming `field`.
+fn config_err(field: &str, msg: impl Into<String>) -> Error {
+    Error::Config { field: field.into(), msg: msg.into() }
+}
+
+/// `value` of `field` must be > 0.
+fn positive(field: &str, value: usize) -> Result<()> {
+    if value == 0 {
+        return Err(config_err(field, "must be > 0"));
+    }
+    Ok(())
+}
+
+/// `value` of `field` must be at most `limit` (one of the [`crate::limits`]).
+fn at_most(field: &str, value: usize, limit: usize) -> Result<()> {
+    if value > limit {
+        return Err(config_err(field, format!("{value} exceeds the limit of {limit}")));
+    }
+    Ok(())
+}
+
+/// Checks an env count against [`MAX_NUM_ENVS`] (field `num_envs`).
+pub(crate) fn check_num_envs(num_envs: usize) -> Result<()> {
+    positive("num_envs", num_envs)?;
+    at_most("num_envs", num_envs, MAX_NUM_ENVS)
+}
 
 /// One 1-D convolution layer over the laser beams (channels-last, no padding, ReLU).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -35,14 +63,6 @@ pub enum HistoryMode {
     /// carried from the episode start. Online cost: one encoder step (O(1)).
     Episode,
 }
-
-/// The longest [`HistoryMode::Window`] window [`EncoderConfig::validate`] accepts (the paper's is 25 states); the
-/// online scorer keeps `window` projected states per env.
-pub const MAX_WINDOW: usize = 10_000;
-
-/// The most gather-table entries (output width × kernel, summed over the convolutions) a config may need: far
-/// beyond any laser, and small enough to allocate.
-pub const MAX_CONV_GATHER: usize = 1 << 24;
 
 /// Encoder (Fig. 3 of the paper, our choice of sizes): per-state scan CNN + goal MLP → LSTM.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -103,9 +123,9 @@ impl EncoderConfig {
         if self.window == 0 {
             return bad("window", "must be > 0".into());
         }
-        if self.lstm_hidden == 0 || self.scan_features == 0 || self.goal_features == 0 {
-            return bad("lstm_hidden/scan_features/goal_features", "must be > 0".into());
-        }
+        positive("lstm_hidden", self.lstm_hidden)?;
+        positive("scan_features", self.scan_features)?;
+        positive("goal_features", self.goal_features)?;
         if !(self.min_range > 0.0 && self.max_range > self.min_range) {
             return bad("min_range/max_range", format!("need 0 < min < max, got {} {}", self.min_range, self.max_range));
         }
@@ -129,8 +149,13 @@ impl EncoderConfig {
                 return bad(&format!("conv[{i}]"), format!("output width × kernel summed over the layers exceeds {MAX_CONV_GATHER}"));
             }
         }
-        if self.parameter_count().is_none() {
-            return bad("encoder", "the layer sizes overflow: the parameter count does not fit in usize".into());
+        match self.parameter_count() {
+            None => return bad("encoder", "the layer sizes overflow: the parameter count does not fit in usize".into()),
+            Some(n) if n > MAX_PARAMETERS => {
+                let msg = format!("n_beams, n_extra, conv, scan_features, goal_features and lstm_hidden give {n} parameters, more than the limit of {MAX_PARAMETERS}");
+                return bad("encoder", msg);
+            }
+            Some(_) => {}
         }
         Ok(lens)
     }
@@ -195,9 +220,8 @@ impl MnConfig {
     /// Validates the configuration.
     pub fn validate(&self) -> Result<()> {
         self.encoder.validate()?;
-        if self.n_shot == 0 {
-            return Err(Error::Config { field: "n_shot".into(), msg: "must be > 0".into() });
-        }
+        positive("n_shot", self.n_shot)?;
+        at_most("n_shot", self.n_shot, MAX_SAMPLES_PER_CLASS)?;
         if let Some(t) = self.temperature {
             if !(t.is_finite() && t > 0.0) {
                 return Err(Error::Config { field: "temperature".into(), msg: format!("must be finite and > 0, got {t}") });
@@ -256,6 +280,20 @@ impl Default for PretrainConfig {
     }
 }
 
+impl PretrainConfig {
+    /// Validates the model and the sizes (before anything is allocated).
+    pub fn validate(&self) -> Result<()> {
+        self.model.validate()?;
+        positive("episodes_per_batch", self.episodes_per_batch)?;
+        at_most("episodes_per_batch", self.episodes_per_batch, MAX_EPISODES)?;
+        positive("queries_per_class", self.queries_per_class)?;
+        at_most("queries_per_class", self.queries_per_class, MAX_SAMPLES_PER_CLASS)?;
+        at_most("pool_per_class", self.pool_per_class, MAX_SAMPLES_PER_CLASS)?;
+        positive("log_every", self.log_every)?;
+        at_most("val_episodes", self.val_episodes, MAX_EPISODES)
+    }
+}
+
 /// Online scorer configuration (support policy of §5.1 and fine-tuning on L′, Algorithm 2 line 13).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -264,9 +302,10 @@ pub struct ScorerConfig {
     pub lr: f64,
     /// Epochs run by [`crate::OnlinePotential::update`] (MN fine-tuning).
     pub epochs: usize,
-    /// Query windows per class per fine-tuning episode (queries come from the new-map trajectories).
+    /// Query windows per class per fine-tuning episode (queries come from the new-map trajectories; 0 counts
+    /// as 1).
     pub queries_per_class: usize,
-    /// Episodes per fine-tuning Adam step.
+    /// Episodes per fine-tuning Adam step (0 counts as 1).
     pub episodes_per_batch: usize,
     /// Gradient-norm clip during fine-tuning.
     pub grad_clip: Option<f32>,
@@ -283,6 +322,14 @@ impl Default for ScorerConfig {
     }
 }
 
+impl ScorerConfig {
+    /// Validates the sizes (before a scorer allocates anything).
+    pub fn validate(&self) -> Result<()> {
+        at_most("queries_per_class", self.queries_per_class, MAX_SAMPLES_PER_CLASS)?;
+        at_most("episodes_per_batch", self.episodes_per_batch, MAX_EPISODES)
+    }
+}
+
 /// CAML baseline model configuration.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -291,6 +338,14 @@ pub struct CamlConfig {
     pub encoder: EncoderConfig,
     /// Seed of the weight initialisation.
     pub seed: u64,
+}
+
+impl CamlConfig {
+    /// Validates the encoder (the classifier head adds `2·lstm_hidden + lstm_hidden + 2` parameters).
+    pub fn validate(&self) -> Result<()> {
+        self.encoder.validate()?;
+        Ok(())
+    }
 }
 
 /// CAML meta-training (first-order MAML over per-Pre-MAP tasks) and adaptation configuration.
@@ -345,5 +400,19 @@ impl Default for CamlTrainConfig {
             grad_clip: Some(5.0),
             seed: 0,
         }
+    }
+}
+
+impl CamlTrainConfig {
+    /// Validates the model and the sizes (before anything is allocated).
+    pub fn validate(&self) -> Result<()> {
+        self.model.validate()?;
+        positive("meta_batch", self.meta_batch)?;
+        at_most("meta_batch", self.meta_batch, MAX_EPISODES)?;
+        positive("k_shot", self.k_shot)?;
+        at_most("k_shot", self.k_shot, MAX_SAMPLES_PER_CLASS)?;
+        at_most("support_negatives", self.support_negatives, MAX_SAMPLES_PER_CLASS)?;
+        positive("log_every", self.log_every)?;
+        at_most("val_tasks", self.val_tasks, MAX_EPISODES)
     }
 }

@@ -401,13 +401,13 @@ impl Encoder {
 ///
 /// * [`HistoryMode::Window`]: keeps, per env, the last `window` raw states and their cached input projections
 ///   (`W_ih x + b`, computed once per state); a step projects the new state once and re-runs the LSTM
-///   recurrence over the cached window (`window` matmuls of `[n_envs, H] × [H, 4H]`, batched across envs).
+///   recurrence over the cached window (`window` matmuls of `[num_envs, H] × [H, 4H]`, batched across envs).
 /// * [`HistoryMode::Episode`]: carries `(h, c)` per env; a step is one projection plus one LSTM cell.
 ///
 /// Raw history is kept so that the state can be rebuilt exactly after the weights change
 /// ([`OnlineEncoder::rebuild`]).
 pub struct OnlineEncoder {
-    n_envs: usize,
+    num_envs: usize,
     raw_scans: Vec<Vec<f32>>,
     raw_extras: Vec<Vec<f32>>,
     steps: Vec<usize>,
@@ -418,14 +418,14 @@ pub struct OnlineEncoder {
 }
 
 impl OnlineEncoder {
-    /// State for `n_envs` environments, all freshly reset.
-    pub fn new(n_envs: usize) -> Self {
+    /// State for `num_envs` environments, all freshly reset.
+    pub fn new(num_envs: usize) -> Self {
         Self {
-            n_envs,
-            raw_scans: vec![Vec::new(); n_envs],
-            raw_extras: vec![Vec::new(); n_envs],
-            steps: vec![0; n_envs],
-            proj: vec![Vec::new(); n_envs],
+            num_envs,
+            raw_scans: vec![Vec::new(); num_envs],
+            raw_extras: vec![Vec::new(); num_envs],
+            steps: vec![0; num_envs],
+            proj: vec![Vec::new(); num_envs],
             h: Vec::new(),
             c: Vec::new(),
             weights: None,
@@ -433,8 +433,8 @@ impl OnlineEncoder {
     }
 
     /// Number of environments.
-    pub fn n_envs(&self) -> usize {
-        self.n_envs
+    pub fn num_envs(&self) -> usize {
+        self.num_envs
     }
 
     /// Steps seen by env `i` since its reset.
@@ -444,8 +444,8 @@ impl OnlineEncoder {
 
     /// Starts a new episode in env `i`.
     pub fn reset_env(&mut self, i: usize) -> Result<()> {
-        if i >= self.n_envs {
-            return Err(Error::Invalid(format!("env index {i} ≥ n_envs {}", self.n_envs)));
+        if i >= self.num_envs {
+            return Err(Error::Invalid(format!("env index {i} ≥ num_envs {}", self.num_envs)));
         }
         self.steps[i] = 0;
         self.raw_scans[i].clear();
@@ -454,11 +454,11 @@ impl OnlineEncoder {
         Ok(())
     }
 
-    /// Feeds one state per env (`scans`: n_envs × n_beams, `extras`: n_envs × n_extra) and returns the
-    /// embeddings `[n_envs, hidden]` of every env's current history.
+    /// Feeds one state per env (`scans`: num_envs × n_beams, `extras`: num_envs × n_extra) and returns the
+    /// embeddings `[num_envs, hidden]` of every env's current history.
     pub fn step(&mut self, enc: &Encoder, scans: &[f32], extras: &[f32]) -> Result<Tensor> {
         let c = enc.config();
-        let (n, nb, ne, hd, w) = (self.n_envs, c.n_beams, c.n_extra, c.lstm_hidden, c.window);
+        let (n, nb, ne, hd, w) = (self.num_envs, c.n_beams, c.n_extra, c.lstm_hidden, c.window);
         if self.h.len() != n * hd {
             self.h = vec![0.0; n * hd];
             self.c = vec![0.0; n * hd];
@@ -514,7 +514,7 @@ impl OnlineEncoder {
 
     fn window_embed(&self, enc: &Encoder) -> Result<Tensor> {
         let c = enc.config();
-        let (n, hd, w) = (self.n_envs, c.lstm_hidden, c.window);
+        let (n, hd, w) = (self.num_envs, c.lstm_hidden, c.window);
         let g = 4 * hd;
         let mut buf = vec![0f32; w * n * g];
         for i in 0..n {
@@ -536,7 +536,7 @@ impl OnlineEncoder {
         let wt = self.weights.clone().unwrap();
         let c = enc.config();
         let hd = c.lstm_hidden;
-        for i in 0..self.n_envs {
+        for i in 0..self.num_envs {
             if self.steps[i] == 0 {
                 continue;
             }

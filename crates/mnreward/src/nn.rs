@@ -122,11 +122,12 @@ pub(crate) fn clip_grads(grads: &mut candle_core::backprop::GradStore, vars: &[V
     Ok(norm)
 }
 
-/// Plain Adam (β = (0.9, 0.999), ε = 1e-8, no weight decay): the same tensor operations as candle's
-/// `AdamW` with `weight_decay = 0`, but with its state readable and restorable, so that a fine-tuning
-/// run can be checkpointed and resumed bit-exactly.
+/// Plain Adam over candle [`Var`]s (β = (0.9, 0.999), ε = 1e-8, no weight decay): the same tensor
+/// operations as candle's `AdamW` with `weight_decay = 0`, but with its state readable and restorable, so
+/// that a fine-tuning run can be checkpointed and resumed bit-exactly. (ppo's `Adam` works on flat `f32`
+/// vectors instead.)
 #[derive(Debug)]
-pub struct Adam {
+pub struct VarAdam {
     vars: Vec<Var>,
     first_moment: Vec<Var>,
     second_moment: Vec<Var>,
@@ -134,7 +135,7 @@ pub struct Adam {
     lr: f64,
 }
 
-impl Adam {
+impl VarAdam {
     const BETA1: f64 = 0.9;
     const BETA2: f64 = 0.999;
     const EPS: f64 = 1e-8;
@@ -204,8 +205,8 @@ impl Adam {
 }
 
 /// Plain Adam over `vars` at `lr`.
-pub(crate) fn adam(vars: Vec<Var>, lr: f64) -> Result<Adam> {
-    Adam::new(vars, lr)
+pub(crate) fn adam(vars: Vec<Var>, lr: f64) -> Result<VarAdam> {
+    VarAdam::new(vars, lr)
 }
 
 /// L2-normalises the last dimension.
@@ -383,7 +384,7 @@ mod adam_tests {
         let init: Vec<f32> = (0..12).map(|i| (i as f32 * 0.37).sin()).collect();
         let a = Var::from_vec(init.clone(), (3, 4), &dev).unwrap();
         let b = Var::from_vec(init, (3, 4), &dev).unwrap();
-        let mut ours = Adam::new(vec![a.clone()], 3e-3).unwrap();
+        let mut ours = VarAdam::new(vec![a.clone()], 3e-3).unwrap();
         let mut theirs =
             candle_nn::AdamW::new(vec![b.clone()], candle_nn::ParamsAdamW { lr: 3e-3, weight_decay: 0.0, ..Default::default() }).unwrap();
         for step in 0..20 {

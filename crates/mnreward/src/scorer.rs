@@ -20,10 +20,10 @@ use crate::train::{random_sample, train_step, Episode};
 /// labelled trajectories of the new map. Implemented by [`MnScorer`] and [`crate::CamlScorer`].
 pub trait OnlinePotential {
     /// Number of environments.
-    fn n_envs(&self) -> usize;
+    fn num_envs(&self) -> usize;
     /// Starts a new episode in env `env` (its next [`OnlinePotential::step`] input is the first state).
     fn reset_env(&mut self, env: usize) -> Result<()>;
-    /// Feeds the current state of every env (`scans`: n_envs × n_beams, `extras`: n_envs × n_extra) and
+    /// Feeds the current state of every env (`scans`: num_envs × n_beams, `extras`: num_envs × n_extra) and
     /// returns φ per env for its history up to and including this state.
     fn step(&mut self, scans: &[f32], extras: &[f32]) -> Result<Vec<f32>>;
     /// Adds a finished, labelled trajectory of the new map to L′ (used by the next update/support refresh).
@@ -56,18 +56,17 @@ pub struct MnScorer {
     pub(crate) support_t: Tensor,
     pub(crate) y: Tensor,
     pub(crate) online: OnlineEncoder,
-    pub(crate) opt: Option<(crate::nn::Adam, Vec<Var>)>,
+    pub(crate) opt: Option<(crate::nn::VarAdam, Vec<Var>)>,
     pub(crate) version: u64,
 }
 
 impl MnScorer {
-    /// Scorer over `n_envs` environments with `pre_data` as the initial pool (the Pre-data set).
-    pub fn new(model: MatchingNetwork, pre_data: Dataset, n_envs: usize, cfg: ScorerConfig) -> Result<Self> {
+    /// Scorer over `num_envs` environments with `pre_data` as the initial pool (the Pre-data set).
+    pub fn new(model: MatchingNetwork, pre_data: Dataset, num_envs: usize, cfg: ScorerConfig) -> Result<Self> {
+        crate::config::check_num_envs(num_envs)?;
+        cfg.validate()?;
         crate::nn::tune_allocator();
         pre_data.validate(&model.config().encoder)?;
-        if n_envs == 0 {
-            return Err(Error::Invalid("n_envs must be > 0".into()));
-        }
         let n_pre = pre_data.len();
         let mut s = Self {
             rng: ChaCha8Rng::seed_from_u64(cfg.seed),
@@ -79,7 +78,7 @@ impl MnScorer {
             support_success: vec![],
             support_t: Tensor::zeros((1, 1), candle_core::DType::F32, &Device::Cpu)?,
             y: Tensor::zeros((1, 1), candle_core::DType::F32, &Device::Cpu)?,
-            online: OnlineEncoder::new(n_envs),
+            online: OnlineEncoder::new(num_envs),
             opt: None,
             version: 0,
         };
@@ -228,8 +227,8 @@ impl MnScorer {
 }
 
 impl OnlinePotential for MnScorer {
-    fn n_envs(&self) -> usize {
-        self.online.n_envs()
+    fn num_envs(&self) -> usize {
+        self.online.num_envs()
     }
 
     fn reset_env(&mut self, env: usize) -> Result<()> {

@@ -2,7 +2,7 @@
 //! killed training run can continue bit-exactly.
 //!
 //! A state directory holds `state.safetensors` (the network's weights, the fine-tuning optimiser's
-//! moments, the new map's labelled trajectories L′) and `state.ron` (RNG position, support set,
+//! moments, the new map's labelled trajectories L′) and `state.ron` (the RNG, support set,
 //! version counter, trajectory labels, a checksum of the tensors file). Restore onto a scorer built
 //! exactly as the saved one was (same checkpoint, Pre-data set, env count and config): the state
 //! replaces what the run changed, the rest is taken from the construction.
@@ -35,12 +35,11 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use candle_core::{DType, Device, Tensor, Var};
-use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::caml::CamlScorer;
-use crate::checkpoint::atomic_write;
+use crate::checkpoint::{fnv1a, safetensors_bytes, write_atomic};
 use crate::data::{Sample, Trajectory};
 use crate::error::{Error, Result};
 use crate::mn::check_classes;
@@ -51,36 +50,8 @@ use crate::scorer::MnScorer;
 pub const STATE_TENSORS: &str = "state.safetensors";
 /// File name of the RON part of a state directory.
 pub const STATE_META: &str = "state.ron";
-const FORMAT_VERSION: u32 = 1;
-
-/// A ChaCha8 stream position: seed, stream and 128-bit word position as (high, low) halves.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RngState {
-    /// The 32-byte seed.
-    pub seed: Vec<u8>,
-    /// Stream number.
-    pub stream: u64,
-    /// Word position, high and low 64 bits.
-    pub word_pos: (u64, u64),
-}
-
-impl RngState {
-    /// The position of `rng`.
-    pub fn of(rng: &ChaCha8Rng) -> Self {
-        let pos = rng.get_word_pos();
-        RngState { seed: rng.get_seed().to_vec(), stream: rng.get_stream(), word_pos: ((pos >> 64) as u64, pos as u64) }
-    }
-
-    /// A generator at this position, or `None` if the seed is not 32 bytes.
-    pub fn to_rng(&self) -> Option<ChaCha8Rng> {
-        let seed: [u8; 32] = self.seed.as_slice().try_into().ok()?;
-        let mut rng = ChaCha8Rng::from_seed(seed);
-        rng.set_stream(self.stream);
-        rng.set_word_pos(((self.word_pos.0 as u128) << 64) | self.word_pos.1 as u128);
-        Some(rng)
-    }
-}
+/// Version 2 stores the RNG as rand_chacha serialises it (`rng: (seed: …, stream: …, word_pos: …)`).
+const FORMAT_VERSION: u32 = 2;
 
 /// Label and length of one saved L′ trajectory (its features are in the tensors file).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -101,7 +72,7 @@ struct StateMeta {
     /// Pre-data trajectories the scorer was built with (must match on restore).
     n_pre: usize,
     version: u64,
-    rng: RngState,
+    rng: ChaCha8Rng,
     /// Fine-tuning Adam steps (`None`: the optimiser was never created).
     adam_steps: Option<usize>,
     /// Support windows as (trajectory, last step), with their labels (MN only).
@@ -109,11 +80,6 @@ struct StateMeta {
     support_success: Vec<bool>,
     new_trajectories: Vec<TrajectoryLabel>,
     tensors_fnv1a: u64,
-}
-
-/// FNV-1a 64 checksum of the tensors file: detects corruption and mixed-up file pairs.
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3))
 }
 
 fn state_err(file: &Path, msg: impl std::fmt::Display) -> Error {
@@ -125,15 +91,19 @@ fn state_err(file: &Path, msg: impl std::fmt::Display) -> Error {
 fn write_state(dir: &Path, mut meta: StateMeta, tensors: HashMap<String, Tensor>) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::Io { file: dir.to_path_buf(), source: e })?;
     let tpath = dir.join(STATE_TENSORS);
-    // candle serialises to a file: write it under a temp name, read it back for the checksum, rename.
-    let tmp = dir.join(format!(".{STATE_TENSORS}.tmp{}", std::process::id()));
-    candle_core::safetensors::save(&tensors, &tmp).map_err(|e| state_err(&tmp, format!("write: {e}")))?;
-    let bytes = std::fs::read(&tmp).map_err(|e| Error::Io { file: tmp.clone(), source: e })?;
-    std::fs::rename(&tmp, &tpath).map_err(|e| Error::Io { file: tpath.clone(), source: e })?;
+    let bytes = safetensors_bytes(&tensors, &tpath)?;
+    write_atomic(&tpath, &bytes)?;
     meta.tensors_fnv1a = fnv1a(&bytes);
     let mpath = dir.join(STATE_META);
     let text = ron::ser::to_string_pretty(&meta, ron::ser::PrettyConfig::default()).map_err(|e| state_err(&mpath, e))?;
-    atomic_write(&mpath, text.as_bytes())
+    write_atomic(&mpath, text.as_bytes())
+}
+
+/// Just the version of a `state.ron`, whatever its other fields.
+#[derive(Deserialize)]
+#[serde(rename = "StateMeta")]
+struct FormatVersion {
+    format_version: u32,
 }
 
 /// A read state directory: the RON part and the tensors, checked against each other.
@@ -148,10 +118,13 @@ impl ReadState {
     fn read(dir: &Path, kind: &str, n_pre: usize) -> Result<Self> {
         let meta_file = dir.join(STATE_META);
         let text = std::fs::read_to_string(&meta_file).map_err(|e| Error::Io { file: meta_file.clone(), source: e })?;
-        let meta: StateMeta = ron::from_str(&text).map_err(|e| state_err(&meta_file, e))?;
-        if meta.format_version != FORMAT_VERSION {
-            return Err(state_err(&meta_file, format!("field `format_version`: {} (expected {FORMAT_VERSION})", meta.format_version)));
+        // The version first: an older layout is reported as such, not as a parse error of its fields.
+        if let Ok(FormatVersion { format_version }) = ron::from_str(&text) {
+            if format_version != FORMAT_VERSION {
+                return Err(state_err(&meta_file, format!("field `format_version`: {format_version} (expected {FORMAT_VERSION})")));
+            }
         }
+        let meta: StateMeta = ron::from_str(&text).map_err(|e| state_err(&meta_file, e))?;
         if meta.kind != kind {
             return Err(state_err(&meta_file, format!("field `kind`: the state is of a `{}` scorer, restoring onto `{kind}`", meta.kind)));
         }
@@ -225,13 +198,6 @@ impl ReadState {
         }
         Ok(out)
     }
-
-    fn rng(&self) -> Result<ChaCha8Rng> {
-        self.meta
-            .rng
-            .to_rng()
-            .ok_or_else(|| state_err(&self.meta_file, format!("field `rng.seed` has {} bytes, expected 32", self.meta.rng.seed.len())))
-    }
 }
 
 /// L′ as tensors and labels.
@@ -281,7 +247,7 @@ impl MnScorer {
             kind: "mn".into(),
             n_pre: self.n_pre,
             version: self.version,
-            rng: RngState::of(&self.rng),
+            rng: self.rng.clone(),
             adam_steps,
             support: self.support.iter().map(|s| (s.traj, s.t)).collect(),
             support_success: self.support_success.clone(),
@@ -311,7 +277,7 @@ impl MnScorer {
         if let Some(&(traj, t)) = support.iter().find(|&&(traj, t)| traj >= trajs.len() || t >= trajs[traj].len) {
             return Err(state_err(&st.meta_file, format!("field `support`: window ({traj}, {t}) is outside the saved trajectories")));
         }
-        let rng = st.rng()?;
+        let rng = st.meta.rng.clone();
         st.load_params("model.", self.model.params())?;
         match st.meta.adam_steps {
             Some(steps) => {
@@ -336,7 +302,7 @@ impl MnScorer {
         self.support = support;
         self.support_success = success.clone();
         self.version = st.meta.version;
-        for env in 0..self.online.n_envs() {
+        for env in 0..self.online.num_envs() {
             self.online.reset_env(env)?;
         }
         self.online.rebuild(self.model.encoder())
@@ -355,7 +321,7 @@ impl CamlScorer {
             kind: "caml".into(),
             n_pre: self.n_pre,
             version: self.version,
-            rng: RngState::of(&self.rng),
+            rng: self.rng.clone(),
             adam_steps: None,
             support: vec![],
             support_success: vec![],
@@ -371,13 +337,13 @@ impl CamlScorer {
         let st = ReadState::read(dir.as_ref(), "caml", self.n_pre)?;
         let enc = self.meta.config().encoder.clone();
         let new = st.trajectories(enc.n_beams, enc.n_extra)?;
-        let rng = st.rng()?;
+        let rng = st.meta.rng.clone();
         st.load_params("fast.", self.fast.params())?;
         self.trajs.truncate(self.n_pre);
         self.trajs.extend(new);
         self.rng = rng;
         self.version = st.meta.version;
-        for env in 0..self.online.n_envs() {
+        for env in 0..self.online.num_envs() {
             self.online.reset_env(env)?;
         }
         self.online.rebuild(self.fast.encoder())

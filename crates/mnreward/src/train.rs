@@ -198,7 +198,7 @@ pub fn episodes_loss(model: &MatchingNetwork, trajs: &[Trajectory], eps: &[Episo
 
 /// An Adam optimiser bound to a matching network's variables, for custom training loops.
 pub struct MnTrainer {
-    opt: crate::nn::Adam,
+    opt: crate::nn::VarAdam,
     vars: Vec<Var>,
     clip: Option<f32>,
 }
@@ -220,7 +220,7 @@ impl MnTrainer {
 /// One optimiser step on a batch of episodes; returns (loss, accuracy, grad norm).
 pub(crate) fn train_step(
     model: &MatchingNetwork,
-    opt: &mut crate::nn::Adam,
+    opt: &mut crate::nn::VarAdam,
     vars: &[Var],
     trajs: &[Trajectory],
     eps: &[Episode],
@@ -274,12 +274,9 @@ fn validation_episodes(
 /// on the mean query NLL.
 pub fn pretrain(dataset: &Dataset, config: &PretrainConfig, mut progress: impl FnMut(&LogEntry)) -> Result<(MatchingNetwork, History)> {
     let cfg = config;
+    cfg.validate()?;
     crate::nn::tune_allocator();
-    cfg.model.validate()?;
     dataset.validate(&cfg.model.encoder)?;
-    if cfg.episodes_per_batch == 0 || cfg.queries_per_class == 0 || cfg.log_every == 0 {
-        return Err(Error::Config { field: "episodes_per_batch/queries_per_class/log_every".into(), msg: "must be > 0".into() });
-    }
     let trajs = &dataset.trajectories;
     let vm = cfg.val_map.clone();
     let (pos, neg) = dataset.class_indices(|m| Some(m) != vm.as_deref());

@@ -138,5 +138,5 @@ fn scorers_are_send_and_object_safe() {
     let pre = data.filter_maps(|m| m != "map2");
     assert_eq!(pre.maps(), vec!["map0".to_string(), "map1".to_string()]);
     let boxed: Box<dyn OnlinePotential + Send> = Box::new(MnScorer::new(m, pre, 1, ScorerConfig::default()).unwrap());
-    assert_eq!(boxed.n_envs(), 1);
+    assert_eq!(boxed.num_envs(), 1);
 }

@@ -69,7 +69,7 @@ fn configs_larger_than_the_weights_are_refused_before_building() {
 #[test]
 fn absurd_windows_are_refused() {
     expect_config_error(&with_config("window", |c| c.encoder.window = 100_000_000_000), "window");
-    let path = with_config("window-ok", |c| c.encoder.window = mnreward::config::MAX_WINDOW);
+    let path = with_config("window-ok", |c| c.encoder.window = mnreward::limits::MAX_WINDOW);
     let m = MatchingNetwork::load(&path).unwrap();
     let h = OnlineEncoder::new(1).step(m.encoder(), &[1.0; 12], &[1.0; 2]).unwrap();
     assert_eq!(h.dims(), [1, 4]);

@@ -69,13 +69,13 @@ fn check_online_equals_full(history: HistoryMode) {
     check_online(mcfg, small_data(), 3);
 }
 
-fn check_online(mcfg: MnConfig, data: Dataset, n_envs: usize) {
+fn check_online(mcfg: MnConfig, data: Dataset, num_envs: usize) {
     let model = MatchingNetwork::seeded(&mcfg).unwrap();
-    let mut sc = MnScorer::new(model, data.clone(), n_envs, ScorerConfig { epochs: 1, ..Default::default() }).unwrap();
+    let mut sc = MnScorer::new(model, data.clone(), num_envs, ScorerConfig { epochs: 1, ..Default::default() }).unwrap();
     let nb = mcfg.encoder.n_beams;
     // env i plays trajectory i, restarting at different times
-    let trajs: Vec<&Trajectory> = (0..n_envs).map(|i| &data.trajectories[i * 7]).collect();
-    let mut t_env = vec![0usize; n_envs];
+    let trajs: Vec<&Trajectory> = (0..num_envs).map(|i| &data.trajectories[i * 7]).collect();
+    let mut t_env = vec![0usize; num_envs];
     let mut max_err = 0f32;
     for step in 0..40 {
         if step == 25 {
@@ -87,16 +87,16 @@ fn check_online(mcfg: MnConfig, data: Dataset, n_envs: usize) {
             sc.update().unwrap();
             assert!(sc.version() > v);
         }
-        for i in 0..n_envs {
+        for i in 0..num_envs {
             if t_env[i] >= trajs[i].len || (step == 13 && i == 1) {
                 sc.reset_env(i).unwrap();
                 t_env[i] = 0;
             }
         }
-        let scans: Vec<f32> = (0..n_envs).flat_map(|i| trajs[i].scans[t_env[i] * nb..(t_env[i] + 1) * nb].to_vec()).collect();
-        let extras: Vec<f32> = (0..n_envs).flat_map(|i| trajs[i].extras[t_env[i] * 2..(t_env[i] + 1) * 2].to_vec()).collect();
+        let scans: Vec<f32> = (0..num_envs).flat_map(|i| trajs[i].scans[t_env[i] * nb..(t_env[i] + 1) * nb].to_vec()).collect();
+        let extras: Vec<f32> = (0..num_envs).flat_map(|i| trajs[i].extras[t_env[i] * 2..(t_env[i] + 1) * 2].to_vec()).collect();
         let phi = sc.step(&scans, &extras).unwrap();
-        for i in 0..n_envs {
+        for i in 0..num_envs {
             let mut all = sc.trajectories().to_vec();
             all.push(trajs[i].clone());
             let q = Sample { traj: all.len() - 1, t: t_env[i] };

@@ -232,11 +232,15 @@ mod corrupted {
         }
     }
 
-    /// With `MAPLESS_FUZZ_SEEDS=DIR`, writes the reference state as a seed of the
-    /// `run_checkpoint` fuzz target (`[flags][state.ron]\n#WEIGHTS#\n[state.safetensors]`).
+    /// Writes the reference state as a seed of the `run_checkpoint` fuzz target
+    /// (`[flags][state.ron]\n#WEIGHTS#\n[state.safetensors]`) into `fuzz/corpus/run_checkpoint`, or into
+    /// `MAPLESS_FUZZ_SEEDS=DIR` when set: `cargo test --release -p mnreward --test state -- --ignored write_fuzz_seed`.
     #[test]
+    #[ignore = "writes the scorer_state fuzz seed; run by hand"]
     fn write_fuzz_seed_when_asked() {
-        let Some(dir) = std::env::var_os("MAPLESS_FUZZ_SEEDS") else { return };
+        let dir = std::env::var_os("MAPLESS_FUZZ_SEEDS")
+            .map(std::path::PathBuf::from)
+            .unwrap_or_else(|| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/corpus/run_checkpoint"));
         let (meta, tensors) = reference();
         let mut seed = vec![0u8];
         seed.extend_from_slice(meta);
@@ -251,6 +255,13 @@ mod corrupted {
         let (meta, tensors) = reference();
         assert!(restore(meta, tensors, "prop-untouched"));
     }
+}
+
+/// The checksum is FNV-1a 64 (the `fnv` crate), pinned: changing it would orphan every saved state.
+#[test]
+fn the_checksum_is_fnv1a_64() {
+    assert_eq!(mnreward::checkpoint::fnv1a(b""), 0xcbf2_9ce4_8422_2325);
+    assert_eq!(mnreward::checkpoint::fnv1a(b"hello"), 0xa430_d846_80aa_bd0b);
 }
 
 /// Found by the `run_checkpoint` fuzz target: a state whose weights are finite but huge (checksum
@@ -270,7 +281,7 @@ fn overflowing_weights_give_an_error_not_a_nan_potential() {
     }
     candle_core::safetensors::save(&tensors, &tpath).unwrap();
     let bytes = std::fs::read(&tpath).unwrap();
-    let fnv = bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3));
+    let fnv = mnreward::checkpoint::fnv1a(&bytes);
     let meta = std::fs::read_to_string(dir.join("state.ron")).unwrap();
     let start = meta.find("tensors_fnv1a:").unwrap() + "tensors_fnv1a:".len();
     let end = start + meta[start..].find(|c: char| c != ' ' && !c.is_ascii_digit()).unwrap();
