@@ -4,15 +4,15 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use ppo::pendulum::PendulumVec;
-use ppo::{PpoAgent, PpoConfig, RolloutBuffer, VecEnv};
+use ppo::{BatchEnv, PpoAgent, PpoConfig, RolloutBuffer};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-fn rollout(agent: &PpoAgent, n_envs: usize, t: usize) -> RolloutBuffer {
-    let mut env = PendulumVec::new(n_envs);
+fn rollout(agent: &PpoAgent, num_envs: usize, t: usize) -> RolloutBuffer {
+    let mut env = PendulumVec::new(num_envs);
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let mut obs = env.reset(0).unwrap();
-    let mut buf = RolloutBuffer::new(n_envs, 3, 1).unwrap();
+    let mut buf = RolloutBuffer::new(num_envs, 3, 1).unwrap();
     for _ in 0..t {
         let out = agent.act(&obs, &mut rng).unwrap();
         let s = env.step(&out.actions).unwrap();

@@ -5,7 +5,7 @@
 //! `RAYON_NUM_THREADS=1 cargo run --release -p ppo --example pendulum [-- --seeds 0,1,2 --steps 200000 --anneal-lr]`
 
 use ppo::pendulum::PendulumVec;
-use ppo::{train, PpoAgent, PpoConfig, TrainConfig, VecEnv};
+use ppo::{train, BatchEnv, PpoAgent, PpoConfig, TrainConfig};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();

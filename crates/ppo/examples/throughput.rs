@@ -5,7 +5,7 @@
 //! `RAYON_NUM_THREADS=1 cargo run --release -p ppo --example throughput [-- --updates 8]`
 
 use ppo::pendulum::PendulumVec;
-use ppo::{train, PpoAgent, PpoConfig, TrainConfig, VecEnv};
+use ppo::{train, BatchEnv, PpoAgent, PpoConfig, TrainConfig};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
@@ -22,13 +22,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "| envs | backward | env steps/s (median) | inference µs/step | env µs/step | update ms (per 1024·envs samples) | update share |"
     );
     println!("|---|---|---|---|---|---|---|");
-    for n_envs in [1usize, 4] {
+    for num_envs in [1usize, 4] {
         for candle in [false, true] {
-            let mut env = PendulumVec::new(n_envs);
+            let mut env = PendulumVec::new(num_envs);
             let cfg = PpoConfig::pendulum().candle_autograd(candle);
             let mut agent = PpoAgent::new(env.obs_dim(), env.action_space(), cfg)?;
             let n_steps = 1024;
-            let per_update = (n_steps * n_envs) as f64;
+            let per_update = (n_steps * num_envs) as f64;
             let tc = TrainConfig { n_steps, total_steps: (updates + 1) * per_update as u64, seed: 0 };
             let (mut rates, mut inf, mut envt, mut upd, mut shares) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
             let mut prev = (0.0, 0.0, 0.0);
@@ -47,7 +47,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let (r, i, e, u) = (median(rates), median(inf), median(envt), median(upd));
             let share = median(shares);
             println!(
-                "| {n_envs} | {} | {r:.0} | {i:.2} | {e:.3} | {:.0} | {:.0} % |",
+                "| {num_envs} | {} | {r:.0} | {i:.2} | {e:.3} | {:.0} | {:.0} % |",
                 if candle { "candle autograd" } else { "hand-written" },
                 u * 1e3,
                 100.0 * share

@@ -100,6 +100,7 @@ impl PpoAgent {
             return Err(Error::Config("obs_dim must be positive".into()));
         }
         let dims = ModelDims { obs_dim, act_dim: space.dim(), hidden: cfg.hidden.clone() };
+        dims.validate()?;
         let mut init_rng = ChaCha8Rng::seed_from_u64(cfg.seed);
         let params = init_params(&dims, cfg.log_std_init, &mut init_rng);
         let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);

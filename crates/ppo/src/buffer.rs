@@ -6,11 +6,12 @@
 //! paper updates after every episode). A stream may contain several episodes.
 
 use crate::error::{check_finite, check_rows};
+use crate::limits::{MAX_NUM_ENVS, MAX_WIDTH};
 use crate::{Error, Result};
 
-/// One transition as the caller saw it.
+/// One step of one env, as pushed into a [`RolloutBuffer`] stream (a transition s_t → s_{t+1}).
 #[derive(Clone, Copy, Debug)]
-pub struct Transition<'a> {
+pub struct BufferStep<'a> {
     /// Observation s_t the action was chosen from (raw, un-normalised).
     pub obs: &'a [f32],
     /// The raw (unclipped, normalised-space) action sample u_t.
@@ -95,6 +96,13 @@ impl RolloutBuffer {
         if num_envs == 0 || obs_dim == 0 || act_dim == 0 {
             return Err(Error::Config(format!("buffer needs num_envs, obs_dim, act_dim > 0, got {num_envs}, {obs_dim}, {act_dim}")));
         }
+        for (field, value, limit) in
+            [("num_envs", num_envs, MAX_NUM_ENVS), ("obs_dim", obs_dim, MAX_WIDTH), ("act_dim", act_dim, MAX_WIDTH)]
+        {
+            if value > limit {
+                return Err(Error::Config(format!("buffer {field}: {value} exceeds the limit of {limit}")));
+            }
+        }
         Ok(Self { obs_dim, act_dim, streams: vec![Stream::default(); num_envs] })
     }
 
@@ -135,7 +143,7 @@ impl RolloutBuffer {
     }
 
     /// Appends one transition to stream `env`.
-    pub fn push(&mut self, env: usize, t: Transition<'_>) -> Result<()> {
+    pub fn push(&mut self, env: usize, t: BufferStep<'_>) -> Result<()> {
         if env >= self.streams.len() {
             return Err(Error::Buffer(format!("env index {env} out of range (num_envs {})", self.streams.len())));
         }
@@ -224,7 +232,7 @@ impl RolloutBuffer {
         for i in 0..n {
             self.push(
                 i,
-                Transition {
+                BufferStep {
                     obs: &obs[i * od..(i + 1) * od],
                     raw_action: &raw_actions[i * ad..(i + 1) * ad],
                     log_prob: log_probs[i],

@@ -1,17 +1,17 @@
 //! Checkpoints: `agent.ron` (config, dimensions, counters, RNG position, checksum) next to
 //! `weights.safetensors` (parameters, Adam moments, observation statistics). Both are written
-//! atomically (temp file in the same directory, then rename); loading checks the checksum, every
+//! atomically (temp file in the same directory, fsync, rename); loading checks the checksum, every
 //! tensor name, dtype and shape, and names the file and tensor on failure.
 
 use std::collections::HashMap;
+use std::hash::Hasher;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use candle_core::{DType, Device, Tensor};
-use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::agent::SHUFFLE_STREAM;
 use crate::model::ModelDims;
 use crate::normalize::RunningMeanStd;
 use crate::optim::Adam;
@@ -21,13 +21,15 @@ use crate::{ActionSpace, Error, PpoAgent, PpoConfig, Result};
 pub const META_FILE: &str = "agent.ron";
 /// File name of the safetensors part.
 pub const WEIGHTS_FILE: &str = "weights.safetensors";
-const FORMAT_VERSION: u32 = 1;
+/// Version 2 stores the shuffling RNG as rand_chacha serialises it (`shuffle_rng: (seed: …, stream: …,
+/// word_pos: …)`) instead of version 1's `shuffle_rng_pos`.
+const FORMAT_VERSION: u32 = 2;
 
 /// The RON part of a checkpoint.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CheckpointMeta {
-    /// Format version (currently 1).
+    /// Format version (currently 2).
     pub format_version: u32,
     /// Learner configuration.
     pub config: PpoConfig,
@@ -41,8 +43,8 @@ pub struct CheckpointMeta {
     pub env_steps: u64,
     /// Adam step count.
     pub adam_steps: u64,
-    /// Word position of the minibatch-shuffling ChaCha RNG, as (high, low) 64-bit halves.
-    pub shuffle_rng_pos: (u64, u64),
+    /// The minibatch-shuffling RNG (seed, stream and word position).
+    pub shuffle_rng: ChaCha8Rng,
     /// Sample count of the observation statistics (if normalisation is on).
     pub obs_count: Option<f64>,
     /// FNV-1a 64 checksum of the safetensors file: detects corruption and mixed-up file pairs.
@@ -51,23 +53,24 @@ pub struct CheckpointMeta {
 
 /// FNV-1a 64 checksum, as stored in [`CheckpointMeta::weights_fnv1a`].
 pub fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3))
+    let mut hasher = fnv::FnvHasher::default();
+    hasher.write(bytes);
+    hasher.finish()
 }
 
 fn ck(file: &Path, msg: impl std::fmt::Display) -> Error {
     Error::Checkpoint { file: file.to_path_buf(), msg: msg.to_string() }
 }
 
-/// Writes `bytes` to `path` via a temp file in the same directory and a rename.
+/// Writes `bytes` to `path` atomically and durably: a temp file in the same directory, fsync, rename.
+/// A crash leaves either the old file or the new one, never a torn one.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().ok_or_else(|| ck(path, "not a file path"))?.to_string_lossy();
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    std::fs::write(&tmp, bytes).map_err(|e| ck(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        ck(path, e)
-    })
+    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(|e| ck(path, e))?;
+    tmp.write_all(bytes).map_err(|e| ck(path, e))?;
+    tmp.as_file().sync_all().map_err(|e| ck(path, e))?;
+    tmp.persist(path).map_err(|e| ck(path, e.error))?;
+    Ok(())
 }
 
 impl PpoAgent {
@@ -90,13 +93,10 @@ impl PpoAgent {
             tensors.insert("obs_rms.mean".into(), Tensor::from_slice(&rms.mean, rms.mean.len(), dev)?);
             tensors.insert("obs_rms.var".into(), Tensor::from_slice(&rms.var, rms.var.len(), dev)?);
         }
-        // candle serialises to a file: write it under a temp name, read it back for the checksum, rename.
+        // The bytes candle's `save` would write, in memory: checksummed, then written atomically.
         let wpath = dir.join(WEIGHTS_FILE);
-        let tmp = dir.join(format!(".{WEIGHTS_FILE}.tmp{}", std::process::id()));
-        candle_core::safetensors::save(&tensors, &tmp).map_err(|e| ck(&tmp, e))?;
-        let bytes = std::fs::read(&tmp).map_err(|e| ck(&tmp, e))?;
-        std::fs::rename(&tmp, &wpath).map_err(|e| ck(&wpath, e))?;
-        let pos = self.rng.get_word_pos();
+        let bytes = safetensors::serialize(&tensors, None).map_err(|e| ck(&wpath, e))?;
+        write_atomic(&wpath, &bytes)?;
         let meta = CheckpointMeta {
             format_version: FORMAT_VERSION,
             config: self.cfg.clone(),
@@ -105,7 +105,7 @@ impl PpoAgent {
             updates: self.updates,
             env_steps: self.env_steps,
             adam_steps: self.adam.t,
-            shuffle_rng_pos: ((pos >> 64) as u64, pos as u64),
+            shuffle_rng: self.rng.clone(),
             obs_count: self.obs_rms.as_ref().map(|r| r.count),
             weights_fnv1a: fnv1a(&bytes),
         };
@@ -118,10 +118,13 @@ impl PpoAgent {
         let dir = dir.as_ref();
         let mpath = dir.join(META_FILE);
         let text = std::fs::read_to_string(&mpath).map_err(|e| ck(&mpath, e))?;
-        let meta: CheckpointMeta = ron::from_str(&text).map_err(|e| ck(&mpath, e))?;
-        if meta.format_version != FORMAT_VERSION {
-            return Err(ck(&mpath, format!("format_version {} (expected {FORMAT_VERSION})", meta.format_version)));
+        // The version first: an older layout is reported as such, not as a parse error of its fields.
+        if let Ok(FormatVersion { format_version }) = ron::from_str(&text) {
+            if format_version != FORMAT_VERSION {
+                return Err(ck(&mpath, format!("format_version {format_version} (expected {FORMAT_VERSION})")));
+            }
         }
+        let meta: CheckpointMeta = ron::from_str(&text).map_err(|e| ck(&mpath, e))?;
         meta.config.validate().map_err(|e| ck(&mpath, format!("field `config`: {e}")))?;
         meta.action_space.validate().map_err(|e| ck(&mpath, format!("field `action_space`: {e}")))?;
         if meta.dims.act_dim != meta.action_space.dim() || meta.dims.hidden != meta.config.hidden || meta.dims.obs_dim == 0 {
@@ -138,11 +141,10 @@ impl PpoAgent {
         }
         // Before anything is allocated for `dims`: its parameters (and their two Adam moments, f32 each) must fit in
         // the weights file, else one of the two is corrupt and `dims` could ask for any amount of memory.
-        let n = checked_num_params(&meta.dims)
-            .filter(|&n| (n as u64).saturating_mul(12) <= bytes.len() as u64)
-            .ok_or_else(|| {
-                ck(&wpath, format!("{} bytes cannot hold the parameters and Adam moments of field `dims` in {META_FILE} (truncated file or corrupt `dims`)", bytes.len()))
-            })?;
+        let n = meta.dims.validate().map_err(|e| ck(&mpath, format!("field `dims`: {e}")))?;
+        if (n as u64).saturating_mul(12) > bytes.len() as u64 {
+            return Err(ck(&wpath, format!("{} bytes cannot hold the parameters and Adam moments of field `dims` in {META_FILE} (truncated file or corrupt `dims`)", bytes.len())));
+        }
         let tensors = candle_core::safetensors::load_buffer(&bytes, &Device::Cpu).map_err(|e| ck(&wpath, e))?;
         let get = |name: &str, shape: &[usize], dtype: DType| -> Result<&Tensor> {
             let terr = |msg: String| Error::CheckpointTensor { file: wpath.clone(), tensor: name.to_string(), msg };
@@ -175,18 +177,16 @@ impl PpoAgent {
         adam.m = m;
         adam.v = v;
         adam.t = meta.adam_steps;
-        let mut rng = ChaCha8Rng::seed_from_u64(meta.config.seed);
-        rng.set_stream(SHUFFLE_STREAM);
-        rng.set_word_pos(((meta.shuffle_rng_pos.0 as u128) << 64) | meta.shuffle_rng_pos.1 as u128);
+        let rng = meta.shuffle_rng;
         PpoAgent::from_parts(meta.config, meta.dims, meta.action_space, params, Some(adam), obs_rms, rng, meta.updates, meta.env_steps)
     }
 }
 
-/// [`ModelDims::num_params`] without overflow: `None` when it does not fit in `usize`.
-fn checked_num_params(dims: &ModelDims) -> Option<usize> {
-    dims.param_specs()
-        .iter()
-        .try_fold(0usize, |acc, (_, shape, _)| acc.checked_add(shape.iter().try_fold(1usize, |p, &d| p.checked_mul(d))?))
+/// Just the version of an `agent.ron`, whatever its other fields.
+#[derive(Deserialize)]
+#[serde(rename = "CheckpointMeta")]
+struct FormatVersion {
+    format_version: u32,
 }
 
 /// Paths of the two files of a checkpoint directory.

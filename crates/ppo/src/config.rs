@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::limits::{MAX_LAYERS, MAX_PARAMETERS, MAX_WIDTH};
 use crate::{Error, Result};
 
 /// Learning-rate schedule.
@@ -165,6 +166,20 @@ impl PpoConfig {
         let bad = |m: &str| Err(Error::Config(m.to_string()));
         if self.hidden.is_empty() || self.hidden.contains(&0) {
             return bad("hidden must list at least one non-zero width");
+        }
+        if self.hidden.len() > MAX_LAYERS {
+            return Err(Error::Config(format!("hidden: {} layers exceed the limit of {MAX_LAYERS}", self.hidden.len())));
+        }
+        if let Some((i, h)) = self.hidden.iter().enumerate().find(|(_, &h)| h > MAX_WIDTH) {
+            return Err(Error::Config(format!("hidden[{i}]: width {h} exceeds the limit of {MAX_WIDTH}")));
+        }
+        // The hidden-to-hidden layers of the actor and the critic; the input and head layers are added
+        // once obs_dim and act_dim are known (`ModelDims::validate`). Cannot overflow: widths ≤ 2^20.
+        let between: usize = self.hidden.windows(2).map(|w| 2 * (w[0] * w[1] + w[1])).sum();
+        if between > MAX_PARAMETERS {
+            return Err(Error::Config(format!(
+                "hidden: the hidden layers alone have {between} parameters, more than the limit of {MAX_PARAMETERS}"
+            )));
         }
         if !(0.0..=1.0).contains(&self.gamma) || !(0.0..=1.0).contains(&self.gae_lambda) {
             return bad("gamma and gae_lambda must lie in [0, 1]");

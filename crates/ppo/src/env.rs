@@ -1,4 +1,5 @@
-//! A minimal vectorised-environment interface and a training loop over it.
+//! A minimal batched-environment interface ([`BatchEnv`]: N environments stepped in lock-step) and a
+//! training loop over it.
 
 use std::time::Instant;
 
@@ -11,7 +12,7 @@ use crate::{ActionSpace, Error, PpoAgent, Result, RolloutBuffer, UpdateStats};
 /// Result of stepping all environments once. Environments auto-reset: where an episode ended,
 /// `obs` holds the first observation of the next episode and `final_obs` the last real one.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct VecStep {
+pub struct BatchStep {
     /// Next observations, `num_envs × obs_dim`.
     pub obs: Vec<f32>,
     /// Rewards, one per env.
@@ -25,7 +26,7 @@ pub struct VecStep {
 }
 
 /// N environments stepped in lock-step, with auto-reset.
-pub trait VecEnv {
+pub trait BatchEnv {
     /// Number of environments.
     fn num_envs(&self) -> usize;
     /// Observation width.
@@ -35,7 +36,7 @@ pub trait VecEnv {
     /// Resets every environment (env i seeded from `seed` and i); returns `num_envs × obs_dim` observations.
     fn reset(&mut self, seed: u64) -> Result<Vec<f32>>;
     /// Applies one action row per env (in the action box).
-    fn step(&mut self, actions: &[f32]) -> Result<VecStep>;
+    fn step(&mut self, actions: &[f32]) -> Result<BatchStep>;
 }
 
 /// Appends the previous action a_{t−1} (normalised to [−1, 1]) to each observation, as the paper's
@@ -49,7 +50,7 @@ pub struct WithPrevAction<E> {
     initial: Vec<f32>,
 }
 
-impl<E: VecEnv> WithPrevAction<E> {
+impl<E: BatchEnv> WithPrevAction<E> {
     /// Wraps `inner`.
     pub fn new(inner: E) -> Self {
         let space = inner.action_space();
@@ -68,7 +69,7 @@ impl<E: VecEnv> WithPrevAction<E> {
     }
 }
 
-impl<E: VecEnv> VecEnv for WithPrevAction<E> {
+impl<E: BatchEnv> BatchEnv for WithPrevAction<E> {
     fn num_envs(&self) -> usize {
         self.inner.num_envs()
     }
@@ -83,7 +84,7 @@ impl<E: VecEnv> VecEnv for WithPrevAction<E> {
         self.prev = self.initial.repeat(self.inner.num_envs());
         Ok(self.augment(&obs, &self.prev))
     }
-    fn step(&mut self, actions: &[f32]) -> Result<VecStep> {
+    fn step(&mut self, actions: &[f32]) -> Result<BatchStep> {
         let mut s = self.inner.step(actions)?;
         let ad = self.space.dim();
         let taken = self.space.to_normalized(actions);
@@ -103,7 +104,7 @@ impl<E: VecEnv> VecEnv for WithPrevAction<E> {
     }
 }
 
-/// Settings of [`train`].
+/// Configuration of [`train`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrainConfig {
@@ -134,7 +135,7 @@ pub struct TrainProgress<'a> {
     pub episode_returns: &'a [f32],
     /// Cumulative wall time in policy inference (act, values).
     pub act_secs: f64,
-    /// Cumulative wall time in `VecEnv::step`.
+    /// Cumulative wall time in `BatchEnv::step`.
     pub env_secs: f64,
     /// Cumulative wall time in `PpoAgent::update`.
     pub update_secs: f64,
@@ -161,7 +162,7 @@ pub struct TrainSummary {
 /// taken (whole rollouts only). Truncated episodes are bootstrapped with V of their real final
 /// observation. The environments are reset at the start of every call, so resuming from a
 /// checkpoint continues the agent's training (weights, optimiser, counters) with fresh episodes.
-pub fn train<E: VecEnv>(
+pub fn train<E: BatchEnv>(
     agent: &mut PpoAgent,
     env: &mut E,
     cfg: &TrainConfig,

@@ -7,11 +7,11 @@
 //! per-minibatch advantage normalisation, optional value clipping, entropy bonus, global grad-norm
 //! clipping and Adam (ε = 1e-5). It knows no simulator: callers either drive rollouts themselves
 //! ([`PpoAgent::act`] → [`RolloutBuffer::push_batch`] / [`RolloutBuffer::push`] → [`PpoAgent::update`]),
-//! or implement the small [`VecEnv`] trait and call [`train`]. [`pendulum`] holds Gymnasium's
+//! or implement the small [`BatchEnv`] trait and call [`train`]. [`pendulum`] holds Gymnasium's
 //! Pendulum-v1, the validation task.
 //!
 //! ```
-//! use ppo::{ActionSpace, PpoAgent, PpoConfig, RolloutBuffer, Transition};
+//! use ppo::{ActionSpace, PpoAgent, PpoConfig, RolloutBuffer, BufferStep};
 //! use rand::SeedableRng;
 //!
 //! let space = ActionSpace::diff_drive(); // v ∈ [0, 0.8], ω ∈ [−0.5, 0.5]
@@ -23,7 +23,7 @@
 //!     let obs = [0.1 * t as f32, 0.0, 1.0];
 //!     let out = agent.act(&obs, &mut rng)?;
 //!     assert!((0.0..=0.8).contains(&out.actions[0]));
-//!     buf.push(0, Transition {
+//!     buf.push(0, BufferStep {
 //!         obs: &obs, raw_action: &out.raw_actions, log_prob: out.log_probs[0], value: out.values[0],
 //!         reward: 1.0, terminated: t == 4, truncated: false, final_value: None,
 //!     })?;
@@ -43,6 +43,7 @@ pub mod env;
 pub mod error;
 pub mod fast;
 mod grad;
+pub mod limits;
 pub mod model;
 pub mod normalize;
 pub mod optim;
@@ -50,9 +51,9 @@ pub mod pendulum;
 pub mod space;
 
 pub use agent::{ActOutput, PpoAgent, UpdateStats};
-pub use buffer::{Batch, RolloutBuffer, Transition};
+pub use buffer::{Batch, BufferStep, RolloutBuffer};
 pub use config::{LrSchedule, PpoConfig};
-pub use env::{train, TrainConfig, TrainProgress, TrainSummary, VecEnv, VecStep, WithPrevAction};
+pub use env::{train, BatchEnv, BatchStep, TrainConfig, TrainProgress, TrainSummary, WithPrevAction};
 pub use error::{Error, Result};
 pub use model::{ActorCritic, ModelDims};
 pub use space::ActionSpace;

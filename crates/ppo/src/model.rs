@@ -10,7 +10,8 @@ use rand::Rng;
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
-use crate::Result;
+use crate::limits::{MAX_LAYERS, MAX_PARAMETERS, MAX_WIDTH};
+use crate::{Error, Result};
 
 /// Widths of the networks.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -47,6 +48,39 @@ impl ModelDims {
     /// Total number of scalar parameters.
     pub fn num_params(&self) -> usize {
         self.param_specs().iter().map(|(_, s, _)| s.iter().product::<usize>()).sum()
+    }
+
+    /// Checks the widths against the [`crate::limits`] and returns [`ModelDims::num_params`], computed
+    /// without building anything (so that no corrupt or mistyped size is ever allocated).
+    pub fn validate(&self) -> Result<usize> {
+        let bad = |msg: String| Err(Error::Config(msg));
+        for (field, width) in [("obs_dim", self.obs_dim), ("act_dim", self.act_dim)] {
+            if width == 0 || width > MAX_WIDTH {
+                return bad(format!("{field}: {width} is not in 1..={MAX_WIDTH}"));
+            }
+        }
+        if self.hidden.is_empty() || self.hidden.len() > MAX_LAYERS {
+            return bad(format!("hidden: {} layers is not in 1..={MAX_LAYERS}", self.hidden.len()));
+        }
+        if let Some((i, h)) = self.hidden.iter().enumerate().find(|(_, &h)| h == 0 || h > MAX_WIDTH) {
+            return bad(format!("hidden[{i}]: width {h} is not in 1..={MAX_WIDTH}"));
+        }
+        // Widths ≤ 2^20 and ≤ 256 layers: the count fits in u64 (< 2^50).
+        let mut n = 0u64;
+        let mut inp = self.obs_dim as u64;
+        for &h in &self.hidden {
+            n += 2 * (h as u64 * inp + h as u64);
+            inp = h as u64;
+        }
+        n += (self.act_dim as u64 + 1) * (inp + 1) + self.act_dim as u64;
+        if n > MAX_PARAMETERS as u64 {
+            return bad(format!(
+                "obs_dim {}, hidden {:?} and act_dim {} give {n} parameters, more than the limit of {MAX_PARAMETERS}",
+                self.obs_dim, self.hidden, self.act_dim
+            ));
+        }
+        debug_assert_eq!(n as usize, self.num_params());
+        Ok(n as usize)
     }
 }
 

@@ -5,7 +5,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::check_finite;
-use crate::{ActionSpace, Error, Result, VecEnv, VecStep};
+use crate::{ActionSpace, BatchEnv, BatchStep, Error, Result};
 
 const G: f64 = 10.0;
 const M: f64 = 1.0;
@@ -66,20 +66,20 @@ impl Pendulum {
     }
 }
 
-/// `n` pendulums with auto-reset, as a [`VecEnv`].
+/// `n` pendulums with auto-reset, as a [`BatchEnv`].
 #[derive(Clone, Debug)]
 pub struct PendulumVec {
     envs: Vec<Pendulum>,
 }
 
 impl PendulumVec {
-    /// `n` pendulums (seeded at [`VecEnv::reset`]).
+    /// `n` pendulums (seeded at [`BatchEnv::reset`]).
     pub fn new(n: usize) -> Self {
         Self { envs: (0..n).map(|i| Pendulum::new(i as u64)).collect() }
     }
 }
 
-impl VecEnv for PendulumVec {
+impl BatchEnv for PendulumVec {
     fn num_envs(&self) -> usize {
         self.envs.len()
     }
@@ -98,13 +98,13 @@ impl VecEnv for PendulumVec {
         }
         Ok(obs)
     }
-    fn step(&mut self, actions: &[f32]) -> Result<VecStep> {
+    fn step(&mut self, actions: &[f32]) -> Result<BatchStep> {
         if actions.len() != self.envs.len() {
             return Err(Error::LengthMismatch { what: "pendulum actions", expected: self.envs.len(), got: actions.len() });
         }
         check_finite("pendulum actions", actions)?;
         let n = self.envs.len();
-        let mut s = VecStep {
+        let mut s = BatchStep {
             obs: Vec::with_capacity(3 * n),
             rewards: Vec::with_capacity(n),
             terminated: vec![false; n],

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use ppo::checkpoint::{checkpoint_files, fnv1a, CheckpointMeta};
 use ppo::pendulum::PendulumVec;
-use ppo::{Error, PpoAgent, PpoConfig, RolloutBuffer, VecEnv};
+use ppo::{BatchEnv, Error, PpoAgent, PpoConfig, RolloutBuffer};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -152,4 +152,27 @@ fn config_is_ron_with_defaults_and_no_unknown_fields() {
     assert!(ron::from_str::<PpoConfig>("(gama: 0.9)").is_err());
     let back: PpoConfig = ron::from_str(&ron::to_string(&PpoConfig::pendulum()).unwrap()).unwrap();
     assert_eq!(back, PpoConfig::pendulum());
+}
+
+/// The checksum is FNV-1a 64 (the `fnv` crate), pinned: changing it would orphan every saved checkpoint.
+#[test]
+fn the_checksum_is_fnv1a_64() {
+    assert_eq!(fnv1a(b""), 0xcbf2_9ce4_8422_2325);
+    assert_eq!(fnv1a(b"hello"), 0xa430_d846_80aa_bd0b);
+}
+
+/// A version-1 checkpoint (before the RNG was serialised whole) is refused by its version, naming the file.
+#[test]
+fn older_format_versions_are_refused_by_name() {
+    let dir = tmpdir("v1");
+    trained_agent().save(&dir).unwrap();
+    let (meta_path, _) = checkpoint_files(&dir);
+    let meta = std::fs::read_to_string(&meta_path).unwrap();
+    let start = meta.find("shuffle_rng:").unwrap();
+    let end = start + meta[start..].find("\n    obs_count").unwrap();
+    let v1 = meta.replacen("format_version: 2", "format_version: 1", 1).replace(&meta[start..end], "shuffle_rng_pos: (0, 96),");
+    std::fs::write(&meta_path, v1).unwrap();
+    let e = PpoAgent::load(&dir).unwrap_err().to_string();
+    assert!(e.contains("agent.ron") && e.contains("format_version 1 (expected 2)"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -63,11 +63,11 @@ fn fuzz_dir(sub: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz").join(sub).join("ppo_checkpoint")
 }
 
+/// The files of `dir`, sorted; the directory must exist (a missing corpus must fail the replay, not pass
+/// it with zero inputs).
 fn files(dir: &Path) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = match std::fs::read_dir(dir) {
-        Ok(rd) => rd.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.is_file()).collect(),
-        Err(_) => Vec::new(),
-    };
+    let rd = std::fs::read_dir(dir).unwrap_or_else(|e| panic!("fuzz directory {}: {e}", dir.display()));
+    let mut v: Vec<PathBuf> = rd.filter_map(|e| e.ok()).map(|e| e.path()).filter(|p| p.is_file()).collect();
     v.sort();
     v
 }
@@ -76,19 +76,18 @@ fn files(dir: &Path) -> Vec<PathBuf> {
 fn committed_fuzz_corpus_and_regressions_never_panic() {
     let dir = tmpdir("replay");
     let mut loaded = 0;
-    let inputs: Vec<PathBuf> = [files(&fuzz_dir("corpus")), files(&fuzz_dir("regressions"))].concat();
+    let corpus = files(&fuzz_dir("corpus"));
+    assert!(!corpus.is_empty(), "the corpus {} is empty", fuzz_dir("corpus").display());
+    let inputs: Vec<PathBuf> = [corpus, files(&fuzz_dir("regressions"))].concat();
     for path in &inputs {
         // A file may vanish while a fuzzer is running on the corpus (it replaces reduced inputs).
         let Ok(data) = std::fs::read(path) else { continue };
-        let r = std::panic::catch_unwind(|| run_one(&dir, &data));
-        match r {
+        match std::panic::catch_unwind(|| run_one(&dir, &data)) {
             Ok(ok) => loaded += ok as usize,
             Err(_) => panic!("fuzz input {} panicked", path.display()),
         }
     }
-    if !inputs.is_empty() {
-        assert!(loaded > 0, "the corpus holds real checkpoints, at least one must load");
-    }
+    assert!(loaded > 0, "the corpus holds real checkpoints, at least one must load");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

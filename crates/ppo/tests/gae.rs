@@ -1,9 +1,9 @@
 //! GAE(λ) against hand-computed values, including terminated vs truncated steps.
 
-use ppo::{Error, RolloutBuffer, Transition};
+use ppo::{BufferStep, Error, RolloutBuffer};
 
-fn tr<'a>(obs: &'a [f32], act: &'a [f32], v: f32, r: f32, term: bool, trunc: bool, fv: Option<f32>) -> Transition<'a> {
-    Transition { obs, raw_action: act, log_prob: 0.0, value: v, reward: r, terminated: term, truncated: trunc, final_value: fv }
+fn tr<'a>(obs: &'a [f32], act: &'a [f32], v: f32, r: f32, term: bool, trunc: bool, fv: Option<f32>) -> BufferStep<'a> {
+    BufferStep { obs, raw_action: act, log_prob: 0.0, value: v, reward: r, terminated: term, truncated: trunc, final_value: fv }
 }
 
 #[test]
@@ -83,7 +83,7 @@ fn buffer_rejects_bad_input() {
     assert!(buf.is_empty(), "rejected batches must not be stored");
     assert!(matches!(buf.finish(&[0.0]), Err(Error::LengthMismatch { .. })));
     assert!(matches!(buf.compute_gae(0.9, 0.9), Err(Error::Buffer(_))));
-    let t = Transition {
+    let t = BufferStep {
         obs: &[0.0; 2],
         raw_action: &[0.0],
         log_prob: 0.0,
@@ -94,5 +94,5 @@ fn buffer_rejects_bad_input() {
         final_value: None,
     };
     assert!(matches!(buf.push(0, t), Err(Error::LengthMismatch { .. })));
-    assert!(matches!(buf.push(5, Transition { obs: &[0.0; 3], ..t }), Err(Error::Buffer(_))));
+    assert!(matches!(buf.push(5, BufferStep { obs: &[0.0; 3], ..t }), Err(Error::Buffer(_))));
 }

@@ -1,7 +1,7 @@
-//! Pendulum-v1 dynamics, the VecEnv plumbing, whole-episode updates and the learning test.
+//! Pendulum-v1 dynamics, the BatchEnv plumbing, whole-episode updates and the learning test.
 
 use ppo::pendulum::{Pendulum, PendulumVec, MAX_STEPS};
-use ppo::{train, ActionSpace, LrSchedule, PpoAgent, PpoConfig, RolloutBuffer, TrainConfig, Transition, VecEnv, WithPrevAction};
+use ppo::{train, ActionSpace, BatchEnv, BufferStep, LrSchedule, PpoAgent, PpoConfig, RolloutBuffer, TrainConfig, WithPrevAction};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -76,7 +76,7 @@ fn whole_episode_buffers_update_and_lr_anneals() {
             let obs = [t as f32 / 10.0, 1.0, -1.0, 0.5, ep as f32];
             let out = agent.act(&obs, &mut rng).unwrap();
             let last = t + 1 == len;
-            let t = Transition {
+            let t = BufferStep {
                 obs: &obs,
                 raw_action: &out.raw_actions,
                 log_prob: out.log_probs[0],

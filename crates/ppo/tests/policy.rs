@@ -151,7 +151,7 @@ fn sampling_is_seeded() {
 
 #[test]
 fn diverging_update_is_an_error_and_changes_nothing() {
-    use ppo::{RolloutBuffer, Transition};
+    use ppo::{BufferStep, RolloutBuffer};
     let mut a = agent(12);
     let before = (a.params().to_vec(), a.optimizer().clone(), a.num_updates());
     let mut buf = RolloutBuffer::new(1, 4, 2).unwrap();
@@ -160,7 +160,7 @@ fn diverging_update_is_an_error_and_changes_nothing() {
         let obs = [t as f32, 0.0, 0.0, 0.0];
         let out = a.act(&obs, &mut rng).unwrap();
         // Finite but absurd rewards: the squared value error overflows f32.
-        let tr = Transition {
+        let tr = BufferStep {
             obs: &obs,
             raw_action: &out.raw_actions,
             log_prob: out.log_probs[0],

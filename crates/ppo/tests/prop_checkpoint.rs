@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use ppo::checkpoint::{checkpoint_files, fnv1a, CheckpointMeta};
-use ppo::{ActionSpace, PpoAgent, PpoConfig, RolloutBuffer, Transition};
+use ppo::{ActionSpace, BufferStep, PpoAgent, PpoConfig, RolloutBuffer};
 use proptest::prelude::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -34,7 +34,7 @@ fn reference() -> &'static Reference {
             let out = agent.act(&obs, &mut rng).unwrap();
             buf.push(
                 0,
-                Transition {
+                BufferStep {
                     obs: &obs,
                     raw_action: &out.raw_actions,
                     log_prob: out.log_probs[0],
