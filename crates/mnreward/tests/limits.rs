@@ -8,6 +8,9 @@ use mnreward::*;
 
 const HUGE: usize = 100_000_000_000;
 
+/// A field name and an edit that makes it absurd.
+type Edit<C> = (&'static str, fn(&mut C));
+
 fn assert_config_error<T>(r: Result<T>, field: &str) {
     match r {
         Err(Error::Config { field: f, msg }) => assert_eq!(f, field, "{msg}"),
@@ -49,7 +52,7 @@ fn absurd_encoder_and_mn_sizes_are_refused_by_the_constructors() {
 #[test]
 fn absurd_pretraining_sizes_are_refused_before_training() {
     let data = small_data();
-    let edits: [(&str, fn(&mut PretrainConfig)); 5] = [
+    let edits: [Edit<PretrainConfig>; 5] = [
         ("episodes_per_batch", |c| c.episodes_per_batch = HUGE),
         ("queries_per_class", |c| c.queries_per_class = usize::MAX),
         ("pool_per_class", |c| c.pool_per_class = HUGE),
@@ -73,7 +76,7 @@ fn absurd_pretraining_sizes_are_refused_before_training() {
 #[test]
 fn absurd_caml_sizes_are_refused_before_meta_training() {
     let data = small_data();
-    let edits: [(&str, fn(&mut CamlTrainConfig)); 6] = [
+    let edits: [Edit<CamlTrainConfig>; 6] = [
         ("meta_batch", |c| c.meta_batch = HUGE),
         ("k_shot", |c| c.k_shot = usize::MAX),
         ("support_negatives", |c| c.support_negatives = usize::MAX),
