@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use mnreward::state::RngState;
+use rand_chacha::ChaCha8Rng;
 use ppo::PpoAgent;
 use serde::{Deserialize, Serialize};
 
@@ -14,7 +14,7 @@ use crate::error::{io_err, Error, Result};
 use crate::metrics::SuccessTracker;
 
 /// Version of the `trainer.ron` format.
-pub(crate) const TRAINER_STATE_VERSION: u32 = 1;
+pub(crate) const TRAINER_STATE_VERSION: u32 = 2;
 /// File name of the trainer's part of a checkpoint.
 pub const TRAINER_STATE: &str = "trainer.ron";
 /// File in the checkpoints directory naming the latest complete checkpoint.
@@ -29,7 +29,7 @@ pub struct TrainerState {
     /// Iterations done.
     pub iterations: usize,
     /// Position of the action-sampling RNG.
-    pub action_rng: RngState,
+    pub action_rng: ChaCha8Rng,
     /// Seed of the next episode.
     pub next_episode_seed: u64,
     /// Environment steps so far.

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use navsim::rollout::Controller;
 use navsim::{Action, Env, EnvConfig, Outcome, Step};
-use ppo::{ActOutput, PpoAgent, RolloutBuffer, Transition as PpoTransition};
+use ppo::{ActOutput, PpoAgent, RolloutBuffer, BufferStep};
 use rand_chacha::ChaCha8Rng;
 use shaping::{RewardFunction, RewardTerms, StepOutcome, Transition};
 
@@ -117,7 +117,7 @@ impl<'a> Collector<'a> {
         let act = self.act.as_ref().expect("observe follows act");
         self.buffer.push(
             i,
-            PpoTransition {
+            BufferStep {
                 obs: &self.batch[k * obs_len..(k + 1) * obs_len],
                 raw_action: &act.raw_actions[2 * k..2 * k + 2],
                 log_prob: act.log_probs[k],

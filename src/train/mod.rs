@@ -22,7 +22,6 @@ pub mod potential;
 use std::sync::Arc;
 use std::time::Instant;
 
-use mnreward::state::RngState;
 use navsim::rollout::{drive, EpisodeRecord};
 use navsim::{Env, EnvConfig, Outcome};
 use ppo::{ActionSpace, PpoAgent, RolloutBuffer, UpdateStats};
@@ -202,8 +201,8 @@ impl<'a> Trainer<'a> {
             let verb = if needs_potential { "needs" } else { "takes no" };
             return Err(bad(format!("method {} {verb} a potential network", spec.method)));
         }
-        if let Some(p) = potential.as_ref().filter(|p| p.n_envs() != num_envs) {
-            return Err(bad(format!("the potential scores {} envs, episodes_per_update is {num_envs}", p.n_envs())));
+        if let Some(p) = potential.as_ref().filter(|p| p.num_envs() != num_envs) {
+            return Err(bad(format!("the potential scores {} envs, episodes_per_update is {num_envs}", p.num_envs())));
         }
         let envs = (0..num_envs).map(|_| Env::new(map.clone(), env_config.clone())).collect::<navsim::Result<_>>()?;
         let reward = RewardFunction::new(settings.reward.for_kind(spec.method), settings.gamma)?;
@@ -245,10 +244,7 @@ impl<'a> Trainer<'a> {
         if let Some(p) = self.potential.as_mut() {
             p.restore_state(&saved.join("potential"))?;
         }
-        self.action_rng = state.action_rng.to_rng().ok_or_else(|| Error::Config {
-            file: saved.join(TRAINER_STATE).display().to_string(),
-            message: "field `action_rng.seed` is not 32 bytes".into(),
-        })?;
+        self.action_rng = state.action_rng;
         self.next_episode_seed = state.next_episode_seed;
         self.env_steps = state.env_steps;
         self.tracker = state.tracker;
@@ -371,7 +367,7 @@ impl<'a> Trainer<'a> {
         let state = TrainerState {
             format_version: checkpoint::TRAINER_STATE_VERSION,
             iterations: done,
-            action_rng: RngState::of(&self.action_rng),
+            action_rng: self.action_rng.clone(),
             next_episode_seed: self.next_episode_seed,
             env_steps: self.env_steps,
             tracker: self.tracker.clone(),
