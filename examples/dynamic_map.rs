@@ -156,7 +156,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let episode = mapless::rollout::policy_episode(&agent, "dynamic_map", 30_000 + seed, false)?;
         let slot = if episode.arrived() { 0 } else { 1 };
         if found[slot].is_none() {
-            found[slot] = Some((30_000 + seed, mapless::rollout::frames(&episode, config.laser.beams)));
+            found[slot] = Some((30_000 + seed, episode.frames()));
         }
         if found.iter().all(Option::is_some) {
             break;

@@ -13,7 +13,7 @@
 
 use std::path::PathBuf;
 
-use mapless::rollout::{agent_episode, mn_trajectory, phi_along, to_mn_dataset, ExpertAgent, StraightToGoal};
+use mapless::rollout::{agent_episode, expert_for, mn_trajectory, phi_along, to_mn_dataset, StraightToGoal};
 use planners::dataset::{self, CollectConfig, PreDataset};
 use mapless::report::figures::{save_panels, LineChart, Series};
 use mapless::run::cache::{ensure_pretrained, PretrainPlan};
@@ -124,7 +124,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     report("held-out", &a, &b);
     // T-MAP 2, never seen: the expert's path and a straight-at-the-goal run into the wall.
     let t_map_2 = navsim::builtin::map("t_map_2")?;
-    let expert = agent_episode("t_map_2", seed, &mut ExpertAgent::for_map(&t_map_2)?)?;
+    let expert = agent_episode("t_map_2", seed, &mut expert_for(&t_map_2)?)?;
     let crash = agent_episode("t_map_2", seed, &mut StraightToGoal)?;
     let as_mn = |e: &navsim::rollout::EpisodeRecord| mn_trajectory(&e.observations, beams, e.arrived(), "t_map_2");
     println!(

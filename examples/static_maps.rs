@@ -16,7 +16,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use mapless::rollout::{agent_episode, mn_trajectory, phi_along, policy_episode, ExpertAgent};
+use mapless::rollout::{agent_episode, expert_for, mn_trajectory, phi_along, policy_episode};
 use mapless::config::{map_label, method_slug, DataConfig, ExperimentConfig, RunSpec, TrainConfig};
 use mapless::report::figures::{mean_and_band, save_panels, LineChart, Series};
 use mapless::report::{fmt_iterations, fmt_rate, table_rows};
@@ -110,7 +110,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let agent = ppo::PpoAgent::load(run_dir(map, RewardKind::ErMnr, 0).join("policy"))?;
         let m = navsim::builtin::map(map)?;
         let ep = policy_episode(&agent, map, 0, false)?;
-        let expert = agent_episode(map, 0, &mut ExpertAgent::for_map(&m)?)?;
+        let expert = agent_episode(map, 0, &mut expert_for(&m)?)?;
         MapFigure::new(&m)
             .title(format!("Fig. 11: {map}, ER+MNR policy (seed 0): {:?} in {} steps", ep.outcome, ep.poses.len() - 1))
             .trajectory(&ep.poses, "ER+MNR policy (mean action)")
@@ -317,7 +317,7 @@ fn fig13(
     let _ = o;
     // (a) φ on gt_map_2 along the expert's path: the pre-trained MN and the MN evolved on t_map_1.
     let gt_map_2 = navsim::builtin::map("gt_map_2")?;
-    let episode = agent_episode("gt_map_2", 0, &mut ExpertAgent::for_map(&gt_map_2)?)?;
+    let episode = agent_episode("gt_map_2", 0, &mut expert_for(&gt_map_2)?)?;
     let expert = mn_trajectory(&episode.observations, navsim::EnvConfig::for_map(&gt_map_2).laser.beams, episode.arrived(), "gt_map_2");
     let pre = phi_along(&mut mn_scorer(pretrained_mn, data)?, &expert)?;
     let evolved = phi_along(&mut mn_scorer(&t_map_1_run.join("potential.safetensors"), data)?, &expert)?;

@@ -21,10 +21,6 @@ fn split(data: &[u8]) -> Option<(u8, &[u8], &[u8])> {
     }
 }
 
-fn fnv1a(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3))
-}
-
 fn fix_checksum(ron: &[u8], tensors: &[u8]) -> Vec<u8> {
     const KEY: &[u8] = b"tensors_fnv1a:";
     let Some(k) = ron.windows(KEY.len()).position(|w| w == KEY) else { return ron.to_vec() };
@@ -37,7 +33,7 @@ fn fix_checksum(ron: &[u8], tensors: &[u8]) -> Vec<u8> {
         end += 1;
     }
     let mut out = ron[..start].to_vec();
-    out.extend_from_slice(fnv1a(tensors).to_string().as_bytes());
+    out.extend_from_slice(mnreward::checkpoint::fnv1a(tensors).to_string().as_bytes());
     out.extend_from_slice(&ron[end..]);
     out
 }

@@ -201,8 +201,8 @@ pub fn run_checkpoint(data: &[u8]) {
     let Some((flags, ron, tensors)) = split_checkpoint_input(data) else { return };
     let dir = scratch_dir("run");
     if flags & 2 != 0 {
-        std::fs::write(dir.join(mapless::trainer::TRAINER_STATE), ron).expect("write trainer.ron");
-        let _ = mapless::trainer::TrainerState::load(dir);
+        std::fs::write(dir.join(mapless::train::TRAINER_STATE), ron).expect("write trainer.ron");
+        let _ = mapless::train::TrainerState::load(dir);
         return;
     }
     let ron = if flags & 1 == 0 { fix_checksum(ron, b"tensors_fnv1a:", tensors) } else { ron.to_vec() };

@@ -316,7 +316,7 @@ fn replay(args: ReplayArgs) -> Result<(), Box<dyn std::error::Error>> {
     let episode = mapless::rollout::policy_episode(&agent, &map, args.seed, args.stochastic)?;
     let map = mapless::config::load_map(&map)?;
     let config = navsim::EnvConfig::for_map(&map);
-    let frames = mapless::rollout::frames(&episode, config.laser.beams);
+    let frames = episode.frames();
     let title = format!("{}, seed {}: {:?} after {} steps", map.name(), args.seed, episode.outcome, episode.steps());
     navsim::render::episode_gif(&args.out, &map, &config.laser, &frames, args.frame_ms, &title)?;
     println!("{title} -> {}", args.out.display());

@@ -77,24 +77,9 @@ pub fn check_policy_fits(agent: &PpoAgent, config: &EnvConfig, what: &str) -> Re
     Ok(())
 }
 
-/// The A* + DWA expert of a map as a one-env [`Agent`] of this package's error type.
-pub struct ExpertAgent(pub Expert);
-
-impl ExpertAgent {
-    /// The expert for `map` with the default config.
-    pub fn for_map(map: &Map) -> Result<ExpertAgent> {
-        Ok(ExpertAgent(Expert::for_map(map, ExpertConfig::default())?))
-    }
-}
-
-impl Agent for ExpertAgent {
-    type Error = Error;
-    fn begin(&mut self, env: &Env) -> Result<()> {
-        Ok(planners::Agent::begin(&mut self.0, env)?)
-    }
-    fn act(&mut self, env: &Env) -> Result<Action> {
-        Ok(planners::Agent::act(&mut self.0, env)?)
-    }
+/// The A* + DWA expert of a map with the default config (its grid is inflated for the map's robot).
+pub fn expert_for(map: &Map) -> Result<Expert> {
+    Ok(Expert::for_map(map, ExpertConfig::default())?)
 }
 
 /// Turns toward the goal and drives at full speed: on maps whose straight line is blocked it
@@ -119,8 +104,11 @@ pub fn reset_env(map: &str, seed: u64) -> Result<Env> {
 }
 
 /// One episode of `agent` on `map`, reset with `seed`.
-pub fn agent_episode(map: &str, seed: u64, agent: &mut impl Agent<Error = Error>) -> Result<EpisodeRecord> {
-    drive_agent(&mut reset_env(map, seed)?, agent)
+pub fn agent_episode<A: Agent>(map: &str, seed: u64, agent: &mut A) -> Result<EpisodeRecord>
+where
+    Error: From<A::Error>,
+{
+    Ok(drive_agent(&mut reset_env(map, seed)?, agent)?)
 }
 
 /// One episode of the trained policy on `map`, reset with `seed`: the policy mean, or with
@@ -144,7 +132,7 @@ pub fn expert_demonstrations(map: &str, count: usize, seed: u64) -> Result<Vec<T
     let config = EnvConfig::for_map(&map);
     let beams = config.laser.beams;
     let mut env = Env::new(map.clone(), config)?;
-    let mut expert = ExpertAgent::for_map(&map)?;
+    let mut expert = expert_for(&map)?;
     let mut out = Vec::with_capacity(count);
     for attempt in 0..(20 * count as u64) {
         env.reset(Some(seed.wrapping_add(attempt)))?;
@@ -174,16 +162,4 @@ pub fn phi_along(potential: &mut dyn mnreward::OnlinePotential, trajectory: &Tra
         out.push(phi[0]);
     }
     Ok(out)
-}
-
-/// The frames of a recorded episode, for [`navsim::render::episode_gif`].
-pub fn frames(episode: &EpisodeRecord, beams: usize) -> Vec<navsim::render::Frame> {
-    (0..episode.poses.len())
-        .map(|t| navsim::render::Frame {
-            pose: episode.poses[t],
-            scan: episode.observations[t][..beams].to_vec(),
-            time: episode.times[t],
-            obstacle_clock: episode.obstacle_clocks[t],
-        })
-        .collect()
 }

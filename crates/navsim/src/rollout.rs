@@ -142,6 +142,20 @@ impl EpisodeRecord {
     pub fn arrived(&self) -> bool {
         self.outcome == Outcome::Arrived
     }
+
+    /// The episode as frames for [`crate::render::episode_gif`].
+    #[cfg(feature = "render")]
+    pub fn frames(&self) -> Vec<crate::render::Frame> {
+        let beams = self.observations[0].len() - 4;
+        (0..self.poses.len())
+            .map(|t| crate::render::Frame {
+                pose: self.poses[t],
+                scan: self.observations[t][..beams].to_vec(),
+                time: self.times[t],
+                obstacle_clock: self.obstacle_clocks[t],
+            })
+            .collect()
+    }
 }
 
 /// What [`drive`] returns: one record per env, and the time spent inside [`Env::step`].

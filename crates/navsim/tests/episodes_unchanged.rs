@@ -2,34 +2,41 @@
 //! episodes, bit for bit, as recorded before the task sampler moved to `navsim::task` (issue 12).
 //! A change to the laser, the physics, the sampler's draws or the episode loop shows up here.
 
+use navsim::rollout::{drive_agent, Agent};
 use navsim::{builtin, Action, Env, EnvConfig, Outcome};
 
-/// FNV-1a over the bits of `values` (a stable, dependency-free digest for the expected values).
+/// FNV-1a over the bits of `values` (a stable digest for the expected values).
 fn digest(values: &[f32]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    use std::hash::Hasher;
+    let mut h = fnv::FnvHasher::default();
     for v in values {
-        for b in v.to_bits().to_le_bytes() {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0100_0000_01b3);
-        }
+        h.write(&v.to_bits().to_le_bytes());
     }
-    h
+    h.finish()
 }
 
-/// Start pose, goal, final pose, steps and outcome of one episode with a reactive controller.
-fn episode(env: &mut Env, seed: u64) -> (Vec<f32>, u32, Outcome) {
-    let mut obs = env.reset(Some(seed)).unwrap();
-    let (s, g) = (env.start(), env.goal());
-    loop {
+/// Slows down near obstacles and turns toward the goal.
+struct Reactive;
+
+impl Agent for Reactive {
+    type Error = navsim::Error;
+    fn act(&mut self, env: &Env) -> navsim::Result<Action> {
+        let obs = env.observation();
         let w = (obs.goal_bearing * 1.5).clamp(-0.5, 0.5);
         let v = if obs.scan.iter().copied().fold(f32::INFINITY, f32::min) < 0.5 { 0.2 } else { 0.7 };
-        let step = env.step(Action::new(v, w)).unwrap();
-        obs = step.observation;
-        if step.outcome.is_done() {
-            let p = env.pose();
-            return (vec![s.x, s.y, s.theta, g.x, g.y, p.x, p.y, p.theta], env.steps(), step.outcome);
-        }
+        Ok(Action::new(v, w))
     }
+}
+
+/// Start pose, goal, final pose, steps and outcome of one episode with a reactive controller,
+/// through the one episode driver (the digests were recorded with a hand-written loop before it).
+fn episode(env: &mut Env, seed: u64) -> (Vec<f32>, u32, Outcome) {
+    env.reset(Some(seed)).unwrap();
+    let (s, g) = (env.start(), env.goal());
+    let record = drive_agent(env, &mut Reactive).unwrap();
+    let p = env.pose();
+    assert_eq!(record.poses.last(), Some(&p));
+    (vec![s.x, s.y, s.theta, g.x, g.y, p.x, p.y, p.theta], env.steps(), record.outcome)
 }
 
 fn all_episodes(noise: f32) -> Vec<String> {

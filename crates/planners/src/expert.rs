@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use navsim::geometry::wrap_angle;
-use navsim::{Action, Env, EnvConfig, Map, Outcome, Pose, RobotConfig, Step, Vec2};
+use navsim::{Action, Env, EnvConfig, Map, Outcome, Pose, RobotConfig, Vec2};
 use serde::{Deserialize, Serialize};
 
 use crate::astar::{plan, PlanConfig};
@@ -79,13 +79,9 @@ impl ExpertConfig {
     }
 }
 
-/// Something that drives a navsim robot: the [`Expert`] or the [`RandomAgent`](crate::RandomAgent).
-pub trait Agent {
-    /// Prepares for the episode the env has just been reset to (plans, clears state).
-    fn begin(&mut self, env: &Env) -> Result<()>;
-    /// The command for the env's current state.
-    fn act(&mut self, env: &Env) -> Result<Action>;
-}
+/// Something that drives a navsim robot, the [`Expert`] or the [`RandomAgent`](crate::RandomAgent):
+/// navsim's one-env controller, driven by navsim's one episode driver.
+pub use navsim::rollout::Agent;
 
 /// How an episode driven by [`run_episode`] ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -96,22 +92,11 @@ pub struct EpisodeResult {
     pub steps: u32,
 }
 
-/// Drives the env's current episode to its end with `agent` (call after `env.reset…`).
-pub fn run_episode(agent: &mut dyn Agent, env: &mut Env) -> Result<EpisodeResult> {
-    run_episode_with(agent, env, &mut |_| {})
-}
-
-/// As [`run_episode`], showing every step to `on_step` (e.g. to record the trajectory).
-pub fn run_episode_with(agent: &mut dyn Agent, env: &mut Env, on_step: &mut dyn FnMut(&Step)) -> Result<EpisodeResult> {
-    agent.begin(env)?;
-    loop {
-        let action = agent.act(env)?;
-        let step = env.step(action)?;
-        on_step(&step);
-        if step.outcome.is_done() {
-            return Ok(EpisodeResult { outcome: step.outcome, steps: step.info.steps });
-        }
-    }
+/// Drives the env's current episode to its end with `agent` (call after `env.reset…`), through
+/// navsim's episode driver ([`navsim::rollout::drive_agent`], which also records the episode).
+pub fn run_episode(agent: &mut impl Agent<Error = Error>, env: &mut Env) -> Result<EpisodeResult> {
+    let episode = navsim::rollout::drive_agent(env, agent)?;
+    Ok(EpisodeResult { outcome: episode.outcome, steps: episode.steps() as u32 })
 }
 
 /// Counters of one expert episode.
@@ -386,6 +371,8 @@ impl Expert {
 }
 
 impl Agent for Expert {
+    type Error = Error;
+
     fn begin(&mut self, env: &Env) -> Result<()> {
         // The grid is inflated and the DWA limited for one robot: another one is a caller error.
         let c = env.config();

@@ -12,6 +12,6 @@ pub mod random;
 pub use astar::{astar, plan, GridPath, PlanConfig, WorldPath};
 pub use dwa::{Dwa, DwaChoice, DwaConfig};
 pub use error::{Error, Result};
-pub use expert::{run_episode, run_episode_with, Agent, EpisodeResult, Expert, ExpertConfig, ExpertStats};
+pub use expert::{run_episode, Agent, EpisodeResult, Expert, ExpertConfig, ExpertStats};
 pub use grid::{Cell, GridConfig, OccupancyGrid};
 pub use random::{RandomAgent, RandomAgentConfig, RandomMode};

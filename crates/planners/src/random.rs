@@ -131,6 +131,8 @@ impl RandomAgent {
 }
 
 impl Agent for RandomAgent {
+    type Error = Error;
+
     fn begin(&mut self, env: &Env) -> Result<()> {
         self.set_robot(&env.config().robot)?;
         // Start from rest, like the robot.

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use super::{format, Driver, Manifest, MapCounts, PreDataset, RecordedTrajectory, TrajectoryMeta};
 use crate::astar::plan;
 use crate::error::{Error, Result};
-use crate::expert::{run_episode_with, Agent, Expert, ExpertConfig};
+use crate::expert::{Agent, Expert, ExpertConfig};
 use crate::random::{RandomAgent, RandomAgentConfig};
 
 /// How to collect the Pre-data set.
@@ -108,32 +108,22 @@ pub(super) fn sample_task(env: &Env, seed: u64, min_distance: f32, clearance: f3
     sampler.sample_for_any_phase(env, &mut ChaCha8Rng::seed_from_u64(seed)).ok()
 }
 
-/// Runs one episode from the env's current state to its end, recording it.
-fn record(env: &mut Env, agent: &mut dyn Agent, meta: TrajectoryMeta) -> Result<RecordedTrajectory> {
+/// Runs one episode from the env's current state to its end (navsim's driver), recording it.
+fn record(env: &mut Env, agent: &mut impl Agent<Error = Error>, mut meta: TrajectoryMeta) -> Result<RecordedTrajectory> {
     let beams = env.config().laser.beams;
-    let mut t = RecordedTrajectory {
+    let episode = navsim::rollout::drive_agent(env, agent)?;
+    meta.outcome = episode.outcome;
+    meta.steps = episode.steps();
+    // A flat observation is [scan (beams), goal distance, goal bearing, previous v, previous w].
+    Ok(RecordedTrajectory {
         meta,
         beams,
-        scans: Vec::new(),
-        goal_distance: Vec::new(),
-        goal_bearing: Vec::new(),
-        poses: Vec::new(),
-        actions: Vec::new(),
-    };
-    let push_obs = |t: &mut RecordedTrajectory, obs: &navsim::Observation, pose: Pose| {
-        t.scans.extend_from_slice(&obs.scan);
-        t.goal_distance.push(obs.goal_distance);
-        t.goal_bearing.push(obs.goal_bearing);
-        t.poses.extend_from_slice(&[pose.x, pose.y, pose.theta]);
-    };
-    push_obs(&mut t, &env.observation(), env.pose());
-    let result = run_episode_with(agent, env, &mut |step| {
-        t.actions.extend_from_slice(&[step.info.applied_action.v, step.info.applied_action.w]);
-        push_obs(&mut t, &step.observation, step.info.pose);
-    })?;
-    t.meta.outcome = result.outcome;
-    t.meta.steps = t.actions.len() / 2;
-    Ok(t)
+        scans: episode.observations.iter().flat_map(|o| o[..beams].iter().copied()).collect(),
+        goal_distance: episode.observations.iter().map(|o| o[beams]).collect(),
+        goal_bearing: episode.observations.iter().map(|o| o[beams + 1]).collect(),
+        poses: episode.poses.iter().flat_map(|p| [p.x, p.y, p.theta]).collect(),
+        actions: episode.actions.iter().flat_map(|a| [a.v, a.w]).collect(),
+    })
 }
 
 fn collect_map(map_index: usize, name: &str, config: &CollectConfig) -> Result<(Vec<RecordedTrajectory>, MapCounts)> {
