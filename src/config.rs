@@ -358,6 +358,8 @@ impl TrainConfig {
             return Err("fields `train.mn.update_every` and `train.caml.update_every` must be at least 1".into());
         }
         self.ppo.clone().gamma(self.gamma).validate().map_err(|e| format!("field `train.ppo`: {e}"))?;
+        self.mn.scorer.validate().map_err(|e| format!("field `train.mn.scorer`: {e}"))?;
+        self.caml.adapt.validate().map_err(|e| format!("field `train.caml.adapt`: {e}"))?;
         RewardTermsConfig::for_kind(&self.reward, RewardKind::ErMnr).validate().map_err(|e| format!("field `train.reward`: {e}"))
     }
 
@@ -393,6 +395,9 @@ mod tests {
             ("train: (eval: (episodes: 1000000000))", "train.eval.episodes"),
             ("train: (caml: (expert_positives: 1000000000))", "train.caml.expert_positives"),
             ("jobs: 1000000", "jobs"),
+            ("train: (ppo: (hidden: [100000000, 100000000]))", "train.ppo"),
+            ("train: (mn: (scorer: (queries_per_class: 1000000000)))", "train.mn.scorer"),
+            ("train: (caml: (adapt: (meta_batch: 1000000000)))", "train.caml.adapt"),
         ] {
             let text = format!(r#"(name: "x", maps: ["t_map_1"], methods: [Er], seeds: [0], {fields})"#);
             let err = ExperimentConfig::from_ron_str(&text, "big.ron").unwrap_err().to_string();

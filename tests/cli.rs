@@ -108,6 +108,23 @@ fn bad_input_is_one_clear_error_line() {
     let bad_map = d.join("bad.ron");
     std::fs::write(&bad_map, "(name: \"x\", boundary: [(0, 0)], task: Fixed(start: (x: 1, y: 1), goal: (x: 2, y: 2)))").unwrap();
     assert!(fails(&["maps", "validate", s(&bad_map)]).contains("bad.ron"));
+    // A goal behind a wall that leaves 0.15 m (less than the 0.3 m robot) loads, but does not validate.
+    let sealed = d.join("sealed.ron");
+    std::fs::write(
+        &sealed,
+        r#"(name: "sealed", boundary: [(0.0, 0.0), (6.0, 0.0), (6.0, 4.0), (0.0, 4.0)],
+            obstacles: [Wall(from: (3.0, 0.0), to: (3.0, 3.85), thickness: 0.1)],
+            task: Fixed(start: (x: 1.0, y: 2.0), goal: (x: 5.0, y: 2.0)))"#,
+    )
+    .unwrap();
+    let err = fails(&["maps", "validate", s(&sealed)]);
+    assert!(err.contains("sealed.ron") && err.contains("task.goal"), "{err}");
+    // Absurd sizes are one error line naming the field, not an allocation abort (exit 134).
+    let huge = d.join("huge.ron");
+    std::fs::write(&huge, r#"(name: "huge", maps: ["t_map_1"], methods: [Er], seeds: [0], train: (ppo: (hidden: [100000000, 100000000])))"#)
+        .unwrap();
+    let err = fails(&["train", "--config", s(&huge)]);
+    assert!(err.contains("huge.ron") && err.contains("hidden"), "{err}");
     assert!(fails(&["collect", "--maps", "nope", "--out", s(&d.join("p"))]).contains("nope"));
     assert!(fails(&["pretrain", "--data", s(&d.join("missing")), "--out", s(&d)]).contains("missing.ron"));
     let err = fails(&["train", "--config", s(&bad_map)]);

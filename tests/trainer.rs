@@ -108,3 +108,42 @@ fn same_seed_same_run() {
     };
     assert_eq!(key(&a), key(&b));
 }
+
+/// A map's `robot` overrides reach the learner: the PPO action box is the map robot's, so the
+/// policy's actions reach 1.0 m/s on a robot whose `max_linear` is 1.0 (the default robot stops
+/// at 0.8).
+#[test]
+fn the_policy_acts_in_the_map_robots_action_box() {
+    use navsim::rollout::drive_one;
+    use navsim::{Env, EnvConfig};
+    let dir = std::env::temp_dir().join(format!("mapless-robot-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let map_path = dir.join("fast_robot.ron");
+    std::fs::write(
+        &map_path,
+        r#"(name: "fast_robot", boundary: [(0.0, 0.0), (10.0, 0.0), (10.0, 6.0), (0.0, 6.0)],
+            robot: (max_linear: 1.0, radius: 0.25),
+            task: Fixed(start: (x: 1.0, y: 3.0, heading_deg: 0.0), goal: (x: 9.0, y: 3.0)))"#,
+    )
+    .unwrap();
+    let map = navsim::Map::load(&map_path).unwrap();
+    let config = EnvConfig::for_map(&map);
+    assert_eq!((config.robot.max_linear, config.robot.radius), (1.0, 0.25));
+    let mut settings = small_settings();
+    settings.max_iterations = 2;
+    let run_spec = RunSpec { map: map_path.display().to_string(), method: RewardKind::Er, seed: 1, dir: dir.join("run") };
+    let run = train_run(&run_spec, &settings, None, &mut |_| {}).unwrap();
+    let space = run.agent.action_space();
+    assert_eq!((space.low.clone(), space.high.clone()), (vec![0.0, -0.5], vec![1.0, 0.5]));
+    // Sampled episodes: some commanded v lies in (0.8, 1.0], and navsim applies it unclipped.
+    let mut env = Env::new(std::sync::Arc::new(map), config.clone()).unwrap();
+    let mut fastest = 0.0f32;
+    for seed in 0..5 {
+        env.reset(Some(seed)).unwrap();
+        let mut policy = mapless::rollout::PolicyController::sampled(&run.agent, &config, seed).unwrap();
+        let episode = drive_one(&mut env, &mut policy).unwrap();
+        fastest = episode.actions.iter().map(|a| a.v).fold(fastest, f32::max);
+    }
+    assert!(fastest > 0.8 && fastest <= 1.0, "fastest applied v = {fastest}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -151,7 +151,8 @@ enum MapsAction {
     ///
     /// Example: mapless maps list
     List,
-    /// Validate RON map files (or built-in names); exits non-zero on the first invalid one.
+    /// Validate maps (RON files, map_server YAML files or built-in names): the schema, the geometry,
+    /// and that a fixed goal is reachable by the robot's disc; exits non-zero on the first invalid one.
     ///
     /// Example: mapless maps validate assets/maps/t_map_1.ron
     Validate {
@@ -185,6 +186,9 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
             MapsAction::Validate { maps } => {
                 for m in &maps {
                     let map = mapless::config::load_map(m)?;
+                    // Loading checks the schema and geometry; a fixed goal the robot disc cannot
+                    // reach is a map that cannot be solved.
+                    map.check_reachable()?;
                     println!("{m}: ok ({} obstacles, {} moving)", map.spec().obstacles.len(), map.spec().moving_obstacles.len());
                 }
             }

@@ -54,43 +54,65 @@ fn to_ron<T: Serialize>(value: &T) -> String {
     ron::ser::to_string_pretty(value, ron::ser::PrettyConfig::default()).expect("plain data serialises")
 }
 
-/// CSV of the recorded success-rate curve.
+/// CSV of the recorded success-rate curve: `iteration,success_rate`.
 pub fn metrics_csv(run: &TrainedRun) -> String {
-    let mut s = String::from("iteration,success_rate\n");
-    for p in run.tracker.curve() {
-        s.push_str(&format!("{},{}\n", p.iteration, p.success_rate));
-    }
-    s
+    to_csv(run.tracker.curve())
+}
+
+/// One row of `iterations.csv`.
+#[derive(Serialize)]
+struct IterationRow {
+    iteration: usize,
+    outcome: navsim::Outcome,
+    steps: usize,
+    #[serde(rename = "return")]
+    episode_return: f32,
+    arrival: f32,
+    collision: f32,
+    euclidean: f32,
+    potential: f32,
+    phi_first: f32,
+    phi_mean: f32,
+    phi_last: f32,
+    success_rate: Option<f64>,
+    policy_loss: f32,
+    value_loss: f32,
+    entropy: f32,
+    approx_kl: f32,
+    potential_updated: bool,
 }
 
 /// CSV with one row per iteration.
 pub fn iterations_csv(logs: &[IterationLog]) -> String {
-    let mut s = String::from(
-        "iteration,outcome,steps,return,arrival,collision,euclidean,potential,phi_first,phi_mean,phi_last,success_rate,policy_loss,value_loss,entropy,approx_kl,potential_updated\n",
-    );
-    for l in logs {
-        s.push_str(&format!(
-            "{},{:?},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-            l.iteration,
-            l.outcome,
-            l.steps,
-            l.episode_return,
-            l.terms.arrival,
-            l.terms.collision,
-            l.terms.euclidean,
-            l.terms.potential,
-            l.phi_first,
-            l.phi_mean,
-            l.phi_last,
-            l.success_rate.map(|r| r.to_string()).unwrap_or_default(),
-            l.policy_loss,
-            l.value_loss,
-            l.entropy,
-            l.approx_kl,
-            l.potential_updated
-        ));
+    let rows = logs.iter().map(|l| IterationRow {
+        iteration: l.iteration,
+        outcome: l.outcome,
+        steps: l.steps,
+        episode_return: l.episode_return,
+        arrival: l.terms.arrival,
+        collision: l.terms.collision,
+        euclidean: l.terms.euclidean,
+        potential: l.terms.potential,
+        phi_first: l.phi_first,
+        phi_mean: l.phi_mean,
+        phi_last: l.phi_last,
+        success_rate: l.success_rate,
+        policy_loss: l.policy_loss,
+        value_loss: l.value_loss,
+        entropy: l.entropy,
+        approx_kl: l.approx_kl,
+        potential_updated: l.potential_updated,
+    });
+    to_csv(rows)
+}
+
+/// Rows as CSV with a header from the field names.
+fn to_csv<T: Serialize>(rows: impl IntoIterator<Item = T>) -> String {
+    let mut writer = csv::Writer::from_writer(Vec::new());
+    for row in rows {
+        writer.serialize(row).expect("plain rows serialise to memory");
     }
-    s
+    String::from_utf8(writer.into_inner().expect("in memory")).expect("CSV of numbers and names is UTF-8")
 }
 
 /// The summary of a finished run directory, if it has one.

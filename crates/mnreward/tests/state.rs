@@ -242,12 +242,15 @@ mod corrupted {
             .map(std::path::PathBuf::from)
             .unwrap_or_else(|| std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/corpus/run_checkpoint"));
         let (meta, tensors) = reference();
-        let mut seed = vec![0u8];
-        seed.extend_from_slice(meta);
-        seed.extend_from_slice(b"\n#WEIGHTS#\n");
-        seed.extend_from_slice(tensors);
         std::fs::create_dir_all(&dir).unwrap();
-        std::fs::write(std::path::Path::new(&dir).join("scorer_state"), seed).unwrap();
+        // Flags 0: the replay recomputes the tensors' checksum; 1: it keeps the one in the RON.
+        for (flags, name) in [(0u8, "scorer_state"), (1, "scorer_state_keep_checksum")] {
+            let mut seed = vec![flags];
+            seed.extend_from_slice(meta);
+            seed.extend_from_slice(b"\n#WEIGHTS#\n");
+            seed.extend_from_slice(tensors);
+            std::fs::write(std::path::Path::new(&dir).join(name), seed).unwrap();
+        }
     }
 
     #[test]
