@@ -47,7 +47,8 @@ fn main() {
             other => panic!("unknown argument {other} (--iterations, --every, --repeats)"),
         }
     }
-    let data = mapless::run::cache::load_mn_data("data/pre_dataset".as_ref()).unwrap_or_else(|_| synthetic_dataset(5, 60, (20, 120), 90, 0));
+    let data =
+        mapless::run::cache::load_mn_data("data/pre_dataset".as_ref()).unwrap_or_else(|_| synthetic_dataset(5, 60, (20, 120), 90, 0));
     let settings = TrainConfig { max_iterations: iterations, stop_when_solved: false, ..TrainConfig::default() };
     let root = std::env::temp_dir().join(format!("mapless-bench-checkpoint-{}", std::process::id()));
     let spec = RunSpec { map: "t_map_1".into(), method: RewardKind::ErMnr, seed: 0, dir: root.clone() };

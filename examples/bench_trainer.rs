@@ -56,7 +56,8 @@ fn main() {
             other => panic!("unknown argument {other}"),
         }
     }
-    let data = mapless::run::cache::load_mn_data("data/pre_dataset".as_ref()).unwrap_or_else(|_| synthetic_dataset(5, 60, (20, 120), 90, 0));
+    let data =
+        mapless::run::cache::load_mn_data("data/pre_dataset".as_ref()).unwrap_or_else(|_| synthetic_dataset(5, 60, (20, 120), 90, 0));
     println!(
         "t_map_1, {iterations} iterations per run, median of {repeats}; RAYON_NUM_THREADS={:?}",
         std::env::var("RAYON_NUM_THREADS").ok()
@@ -67,12 +68,8 @@ fn main() {
     );
     for method in [RewardKind::Er, RewardKind::ErMnr] {
         for envs in [1usize, 8] {
-            let settings = TrainConfig {
-                max_iterations: iterations,
-                stop_when_solved: false,
-                episodes_per_update: envs,
-                ..TrainConfig::default()
-            };
+            let settings =
+                TrainConfig { max_iterations: iterations, stop_when_solved: false, episodes_per_update: envs, ..TrainConfig::default() };
             for cores in [1usize, 2] {
                 let mut rates = Vec::new();
                 let mut split = Timings::default();

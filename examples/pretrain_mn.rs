@@ -13,11 +13,11 @@
 
 use std::path::PathBuf;
 
-use mapless::rollout::{agent_episode, expert_for, mn_trajectory, phi_along, to_mn_dataset, StraightToGoal};
-use planners::dataset::{self, CollectConfig, PreDataset};
 use mapless::report::figures::{save_panels, LineChart, Series};
+use mapless::rollout::{agent_episode, expert_for, mn_trajectory, phi_along, to_mn_dataset, StraightToGoal};
 use mapless::run::cache::{ensure_pretrained, PretrainPlan};
 use mnreward::{CamlScorer, CamlTrainConfig, MnScorer, ScorerConfig};
+use planners::dataset::{self, CollectConfig, PreDataset};
 
 use mapless::run::cache::HELD_OUT_MAP as HELD_OUT;
 

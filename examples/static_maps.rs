@@ -16,10 +16,10 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use mapless::rollout::{agent_episode, expert_for, mn_trajectory, phi_along, policy_episode};
 use mapless::config::{map_label, method_slug, DataConfig, ExperimentConfig, RunSpec, TrainConfig};
 use mapless::report::figures::{mean_and_band, save_panels, LineChart, Series};
 use mapless::report::{fmt_iterations, fmt_rate, table_rows};
+use mapless::rollout::{agent_episode, expert_for, mn_trajectory, phi_along, policy_episode};
 use mapless::run::cache::{ensure_mn_data, ensure_pretrained, PretrainPlan};
 use mapless::run::{run_experiment, run_one, RunSummary};
 use mapless::train::evaluate;

@@ -46,7 +46,7 @@ impl SuccessTracker {
     pub fn push(&mut self, success: bool) -> Option<SuccessPoint> {
         self.outcomes.push(success);
         let n = self.outcomes.len();
-        if n >= FIRST_RECORD && (n - FIRST_RECORD) % RECORD_EVERY == 0 {
+        if n >= FIRST_RECORD && (n - FIRST_RECORD).is_multiple_of(RECORD_EVERY) {
             let wins = self.outcomes[n - WINDOW..].iter().filter(|&&s| s).count();
             let point = SuccessPoint { iteration: n, success_rate: wins as f64 / WINDOW as f64 };
             self.curve.push(point);

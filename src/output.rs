@@ -7,16 +7,11 @@ use std::path::Path;
 
 /// Writes `bytes` to `path` atomically (fsync before the rename), creating parent directories.
 pub fn write(path: impl AsRef<Path>, bytes: &[u8]) -> std::io::Result<()> {
-    write_with(path, |file| file.write_all(bytes))
-}
-
-/// Like [`write`], with the contents produced by `fill` (e.g. an encoder writing a PNG).
-pub fn write_with(path: impl AsRef<Path>, fill: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>) -> std::io::Result<()> {
     let path = path.as_ref();
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or_else(|| Path::new("."));
     std::fs::create_dir_all(dir)?;
     let mut tmp = tempfile::NamedTempFile::new_in(dir)?;
-    fill(tmp.as_file_mut())?;
+    tmp.write_all(bytes)?;
     tmp.as_file().sync_all()?;
     tmp.persist(path).map_err(|e| e.error)?;
     Ok(())

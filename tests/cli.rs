@@ -121,8 +121,11 @@ fn bad_input_is_one_clear_error_line() {
     assert!(err.contains("sealed.ron") && err.contains("task.goal"), "{err}");
     // Absurd sizes are one error line naming the field, not an allocation abort (exit 134).
     let huge = d.join("huge.ron");
-    std::fs::write(&huge, r#"(name: "huge", maps: ["t_map_1"], methods: [Er], seeds: [0], train: (ppo: (hidden: [100000000, 100000000])))"#)
-        .unwrap();
+    std::fs::write(
+        &huge,
+        r#"(name: "huge", maps: ["t_map_1"], methods: [Er], seeds: [0], train: (ppo: (hidden: [100000000, 100000000])))"#,
+    )
+    .unwrap();
     let err = fails(&["train", "--config", s(&huge)]);
     assert!(err.contains("huge.ron") && err.contains("hidden"), "{err}");
     assert!(fails(&["collect", "--maps", "nope", "--out", s(&d.join("p"))]).contains("nope"));

@@ -311,8 +311,7 @@ fn replay(args: ReplayArgs) -> Result<(), Box<dyn std::error::Error>> {
         None => {
             let path = args.run.join("config.ron");
             let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e} (pass --map)", path.display()))?;
-            let (spec, _): (mapless::config::RunSpec, ron::Value) =
-                ron::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+            let (spec, _): (mapless::config::RunSpec, ron::Value) = ron::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
             spec.map
         }
     };

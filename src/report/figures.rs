@@ -4,8 +4,8 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use crate::output;
 use crate::error::{io_err, Error, Result};
+use crate::output;
 
 /// One curve: points, an optional band (lower, upper per point), a label.
 #[derive(Debug, Clone)]

@@ -61,7 +61,14 @@ pub fn format_table(rows: &[(String, RewardKind, RunsSummary)]) -> (String, Stri
             s.solved_runs
         ));
         let iterations = s.mean_training_iterations.map(|v| v.to_string()).unwrap_or_default();
-        let cells = [map.clone(), method.label().to_string(), s.runs.to_string(), s.mean_max_success_rate.to_string(), iterations, s.solved_runs.to_string()];
+        let cells = [
+            map.clone(),
+            method.label().to_string(),
+            s.runs.to_string(),
+            s.mean_max_success_rate.to_string(),
+            iterations,
+            s.solved_runs.to_string(),
+        ];
         csv.write_record(&cells).expect("in memory");
     }
     (md, String::from_utf8(csv.into_inner().expect("in memory")).expect("UTF-8 cells"))

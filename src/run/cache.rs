@@ -6,9 +6,9 @@ use std::time::Instant;
 
 use mnreward::{meta_train, pretrain, CamlTrainConfig, Dataset, History, PretrainConfig};
 
+use crate::error::{io_err, Result};
 use crate::rollout::to_mn_dataset;
 use planners::dataset::{self, CollectConfig, PreDataset};
-use crate::error::{io_err, Result};
 
 /// The Pre-MAP held out of pre-training for leave-one-map-out validation.
 pub const HELD_OUT_MAP: &str = "pre_map_5";
@@ -156,4 +156,3 @@ pub fn load_mn_data(prefix: &Path) -> Result<Dataset> {
 pub fn ensure_mn_data(prefix: &Path) -> Result<Dataset> {
     Ok(to_mn_dataset(&ensure_pre_data(prefix)?))
 }
-

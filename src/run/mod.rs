@@ -19,8 +19,8 @@ use mnreward::Dataset;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{io_err, Error, Result};
 use crate::config::{ExperimentConfig, RunSpec, TrainConfig};
+use crate::error::{io_err, Error, Result};
 use crate::train::{build_potential, evaluate, train_run_checkpointed, Checkpoints, Evaluation, IterationLog, TrainedRun};
 
 /// What a finished run reports (`summary.ron`).
@@ -221,7 +221,7 @@ pub fn parse_shard(text: &str) -> std::result::Result<(usize, usize), String> {
 
 /// The runs of shard `i` of `n` (all runs for `None`).
 pub fn shard_runs(config: &ExperimentConfig, shard: Option<(usize, usize)>) -> Vec<RunSpec> {
-    config.runs().into_iter().enumerate().filter(|(k, _)| shard.map_or(true, |(i, n)| k % n == i)).map(|(_, r)| r).collect()
+    config.runs().into_iter().enumerate().filter(|(k, _)| shard.is_none_or(|(i, n)| k % n == i)).map(|(_, r)| r).collect()
 }
 
 /// Like [`run_experiment`], but only the runs of shard `i` of `n` (run `k` of

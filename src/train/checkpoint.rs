@@ -4,8 +4,8 @@
 
 use std::path::{Path, PathBuf};
 
-use rand_chacha::ChaCha8Rng;
 use ppo::PpoAgent;
+use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::potential::SavablePotential;
@@ -131,4 +131,3 @@ impl Checkpoints {
         Ok(())
     }
 }
-

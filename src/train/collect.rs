@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use navsim::rollout::Controller;
 use navsim::{Action, Env, EnvConfig, Outcome, Step};
-use ppo::{ActOutput, PpoAgent, RolloutBuffer, BufferStep};
+use ppo::{ActOutput, BufferStep, PpoAgent, RolloutBuffer};
 use rand_chacha::ChaCha8Rng;
 use shaping::{RewardFunction, RewardTerms, StepOutcome, Transition};
 

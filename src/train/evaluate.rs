@@ -64,7 +64,11 @@ pub fn evaluate(agent: &PpoAgent, map_name_or_path: &str, episodes: usize, stoch
         success_rate: rate(Outcome::Arrived),
         collision_rate: rate(Outcome::Collided),
         timeout_rate: rate(Outcome::TimedOut),
-        mean_success_steps: if success_steps.is_empty() { f64::NAN } else { success_steps.iter().sum::<f64>() / success_steps.len() as f64 },
+        mean_success_steps: if success_steps.is_empty() {
+            f64::NAN
+        } else {
+            success_steps.iter().sum::<f64>() / success_steps.len() as f64
+        },
         stochastic,
         seed,
         outcomes,

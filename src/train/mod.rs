@@ -338,7 +338,7 @@ impl<'a> Trainer<'a> {
             if let Some(p) = self.potential.as_mut() {
                 let clock = Instant::now();
                 p.add_trajectory(mn_trajectory(&episode.observations, beams, success, &self.map_name))?;
-                if iteration % self.update_every == 0 {
+                if iteration.is_multiple_of(self.update_every) {
                     // Only between episodes: no transition mixes two snapshots.
                     p.update()?;
                     potential_updated = true;

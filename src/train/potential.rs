@@ -75,4 +75,3 @@ pub fn build_potential(spec: &RunSpec, settings: &TrainConfig, pre_data: Option<
         }
     }
 }
-

@@ -6,8 +6,8 @@
 //! cargo run --release -p navsim --example episode -- dynamic_map 0 results/episode
 //! ```
 
-use navsim::render::{episode_gif, MapFigure};
 use clap::Parser;
+use navsim::render::{episode_gif, MapFigure};
 use navsim::rollout::{drive_agent, Agent};
 use navsim::{builtin, Action, Env};
 
