@@ -10,9 +10,10 @@ use crate::map_server::grid_path_exists;
 /// Finest grid [`reachability`] uses (m per cell).
 pub const REACHABILITY_RESOLUTION: f32 = 0.02;
 
-/// Upper bound on clearance evaluations × static segments in [`reachability`]; a map with more
+/// Upper bound on clearance evaluations × static segments in [`reachability`] (about 25 ms on one
+/// core, so `maps validate` of a 20,000-vertex map stays under 0.1 s); a map with more
 /// edges gets a coarser grid (a weaker, still sound check) instead of a slow one.
-const REACHABILITY_WORK: f64 = 4e8;
+const REACHABILITY_WORK: f64 = 2e7;
 
 /// Checks that the robot disc (the map's `robot.radius`, or the default) can drive from a fixed
 /// task's start to its goal past the static obstacles, as the map_server loader checks its maps.
