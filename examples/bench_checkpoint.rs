@@ -11,10 +11,26 @@
 
 use std::time::Instant;
 
+use clap::Parser;
 use mapless::config::{RunSpec, TrainConfig};
 use mapless::train::{train_run_checkpointed, BoxedPotential, Checkpoints};
 use mnreward::{synthetic_dataset, Dataset, MatchingNetwork, MnConfig, MnScorer};
 use shaping::RewardKind;
+
+/// What checkpointing costs: an ER+MNR run on `t_map_1` with and without checkpoints, one
+/// checkpoint's size, and how long resuming from it takes.
+#[derive(Parser)]
+struct Args {
+    /// Iterations per run.
+    #[arg(long, value_name = "N", default_value_t = 300)]
+    iterations: usize,
+    /// Checkpoint every N iterations.
+    #[arg(long, value_name = "N", default_value_t = 50)]
+    every: usize,
+    /// Runs with and without checkpoints (alternating); the median is printed.
+    #[arg(long, value_name = "N", default_value_t = 3)]
+    repeats: usize,
+}
 
 fn potential(settings: &TrainConfig, data: &Dataset, seed: u64) -> BoxedPotential {
     let model = MatchingNetwork::load(&settings.mn.checkpoint).unwrap_or_else(|_| MatchingNetwork::seeded(&MnConfig::default()).unwrap());
@@ -36,18 +52,9 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn main() {
     mapless::init_runtime();
-    let (mut iterations, mut every, mut repeats) = (300usize, 50usize, 3usize);
-    let mut args = std::env::args().skip(1);
-    while let Some(a) = args.next() {
-        let v: usize = args.next().and_then(|v| v.parse().ok()).unwrap_or_else(|| panic!("{a} needs a number"));
-        match a.as_str() {
-            "--iterations" => iterations = v,
-            "--every" => every = v,
-            "--repeats" => repeats = v,
-            other => panic!("unknown argument {other} (--iterations, --every, --repeats)"),
-        }
-    }
-    let data = mapless::run::cache::load_mn_data("data/pre_dataset".as_ref()).unwrap_or_else(|_| synthetic_dataset(5, 60, (20, 120), 90, 0));
+    let Args { iterations, every, repeats } = Args::parse();
+    let data =
+        mapless::run::cache::load_mn_data("data/pre_dataset".as_ref()).unwrap_or_else(|_| synthetic_dataset(5, 60, (20, 120), 90, 0));
     let settings = TrainConfig { max_iterations: iterations, stop_when_solved: false, ..TrainConfig::default() };
     let root = std::env::temp_dir().join(format!("mapless-bench-checkpoint-{}", std::process::id()));
     let spec = RunSpec { map: "t_map_1".into(), method: RewardKind::ErMnr, seed: 0, dir: root.clone() };

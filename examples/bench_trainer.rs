@@ -13,10 +13,22 @@
 
 use std::time::Instant;
 
+use clap::Parser;
 use mapless::config::{RunSpec, TrainConfig};
 use mapless::train::{train_run, BoxedPotential, Timings};
 use mnreward::{synthetic_dataset, Dataset, MatchingNetwork, MnConfig, MnScorer};
 use shaping::RewardKind;
+
+/// Throughput of the whole training loop on `t_map_1`, for ER and ER+MNR, and where the time goes.
+#[derive(Parser)]
+struct Args {
+    /// Iterations per run (the run does not stop at 100 % success).
+    #[arg(long, value_name = "N", default_value_t = 300)]
+    iterations: usize,
+    /// Runs per configuration; the median is printed.
+    #[arg(long, value_name = "N", default_value_t = 3)]
+    repeats: usize,
+}
 
 fn potential(settings: &TrainConfig, data: &Dataset, seed: u64) -> BoxedPotential {
     let model = MatchingNetwork::load(&settings.mn.checkpoint).unwrap_or_else(|_| MatchingNetwork::seeded(&MnConfig::default()).unwrap());
@@ -46,17 +58,9 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn main() {
     mapless::init_runtime();
-    let mut iterations = 300usize;
-    let mut repeats = 3usize;
-    let mut args = std::env::args().skip(1);
-    while let Some(a) = args.next() {
-        match a.as_str() {
-            "--iterations" => iterations = args.next().unwrap().parse().unwrap(),
-            "--repeats" => repeats = args.next().unwrap().parse().unwrap(),
-            other => panic!("unknown argument {other}"),
-        }
-    }
-    let data = mapless::run::cache::load_mn_data("data/pre_dataset".as_ref()).unwrap_or_else(|_| synthetic_dataset(5, 60, (20, 120), 90, 0));
+    let Args { iterations, repeats } = Args::parse();
+    let data =
+        mapless::run::cache::load_mn_data("data/pre_dataset".as_ref()).unwrap_or_else(|_| synthetic_dataset(5, 60, (20, 120), 90, 0));
     println!(
         "t_map_1, {iterations} iterations per run, median of {repeats}; RAYON_NUM_THREADS={:?}",
         std::env::var("RAYON_NUM_THREADS").ok()
@@ -67,12 +71,8 @@ fn main() {
     );
     for method in [RewardKind::Er, RewardKind::ErMnr] {
         for envs in [1usize, 8] {
-            let settings = TrainConfig {
-                max_iterations: iterations,
-                stop_when_solved: false,
-                episodes_per_update: envs,
-                ..TrainConfig::default()
-            };
+            let settings =
+                TrainConfig { max_iterations: iterations, stop_when_solved: false, episodes_per_update: envs, ..TrainConfig::default() };
             for cores in [1usize, 2] {
                 let mut rates = Vec::new();
                 let mut split = Timings::default();

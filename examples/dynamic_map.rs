@@ -15,6 +15,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use clap::Parser;
 use mapless::config::{method_slug, DataConfig, ExperimentConfig, RunSpec, TrainConfig};
 use mapless::report::{fmt_iterations, fmt_rate, table_rows};
 use mapless::run::cache::{ensure_mn_data, ensure_pretrained, PretrainPlan};
@@ -23,25 +24,29 @@ use mapless::train::evaluate;
 use navsim::render::{episode_gif, Frame, MapFigure};
 use shaping::RewardKind;
 
+/// The dynamic-map experiments of §6.2: Table 4 and Fig. 15.
+#[derive(Parser)]
+struct Args {
+    /// One seed and a small budget (what CI runs) instead of 5 seeds and up to 1500 iterations.
+    #[arg(long)]
+    quick: bool,
+    /// Output directory [default: results/dynamic_map, or results/dynamic_map_quick with --quick].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Also copy the figures and tables to DIR.
+    #[arg(long, value_name = "DIR")]
+    publish: Option<PathBuf>,
+    /// Training runs at once.
+    #[arg(long, value_name = "N", default_value_t = 2)]
+    jobs: usize,
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     mapless::init_runtime();
     tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()))
         .init();
-    let mut quick = false;
-    let mut out: Option<PathBuf> = None;
-    let mut publish: Option<PathBuf> = None;
-    let mut jobs = 2usize;
-    let mut args = std::env::args().skip(1);
-    while let Some(a) = args.next() {
-        match a.as_str() {
-            "--quick" => quick = true,
-            "--out" => out = Some(args.next().ok_or("--out needs a directory")?.into()),
-            "--publish" => publish = Some(args.next().ok_or("--publish needs a directory")?.into()),
-            "--jobs" => jobs = args.next().ok_or("--jobs needs a number")?.parse()?,
-            other => return Err(format!("unknown argument `{other}` (try --quick, --out DIR, --publish DIR, --jobs N)").into()),
-        }
-    }
+    let Args { quick, out, publish, jobs } = Args::parse();
     let out = out.unwrap_or_else(|| PathBuf::from(if quick { "results/dynamic_map_quick" } else { "results/dynamic_map" }));
     let static_out = PathBuf::from(if quick { "results/static_maps_quick" } else { "results/static_maps" });
     let started = Instant::now();

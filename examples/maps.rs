@@ -5,11 +5,20 @@
 //! cargo run --release --example maps [-- OUT_DIR]
 //! ```
 
+use clap::Parser;
 use navsim::{builtin, render::MapFigure, Env, EnvConfig};
 use std::sync::Arc;
 
+/// Renders every built-in map to OUT_DIR/NAME.png and prints a one-line summary of each.
+#[derive(Parser)]
+struct Args {
+    /// Directory the figures are written to.
+    #[arg(value_name = "OUT_DIR", default_value = "docs/maps")]
+    out: String,
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let out = std::env::args().nth(1).unwrap_or_else(|| "docs/maps".to_string());
+    let out = Args::parse().out;
     for name in builtin::NAMES {
         let map = builtin::map(name)?;
         let mut fig = MapFigure::new(&map).title(name.to_string());

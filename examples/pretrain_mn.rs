@@ -3,7 +3,7 @@
 //! path and a colliding path, on a held-out Pre-MAP and on the unseen T-MAP 2).
 //!
 //! ```text
-//! cargo run --release --example pretrain_mn [-- --seed 0 --iterations 600 --out results/pretrain --figures docs/figures]
+//! cargo run --release --example pretrain_mn [-- --seed 0 --iterations 600 --out results/pretrain --figures docs/figures --data data/pre_dataset]
 //! ```
 //!
 //! Validation is leave-one-map-out: `pre_map_5` is held out of training and its episodes are the
@@ -13,33 +13,38 @@
 
 use std::path::PathBuf;
 
-use mapless::rollout::{agent_episode, expert_for, mn_trajectory, phi_along, to_mn_dataset, StraightToGoal};
-use planners::dataset::{self, CollectConfig, PreDataset};
+use clap::Parser;
 use mapless::report::figures::{save_panels, LineChart, Series};
+use mapless::rollout::{agent_episode, expert_for, mn_trajectory, phi_along, to_mn_dataset, StraightToGoal};
 use mapless::run::cache::{ensure_pretrained, PretrainPlan};
 use mnreward::{CamlScorer, CamlTrainConfig, MnScorer, ScorerConfig};
+use planners::dataset::{self, CollectConfig, PreDataset};
 
 use mapless::run::cache::HELD_OUT_MAP as HELD_OUT;
 
+/// Pre-trains the matching network and meta-trains CAML on the Pre-data set; draws Figs. 5 and 6.
+#[derive(Parser)]
+struct Args {
+    /// Seed of pre-training, meta-training and the scorers' support sampling.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// MN pre-training iterations (Adam steps of Algorithm 1).
+    #[arg(long, value_name = "N", default_value_t = PretrainPlan::default().mn_iterations)]
+    iterations: usize,
+    /// Directory of the networks (reused if it already holds them).
+    #[arg(long, value_name = "DIR", default_value = "results/pretrain")]
+    out: PathBuf,
+    /// Directory of Figs. 5 and 6.
+    #[arg(long, value_name = "DIR", default_value = "docs/figures")]
+    figures: PathBuf,
+    /// Prefix of the Pre-data set (PREFIX.ron, PREFIX.safetensors); collected there if absent.
+    #[arg(long, value_name = "PREFIX", default_value = "data/pre_dataset")]
+    data: PathBuf,
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     mapless::init_runtime();
-    let mut seed = 0u64;
-    let mut iterations: Option<usize> = None;
-    let mut out = PathBuf::from("results/pretrain");
-    let mut figures = PathBuf::from("docs/figures");
-    let mut data_prefix = PathBuf::from("data/pre_dataset");
-    let mut args = std::env::args().skip(1);
-    while let Some(a) = args.next() {
-        let mut value = || args.next().ok_or_else(|| format!("{a} needs a value"));
-        match a.as_str() {
-            "--seed" => seed = value()?.parse()?,
-            "--iterations" => iterations = Some(value()?.parse()?),
-            "--out" => out = value()?.into(),
-            "--figures" => figures = value()?.into(),
-            "--data" => data_prefix = value()?.into(),
-            other => return Err(format!("unknown argument `{other}` (try --seed, --iterations, --out, --figures, --data)").into()),
-        }
-    }
+    let Args { seed, iterations, out, figures, data: data_prefix } = Args::parse();
     println!("pretrain_mn: seed {seed}, held-out map {HELD_OUT}");
 
     let pre = match PreDataset::load(&data_prefix) {
@@ -60,7 +65,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
 
     // --- MN (Algorithm 1) and CAML (first-order MAML over per-Pre-MAP tasks), cached in --out ---
-    let plan = PretrainPlan { mn_iterations: iterations.unwrap_or(PretrainPlan::default().mn_iterations), seed, ..PretrainPlan::default() };
+    let plan = PretrainPlan { mn_iterations: iterations, seed, ..PretrainPlan::default() };
     let pre_trained = ensure_pretrained(&out, &data, plan)?;
     let mn = mnreward::MatchingNetwork::load(&pre_trained.mn)?;
     let caml = mnreward::Caml::load(&pre_trained.caml)?;

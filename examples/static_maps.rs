@@ -16,10 +16,11 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use mapless::rollout::{agent_episode, expert_for, mn_trajectory, phi_along, policy_episode};
+use clap::Parser;
 use mapless::config::{map_label, method_slug, DataConfig, ExperimentConfig, RunSpec, TrainConfig};
 use mapless::report::figures::{mean_and_band, save_panels, LineChart, Series};
 use mapless::report::{fmt_iterations, fmt_rate, table_rows};
+use mapless::rollout::{agent_episode, expert_for, mn_trajectory, phi_along, policy_episode};
 use mapless::run::cache::{ensure_mn_data, ensure_pretrained, PretrainPlan};
 use mapless::run::{run_experiment, run_one, RunSummary};
 use mapless::train::evaluate;
@@ -30,6 +31,24 @@ use shaping::RewardKind;
 const MAPS: [&str; 2] = ["t_map_1", "t_map_2"];
 const METHODS: [RewardKind; 4] = [RewardKind::Er, RewardKind::Mnr, RewardKind::ErCaml, RewardKind::ErMnr];
 
+/// The static-map experiments of §6.1: Table 2, Figs. 9, 10, 11, Table 3 and Fig. 13.
+#[derive(Parser)]
+struct Args {
+    /// One seed and a small budget (what CI runs) instead of 5 seeds and up to 1500 iterations.
+    #[arg(long)]
+    quick: bool,
+    /// Output directory [default: results/static_maps, or results/static_maps_quick with --quick].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Also copy the figures and tables to DIR.
+    #[arg(long, value_name = "DIR")]
+    publish: Option<PathBuf>,
+    /// Training runs at once.
+    #[arg(long, value_name = "N", default_value_t = 2)]
+    jobs: usize,
+}
+
+/// The parsed arguments, with the output directory resolved.
 struct Options {
     quick: bool,
     out: PathBuf,
@@ -37,21 +56,11 @@ struct Options {
     jobs: usize,
 }
 
-fn parse() -> Result<Options, String> {
-    let mut o = Options { quick: false, out: PathBuf::new(), publish: None, jobs: 2 };
-    let mut out = None;
-    let mut args = std::env::args().skip(1);
-    while let Some(a) = args.next() {
-        match a.as_str() {
-            "--quick" => o.quick = true,
-            "--out" => out = Some(PathBuf::from(args.next().ok_or("--out needs a directory")?)),
-            "--publish" => o.publish = Some(PathBuf::from(args.next().ok_or("--publish needs a directory")?)),
-            "--jobs" => o.jobs = args.next().ok_or("--jobs needs a number")?.parse().map_err(|e| format!("--jobs: {e}"))?,
-            other => return Err(format!("unknown argument `{other}` (try --quick, --out DIR, --publish DIR, --jobs N)")),
-        }
+impl From<Args> for Options {
+    fn from(a: Args) -> Self {
+        let out = a.out.unwrap_or_else(|| PathBuf::from(if a.quick { "results/static_maps_quick" } else { "results/static_maps" }));
+        Options { quick: a.quick, out, publish: a.publish, jobs: a.jobs }
     }
-    o.out = out.unwrap_or_else(|| PathBuf::from(if o.quick { "results/static_maps_quick" } else { "results/static_maps" }));
-    Ok(o)
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -59,7 +68,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()))
         .init();
-    let o = parse()?;
+    let o = Options::from(Args::parse());
     let started = Instant::now();
     let seeds: Vec<u64> = if o.quick { vec![0] } else { (0..5).collect() };
     println!("static_maps ({}): seeds {seeds:?}, output {}", if o.quick { "quick" } else { "full" }, o.out.display());

@@ -1,5 +1,5 @@
 //! Benchmarks of the matching-network reward (medians). Run with
-//! `RAYON_NUM_THREADS=1 cargo run --release -p mnreward --example bench_mn -- [window|episode] [--full]`.
+//! `RAYON_NUM_THREADS=1 cargo run --release -p mnreward --example bench_mn -- [window|episode] [--full] [--online-only]`.
 //!
 //! * online scorer cost per env step, 1 env and batched over 16 envs;
 //! * one 2-way 20-shot training episode (40 support + 10 query windows), forward + backward + Adam;
@@ -8,8 +8,32 @@
 
 use std::time::Instant;
 
+use clap::{Parser, ValueEnum};
 use mnreward::*;
 use rand::SeedableRng;
+
+/// Benchmarks of the matching-network reward (medians).
+#[derive(Parser)]
+struct Args {
+    /// The encoder's history mode.
+    #[arg(value_enum, default_value_t = Mode::Window)]
+    mode: Mode,
+    /// Also time a full default pre-training run on a Pre-data-set-sized synthetic set.
+    #[arg(long)]
+    full: bool,
+    /// Time the online scorer only (more steps), skipping training, fine-tuning and CAML.
+    #[arg(long)]
+    online_only: bool,
+}
+
+/// [`HistoryMode`] as a command-line value.
+#[derive(Clone, Copy, ValueEnum)]
+enum Mode {
+    /// The last `window` states, run through the LSTM from a zero state.
+    Window,
+    /// The whole prefix since the episode start, the LSTM state carried along.
+    Episode,
+}
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
@@ -17,9 +41,11 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() -> Result<()> {
-    let args: Vec<String> = std::env::args().collect();
-    let mode = if args.iter().any(|a| a == "episode") { HistoryMode::Episode } else { HistoryMode::Window };
-    let full = args.iter().any(|a| a == "--full");
+    let Args { mode, full, online_only } = Args::parse();
+    let mode = match mode {
+        Mode::Window => HistoryMode::Window,
+        Mode::Episode => HistoryMode::Episode,
+    };
     if std::env::var("RAYON_NUM_THREADS").is_err() {
         eprintln!("warning: set RAYON_NUM_THREADS=1 (candle re-reads /proc/cpuinfo on every matmul otherwise)");
     }
@@ -30,7 +56,6 @@ fn main() -> Result<()> {
     let model = MatchingNetwork::seeded(&cfg.model)?;
     println!("mode {mode:?}: {} parameters", model.num_parameters());
 
-    let online_only = args.iter().any(|a| a == "--online-only");
     // one training episode / one iteration
     let (pos, neg) = data.class_indices(|m| m != "map4");
     if !online_only {

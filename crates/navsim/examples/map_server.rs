@@ -8,19 +8,35 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use clap::Parser;
 use navsim::map_server::{self, CellState};
 use navsim::render::MapFigure;
 
+/// Loads a ROS map_server map with its RON task file, prints what it became and renders it.
+#[derive(Parser)]
+struct Args {
+    /// The map_server YAML [default: assets/map_server/office.yaml, with its task file].
+    #[arg(value_name = "MAP.yaml", requires = "task")]
+    yaml: Option<PathBuf>,
+    /// The RON task file (start and goal) of the map.
+    #[arg(value_name = "TASK.ron")]
+    task: Option<PathBuf>,
+    /// Where the figure goes [default: MAP.png beside MAP.yaml; docs/maps/office.png for the sample map].
+    #[arg(value_name = "OUT.png")]
+    out: Option<PathBuf>,
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let (yaml, task, out) = match &args[..] {
-        [] => {
+    let (yaml, task, out) = match Args::parse() {
+        Args { yaml: Some(yaml), task: Some(task), out } => {
+            let out = out.unwrap_or_else(|| PathBuf::from(format!("{}.png", yaml.to_string_lossy().trim_end_matches(".yaml"))));
+            (yaml, task, out)
+        }
+        // clap only lets TASK.ron (and OUT.png) through after MAP.yaml, and MAP.yaml only with TASK.ron.
+        _ => {
             (root.join("assets/map_server/office.yaml"), root.join("assets/map_server/office.task.ron"), root.join("docs/maps/office.png"))
         }
-        [yaml, task] => (PathBuf::from(yaml), PathBuf::from(task), PathBuf::from(format!("{}.png", yaml.trim_end_matches(".yaml")))),
-        [yaml, task, out] => (PathBuf::from(yaml), PathBuf::from(task), PathBuf::from(out)),
-        _ => return Err("usage: map_server [MAP.yaml TASK.ron [OUT.png]]".into()),
     };
     let t0 = Instant::now();
     let loaded = map_server::load_full(&yaml, &task)?;

@@ -13,11 +13,20 @@
 use std::collections::BTreeMap;
 use std::time::Instant;
 
+use clap::Parser;
 use navsim::{builtin, Env, Outcome};
 use planners::{run_episode, Expert, ExpertConfig};
 
+/// Expert success rate on TASKS episodes of every built-in map (tuning knobs: see the example's doc).
+#[derive(Parser)]
+struct Args {
+    /// Episodes per map with random tasks or obstacle phases (reset seeds 0…TASKS−1).
+    #[arg(value_name = "TASKS", default_value_t = 500)]
+    tasks: u64,
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let tasks: u64 = std::env::args().nth(1).map(|s| s.parse()).transpose()?.unwrap_or(500);
+    let tasks = Args::parse().tasks;
     let verbose = std::env::var("VERBOSE").is_ok();
     for name in builtin::NAMES {
         let map = builtin::map(name)?;

@@ -4,15 +4,26 @@
 //!
 //! `RAYON_NUM_THREADS=1 cargo run --release -p ppo --example pendulum [-- --seeds 0,1,2 --steps 200000 --anneal-lr]`
 
+use clap::Parser;
 use ppo::pendulum::PendulumVec;
 use ppo::{train, BatchEnv, PpoAgent, PpoConfig, TrainConfig};
 
+/// PPO on Pendulum-v1 with rl-zoo's tuned settings; target ≥ −250 within 200k steps.
+#[derive(Parser)]
+struct Args {
+    /// Seeds to train, comma-separated.
+    #[arg(long, value_name = "S,S,…", value_delimiter = ',', default_value = "0,1,2")]
+    seeds: Vec<u64>,
+    /// Environment steps per seed.
+    #[arg(long, value_name = "N", default_value_t = 200_000)]
+    steps: u64,
+    /// Anneal the learning rate linearly to 0 over the run (CleanRL's option, not rl-zoo's settings).
+    #[arg(long)]
+    anneal_lr: bool,
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().collect();
-    let arg = |k: &str| args.iter().position(|a| a == k).and_then(|i| args.get(i + 1)).cloned();
-    let seeds: Vec<u64> = arg("--seeds").unwrap_or_else(|| "0,1,2".into()).split(',').map(|s| s.parse()).collect::<Result<_, _>>()?;
-    let steps: u64 = arg("--steps").map(|s| s.parse()).transpose()?.unwrap_or(200_000);
-    let anneal = args.iter().any(|a| a == "--anneal-lr");
+    let Args { seeds, steps, anneal_lr: anneal } = Args::parse();
     let mut finals = Vec::new();
     for &seed in &seeds {
         let mut env = PendulumVec::new(4);

@@ -4,8 +4,17 @@
 //!
 //! `RAYON_NUM_THREADS=1 cargo run --release -p ppo --example throughput [-- --updates 8]`
 
+use clap::Parser;
 use ppo::pendulum::PendulumVec;
 use ppo::{train, BatchEnv, PpoAgent, PpoConfig, TrainConfig};
+
+/// Throughput of PPO rollout + update on Pendulum-v1, hand-written backward pass versus candle autograd.
+#[derive(Parser)]
+struct Args {
+    /// Timed updates per configuration (after one warm-up update).
+    #[arg(long, value_name = "N", default_value_t = 8)]
+    updates: u64,
+}
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
@@ -16,8 +25,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if std::env::var("RAYON_NUM_THREADS").is_err() {
         eprintln!("warning: RAYON_NUM_THREADS is unset; candle will be slow (set it to 1)");
     }
-    let args: Vec<String> = std::env::args().collect();
-    let updates: u64 = args.iter().position(|a| a == "--updates").map(|i| args[i + 1].parse()).transpose()?.unwrap_or(8);
+    let updates = Args::parse().updates;
     println!(
         "| envs | backward | env steps/s (median) | inference µs/step | env µs/step | update ms (per 1024·envs samples) | update share |"
     );
