@@ -19,7 +19,7 @@ use clap::Parser;
 use mapless::config::{method_slug, DataConfig, ExperimentConfig, RunSpec, TrainConfig};
 use mapless::report::{fmt_iterations, fmt_rate, table_rows};
 use mapless::run::cache::{ensure_mn_data, ensure_pretrained, PretrainPlan};
-use mapless::run::{finished_run, run_experiment, run_one};
+use mapless::run::{finished_run, run_experiment, run_one, ExampleArgs};
 use mapless::train::evaluate;
 use navsim::render::{episode_gif, Frame, MapFigure};
 use shaping::RewardKind;
@@ -27,18 +27,8 @@ use shaping::RewardKind;
 /// The dynamic-map experiments of §6.2: Table 4 and Fig. 15.
 #[derive(Parser)]
 struct Args {
-    /// One seed and a small budget (what CI runs) instead of 5 seeds and up to 1500 iterations.
-    #[arg(long)]
-    quick: bool,
-    /// Output directory [default: results/dynamic_map, or results/dynamic_map_quick with --quick].
-    #[arg(long, value_name = "DIR")]
-    out: Option<PathBuf>,
-    /// Also copy the figures and tables to DIR.
-    #[arg(long, value_name = "DIR")]
-    publish: Option<PathBuf>,
-    /// Training runs at once.
-    #[arg(long, value_name = "N", default_value_t = 2)]
-    jobs: usize,
+    #[command(flatten)]
+    run: ExampleArgs,
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -46,8 +36,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     tracing_subscriber::fmt()
         .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()))
         .init();
-    let Args { quick, out, publish, jobs } = Args::parse();
-    let out = out.unwrap_or_else(|| PathBuf::from(if quick { "results/dynamic_map_quick" } else { "results/dynamic_map" }));
+    let Args { run } = Args::parse();
+    let out = run.out_dir("dynamic_map");
+    let ExampleArgs { quick, publish, jobs, .. } = run;
     let static_out = PathBuf::from(if quick { "results/static_maps_quick" } else { "results/static_maps" });
     let started = Instant::now();
     let seeds: Vec<u64> = if quick { vec![0] } else { (0..5).collect() };

@@ -22,7 +22,7 @@ use mapless::report::figures::{mean_and_band, save_panels, LineChart, Series};
 use mapless::report::{fmt_iterations, fmt_rate, table_rows};
 use mapless::rollout::{agent_episode, expert_for, mn_trajectory, phi_along, policy_episode};
 use mapless::run::cache::{ensure_mn_data, ensure_pretrained, PretrainPlan};
-use mapless::run::{run_experiment, run_one, RunSummary};
+use mapless::run::{run_experiment, run_one, ExampleArgs, RunSummary};
 use mapless::train::evaluate;
 use mnreward::{Caml, CamlScorer, MatchingNetwork, MnScorer, OnlinePotential};
 use navsim::render::MapFigure;
@@ -34,18 +34,8 @@ const METHODS: [RewardKind; 4] = [RewardKind::Er, RewardKind::Mnr, RewardKind::E
 /// The static-map experiments of §6.1: Table 2, Figs. 9, 10, 11, Table 3 and Fig. 13.
 #[derive(Parser)]
 struct Args {
-    /// One seed and a small budget (what CI runs) instead of 5 seeds and up to 1500 iterations.
-    #[arg(long)]
-    quick: bool,
-    /// Output directory [default: results/static_maps, or results/static_maps_quick with --quick].
-    #[arg(long, value_name = "DIR")]
-    out: Option<PathBuf>,
-    /// Also copy the figures and tables to DIR.
-    #[arg(long, value_name = "DIR")]
-    publish: Option<PathBuf>,
-    /// Training runs at once.
-    #[arg(long, value_name = "N", default_value_t = 2)]
-    jobs: usize,
+    #[command(flatten)]
+    run: ExampleArgs,
 }
 
 /// The parsed arguments, with the output directory resolved.
@@ -58,8 +48,8 @@ struct Options {
 
 impl From<Args> for Options {
     fn from(a: Args) -> Self {
-        let out = a.out.unwrap_or_else(|| PathBuf::from(if a.quick { "results/static_maps_quick" } else { "results/static_maps" }));
-        Options { quick: a.quick, out, publish: a.publish, jobs: a.jobs }
+        let out = a.run.out_dir("static_maps");
+        Options { quick: a.run.quick, out, publish: a.run.publish, jobs: a.run.jobs }
     }
 }
 

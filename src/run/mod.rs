@@ -23,6 +23,31 @@ use crate::config::{ExperimentConfig, RunSpec, TrainConfig};
 use crate::error::{io_err, Error, Result};
 use crate::train::{build_potential, evaluate, train_run_checkpointed, Checkpoints, Evaluation, IterationLog, TrainedRun};
 
+/// The command line the paper's experiment examples share (`static_maps`, `dynamic_map`).
+#[derive(Debug, Clone, clap::Args)]
+pub struct ExampleArgs {
+    /// One seed and a small budget (what CI runs) instead of 5 seeds and up to 1500 iterations.
+    #[arg(long)]
+    pub quick: bool,
+    /// Output directory [default: results/EXAMPLE, or results/EXAMPLE_quick with --quick].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<std::path::PathBuf>,
+    /// Also copy the figures and tables to DIR.
+    #[arg(long, value_name = "DIR")]
+    pub publish: Option<std::path::PathBuf>,
+    /// Training runs at once.
+    #[arg(long, value_name = "N", default_value_t = 2)]
+    pub jobs: usize,
+}
+
+impl ExampleArgs {
+    /// `--out`, or `results/NAME` (`results/NAME_quick` with `--quick`) for the example NAME.
+    pub fn out_dir(&self, name: &str) -> std::path::PathBuf {
+        let default = || std::path::PathBuf::from("results").join(if self.quick { format!("{name}_quick") } else { name.to_string() });
+        self.out.clone().unwrap_or_else(default)
+    }
+}
+
 /// What a finished run reports (`summary.ron`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunSummary {
