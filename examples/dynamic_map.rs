@@ -112,7 +112,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // Table 4.
     let tables = out.join("tables");
     let mut md = String::from("| | average maximum success rate | average training iterations |\n|---|---|---|\n");
-    let mut csv = String::from("row,trained_on,success_rate,training_iterations,runs\n");
+    let mut csv_rows: Vec<Vec<String>> = Vec::new();
     for (_, method, s) in &rows {
         md.push_str(&format!(
             "| {} | {} | {} |\n",
@@ -120,13 +120,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             fmt_rate(s.mean_max_success_rate),
             fmt_iterations(s.mean_training_iterations)
         ));
-        csv.push_str(&format!(
-            "{},dynamic_map,{},{},{}\n",
-            method.label(),
-            s.mean_max_success_rate,
+        csv_rows.push(vec![
+            method.label().to_string(),
+            "dynamic_map".into(),
+            s.mean_max_success_rate.to_string(),
             s.mean_training_iterations.map(|v| v.to_string()).unwrap_or_default(),
-            s.runs
-        ));
+            s.runs.to_string(),
+        ]);
     }
     for (method, mean, per_seed) in &transfer_rows {
         md.push_str(&format!(
@@ -134,8 +134,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             method.label(),
             fmt_rate(*mean)
         ));
-        csv.push_str(&format!("{} trained in t_map_1,t_map_1,{mean},,{}\n", method.label(), per_seed.len()));
+        let row = [
+            format!("{} trained in t_map_1", method.label()),
+            "t_map_1".into(),
+            mean.to_string(),
+            String::new(),
+            per_seed.len().to_string(),
+        ];
+        csv_rows.push(row.to_vec());
     }
+    let csv = mapless::output::csv_text(&["row", "trained_on", "success_rate", "training_iterations", "runs"], csv_rows);
     std::fs::create_dir_all(&tables)?;
     mapless::output::write(tables.join("table4.md"), md.as_bytes())?;
     mapless::output::write(tables.join("table4.csv"), csv.as_bytes())?;

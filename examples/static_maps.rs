@@ -122,7 +122,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     // 5. Table 3: t_map_1 policies on the GT-MAPs, no updates.
     let episodes = if o.quick { 10 } else { 100 };
-    let mut t3 = String::from("map,method,seed,deterministic_success,stochastic_success,episodes\n");
+    let mut t3 = Vec::new();
     let mut rows3 = Vec::new();
     for gt in ["gt_map_1", "gt_map_2"] {
         for method in [RewardKind::ErMnr, RewardKind::ErCaml] {
@@ -131,7 +131,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let agent = ppo::PpoAgent::load(run_dir("t_map_1", method, seed).join("policy"))?;
                 let d = evaluate(&agent, gt, 1, false, 0)?; // a fixed task: the mean action gives one episode
                 let s = evaluate(&agent, gt, episodes, true, 10_000 + seed * 1000)?;
-                t3.push_str(&format!("{gt},{},{seed},{},{},{episodes}\n", method.label(), d.success_rate, s.success_rate));
+                let cells =
+                    [gt.to_string(), method.label().into(), seed.to_string(), d.success_rate.to_string(), s.success_rate.to_string()];
+                t3.push([&cells[..], &[episodes.to_string()]].concat());
                 det.push(d.success_rate);
                 sto.push(s.success_rate);
             }
@@ -139,7 +141,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             rows3.push((gt, method, mean(&det), mean(&sto)));
         }
     }
-    mapless::output::write(tables.join("table3.csv"), t3.as_bytes())?;
+    let header = ["map", "method", "seed", "deterministic_success", "stochastic_success", "episodes"];
+    mapless::output::write(tables.join("table3.csv"), mapless::output::csv_text(&header, t3).as_bytes())?;
     let mut md3 = format!(
         "| map | method | success, stochastic policy ({episodes} episodes × {} seeds) | success, mean action (1 episode × {} seeds) |\n|---|---|---|---|\n",
         seeds.len(),
@@ -196,22 +199,31 @@ fn write_table2(summaries: &[RunSummary], tables: &Path) -> Result<(), Box<dyn s
     let maps: Vec<String> = MAPS.iter().map(|s| s.to_string()).collect();
     let rows = table_rows(summaries, &maps, &METHODS);
     let (md, csv) = mapless::report::format_table(&rows);
-    let mut per_run =
-        String::from("map,method,seed,max_success_rate,training_iterations,iterations,eval_success_rate,wall_seconds,env_steps\n");
-    for s in summaries {
-        per_run.push_str(&format!(
-            "{},{},{},{},{},{},{},{:.1},{}\n",
+    let per_run_rows = summaries.iter().map(|s| {
+        vec![
             map_label(&s.spec.map),
-            s.spec.method.label(),
-            s.spec.seed,
-            s.max_success_rate,
+            s.spec.method.label().to_string(),
+            s.spec.seed.to_string(),
+            s.max_success_rate.to_string(),
             s.training_iterations.map(|v| v.to_string()).unwrap_or_default(),
-            s.iterations,
-            s.eval.success_rate,
-            s.wall_seconds,
-            s.env_steps
-        ));
-    }
+            s.iterations.to_string(),
+            s.eval.success_rate.to_string(),
+            format!("{:.1}", s.wall_seconds),
+            s.env_steps.to_string(),
+        ]
+    });
+    let header = [
+        "map",
+        "method",
+        "seed",
+        "max_success_rate",
+        "training_iterations",
+        "iterations",
+        "eval_success_rate",
+        "wall_seconds",
+        "env_steps",
+    ];
+    let per_run = mapless::output::csv_text(&header, per_run_rows);
     mapless::output::write(tables.join("table2.csv"), csv.as_bytes())?;
     mapless::output::write(tables.join("table2.md"), md.as_bytes())?;
     mapless::output::write(tables.join("runs.csv"), per_run.as_bytes())?;

@@ -149,14 +149,19 @@ impl LineChart {
 
     /// The chart's data as CSV: `series,x,y,lower,upper`.
     pub fn csv(&self) -> String {
-        let mut s = String::from("series,x,y,lower,upper\n");
+        crate::output::csv_text(&["series", "x", "y", "lower", "upper"], self.csv_records())
+    }
+
+    /// The rows of [`LineChart::csv`].
+    fn csv_records(&self) -> Vec<Vec<String>> {
+        let mut rows = Vec::new();
         for series in &self.series {
             for (k, &(x, y)) in series.points.iter().enumerate() {
                 let (lo, hi) = series.band.as_ref().map_or((String::new(), String::new()), |b| (b[k].0.to_string(), b[k].1.to_string()));
-                s.push_str(&format!("{},{x},{y},{lo},{hi}\n", series.label.replace(',', ";")));
+                rows.push(vec![series.label.clone(), x.to_string(), y.to_string(), lo, hi]);
             }
         }
-        s
+        rows
     }
 }
 
@@ -181,12 +186,13 @@ pub fn save_panels(path: impl AsRef<Path>, panels: &[LineChart], panel_width: u3
         },
         io_err(path),
     )?;
-    let mut csv = String::from("panel,series,x,y,lower,upper\n");
-    for (i, chart) in panels.iter().enumerate() {
-        for line in chart.csv().lines().skip(1) {
-            csv.push_str(&format!("{i},{line}\n"));
-        }
-    }
+    let rows = panels.iter().enumerate().flat_map(|(i, chart)| {
+        chart.csv_records().into_iter().map(move |mut row| {
+            row.insert(0, i.to_string());
+            row
+        })
+    });
+    let csv = crate::output::csv_text(&["panel", "series", "x", "y", "lower", "upper"], rows);
     let csv_path = path.with_extension("csv");
     output::write(&csv_path, csv.as_bytes()).map_err(io_err(&csv_path))
 }

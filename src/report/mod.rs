@@ -49,8 +49,7 @@ pub fn format_table(rows: &[(String, RewardKind, RunsSummary)]) -> (String, Stri
     let mut md = String::from(
         "| map | method | runs | average maximum success rate | average training iterations | runs reaching 100 % |\n|---|---|---|---|---|---|\n",
     );
-    let mut csv = csv::Writer::from_writer(Vec::new());
-    csv.write_record(["map", "method", "runs", "mean_max_success_rate", "mean_training_iterations", "solved_runs"]).expect("in memory");
+    let mut cells = Vec::with_capacity(rows.len());
     for (map, method, s) in rows {
         md.push_str(&format!(
             "| {map} | {} | {} | {} | {} | {} |\n",
@@ -61,7 +60,7 @@ pub fn format_table(rows: &[(String, RewardKind, RunsSummary)]) -> (String, Stri
             s.solved_runs
         ));
         let iterations = s.mean_training_iterations.map(|v| v.to_string()).unwrap_or_default();
-        let cells = [
+        let row = vec![
             map.clone(),
             method.label().to_string(),
             s.runs.to_string(),
@@ -69,9 +68,10 @@ pub fn format_table(rows: &[(String, RewardKind, RunsSummary)]) -> (String, Stri
             iterations,
             s.solved_runs.to_string(),
         ];
-        csv.write_record(&cells).expect("in memory");
+        cells.push(row);
     }
-    (md, String::from_utf8(csv.into_inner().expect("in memory")).expect("UTF-8 cells"))
+    let header = ["map", "method", "runs", "mean_max_success_rate", "mean_training_iterations", "solved_runs"];
+    (md, crate::output::csv_text(&header, cells))
 }
 
 /// Formats a rate as a percentage, and training iterations as the paper does ("/" for none).

@@ -81,7 +81,7 @@ fn to_ron<T: Serialize>(value: &T) -> String {
 
 /// CSV of the recorded success-rate curve: `iteration,success_rate`.
 pub fn metrics_csv(run: &TrainedRun) -> String {
-    to_csv(run.tracker.curve())
+    crate::output::csv_rows(run.tracker.curve())
 }
 
 /// One row of `iterations.csv`.
@@ -128,16 +128,7 @@ pub fn iterations_csv(logs: &[IterationLog]) -> String {
         approx_kl: l.approx_kl,
         potential_updated: l.potential_updated,
     });
-    to_csv(rows)
-}
-
-/// Rows as CSV with a header from the field names.
-fn to_csv<T: Serialize>(rows: impl IntoIterator<Item = T>) -> String {
-    let mut writer = csv::Writer::from_writer(Vec::new());
-    for row in rows {
-        writer.serialize(row).expect("plain rows serialise to memory");
-    }
-    String::from_utf8(writer.into_inner().expect("in memory")).expect("CSV of numbers and names is UTF-8")
+    crate::output::csv_rows(rows)
 }
 
 /// The summary of a finished run directory, if it has one.

@@ -42,23 +42,14 @@ pub struct History {
 }
 
 impl History {
-    /// CSV with a header: `iteration,loss,accuracy,val_loss,val_accuracy,grad_norm,elapsed_s`.
+    /// CSV with a header: `iteration,loss,accuracy,val_loss,val_accuracy,grad_norm,elapsed_s`
+    /// (a missing validation value is an empty cell).
     pub fn to_csv(&self) -> String {
-        let mut s = String::from("iteration,loss,accuracy,val_loss,val_accuracy,grad_norm,elapsed_s\n");
-        let o = |x: Option<f32>| x.map(|v| v.to_string()).unwrap_or_default();
-        for e in &self.entries {
-            s += &format!(
-                "{},{},{},{},{},{},{:.3}\n",
-                e.iteration,
-                e.loss,
-                e.accuracy,
-                o(e.val_loss),
-                o(e.val_accuracy),
-                e.grad_norm,
-                e.elapsed_s
-            );
+        let mut writer = csv::Writer::from_writer(Vec::new());
+        for entry in &self.entries {
+            writer.serialize(entry).expect("numbers serialise to memory");
         }
-        s
+        String::from_utf8(writer.into_inner().expect("writing to memory")).expect("numbers are UTF-8")
     }
 
     /// The last entry.

@@ -226,3 +226,23 @@ fn mn_uses_the_sequence_when_single_states_are_uninformative() {
     // chance is 0.5 and single states carry nothing; the small model reaches ≈ 0.8 in 100 steps
     assert!(acc > 0.75, "held-out accuracy on the temporal task {acc}\n{}", hist.to_csv());
 }
+
+/// `History::to_csv` is one header and one row per entry, an empty cell for a missing value.
+#[test]
+fn history_csv_has_a_header_and_empty_cells_for_missing_values() {
+    let entry = |iteration, val| LogEntry {
+        iteration,
+        loss: 0.5,
+        accuracy: 0.75,
+        val_loss: val,
+        val_accuracy: val,
+        grad_norm: 1.0,
+        elapsed_s: 0.25,
+    };
+    let csv = History { entries: vec![entry(1, None), entry(2, Some(0.5))] }.to_csv();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        lines,
+        ["iteration,loss,accuracy,val_loss,val_accuracy,grad_norm,elapsed_s", "1,0.5,0.75,,,1.0,0.25", "2,0.5,0.75,0.5,0.5,1.0,0.25"]
+    );
+}
