@@ -6,6 +6,7 @@ pub mod dataset;
 pub mod dwa;
 mod error;
 pub mod expert;
+pub mod greedy;
 pub mod grid;
 pub mod random;
 
@@ -13,5 +14,6 @@ pub use astar::{astar, plan, GridPath, PlanConfig, WorldPath};
 pub use dwa::{Dwa, DwaChoice, DwaConfig};
 pub use error::{Error, Result};
 pub use expert::{run_episode, Agent, EpisodeResult, Expert, ExpertConfig, ExpertStats};
+pub use greedy::{GreedyAgent, GreedyConfig};
 pub use grid::{Cell, GridConfig, OccupancyGrid};
 pub use random::{RandomAgent, RandomAgentConfig, RandomMode};
