@@ -102,6 +102,15 @@ fn collect_pretrain_train_report_eval_replay() {
 }
 
 #[test]
+fn maps_check_prints_the_design_figures() {
+    let text = ok(&["maps", "check", "t_map_2", "--against", "t_map_1", "--episodes", "2"]);
+    for needle in ["greedy fails", "expert succeeds", "free area", "against t_map_1: path deviation"] {
+        assert!(text.contains(needle), "{needle}: {text}");
+    }
+    assert!(fails(&["maps", "check", "t_map_1", "--episodes", "0"]).contains("check.episodes"));
+}
+
+#[test]
 fn bad_input_is_one_clear_error_line() {
     let d = tmp("bad");
     std::fs::create_dir_all(&d).unwrap();

@@ -159,6 +159,24 @@ enum MapsAction {
         /// Files or built-in names.
         maps: Vec<String>,
     },
+    /// A map's design figures, without any learning: how often the greedy goal-seeking controller
+    /// fails and the A* + DWA expert succeeds from the initialised starts, the free area the robot
+    /// can reach, and (with --against) how much the expert's path and the free area change.
+    ///
+    /// Example: mapless maps check gt_map_1 --against t_map_1 --episodes 100
+    Check {
+        /// File or built-in name.
+        map: String,
+        /// A reference map to compare the path and the free area with.
+        #[arg(long)]
+        against: Option<String>,
+        /// Episodes per controller (episode k is reset with seed + k).
+        #[arg(long, default_value_t = 100)]
+        episodes: usize,
+        /// Seed of the first episode.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
     /// Render maps to PNG or SVG.
     ///
     /// Example: mapless maps render t_map_1 --out docs/maps
@@ -192,6 +210,7 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
                     println!("{m}: ok ({} obstacles, {} moving)", map.spec().obstacles.len(), map.spec().moving_obstacles.len());
                 }
             }
+            MapsAction::Check { map, against, episodes, seed } => check_map(&map, against.as_deref(), episodes, seed)?,
             MapsAction::Render { maps, out, format } => {
                 for m in &maps {
                     let map = mapless::config::load_map(m)?;
@@ -290,6 +309,35 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
                 if stochastic { "stochastic" } else { "deterministic" }
             );
         }
+    }
+    Ok(())
+}
+
+fn check_map(map: &str, against: Option<&str>, episodes: usize, seed: u64) -> Result<(), Box<dyn std::error::Error>> {
+    let config = planners::MapCheckConfig { episodes, seed, ..Default::default() };
+    let check = |name: &str| -> Result<planners::MapCheck, Box<dyn std::error::Error>> {
+        let map = mapless::config::load_map(name)?;
+        Ok(planners::check_map(&map, &navsim::EnvConfig::for_map(&map), &config)?)
+    };
+    let describe = |c: &planners::OutcomeCounts| {
+        format!("{} arrived, {} collided, {} timed out, {} infeasible", c.arrived, c.collided, c.timed_out, c.infeasible)
+    };
+    let figures = check(map)?;
+    let length: f32 = figures.reference_path.windows(2).map(|w| w[0].distance(w[1])).sum();
+    println!("{map} ({episodes} episodes from seed {seed}):");
+    println!("  greedy fails  {:5.1} %  ({})", 100.0 * figures.greedy_failure_rate(), describe(&figures.greedy));
+    println!("  expert succeeds {:5.1} %  ({})", 100.0 * figures.expert.success_rate(), describe(&figures.expert));
+    println!("  free area {:.2} m², A* path {length:.2} m", figures.free_area);
+    if let Some(reference) = against {
+        let base = check(reference)?;
+        let change = planners::path_change(&base.reference_path, &figures.reference_path);
+        println!(
+            "  against {reference}: path deviation mean {:.2} m, max {:.2} m, length ratio {:.2}; free area ratio {:.2}",
+            change.mean_deviation,
+            change.max_deviation,
+            change.length_ratio,
+            figures.free_area / base.free_area.max(1e-9)
+        );
     }
     Ok(())
 }
