@@ -40,6 +40,7 @@ fn main() -> Result<(), navsim::Error> {
         random_obstacle_phase: false,
         robot: None,
         laser: None,
+        world: None,
     };
     let mut times: Vec<Duration> = (0..11)
         .map(|_| {

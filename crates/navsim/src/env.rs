@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, Normal};
+use rand_distr::Distribution;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -12,6 +12,7 @@ use crate::geometry::{wrap_angle, Mover, Pose, Primitives, StaticGeometry, Vec2}
 use crate::laser::{Laser, LaserConfig};
 use crate::map::{Map, RobotOverrides, TaskSpec};
 use crate::task::TaskSampler;
+use crate::world::{ramp, LaserNoise, WorldConfig, WorldModel};
 
 /// Range (s) of the random obstacle phase drawn at reset on maps with `random_obstacle_phase`.
 const OBSTACLE_CLOCK_RANGE: f32 = 100.0;
@@ -68,6 +69,8 @@ pub struct EnvConfig {
     pub goal_radius: f32,
     /// Collision when the smallest laser reading is below this (m), as in the paper.
     pub collision_range: f32,
+    /// The world profile: laser noise, actuation, step jitter, start noise (default: ideal).
+    pub world: WorldConfig,
 }
 
 impl Default for EnvConfig {
@@ -80,17 +83,20 @@ impl Default for EnvConfig {
             max_steps: 200,
             goal_radius: 0.5,
             collision_range: 0.2,
+            world: WorldConfig::ideal(),
         }
     }
 }
 
 impl EnvConfig {
-    /// The defaults with `map`'s robot and laser overrides applied.
+    /// The defaults with `map`'s robot, laser and world overrides applied (a map without a
+    /// `world:` section gets [`WorldConfig::ideal`]).
     pub fn for_map(map: &Map) -> EnvConfig {
         let spec = map.spec();
         EnvConfig {
             robot: RobotConfig::default().with_overrides(spec.robot.as_ref()),
             laser: LaserConfig::default().with_overrides(spec.laser.as_ref()),
+            world: spec.world.as_ref().map(|w| w.resolve()).unwrap_or_default(),
             ..EnvConfig::default()
         }
     }
@@ -101,10 +107,34 @@ impl EnvConfig {
         self
     }
 
-    /// Builder: Gaussian laser noise (m).
+    /// Builder: Gaussian laser range noise (m), as `laser.noise_std`. It replaces the world's
+    /// `world.laser.noise_std` (set to 0), so the last of `with_noise` and
+    /// [`with_world`](Self::with_world) wins; the draws are those of `world.laser.noise_std`.
     pub fn with_noise(mut self, std: f32) -> Self {
         self.laser.noise_std = std;
+        self.world.laser.noise_std = 0.0;
         self
+    }
+
+    /// Builder: the world profile. When it has laser range noise, that replaces
+    /// `laser.noise_std` (set to 0), so the last of [`with_noise`](Self::with_noise) and
+    /// `with_world` wins.
+    pub fn with_world(mut self, world: WorldConfig) -> Self {
+        if world.laser.noise_std > 0.0 {
+            self.laser.noise_std = 0.0;
+        }
+        self.world = world;
+        self
+    }
+
+    /// The laser noise the env applies: `world.laser`, with the laser's own `laser.noise_std`
+    /// (the older spelling of `world.laser.noise_std`) when the world sets none.
+    pub fn laser_noise(&self) -> LaserNoise {
+        let mut noise = self.world.laser.clone();
+        if noise.noise_std == 0.0 {
+            noise.noise_std = self.laser.noise_std;
+        }
+        noise
     }
 
     /// Builder: step limit.
@@ -122,6 +152,16 @@ impl EnvConfig {
     /// Checks every field.
     pub fn validate(&self) -> Result<()> {
         self.laser.validate()?;
+        self.world.validate()?;
+        if self.laser.noise_std > 0.0 && self.world.laser.noise_std > 0.0 {
+            return Err(Error::InvalidConfig {
+                field: "world.laser.noise_std",
+                reason: format!(
+                    "{} m, but laser.noise_std is also set ({} m): set the range noise in one place",
+                    self.world.laser.noise_std, self.laser.noise_std
+                ),
+            });
+        }
         let bad = |field, reason: String| Err(Error::InvalidConfig { field, reason });
         let pos = |v: f32| v.is_finite() && v > 0.0;
         if !pos(self.robot.radius) {
@@ -178,7 +218,9 @@ pub struct Observation {
     pub goal_distance: f32,
     /// Bearing of the goal in the robot frame (rad, (−π, π], positive = to the left).
     pub goal_bearing: f32,
-    /// The action applied in the previous step (after clipping); zero after reset.
+    /// The action commanded in the previous step, clipped to the robot's limits (the paper's
+    /// a_{t−1}); zero after reset. With a world's acceleration limits or actuation noise the
+    /// robot's actual velocity differs and is not observed (it is [`StepInfo::velocity`]).
     pub prev_action: Action,
 }
 
@@ -256,8 +298,14 @@ pub struct StepInfo {
     pub min_range: f32,
     /// Set when the outcome is Collided.
     pub collision: Option<CollisionKind>,
-    /// The action actually applied (after clipping).
+    /// The command after clipping to the robot's limits (what the next observation's
+    /// `prev_action` carries). In the ideal world the robot moves at exactly this.
     pub applied_action: Action,
+    /// The robot's velocity at the end of the step: `applied_action` in the ideal world; with
+    /// actuation noise or acceleration limits, what the robot actually reached.
+    pub velocity: Action,
+    /// This step's duration (s): `dt`, or `dt · factor` with step jitter.
+    pub duration: f32,
 }
 
 /// The result of [`Env::step`].
@@ -283,7 +331,8 @@ pub struct Env {
     geometry: Arc<StaticGeometry>,
     movers: Arc<Vec<Mover>>,
     laser: Laser,
-    noise: Option<Normal<f32>>,
+    /// The world profile's prepared random sources.
+    world: WorldModel,
     moving: Primitives,
     rng: ChaCha8Rng,
     pose: Pose,
@@ -294,6 +343,8 @@ pub struct Env {
     clock_offset: f32,
     steps: u32,
     prev_action: Action,
+    /// The robot's actual velocity (differs from `prev_action` only with actuation effects).
+    velocity: Action,
     scan: Vec<f32>,
     ended: Option<Outcome>,
 }
@@ -305,7 +356,7 @@ impl Env {
         let geometry = Arc::new(StaticGeometry::build(&map));
         let movers = Arc::new(map.spec().moving_obstacles.iter().map(Mover::new).collect());
         let laser = Laser::new(config.laser.clone())?;
-        let noise = (config.laser.noise_std > 0.0).then(|| Normal::new(0.0, config.laser.noise_std).expect("validated"));
+        let world = WorldModel::new(&config.world, &config.laser_noise())?;
         let beams = config.laser.beams;
         let mut env = Env {
             map,
@@ -313,7 +364,7 @@ impl Env {
             geometry,
             movers,
             laser,
-            noise,
+            world,
             moving: Primitives::default(),
             rng: ChaCha8Rng::seed_from_u64(0),
             pose: Pose::default(),
@@ -323,6 +374,7 @@ impl Env {
             clock_offset: 0.0,
             steps: 0,
             prev_action: Action::default(),
+            velocity: Action::default(),
             scan: vec![0.0; beams],
             ended: None,
         };
@@ -337,17 +389,18 @@ impl Env {
         Env::new(Arc::new(map), config)
     }
 
-    /// Starts an episode. With `Some(seed)` the env's random generator (random tasks, laser
-    /// noise) is re-seeded; with `None` it continues, so a sequence of resets after one seed is
-    /// reproducible.
+    /// Starts an episode. With `Some(seed)` the env's random generator (random tasks, the world
+    /// profile's noise) is re-seeded; with `None` it continues, so a sequence of resets after one
+    /// seed is reproducible. The order of the draws is in [`crate::world`].
     pub fn reset(&mut self, seed: Option<u64>) -> Result<Observation> {
         if let Some(seed) = seed {
             self.rng = ChaCha8Rng::seed_from_u64(seed);
         }
         self.clock_offset = if self.map.spec().random_obstacle_phase { self.rng.random_range(0.0..OBSTACLE_CLOCK_RANGE) } else { 0.0 };
         let (start, goal) = match self.map.task().clone() {
-            TaskSpec::Fixed { start, goal, .. } => {
-                (Pose::new(start.x, start.y, wrap_angle(start.heading_deg.to_radians())), Vec2::new(goal.x, goal.y))
+            TaskSpec::Fixed { start, goal, clearance } => {
+                let start = Pose::new(start.x, start.y, wrap_angle(start.heading_deg.to_radians()));
+                (self.perturb_start(start, clearance), Vec2::new(goal.x, goal.y))
             }
             TaskSpec::Random { min_distance, clearance } => self.sample_task(min_distance, clearance)?,
         };
@@ -388,6 +441,7 @@ impl Env {
         self.time = 0.0;
         self.steps = 0;
         self.prev_action = Action::default();
+        self.velocity = Action::default();
         self.ended = None;
         self.update_scan();
     }
@@ -399,6 +453,28 @@ impl Env {
             d = d.min(m.distance_at(p, t));
         }
         d
+    }
+
+    /// The world's start noise around a fixed task's start (see [`crate::world::StartNoise`]):
+    /// `dx`, `dy` per attempt until the position has `clearance`, then the heading. Draws
+    /// nothing when the start noise is off.
+    fn perturb_start(&mut self, nominal: Pose, clearance: f32) -> Pose {
+        let mut start = nominal;
+        if let Some(position) = self.world.start_position {
+            for _ in 0..crate::world::StartNoise::ATTEMPTS {
+                let (dx, dy) = (position.sample(&mut self.rng), position.sample(&mut self.rng));
+                let p = Vec2::new(nominal.x + dx, nominal.y + dy);
+                // `>=`: a NaN clearance rejects the point.
+                if self.free_clearance(p, self.clock_offset) >= clearance {
+                    start = Pose::new(p.x, p.y, nominal.theta);
+                    break;
+                }
+            }
+        }
+        if let Some(heading) = self.world.start_heading {
+            start.theta = wrap_angle(nominal.theta + heading.sample(&mut self.rng));
+        }
+        start
     }
 
     /// A random task at the episode's obstacle phase (see [`crate::task`] for the draw order).
@@ -415,17 +491,14 @@ impl Env {
             m.push_primitives(self.time + self.clock_offset, &mut self.moving);
         }
         self.laser.scan(self.pose, &[&self.geometry.primitives, &self.moving], &mut self.scan);
-        if let Some(noise) = self.noise {
-            let (lo, hi) = (self.config.laser.range_min, self.config.laser.range_max);
-            for r in self.scan.iter_mut() {
-                *r = (*r + noise.sample(&mut self.rng)).clamp(lo, hi);
-            }
-        }
+        let (lo, hi) = (self.config.laser.range_min, self.config.laser.range_max);
+        self.world.laser.apply(&mut self.scan, lo, hi, &mut self.rng);
     }
 
     /// Applies `action` for one control period. Out-of-range commands are clipped to the robot's
     /// limits (the clipped one is reported in `info.applied_action`); NaN or infinite ones are
-    /// an error, as is stepping an episode that has ended.
+    /// an error, as is stepping an episode that has ended. The world profile's actuation and step
+    /// jitter act here (see [`crate::world`]).
     pub fn step(&mut self, action: Action) -> Result<Step> {
         if !action.v.is_finite() {
             return Err(Error::InvalidAction { field: "v", value: action.v });
@@ -437,18 +510,49 @@ impl Env {
             return Err(Error::EpisodeOver { outcome });
         }
         let robot = &self.config.robot;
-        let applied = Action::new(action.v.clamp(0.0, robot.max_linear), action.w.clamp(-robot.max_angular, robot.max_angular));
+        let clip = |a: Action| Action::new(a.v.clamp(0.0, robot.max_linear), a.w.clamp(-robot.max_angular, robot.max_angular));
+        let applied = clip(action);
         let prev_goal_distance = self.pose.position().distance(self.goal);
         let radius = robot.radius;
 
-        // Static contact is possible this step only if the robot can travel its clearance.
-        let h = self.config.dt / self.config.substeps as f32;
-        let travel = applied.v * self.config.dt;
+        // The world's draws, in the documented order: v factor, w factor, duration factor.
+        let mut target = applied;
+        if let Some(noise) = self.world.linear_noise {
+            target.v *= 1.0 + noise.sample(&mut self.rng);
+        }
+        if let Some(noise) = self.world.angular_noise {
+            target.w *= 1.0 + noise.sample(&mut self.rng);
+        }
+        let target = clip(target);
+        let start_time = self.time;
+        let (duration, substeps, h) = match self.world.jitter {
+            None => (self.config.dt, self.config.substeps, self.config.dt / self.config.substeps as f32),
+            Some(jitter) => {
+                let duration = self.config.dt * jitter.factor(&mut self.rng);
+                // Substeps no longer than without jitter keep the contact test as continuous.
+                let substeps = ((self.config.substeps as f32 * duration / self.config.dt).ceil() as u32).max(1);
+                (duration, substeps, duration / substeps as f32)
+            }
+        };
+        let limited = self.world.accelerations_limited;
+
+        // Static contact is possible this step only if the robot can travel its clearance. With
+        // acceleration limits the speed ramps monotonically between the current and the target.
+        let top_speed = if limited { target.v.max(self.velocity.v) } else { target.v };
+        let travel = top_speed * duration;
         let check_static = self.geometry.distance(self.pose.position()) - radius <= travel + 1e-4;
 
         let mut collision = None;
-        for _ in 0..self.config.substeps {
-            self.pose = integrate_unicycle(self.pose, applied, h);
+        for _ in 0..substeps {
+            let motion = if limited {
+                let (v, mean_v) = ramp(self.velocity.v, target.v, self.world.linear_acceleration, h);
+                let (w, mean_w) = ramp(self.velocity.w, target.w, self.world.angular_acceleration, h);
+                self.velocity = Action::new(v, w);
+                Action::new(mean_v, mean_w)
+            } else {
+                target
+            };
+            self.pose = integrate_unicycle(self.pose, motion, h);
             self.time += h;
             let p = self.pose.position();
             let hit_static = check_static && self.geometry.distance(p) < radius;
@@ -459,9 +563,13 @@ impl Env {
                 break;
             }
         }
-        // Keep the clock on the control grid even when a contact stopped the substeps early.
+        // Keep the clock on the control grid (or the jittered step's end) even when a contact
+        // stopped the substeps early.
         self.steps += 1;
-        self.time = self.steps as f32 * self.config.dt;
+        self.time = if self.world.jitter.is_some() { start_time + duration } else { self.steps as f32 * self.config.dt };
+        if !limited {
+            self.velocity = target;
+        }
         self.prev_action = applied;
         self.update_scan();
 
@@ -496,6 +604,8 @@ impl Env {
                 min_range,
                 collision,
                 applied_action: applied,
+                velocity: self.velocity,
+                duration,
             },
         })
     }
@@ -569,6 +679,10 @@ impl Env {
     /// for rendering.
     pub fn obstacle_clock(&self) -> f32 {
         self.time + self.clock_offset
+    }
+    /// The robot's actual velocity (see [`StepInfo::velocity`]); zero after reset.
+    pub fn velocity(&self) -> Action {
+        self.velocity
     }
     /// Steps taken this episode.
     pub fn steps(&self) -> u32 {

@@ -18,6 +18,9 @@
 //! * [`laser`] — the angular-sweep scan kernel (tested against rapier2d's `cast_ray` in
 //!   `tests/laser.rs`); `render` (feature `render`) — PNG/SVG/GIF figures; [`atomic_file`] —
 //!   how every file navsim writes is written (temporary file, fsync, rename).
+//! * [`world`] — the world profile ([`WorldConfig`]: `ideal`, the default, or `gazebo`): laser
+//!   noise, acceleration limits and actuation noise, step jitter, start-pose noise, all seeded
+//!   from the episode seed.
 //!
 //! navsim computes no learning reward: each step reports d_{t−1} and d_t, and rewards belong to
 //! the `shaping` crate.
@@ -61,6 +64,7 @@ pub mod rollout;
 pub mod task;
 pub mod validate;
 mod vec_env;
+pub mod world;
 
 pub use env::{integrate_unicycle, Action, CollisionKind, Env, EnvConfig, Observation, Outcome, RobotConfig, Step, StepInfo};
 pub use error::{Error, Result};
@@ -69,3 +73,4 @@ pub use laser::{Laser, LaserConfig};
 pub use load::{is_map_server_yaml, load_map};
 pub use map::{Map, MapSpec};
 pub use vec_env::{EnvStepResult, VecEnv, VecStep};
+pub use world::{WorldConfig, WorldPreset};

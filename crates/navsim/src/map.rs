@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::geometry::{self, Vec2};
+use crate::world::WorldSection;
 
 /// A 2-D point `(x, y)` in metres, as written in map files.
 pub type Point = (f32, f32);
@@ -212,6 +213,10 @@ pub struct MapSpec {
     /// Optional laser overrides.
     #[serde(default)]
     pub laser: Option<LaserOverrides>,
+    /// Optional world profile: a preset and overrides, e.g. `world: (preset: Gazebo)`. Absent
+    /// means [`WorldConfig::ideal`](crate::world::WorldConfig::ideal).
+    #[serde(default)]
+    pub world: Option<WorldSection>,
 }
 
 /// A validated map: the spec plus its origin (file name or label) for error messages.
@@ -461,6 +466,20 @@ fn validate(spec: &MapSpec, origin: &str) -> Result<Vec<Vec2>> {
             Error::InvalidConfig { field, reason } => v.err(field, reason),
             other => other,
         })?;
+    }
+    if let Some(world) = &spec.world {
+        let world = world.resolve();
+        world.validate().map_err(|e| match e {
+            Error::InvalidConfig { field, reason } => v.err(field, reason),
+            other => other,
+        })?;
+        let laser_noise = spec.laser.as_ref().and_then(|l| l.noise_std).unwrap_or(0.0);
+        if laser_noise > 0.0 && world.laser.noise_std > 0.0 {
+            return Err(v.err(
+                "world.laser.noise_std",
+                format!("{} m, but laser.noise_std is also set ({laser_noise} m): set the range noise in one place", world.laser.noise_std),
+            ));
+        }
     }
 
     // Task: start and goal must be free with the required clearance.

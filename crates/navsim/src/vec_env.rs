@@ -72,6 +72,8 @@ impl VecEnv {
                     min_range: 0.0,
                     collision: None,
                     applied_action: Action::default(),
+                    velocity: Action::default(),
+                    duration: 0.0,
                 },
                 final_observation: None,
             })

@@ -291,6 +291,7 @@ fn valid_spec() -> impl Strategy<Value = MapSpec> {
                 random_obstacle_phase,
                 robot,
                 laser,
+                world: None,
             })
     })
 }

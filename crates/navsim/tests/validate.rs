@@ -67,6 +67,7 @@ fn map_with_boundary(boundary: Vec<(f32, f32)>) -> navsim::Result<Map> {
         random_obstacle_phase: false,
         robot: None,
         laser: None,
+        world: None,
     };
     Map::from_spec(spec, "maps/big.ron")
 }

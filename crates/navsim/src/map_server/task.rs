@@ -10,6 +10,7 @@ use super::{yaml_err, MAX_BOXES};
 use crate::error::{Error, Result};
 use crate::geometry::Vec2;
 use crate::map::{LaserOverrides, Map, MapSpec, MovingObstacle, RobotOverrides, TaskSpec};
+use crate::world::WorldSection;
 
 /// The task file beside a map_server map (RON, unknown fields rejected): everything a navsim
 /// [`MapSpec`] has that the image does not. See `docs/maps.md`.
@@ -23,6 +24,7 @@ use crate::map::{LaserOverrides, Map, MapSpec, MovingObstacle, RobotOverrides, T
 ///     random_obstacle_phase: false,   // optional
 ///     robot: (radius: 0.15),          // optional overrides
 ///     laser: (beams: 90),             // optional overrides
+///     world: (preset: Gazebo),        // optional world profile
 /// )
 /// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -48,6 +50,9 @@ pub struct MapTask {
     /// Optional laser overrides.
     #[serde(default)]
     pub laser: Option<LaserOverrides>,
+    /// Optional world profile, as [`MapSpec::world`].
+    #[serde(default)]
+    pub world: Option<WorldSection>,
 }
 
 impl MapTask {
@@ -79,7 +84,7 @@ pub struct MapServerMap {
 
 /// Task-file fields keep their names in [`Map::from_spec`]'s errors; these prefixes say which.
 fn from_task_file(field: &str) -> bool {
-    ["task", "moving_obstacles", "robot", "laser", "name", "random_obstacle_phase"].iter().any(|p| field.starts_with(p))
+    ["task", "moving_obstacles", "robot", "laser", "world", "name", "random_obstacle_phase"].iter().any(|p| field.starts_with(p))
 }
 
 /// Builds and validates the navsim map of `occupancy` with `task`. `yaml_origin` becomes the
@@ -108,6 +113,7 @@ pub fn build_map(occupancy: &OccupancyImage, task: &MapTask, yaml_origin: &str, 
         random_obstacle_phase: task.random_obstacle_phase,
         robot: task.robot.clone(),
         laser: task.laser.clone(),
+        world: task.world.clone(),
     };
     let map = Map::from_spec(spec, yaml_origin).map_err(|e| match e {
         Error::InvalidMap { field, reason, .. } if from_task_file(&field) => {

@@ -1,0 +1,533 @@
+//! The world profile: what makes the simulated world as untidy as a Gazebo one.
+//!
+//! A [`WorldConfig`] has one sub-config per source of randomness or lag, each off by default:
+//!
+//! * [`LaserNoise`] — Gaussian range noise, range quantisation, dropped returns;
+//! * [`Actuation`] — linear and angular acceleration limits, multiplicative velocity noise;
+//! * [`StepJitter`] — a random duration of each control step;
+//! * [`StartNoise`] — a random start pose around a map's fixed start (the paper's Algorithm 2,
+//!   line 4, "initializes the robot position").
+//!
+//! [`WorldConfig::ideal`] (the default) turns everything off: no extra random draws happen and
+//! episodes are bit-identical to those of a navsim without world profiles.
+//! [`WorldConfig::gazebo`] is a TurtleBot3-class robot with its LDS-01 laser, each number
+//! documented with its source (`docs/world.md`).
+//!
+//! # Draw order
+//!
+//! Everything is drawn from the env's one generator (`ChaCha8Rng`, re-seeded by
+//! `Env::reset(Some(seed))`), so the same seed gives the same episode. A source that is off draws
+//! nothing. The order is fixed:
+//!
+//! * **reset**: the obstacle phase (maps with `random_obstacle_phase`), then the task (a random
+//!   task's draws, see [`crate::task`]; or, for a fixed task with [`StartNoise`], per attempt
+//!   `dx` then `dy` until a position is accepted, then one heading draw), then the first scan's
+//!   noise;
+//! * **step**: the linear then the angular actuation factor, then the step duration, then the
+//!   scan's noise;
+//! * **scan noise**, beam by beam from beam 0: the Gaussian range draw, then the dropout draw.
+//!   Quantisation draws nothing.
+
+use rand::Rng;
+use rand_distr::{Bernoulli, Distribution, Normal, Uniform};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+fn invalid(field: &'static str, reason: String) -> Error {
+    Error::InvalidConfig { field, reason }
+}
+
+/// `value` is finite and ≥ 0.
+fn check_non_negative(field: &'static str, value: f32) -> Result<()> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(field, format!("must be a finite number ≥ 0, got {value}")))
+    }
+}
+
+/// `value` is > 0; `+inf` is allowed (it means "no limit").
+fn check_limit(field: &'static str, value: f32) -> Result<()> {
+    if value > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(field, format!("must be > 0 (inf = no limit), got {value}")))
+    }
+}
+
+/// A zero-mean Gaussian, or `None` when `std` is 0 (the source is off and draws nothing).
+fn gaussian(std: f32) -> Option<Normal<f32>> {
+    (std > 0.0).then(|| Normal::new(0.0, std).expect("validated: std is finite and > 0"))
+}
+
+/// The laser's noise, applied to every beam of every scan in this order: add Gaussian noise,
+/// round to the quantisation step, drop the return; then clamp to `[range_min, range_max]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LaserNoise {
+    /// Standard deviation of the Gaussian range noise (m); 0 = off.
+    pub noise_std: f32,
+    /// Ranges are rounded to the nearest multiple of this (m); 0 = off.
+    pub quantisation_step: f32,
+    /// Probability that a beam returns nothing; a dropped beam reads `range_max`, as a ROS
+    /// `LaserScan` without a return is clamped by consumers. 0 = off.
+    pub dropout_probability: f32,
+}
+
+impl Default for LaserNoise {
+    fn default() -> Self {
+        LaserNoise { noise_std: 0.0, quantisation_step: 0.0, dropout_probability: 0.0 }
+    }
+}
+
+impl LaserNoise {
+    /// Checks every field; errors name it (`world.laser.noise_std`, …).
+    pub fn validate(&self) -> Result<()> {
+        check_non_negative("world.laser.noise_std", self.noise_std)?;
+        check_non_negative("world.laser.quantisation_step", self.quantisation_step)?;
+        if !(0.0..=1.0).contains(&self.dropout_probability) {
+            return Err(invalid("world.laser.dropout_probability", format!("must be in [0, 1], got {}", self.dropout_probability)));
+        }
+        Ok(())
+    }
+
+    /// Whether any of the three is on.
+    pub fn is_on(&self) -> bool {
+        self.noise_std > 0.0 || self.quantisation_step > 0.0 || self.dropout_probability > 0.0
+    }
+
+    /// The noise ready to apply (distributions built once); fails on an invalid config.
+    pub fn model(&self) -> Result<LaserNoiseModel> {
+        self.validate()?;
+        Ok(LaserNoiseModel {
+            gaussian: gaussian(self.noise_std),
+            quantisation_step: self.quantisation_step,
+            dropout: (self.dropout_probability > 0.0)
+                .then(|| Bernoulli::new(self.dropout_probability as f64).expect("validated: probability in [0, 1]")),
+        })
+    }
+}
+
+/// A [`LaserNoise`] ready to apply to scans.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LaserNoiseModel {
+    gaussian: Option<Normal<f32>>,
+    quantisation_step: f32,
+    dropout: Option<Bernoulli>,
+}
+
+impl LaserNoiseModel {
+    /// Whether applying it changes nothing and draws nothing.
+    pub fn is_off(&self) -> bool {
+        self.gaussian.is_none() && self.quantisation_step == 0.0 && self.dropout.is_none()
+    }
+
+    /// Applies the noise to the noise-free `scan` in place, drawing from `rng` in the documented
+    /// order (per beam: Gaussian, then dropout), and clamps every reading to `[range_min,
+    /// range_max]`. With the same generator state it gives the env's noisy scan bit for bit.
+    pub fn apply(&self, scan: &mut [f32], range_min: f32, range_max: f32, rng: &mut impl Rng) {
+        if self.is_off() {
+            return;
+        }
+        for r in scan.iter_mut() {
+            if let Some(g) = &self.gaussian {
+                *r += g.sample(rng);
+            }
+            if self.quantisation_step > 0.0 {
+                *r = (*r / self.quantisation_step).round() * self.quantisation_step;
+            }
+            if let Some(d) = &self.dropout {
+                if d.sample(rng) {
+                    *r = range_max;
+                }
+            }
+            *r = r.clamp(range_min, range_max);
+        }
+    }
+}
+
+/// How the robot follows the commanded `(v, w)`.
+///
+/// Each step the (clipped) command is multiplied by `1 + N(0, std)` per component, once per
+/// step, and clipped to the robot's limits again: that is the step's target velocity. With
+/// acceleration limits the velocity approaches the target at that rate, so it ramps linearly
+/// and may not reach the target within the step; without them it jumps to it.
+///
+/// Integration: each substep moves along the exact arc of the substep's *mean* `(v, w)`, computed
+/// exactly for the piecewise-linear ramp. The heading and the distance travelled are therefore
+/// exact at every substep end; the position is the arc of the mean velocities, which differs from
+/// the true clothoid by O(a·w·h³) per substep of length h (about 1e-5 m at a = 2.5 m/s², w = 0.5
+/// rad/s, h = 0.05 s). Without acceleration limits the motion is the exact arc, as before.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Actuation {
+    /// Largest |dv/dt| (m/s²); `inf` = no limit.
+    pub linear_acceleration: f32,
+    /// Largest |dw/dt| (rad/s²); `inf` = no limit.
+    pub angular_acceleration: f32,
+    /// Standard deviation of the multiplicative noise on v (the factor is `1 + N(0, std)`); 0 = off.
+    pub linear_noise_std: f32,
+    /// Standard deviation of the multiplicative noise on w; 0 = off.
+    pub angular_noise_std: f32,
+}
+
+impl Default for Actuation {
+    fn default() -> Self {
+        Actuation { linear_acceleration: f32::INFINITY, angular_acceleration: f32::INFINITY, linear_noise_std: 0.0, angular_noise_std: 0.0 }
+    }
+}
+
+impl Actuation {
+    /// Checks every field; errors name it (`world.actuation.linear_acceleration`, …).
+    pub fn validate(&self) -> Result<()> {
+        check_limit("world.actuation.linear_acceleration", self.linear_acceleration)?;
+        check_limit("world.actuation.angular_acceleration", self.angular_acceleration)?;
+        check_non_negative("world.actuation.linear_noise_std", self.linear_noise_std)?;
+        check_non_negative("world.actuation.angular_noise_std", self.angular_noise_std)?;
+        Ok(())
+    }
+
+    /// Whether either acceleration limit is finite.
+    pub fn is_limited(&self) -> bool {
+        self.linear_acceleration.is_finite() || self.angular_acceleration.is_finite()
+    }
+}
+
+/// The distribution of a step's duration factor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum JitterShape {
+    /// `1 + U(−spread, spread)`.
+    #[default]
+    Uniform,
+    /// `1 + N(0, spread)`, clipped to `[1 − GAUSSIAN_CLIP, 1 + GAUSSIAN_CLIP]`
+    /// ([`StepJitter::GAUSSIAN_CLIP`]): always positive, and symmetric so the mean stays `dt`.
+    Gaussian,
+}
+
+/// Jitter of the control step's duration: a step lasts `dt · factor`, drawn once per step. The
+/// moving obstacles run on the same jittered clock, and the step is split into
+/// `ceil(substeps · factor)` substeps, so a substep is never longer than without jitter and the
+/// contact test stays as continuous (no tunnelling through a 5 cm wall, even at a factor near 2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StepJitter {
+    /// Uniform or Gaussian.
+    pub shape: JitterShape,
+    /// Half-width (uniform) or standard deviation (Gaussian) of the factor, in [0, 1); 0 = off.
+    pub spread: f32,
+}
+
+impl Default for StepJitter {
+    fn default() -> Self {
+        StepJitter { shape: JitterShape::Uniform, spread: 0.0 }
+    }
+}
+
+impl StepJitter {
+    /// Gaussian factors are clipped to `1 ± GAUSSIAN_CLIP`.
+    pub const GAUSSIAN_CLIP: f32 = 0.9;
+
+    /// Checks the spread; errors name `world.step_jitter.spread`.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.spread.is_finite() && (0.0..1.0).contains(&self.spread)) {
+            return Err(invalid("world.step_jitter.spread", format!("must be in [0, 1) (a step never lasts ≤ 0 s), got {}", self.spread)));
+        }
+        Ok(())
+    }
+
+    /// The duration factor's sampler, `None` when off.
+    pub(crate) fn sampler(&self) -> Option<JitterSampler> {
+        (self.spread > 0.0).then(|| match self.shape {
+            JitterShape::Uniform => JitterSampler::Uniform(Uniform::new(-self.spread, self.spread).expect("validated: 0 < spread < 1")),
+            JitterShape::Gaussian => JitterSampler::Gaussian(Normal::new(0.0, self.spread).expect("validated: 0 < spread < 1")),
+        })
+    }
+}
+
+/// A prepared [`StepJitter`].
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum JitterSampler {
+    Uniform(Uniform<f32>),
+    Gaussian(Normal<f32>),
+}
+
+impl JitterSampler {
+    /// One step's duration factor (one draw).
+    pub(crate) fn factor(&self, rng: &mut impl Rng) -> f32 {
+        match self {
+            JitterSampler::Uniform(u) => 1.0 + u.sample(rng),
+            JitterSampler::Gaussian(g) => (1.0 + g.sample(rng)).clamp(1.0 - StepJitter::GAUSSIAN_CLIP, 1.0 + StepJitter::GAUSSIAN_CLIP),
+        }
+    }
+}
+
+/// Initialisation noise of a fixed task's start pose: the position moves by `N(0, position_std)`
+/// in x and in y, redrawn (at most [`StartNoise::ATTEMPTS`] times, then the map's start is kept)
+/// until it has the task's clearance from every obstacle, moving ones at the episode's phase
+/// included; the heading turns by `N(0, heading_std)`. Random tasks are random already and are
+/// not perturbed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StartNoise {
+    /// Standard deviation of each position coordinate (m); 0 = off.
+    pub position_std: f32,
+    /// Standard deviation of the heading (rad); 0 = off.
+    pub heading_std: f32,
+}
+
+impl Default for StartNoise {
+    fn default() -> Self {
+        StartNoise { position_std: 0.0, heading_std: 0.0 }
+    }
+}
+
+impl StartNoise {
+    /// Positions drawn before the map's own start is kept: at a start with the task's clearance
+    /// every draw within one clearance of it is accepted, so running out takes a position
+    /// spread far wider than the free space around the start.
+    pub const ATTEMPTS: usize = 1000;
+
+    /// Checks both; errors name them (`world.start.position_std`, …).
+    pub fn validate(&self) -> Result<()> {
+        check_non_negative("world.start.position_std", self.position_std)?;
+        check_non_negative("world.start.heading_std", self.heading_std)
+    }
+}
+
+/// The world profile of an env (see the [module docs](self)): laser noise, actuation, step
+/// jitter, start noise. The default is [`WorldConfig::ideal`].
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WorldConfig {
+    /// Laser noise.
+    pub laser: LaserNoise,
+    /// How the robot follows commands.
+    pub actuation: Actuation,
+    /// Step-duration jitter.
+    pub step_jitter: StepJitter,
+    /// Start-pose initialisation noise.
+    pub start: StartNoise,
+}
+
+impl WorldConfig {
+    /// Everything off: today's noise-free, lag-free world, bit for bit.
+    pub fn ideal() -> WorldConfig {
+        WorldConfig::default()
+    }
+
+    /// A Gazebo-class world: a TurtleBot3-class diff-drive robot with its LDS-01-class laser,
+    /// as simulated by ROS + Gazebo. `docs/world.md` gives each number with its source.
+    pub fn gazebo() -> WorldConfig {
+        WorldConfig {
+            laser: LaserNoise {
+                // PROVISIONAL (until docs/world.md): turtlebot3_description's Gazebo laser
+                // <noise> stddev 0.01 m.
+                noise_std: 0.01,
+                // PROVISIONAL: turtlebot3_description's <range><resolution> 0.015 m.
+                quantisation_step: 0.015,
+                // PROVISIONAL, no direct source: a small rate of missing returns.
+                dropout_probability: 0.01,
+            },
+            actuation: Actuation {
+                // PROVISIONAL: turtlebot3_navigation DWA acc_lim_x 2.5 m/s².
+                linear_acceleration: 2.5,
+                // PROVISIONAL: turtlebot3_navigation DWA acc_lim_theta 3.2 rad/s².
+                angular_acceleration: 3.2,
+                // PROVISIONAL, no direct source.
+                linear_noise_std: 0.02,
+                // PROVISIONAL, no direct source.
+                angular_noise_std: 0.02,
+            },
+            // PROVISIONAL, no direct source: ±5 % of the 0.5 s step.
+            step_jitter: StepJitter { shape: JitterShape::Uniform, spread: 0.05 },
+            // PROVISIONAL, no direct source.
+            start: StartNoise { position_std: 0.1, heading_std: 0.1 },
+        }
+    }
+
+    /// A preset's config.
+    pub fn preset(preset: WorldPreset) -> WorldConfig {
+        match preset {
+            WorldPreset::Ideal => WorldConfig::ideal(),
+            WorldPreset::Gazebo => WorldConfig::gazebo(),
+        }
+    }
+
+    /// Checks every sub-config; errors name the field (`world.laser.noise_std`, …).
+    pub fn validate(&self) -> Result<()> {
+        self.laser.validate()?;
+        self.actuation.validate()?;
+        self.step_jitter.validate()?;
+        self.start.validate()
+    }
+
+    /// Whether this is [`WorldConfig::ideal`].
+    pub fn is_ideal(&self) -> bool {
+        *self == WorldConfig::ideal()
+    }
+}
+
+/// The named world profiles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum WorldPreset {
+    /// [`WorldConfig::ideal`].
+    #[default]
+    Ideal,
+    /// [`WorldConfig::gazebo`].
+    Gazebo,
+}
+
+/// Overrides of [`LaserNoise`]; absent fields keep the preset's.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LaserNoiseOverrides {
+    /// As [`LaserNoise::noise_std`].
+    pub noise_std: Option<f32>,
+    /// As [`LaserNoise::quantisation_step`].
+    pub quantisation_step: Option<f32>,
+    /// As [`LaserNoise::dropout_probability`].
+    pub dropout_probability: Option<f32>,
+}
+
+/// Overrides of [`Actuation`]; absent fields keep the preset's.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ActuationOverrides {
+    /// As [`Actuation::linear_acceleration`].
+    pub linear_acceleration: Option<f32>,
+    /// As [`Actuation::angular_acceleration`].
+    pub angular_acceleration: Option<f32>,
+    /// As [`Actuation::linear_noise_std`].
+    pub linear_noise_std: Option<f32>,
+    /// As [`Actuation::angular_noise_std`].
+    pub angular_noise_std: Option<f32>,
+}
+
+/// Overrides of [`StepJitter`]; absent fields keep the preset's.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StepJitterOverrides {
+    /// As [`StepJitter::shape`].
+    pub shape: Option<JitterShape>,
+    /// As [`StepJitter::spread`].
+    pub spread: Option<f32>,
+}
+
+/// Overrides of [`StartNoise`]; absent fields keep the preset's.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StartNoiseOverrides {
+    /// As [`StartNoise::position_std`].
+    pub position_std: Option<f32>,
+    /// As [`StartNoise::heading_std`].
+    pub heading_std: Option<f32>,
+}
+
+/// The `world:` section of a map file: a preset and overrides of any of its fields.
+///
+/// ```ron
+/// world: (preset: Gazebo, laser: (noise_std: 0.02), start: (heading_std: 0.0))
+/// ```
+///
+/// An absent section, or `world: ()`, is [`WorldConfig::ideal`].
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WorldSection {
+    /// The profile the overrides start from.
+    pub preset: WorldPreset,
+    /// Laser noise overrides.
+    pub laser: Option<LaserNoiseOverrides>,
+    /// Actuation overrides.
+    pub actuation: Option<ActuationOverrides>,
+    /// Step-jitter overrides.
+    pub step_jitter: Option<StepJitterOverrides>,
+    /// Start-noise overrides.
+    pub start: Option<StartNoiseOverrides>,
+}
+
+impl WorldSection {
+    /// The preset with the overrides applied (not validated: see [`WorldConfig::validate`]).
+    pub fn resolve(&self) -> WorldConfig {
+        let mut w = WorldConfig::preset(self.preset);
+        if let Some(o) = &self.laser {
+            let l = &mut w.laser;
+            l.noise_std = o.noise_std.unwrap_or(l.noise_std);
+            l.quantisation_step = o.quantisation_step.unwrap_or(l.quantisation_step);
+            l.dropout_probability = o.dropout_probability.unwrap_or(l.dropout_probability);
+        }
+        if let Some(o) = &self.actuation {
+            let a = &mut w.actuation;
+            a.linear_acceleration = o.linear_acceleration.unwrap_or(a.linear_acceleration);
+            a.angular_acceleration = o.angular_acceleration.unwrap_or(a.angular_acceleration);
+            a.linear_noise_std = o.linear_noise_std.unwrap_or(a.linear_noise_std);
+            a.angular_noise_std = o.angular_noise_std.unwrap_or(a.angular_noise_std);
+        }
+        if let Some(o) = &self.step_jitter {
+            let j = &mut w.step_jitter;
+            j.shape = o.shape.unwrap_or(j.shape);
+            j.spread = o.spread.unwrap_or(j.spread);
+        }
+        if let Some(o) = &self.start {
+            let s = &mut w.start;
+            s.position_std = o.position_std.unwrap_or(s.position_std);
+            s.heading_std = o.heading_std.unwrap_or(s.heading_std);
+        }
+        w
+    }
+}
+
+/// The prepared random sources of a validated [`WorldConfig`], as the env uses them.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct WorldModel {
+    pub(crate) laser: LaserNoiseModel,
+    pub(crate) linear_noise: Option<Normal<f32>>,
+    pub(crate) angular_noise: Option<Normal<f32>>,
+    pub(crate) linear_acceleration: f32,
+    pub(crate) angular_acceleration: f32,
+    /// Either acceleration is finite: the env then tracks the robot's velocity.
+    pub(crate) accelerations_limited: bool,
+    pub(crate) jitter: Option<JitterSampler>,
+    pub(crate) start_position: Option<Normal<f32>>,
+    pub(crate) start_heading: Option<Normal<f32>>,
+}
+
+impl WorldModel {
+    /// Prepares `world`, whose laser noise is `laser` (the env folds its laser's own
+    /// `noise_std` in); fails on an invalid config.
+    pub(crate) fn new(world: &WorldConfig, laser: &LaserNoise) -> Result<WorldModel> {
+        world.validate()?;
+        let a = &world.actuation;
+        Ok(WorldModel {
+            laser: laser.model()?,
+            linear_noise: gaussian(a.linear_noise_std),
+            angular_noise: gaussian(a.angular_noise_std),
+            linear_acceleration: a.linear_acceleration,
+            angular_acceleration: a.angular_acceleration,
+            accelerations_limited: a.is_limited(),
+            jitter: world.step_jitter.sampler(),
+            start_position: gaussian(world.start.position_std),
+            start_heading: gaussian(world.start.heading_std),
+        })
+    }
+}
+
+/// One substep of a velocity approaching `target` at most at `acceleration` from `current`:
+/// `(velocity at the end, mean velocity over the substep)`, both exact for the linear ramp that
+/// stops at the target. With an infinite acceleration it is `(target, target)` exactly.
+pub fn ramp(current: f32, target: f32, acceleration: f32, h: f32) -> (f32, f32) {
+    if !acceleration.is_finite() {
+        return (target, target);
+    }
+    let change = target - current;
+    let reachable = acceleration * h;
+    if change.abs() <= reachable {
+        // The ramp reaches the target at tau, then holds it.
+        let tau = change.abs() / acceleration;
+        let mean = (tau * 0.5 * (current + target) + (h - tau) * target) / h;
+        (target, mean)
+    } else {
+        let end = current + reachable.copysign(change);
+        (end, 0.5 * (current + end))
+    }
+}
