@@ -14,6 +14,10 @@ use crate::map::{Map, RobotOverrides, TaskSpec};
 use crate::task::TaskSampler;
 use crate::world::{ramp, LaserNoise, WorldConfig, WorldModel};
 
+/// Arcs per substep while the velocity ramps under acceleration limits: the position error of
+/// a mean-velocity arc falls with the square of its length (see [`crate::world::Actuation`]).
+const RAMP_PIECES: u32 = 4;
+
 /// Range (s) of the random obstacle phase drawn at reset on maps with `random_obstacle_phase`.
 const OBSTACLE_CLOCK_RANGE: f32 = 100.0;
 
@@ -544,15 +548,11 @@ impl Env {
 
         let mut collision = None;
         for _ in 0..substeps {
-            let motion = if limited {
-                let (v, mean_v) = ramp(self.velocity.v, target.v, self.world.linear_acceleration, h);
-                let (w, mean_w) = ramp(self.velocity.w, target.w, self.world.angular_acceleration, h);
-                self.velocity = Action::new(v, w);
-                Action::new(mean_v, mean_w)
+            if limited && self.velocity != target {
+                self.pose = self.ramp_substep(target, h);
             } else {
-                target
-            };
-            self.pose = integrate_unicycle(self.pose, motion, h);
+                self.pose = integrate_unicycle(self.pose, target, h);
+            }
             self.time += h;
             let p = self.pose.position();
             let hit_static = check_static && self.geometry.distance(p) < radius;
@@ -608,6 +608,21 @@ impl Env {
                 duration,
             },
         })
+    }
+
+    /// One substep of length `h` while the velocity is still ramping toward `target`:
+    /// [`RAMP_PIECES`] arcs, each at its exact mean `(v, w)` (see [`crate::world::Actuation`]).
+    /// Updates the velocity; returns the pose.
+    fn ramp_substep(&mut self, target: Action, h: f32) -> Pose {
+        let piece = h / RAMP_PIECES as f32;
+        let mut pose = self.pose;
+        for _ in 0..RAMP_PIECES {
+            let (v, mean_v) = ramp(self.velocity.v, target.v, self.world.linear_acceleration, piece);
+            let (w, mean_w) = ramp(self.velocity.w, target.w, self.world.angular_acceleration, piece);
+            self.velocity = Action::new(v, w);
+            pose = integrate_unicycle(pose, Action::new(mean_v, mean_w), piece);
+        }
+        pose
     }
 
     /// The current observation.

@@ -154,11 +154,14 @@ impl LaserNoiseModel {
 /// acceleration limits the velocity approaches the target at that rate, so it ramps linearly
 /// and may not reach the target within the step; without them it jumps to it.
 ///
-/// Integration: each substep moves along the exact arc of the substep's *mean* `(v, w)`, computed
-/// exactly for the piecewise-linear ramp. The heading and the distance travelled are therefore
-/// exact at every substep end; the position is the arc of the mean velocities, which differs from
-/// the true clothoid by O(a·w·h³) per substep of length h (about 1e-5 m at a = 2.5 m/s², w = 0.5
-/// rad/s, h = 0.05 s). Without acceleration limits the motion is the exact arc, as before.
+/// Integration: a substep at the target velocity is the exact arc, as without limits. A substep
+/// in which the velocity still changes is split into 4 pieces, each moved along the arc of the
+/// piece's *mean* `(v, w)`, computed exactly for the ramp (which may reach the target inside the
+/// piece). The heading and the distance travelled are therefore exact at every piece's end; the
+/// position differs from the true curve (a clothoid while w ramps) by at most about
+/// `v·α·p³/12` per piece of length p, i.e. `v·α·h³/192` per substep of length h: 1.7e-6 m at
+/// v = 0.8 m/s, α = 3.2 rad/s², h = 0.05 s (`tests/world.rs` checks it against fine
+/// integration).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Actuation {
