@@ -464,9 +464,14 @@ impl Env {
     /// nothing when the start noise is off.
     fn perturb_start(&mut self, nominal: Pose, clearance: f32) -> Pose {
         let mut start = nominal;
+        let attempts = crate::world::StartNoise::ATTEMPTS;
         if let Some(position) = self.world.start_position {
-            for _ in 0..crate::world::StartNoise::ATTEMPTS {
+            let bound = self.world.start_position_bound;
+            for _ in 0..attempts {
                 let (dx, dy) = (position.sample(&mut self.rng), position.sample(&mut self.rng));
+                if dx.abs() > bound || dy.abs() > bound {
+                    continue;
+                }
                 let p = Vec2::new(nominal.x + dx, nominal.y + dy);
                 // `>=`: a NaN clearance rejects the point.
                 if self.free_clearance(p, self.clock_offset) >= clearance {
@@ -476,7 +481,10 @@ impl Env {
             }
         }
         if let Some(heading) = self.world.start_heading {
-            start.theta = wrap_angle(nominal.theta + heading.sample(&mut self.rng));
+            let bound = self.world.start_heading_bound;
+            if let Some(offset) = (0..attempts).map(|_| heading.sample(&mut self.rng)).find(|d| d.abs() <= bound) {
+                start.theta = wrap_angle(nominal.theta + offset);
+            }
         }
         start
     }

@@ -10,8 +10,8 @@
 //!
 //! [`WorldConfig::ideal`] (the default) turns everything off: no extra random draws happen and
 //! episodes are bit-identical to those of a navsim without world profiles.
-//! [`WorldConfig::gazebo`] is a TurtleBot3-class robot with its LDS-01 laser, each number
-//! documented with its source (`docs/world.md`).
+//! [`WorldConfig::gazebo`] is a ROS + Gazebo TurtleBot 2-class robot with a Hokuyo-class laser,
+//! each number documented with its source.
 //!
 //! # Draw order
 //!
@@ -21,8 +21,8 @@
 //!
 //! * **reset**: the obstacle phase (maps with `random_obstacle_phase`), then the task (a random
 //!   task's draws, see [`crate::task`]; or, for a fixed task with [`StartNoise`], per attempt
-//!   `dx` then `dy` until a position is accepted, then one heading draw), then the first scan's
-//!   noise;
+//!   `dx` then `dy` until a position is accepted, then heading draws until one is accepted),
+//!   then the first scan's noise;
 //! * **step**: the linear then the angular actuation factor, then the step duration, then the
 //!   scan's noise;
 //! * **scan noise**, beam by beam from beam 0: the Gaussian range draw, then the dropout draw.
@@ -266,10 +266,11 @@ impl JitterSampler {
 }
 
 /// Initialisation noise of a fixed task's start pose: the position moves by `N(0, position_std)`
-/// in x and in y, redrawn (at most [`StartNoise::ATTEMPTS`] times, then the map's start is kept)
-/// until it has the task's clearance from every obstacle, moving ones at the episode's phase
-/// included; the heading turns by `N(0, heading_std)`. Random tasks are random already and are
-/// not perturbed.
+/// in x and in y, the pair redrawn (at most [`StartNoise::ATTEMPTS`] times, then the map's start
+/// is kept) until both offsets are within `truncation` standard deviations and the position has
+/// the task's clearance from every obstacle, moving ones at the episode's phase included; the
+/// heading turns by `N(0, heading_std)`, redrawn (as often) until within `truncation` standard
+/// deviations. Random tasks are random already and are not perturbed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct StartNoise {
@@ -277,11 +278,13 @@ pub struct StartNoise {
     pub position_std: f32,
     /// Standard deviation of the heading (rad); 0 = off.
     pub heading_std: f32,
+    /// Offsets beyond this many standard deviations are redrawn; `inf` = no truncation.
+    pub truncation: f32,
 }
 
 impl Default for StartNoise {
     fn default() -> Self {
-        StartNoise { position_std: 0.0, heading_std: 0.0 }
+        StartNoise { position_std: 0.0, heading_std: 0.0, truncation: f32::INFINITY }
     }
 }
 
@@ -294,7 +297,8 @@ impl StartNoise {
     /// Checks both; errors name them (`world.start.position_std`, …).
     pub fn validate(&self) -> Result<()> {
         check_non_negative("world.start.position_std", self.position_std)?;
-        check_non_negative("world.start.heading_std", self.heading_std)
+        check_non_negative("world.start.heading_std", self.heading_std)?;
+        check_limit("world.start.truncation", self.truncation)
     }
 }
 
@@ -319,33 +323,54 @@ impl WorldConfig {
         WorldConfig::default()
     }
 
-    /// A Gazebo-class world: a TurtleBot3-class diff-drive robot with its LDS-01-class laser,
-    /// as simulated by ROS + Gazebo. `docs/world.md` gives each number with its source.
+    /// A Gazebo-class world: the robot the paper's limits match (a TurtleBot 2 / Kobuki base,
+    /// whose ROS velocity smoother caps v at the paper's 0.8 m/s) with a Hokuyo-class laser (the
+    /// paper's 270°), as ROS + Gazebo simulate them. The paper names neither; each number below
+    /// names its source, and the crate README's "World profiles" table gives them in full.
+    /// Where no source gives a number the comment says so and how the value was derived.
     pub fn gazebo() -> WorldConfig {
         WorldConfig {
             laser: LaserNoise {
-                // PROVISIONAL (until docs/world.md): turtlebot3_description's Gazebo laser
-                // <noise> stddev 0.01 m.
+                // Gazebo laser <noise> stddev 0.01 m, "based on published spec for Hokuyo …
+                // ±30 mm at < 10 m": ros-simulation/gazebo_ros_demos@64e9200
+                // rrbot_description/urdf/rrbot.gazebo L58-66; the same 0.01 m in ROBOTIS
+                // turtlebot3@4ae959e turtlebot3_description/urdf/turtlebot3_burger.gazebo.xacro
+                // L122-126 and in Gazebo's sensor_noise tutorial.
                 noise_std: 0.01,
-                // PROVISIONAL: turtlebot3_description's <range><resolution> 0.015 m.
-                quantisation_step: 0.015,
-                // PROVISIONAL, no direct source: a small rate of missing returns.
-                dropout_probability: 0.01,
+                // The <range><resolution> 0.01 m every Hokuyo Gazebo model declares (rrbot.gazebo
+                // L56, Gazebo's standard hokuyo model). Gazebo-classic reports it but does not
+                // apply it (gazebo/sensors/RaySensor.cc); navsim applies the declared value.
+                quantisation_step: 0.01,
+                // Gazebo's ray sensor has no dropout model (gazebo-classic@a995d5a
+                // gazebo/sensors/RaySensor.cc: noise and clamp only), so 0.
+                dropout_probability: 0.0,
             },
             actuation: Actuation {
-                // PROVISIONAL: turtlebot3_navigation DWA acc_lim_x 2.5 m/s².
-                linear_acceleration: 2.5,
-                // PROVISIONAL: turtlebot3_navigation DWA acc_lim_theta 3.2 rad/s².
-                angular_acceleration: 3.2,
-                // PROVISIONAL, no direct source.
-                linear_noise_std: 0.02,
-                // PROVISIONAL, no direct source.
-                angular_noise_std: 0.02,
+                // TurtleBot 2 velocity smoother accel_lim_v 1.0 m/s² (with speed_lim_v 0.8):
+                // turtlebot/turtlebot@bd830d8 turtlebot_bringup/param/defaults/smoother.yaml
+                // L6-10; its DWA params use the same (turtlebot_apps@4bbafc7
+                // turtlebot_navigation/param/dwa_local_planner_params.yaml).
+                linear_acceleration: 1.0,
+                // The same smoother's accel_lim_w 2.0 rad/s² (smoother.yaml L10).
+                angular_acceleration: 2.0,
+                // No Gazebo source (gazebo_ros_diff_drive sets wheel speeds exactly). Indirect:
+                // a real Kobuki-base LoCoBot's measured translation error, about 5.6 % of a move
+                // (facebookresearch/habitat-sim@04edcb0
+                // habitat_sim/agent/controls/pyrobot_noisy_controls.py, LoCoBot ILQR).
+                linear_noise_std: 0.05,
+                // Indirect, as above: the LoCoBot's rotation error, about 13 % of a 10° turn,
+                // rounded down for continuous control.
+                angular_noise_std: 0.10,
             },
-            // PROVISIONAL, no direct source: ±5 % of the 0.5 s step.
+            // No direct measurement: ±5 % of the step, the envelope of the diff-drive plugin's
+            // 20–33 ms command-onset tick (gazebo_ros_diff_drive.cpp L264 at 30–50 Hz) and a
+            // measured ±5 % real-time-factor spread (osrf/drcsim issue #197).
             step_jitter: StepJitter { shape: JitterShape::Uniform, spread: 0.05 },
-            // PROVISIONAL, no direct source.
-            start: StartNoise { position_std: 0.1, heading_std: 0.1 },
+            // No source gives noise around a fixed start; scaled from ROS AMCL's default
+            // initial-pose covariance, σ_xy = 0.5 m and σ_yaw = π/12 (ros-planning/navigation
+            // @c81a8b1 amcl/src/amcl_node.cpp L792-794): half its position σ, so starts stay in
+            // the same corridor, its heading σ, both truncated at 2σ.
+            start: StartNoise { position_std: 0.25, heading_std: std::f32::consts::PI / 12.0, truncation: 2.0 },
         }
     }
 
@@ -425,6 +450,8 @@ pub struct StartNoiseOverrides {
     pub position_std: Option<f32>,
     /// As [`StartNoise::heading_std`].
     pub heading_std: Option<f32>,
+    /// As [`StartNoise::truncation`].
+    pub truncation: Option<f32>,
 }
 
 /// The `world:` section of a map file: a preset and overrides of any of its fields.
@@ -475,6 +502,7 @@ impl WorldSection {
             let s = &mut w.start;
             s.position_std = o.position_std.unwrap_or(s.position_std);
             s.heading_std = o.heading_std.unwrap_or(s.heading_std);
+            s.truncation = o.truncation.unwrap_or(s.truncation);
         }
         w
     }
@@ -493,6 +521,9 @@ pub(crate) struct WorldModel {
     pub(crate) jitter: Option<JitterSampler>,
     pub(crate) start_position: Option<Normal<f32>>,
     pub(crate) start_heading: Option<Normal<f32>>,
+    /// Largest accepted start offsets: `truncation` standard deviations (m, rad).
+    pub(crate) start_position_bound: f32,
+    pub(crate) start_heading_bound: f32,
 }
 
 impl WorldModel {
@@ -511,6 +542,8 @@ impl WorldModel {
             jitter: world.step_jitter.sampler(),
             start_position: gaussian(world.start.position_std),
             start_heading: gaussian(world.start.heading_std),
+            start_position_bound: world.start.truncation * world.start.position_std,
+            start_heading_bound: world.start.truncation * world.start.heading_std,
         })
     }
 }

@@ -54,7 +54,7 @@ fn laser_world(laser: LaserNoise) -> WorldConfig {
 }
 
 /// Wide start noise, so the laser tests see many different poses and ranges.
-const SPREAD_STARTS: StartNoise = StartNoise { position_std: 0.5, heading_std: 3.0 };
+const SPREAD_STARTS: StartNoise = StartNoise { position_std: 0.5, heading_std: 3.0, truncation: f32::INFINITY };
 
 #[test]
 fn the_default_world_is_ideal_and_so_is_a_map_without_a_world_section() {
@@ -188,7 +188,8 @@ fn laser_dropout_rate_is_the_setting() {
 #[test]
 fn noisy_scan_equals_the_reference_plus_the_same_seeds_noise() {
     let m = builtin::map("t_map_1").unwrap();
-    let world = laser_world(WorldConfig::gazebo().laser);
+    // All three sources on: the gazebo preset's noise and rounding, plus dropout.
+    let world = laser_world(LaserNoise { dropout_probability: 0.05, ..WorldConfig::gazebo().laser });
     let mut env = env_with(&m, world.clone());
     let model = env.config().laser_noise().model().unwrap();
     let laser = env.config().laser.clone();
@@ -262,11 +263,9 @@ fn step_jitter_spread_is_the_setting() {
     }
 }
 
-#[test]
-fn start_noise_std_is_the_setting() {
-    let (sp, sh) = (0.2_f32, 0.3_f32);
-    let m = room();
-    let mut env = env_with(&m, WorldConfig { start: StartNoise { position_std: sp, heading_std: sh }, ..WorldConfig::ideal() });
+/// The start offsets (dx, dy, dheading) of 10,000 seeded resets in the room.
+fn start_offsets(start: StartNoise) -> [Vec<f64>; 3] {
+    let mut env = env_with(&room(), WorldConfig { start, ..WorldConfig::ideal() });
     let (mut dx, mut dy, mut dh) = (Vec::new(), Vec::new(), Vec::new());
     for seed in 0..10_000 {
         env.reset(Some(seed)).unwrap();
@@ -276,10 +275,26 @@ fn start_noise_std_is_the_setting() {
         dy.push(s.y as f64 - 4.0);
         dh.push(s.theta as f64);
     }
+    [dx, dy, dh]
+}
+
+#[test]
+fn start_noise_std_is_the_setting() {
+    let (sp, sh) = (0.2_f32, 0.3_f32);
+    let [dx, dy, dh] = start_offsets(StartNoise { position_std: sp, heading_std: sh, ..StartNoise::default() });
     for (what, xs, setting) in [("start x", &dx, sp), ("start y", &dy, sp), ("start heading", &dh, sh)] {
         let (mean, measured) = mean_std(xs);
         assert!(mean.abs() < 0.05 * setting as f64, "{what} mean {mean}");
         assert_within_5_percent(what, measured, setting as f64);
+    }
+    // Truncated at 2σ (the gazebo preset's): every offset within 2σ, and the std of a normal
+    // truncated at ±2σ, σ·√(1 − 2·2·φ(2)/(2Φ(2) − 1)) = 0.8796·σ.
+    let truncated = StartNoise { position_std: sp, heading_std: sh, truncation: 2.0 };
+    let [dx, dy, dh] = start_offsets(truncated);
+    for (what, xs, setting) in [("truncated start x", &dx, sp), ("truncated start y", &dy, sp), ("truncated start heading", &dh, sh)] {
+        assert!(xs.iter().all(|d| d.abs() <= 2.0 * setting as f64 + 1e-6), "{what}: an offset beyond 2σ");
+        let (_, measured) = mean_std(xs);
+        assert_within_5_percent(what, measured, 0.8796 * setting as f64);
     }
 }
 
@@ -290,7 +305,10 @@ fn start_noise_keeps_the_start_clear_of_obstacles() {
     let m = map("(name: \"corner\", boundary: [(0.0, 0.0), (4.0, 0.0), (4.0, 4.0), (0.0, 4.0)],
           obstacles: [Box(center: (2.0, 3.0), half_extents: (0.5, 0.5))],
           task: Fixed(start: (x: 2.0, y: 2.15), goal: (x: 3.5, y: 0.5), clearance: 0.3))");
-    let mut env = env_with(&m, WorldConfig { start: StartNoise { position_std: 0.3, heading_std: 0.0 }, ..WorldConfig::ideal() });
+    let mut env = env_with(
+        &m,
+        WorldConfig { start: StartNoise { position_std: 0.3, heading_std: 0.0, ..StartNoise::default() }, ..WorldConfig::ideal() },
+    );
     let mut moved = 0;
     for seed in 0..2000 {
         env.reset(Some(seed)).unwrap();
@@ -525,8 +543,9 @@ fn bad_world_settings_are_errors_naming_the_field() {
         (WorldConfig { step_jitter: StepJitter { shape: JitterShape::Uniform, spread: 1.0 }, ..ideal() }, "world.step_jitter.spread"),
         (WorldConfig { step_jitter: StepJitter { shape: JitterShape::Gaussian, spread: 2.0 }, ..ideal() }, "world.step_jitter.spread"),
         (WorldConfig { step_jitter: StepJitter { shape: JitterShape::Uniform, spread: -0.1 }, ..ideal() }, "world.step_jitter.spread"),
-        (WorldConfig { start: StartNoise { position_std: f32::NAN, heading_std: 0.0 }, ..ideal() }, "world.start.position_std"),
-        (WorldConfig { start: StartNoise { position_std: 0.0, heading_std: -1.0 }, ..ideal() }, "world.start.heading_std"),
+        (WorldConfig { start: StartNoise { position_std: f32::NAN, ..StartNoise::default() }, ..ideal() }, "world.start.position_std"),
+        (WorldConfig { start: StartNoise { heading_std: -1.0, ..StartNoise::default() }, ..ideal() }, "world.start.heading_std"),
+        (WorldConfig { start: StartNoise { truncation: 0.0, ..StartNoise::default() }, ..ideal() }, "world.start.truncation"),
     ];
     for (world, field) in cases {
         assert_eq!(config_error(world.clone()), field, "{world:?}");
