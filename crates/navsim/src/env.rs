@@ -414,7 +414,8 @@ impl Env {
 
     /// Starts an episode from an explicit start pose and goal (e.g. a planner benchmark's task).
     /// Fails when either is outside the map or nearer than the robot radius to an obstacle, or
-    /// the start is nearer than the collision range (it would collide on its first step).
+    /// the start is nearer than the collision range (it would collide on its first step). The
+    /// world's start noise does not move an explicit start.
     pub fn reset_to(&mut self, start: Pose, goal: Vec2) -> Result<Observation> {
         for (field, p) in [("start", start.position()), ("goal", goal)] {
             if !(p.x.is_finite() && p.y.is_finite()) {
