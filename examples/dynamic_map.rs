@@ -20,7 +20,7 @@ use mapless::config::{method_slug, DataConfig, ExperimentConfig, RunSpec, TrainC
 use mapless::report::{fmt_iterations, fmt_rate, table_rows};
 use mapless::run::cache::{ensure_mn_data, ensure_pretrained, PretrainPlan};
 use mapless::run::{finished_run, run_experiment, run_one, ExampleArgs};
-use mapless::train::evaluate;
+use mapless::train::evaluate_in;
 use navsim::render::{episode_gif, Frame, MapFigure};
 use shaping::RewardKind;
 
@@ -38,6 +38,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .init();
     let Args { run } = Args::parse();
     let out = run.out_dir("dynamic_map");
+    let world = run.world_section();
     let ExampleArgs { quick, publish, jobs, .. } = run;
     let static_out = PathBuf::from(if quick { "results/static_maps_quick" } else { "results/static_maps" });
     let started = Instant::now();
@@ -59,7 +60,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let pre = ensure_pretrained(&pretrain_dir, &data, plan)?;
     println!("pre-trained networks: {}", pretrain_dir.display());
 
-    let mut train = TrainConfig::default();
+    let mut train = TrainConfig { world: world.clone(), ..TrainConfig::default() };
     train.mn.checkpoint = pre.mn.clone();
     train.caml.checkpoint = pre.caml.clone();
     if quick {
@@ -104,7 +105,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 spec.dir
             };
             let agent = ppo::PpoAgent::load(dir.join("policy"))?;
-            rates.push(evaluate(&agent, "dynamic_map", episodes, false, 20_000 + 1000 * seed)?.success_rate);
+            rates.push(evaluate_in(&agent, "dynamic_map", world.as_ref(), episodes, false, 20_000 + 1000 * seed)?.success_rate);
         }
         transfer_rows.push((method, rates.iter().sum::<f64>() / rates.len() as f64, rates));
     }

@@ -23,7 +23,7 @@ use mapless::report::{fmt_iterations, fmt_rate, table_rows};
 use mapless::rollout::{agent_episode, expert_for, mn_trajectory, phi_along, policy_episode};
 use mapless::run::cache::{ensure_mn_data, ensure_pretrained, PretrainPlan};
 use mapless::run::{run_experiment, run_one, ExampleArgs, RunSummary};
-use mapless::train::evaluate;
+use mapless::train::evaluate_in;
 use mnreward::{Caml, CamlScorer, MatchingNetwork, MnScorer, OnlinePotential};
 use navsim::render::MapFigure;
 use shaping::RewardKind;
@@ -41,6 +41,7 @@ struct Args {
 /// The parsed arguments, with the output directory resolved.
 struct Options {
     quick: bool,
+    world: Option<navsim::world::WorldSection>,
     out: PathBuf,
     publish: Option<PathBuf>,
     jobs: usize,
@@ -49,7 +50,7 @@ struct Options {
 impl From<Args> for Options {
     fn from(a: Args) -> Self {
         let out = a.run.out_dir("static_maps");
-        Options { quick: a.run.quick, out, publish: a.run.publish, jobs: a.run.jobs }
+        Options { quick: a.run.quick, world: a.run.world_section(), out, publish: a.run.publish, jobs: a.run.jobs }
     }
 }
 
@@ -74,7 +75,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("pre-trained MN and CAML in {} ({:.0} s)", pretrain_dir.display(), pre.seconds);
 
     // 2. Table 2 / Fig. 10: every method on both T-MAPs.
-    let mut train = TrainConfig::default();
+    let mut train = TrainConfig { world: o.world.clone(), ..TrainConfig::default() };
     train.mn.checkpoint = pre.mn.clone();
     train.caml.checkpoint = pre.caml.clone();
     if o.quick {
@@ -129,8 +130,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let (mut det, mut sto) = (Vec::new(), Vec::new());
             for &seed in &seeds {
                 let agent = ppo::PpoAgent::load(run_dir("t_map_1", method, seed).join("policy"))?;
-                let d = evaluate(&agent, gt, 1, false, 0)?; // a fixed task: the mean action gives one episode
-                let s = evaluate(&agent, gt, episodes, true, 10_000 + seed * 1000)?;
+                let world = o.world.as_ref();
+                let d = evaluate_in(&agent, gt, world, 1, false, 0)?; // the mean action: one episode (in the ideal world every episode is this one)
+                let s = evaluate_in(&agent, gt, world, episodes, true, 10_000 + seed * 1000)?;
                 let cells =
                     [gt.to_string(), method.label().into(), seed.to_string(), d.success_rate.to_string(), s.success_rate.to_string()];
                 t3.push([&cells[..], &[episodes.to_string()]].concat());

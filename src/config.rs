@@ -7,6 +7,7 @@
 use std::path::{Path, PathBuf};
 
 use mnreward::{CamlTrainConfig, ScorerConfig};
+use navsim::world::WorldSection;
 use ppo::PpoConfig;
 use serde::{Deserialize, Serialize};
 use shaping::{RewardConfig, RewardKind};
@@ -166,6 +167,10 @@ pub struct TrainConfig {
     /// this many iterations, so that `mapless train --resume` continues a killed run exactly
     /// (0: never).
     pub checkpoint_every: usize,
+    /// The world profile of training and evaluation (laser noise, acceleration limits, step
+    /// jitter, start-pose noise; see `docs/world.md`), e.g. `world: (preset: Gazebo)`. It replaces
+    /// the map's own `world:` section; absent, the map's (ideal unless the map says otherwise).
+    pub world: Option<WorldSection>,
 }
 
 impl Default for TrainConfig {
@@ -184,6 +189,7 @@ impl Default for TrainConfig {
             record_steps: false,
             init_policy: None,
             checkpoint_every: 50,
+            world: None,
         }
     }
 }
@@ -259,6 +265,15 @@ pub fn method_slug(kind: RewardKind) -> &'static str {
 /// task file ([`navsim::load_map`]).
 pub fn load_map(name_or_path: &str) -> Result<navsim::Map> {
     Ok(navsim::load_map(name_or_path)?)
+}
+
+/// The env config of `map` in `world` (the map's own world profile when `None`).
+pub fn env_config(map: &navsim::Map, world: Option<&WorldSection>) -> navsim::EnvConfig {
+    let config = navsim::EnvConfig::for_map(map);
+    match world {
+        Some(w) => config.with_world(w.resolve()),
+        None => config,
+    }
 }
 
 /// Short name of a map argument (file stem for paths).
@@ -359,6 +374,9 @@ impl TrainConfig {
         }
         self.ppo.clone().gamma(self.gamma).validate().map_err(|e| format!("field `train.ppo`: {e}"))?;
         self.mn.scorer.validate().map_err(|e| format!("field `train.mn.scorer`: {e}"))?;
+        if let Some(world) = &self.world {
+            world.resolve().validate().map_err(|e| format!("field `train.world`: {e}"))?;
+        }
         self.caml.adapt.validate().map_err(|e| format!("field `train.caml.adapt`: {e}"))?;
         RewardTermsConfig::for_kind(&self.reward, RewardKind::ErMnr).validate().map_err(|e| format!("field `train.reward`: {e}"))
     }
@@ -388,6 +406,15 @@ mod tests {
     }
 
     #[test]
+    fn a_config_chooses_the_world_of_its_runs() {
+        let text = r#"(name: "x", maps: ["t_map_1"], methods: [Er], seeds: [0], train: (world: (preset: Gazebo)))"#;
+        let c = ExperimentConfig::from_ron_str(text, "w.ron").unwrap();
+        let map = load_map("t_map_1").unwrap();
+        assert_eq!(env_config(&map, c.train.world.as_ref()).world, navsim::WorldConfig::gazebo());
+        assert_eq!(env_config(&map, None).world, navsim::WorldConfig::ideal());
+    }
+
+    #[test]
     fn absurd_sizes_are_errors_naming_the_field() {
         for (fields, named) in [
             ("train: (episodes_per_update: 1000000000)", "train.episodes_per_update"),
@@ -398,6 +425,7 @@ mod tests {
             ("train: (ppo: (hidden: [100000000, 100000000]))", "train.ppo"),
             ("train: (mn: (scorer: (queries_per_class: 1000000000)))", "train.mn.scorer"),
             ("train: (caml: (adapt: (meta_batch: 1000000000)))", "train.caml.adapt"),
+            ("train: (world: (preset: Gazebo, laser: (dropout_probability: 2.0)))", "train.world"),
         ] {
             let text = format!(r#"(name: "x", maps: ["t_map_1"], methods: [Er], seeds: [0], {fields})"#);
             let err = ExperimentConfig::from_ron_str(&text, "big.ron").unwrap_err().to_string();

@@ -14,7 +14,17 @@ fn example(name: &str) -> PathBuf {
 }
 
 fn run(name: &str, out: &std::path::Path) -> String {
-    let output = Command::new(example(name)).args(["--quick", "--out"]).arg(out).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap();
+    run_with(name, out, &[])
+}
+
+fn run_with(name: &str, out: &std::path::Path, extra: &[&str]) -> String {
+    let output = Command::new(example(name))
+        .args(["--quick", "--out"])
+        .arg(out)
+        .args(extra)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
     let text = String::from_utf8_lossy(&output.stdout).to_string() + &String::from_utf8_lossy(&output.stderr);
     assert!(output.status.success(), "{name} --quick failed:\n{text}");
     text
@@ -54,5 +64,16 @@ fn dynamic_map_quick_writes_table4_and_fig15() {
     let table4 = std::fs::read_to_string(out.join("tables/table4.csv")).unwrap_or_else(|e| panic!("{e}\n{text}"));
     assert_eq!(table4.lines().count(), 1 + 5, "3 trained rows + 2 transfer rows:\n{table4}");
     assert!(out.join("figures").read_dir().unwrap().any(|e| e.unwrap().file_name().to_string_lossy().starts_with("fig15_")));
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+/// `--world gazebo` trains and evaluates every run in the Gazebo-like world: the runs record it.
+#[test]
+fn dynamic_map_quick_runs_in_the_gazebo_world() {
+    let out = std::env::temp_dir().join(format!("mapless-dynamic-gazebo-{}", std::process::id()));
+    let text = run_with("dynamic_map", &out, &["--world", "gazebo"]);
+    assert!(out.join("tables/table4.csv").exists(), "{text}");
+    let config = std::fs::read_to_string(out.join("runs/dynamic_map/er/seed_0/config.ron")).unwrap();
+    assert!(config.contains("preset: Gazebo"), "{config}");
     std::fs::remove_dir_all(&out).unwrap();
 }

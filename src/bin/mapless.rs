@@ -176,6 +176,9 @@ enum MapsAction {
         /// Seed of the first episode.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// World profile [default: the map's own]; gazebo spreads the starts (docs/world.md).
+        #[arg(long, value_parser = ["ideal", "gazebo"])]
+        world: Option<String>,
     },
     /// Render maps to PNG or SVG.
     ///
@@ -210,7 +213,9 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
                     println!("{m}: ok ({} obstacles, {} moving)", map.spec().obstacles.len(), map.spec().moving_obstacles.len());
                 }
             }
-            MapsAction::Check { map, against, episodes, seed } => check_map(&map, against.as_deref(), episodes, seed)?,
+            MapsAction::Check { map, against, episodes, seed, world } => {
+                check_map(&map, against.as_deref(), episodes, seed, world.as_deref())?
+            }
             MapsAction::Render { maps, out, format } => {
                 for m in &maps {
                     let map = mapless::config::load_map(m)?;
@@ -313,18 +318,25 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
-fn check_map(map: &str, against: Option<&str>, episodes: usize, seed: u64) -> Result<(), Box<dyn std::error::Error>> {
+fn world_section(world: Option<&str>) -> Option<navsim::world::WorldSection> {
+    let preset = if world? == "gazebo" { navsim::WorldPreset::Gazebo } else { navsim::WorldPreset::Ideal };
+    Some(navsim::world::WorldSection { preset, ..Default::default() })
+}
+
+fn check_map(map: &str, against: Option<&str>, episodes: usize, seed: u64, world: Option<&str>) -> Result<(), Box<dyn std::error::Error>> {
     let config = planners::MapCheckConfig { episodes, seed, ..Default::default() };
+    let world = world_section(world);
     let check = |name: &str| -> Result<planners::MapCheck, Box<dyn std::error::Error>> {
         let map = mapless::config::load_map(name)?;
-        Ok(planners::check_map(&map, &navsim::EnvConfig::for_map(&map), &config)?)
+        Ok(planners::check_map(&map, &mapless::config::env_config(&map, world.as_ref()), &config)?)
     };
     let describe = |c: &planners::OutcomeCounts| {
         format!("{} arrived, {} collided, {} timed out, {} infeasible", c.arrived, c.collided, c.timed_out, c.infeasible)
     };
     let figures = check(map)?;
     let length: f32 = figures.reference_path.windows(2).map(|w| w[0].distance(w[1])).sum();
-    println!("{map} ({episodes} episodes from seed {seed}):");
+    let profile = world.as_ref().map_or("the map's own".to_string(), |w| format!("{:?}", w.preset));
+    println!("{map} ({episodes} episodes from seed {seed}, world: {profile}):");
     println!("  greedy fails  {:5.1} %  ({})", 100.0 * figures.greedy_failure_rate(), describe(&figures.greedy));
     println!("  expert succeeds {:5.1} %  ({})", 100.0 * figures.expert.success_rate(), describe(&figures.expert));
     println!("  free area {:.2} m², A* path {length:.2} m", figures.free_area);

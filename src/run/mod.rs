@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{ExperimentConfig, RunSpec, TrainConfig};
 use crate::error::{io_err, Error, Result};
-use crate::train::{build_potential, evaluate, train_run_checkpointed, Checkpoints, Evaluation, IterationLog, TrainedRun};
+use crate::train::{build_potential, evaluate_in, train_run_checkpointed, Checkpoints, Evaluation, IterationLog, TrainedRun};
 
 /// The command line the paper's experiment examples share (`static_maps`, `dynamic_map`).
 #[derive(Debug, Clone, clap::Args)]
@@ -38,13 +38,28 @@ pub struct ExampleArgs {
     /// Training runs at once.
     #[arg(long, value_name = "N", default_value_t = 2)]
     pub jobs: usize,
+    /// The world profile of training and evaluation [default: each map's own, ideal for the
+    /// built-in maps]; see docs/world.md.
+    #[arg(long, value_parser = ["ideal", "gazebo"])]
+    pub world: Option<String>,
 }
 
 impl ExampleArgs {
-    /// `--out`, or `results/NAME` (`results/NAME_quick` with `--quick`) for the example NAME.
+    /// `--out`, or `results/NAME` for the example NAME, with `_gazebo` after a `--world gazebo`
+    /// and `_quick` after `--quick`.
     pub fn out_dir(&self, name: &str) -> std::path::PathBuf {
-        let default = || std::path::PathBuf::from("results").join(if self.quick { format!("{name}_quick") } else { name.to_string() });
-        self.out.clone().unwrap_or_else(default)
+        let world = if self.world.as_deref() == Some("gazebo") { "_gazebo" } else { "" };
+        let quick = if self.quick { "_quick" } else { "" };
+        self.out.clone().unwrap_or_else(|| std::path::PathBuf::from("results").join(format!("{name}{world}{quick}")))
+    }
+
+    /// The `--world` as a `train.world` section (`None`: each map's own).
+    pub fn world_section(&self) -> Option<navsim::world::WorldSection> {
+        let preset = match self.world.as_deref()? {
+            "gazebo" => navsim::WorldPreset::Gazebo,
+            _ => navsim::WorldPreset::Ideal,
+        };
+        Some(navsim::world::WorldSection { preset, ..Default::default() })
     }
 }
 
@@ -189,7 +204,8 @@ pub fn run_one(
     if let Some(p) = &run.potential {
         p.save(&spec.dir.join("potential.safetensors"))?;
     }
-    let eval = evaluate(&run.agent, &spec.map, settings.eval.episodes, settings.eval.stochastic, settings.eval.seed)?;
+    let eval =
+        evaluate_in(&run.agent, &spec.map, settings.world.as_ref(), settings.eval.episodes, settings.eval.stochastic, settings.eval.seed)?;
     write_text(&spec.dir.join("eval.ron"), &to_ron(&eval))?;
     let summary = RunSummary {
         spec: spec.clone(),

@@ -3,11 +3,12 @@
 use std::sync::Arc;
 
 use navsim::rollout::drive_one;
-use navsim::{Env, EnvConfig, Outcome};
+use navsim::world::WorldSection;
+use navsim::{Env, Outcome};
 use ppo::PpoAgent;
 use serde::{Deserialize, Serialize};
 
-use crate::config::load_map;
+use crate::config::{env_config, load_map};
 use crate::error::Result;
 use crate::rollout::PolicyController;
 
@@ -37,12 +38,25 @@ pub struct Evaluation {
     pub paths: Vec<Vec<navsim::Pose>>,
 }
 
-/// Runs `episodes` episodes of `agent` on `map` without learning. Episode i is reset with
-/// `seed + i` (random tasks, laser noise and obstacle phase follow it); with `stochastic`, actions
-/// are sampled from one ChaCha8 stream seeded with `seed` across all episodes.
+/// Runs `episodes` episodes of `agent` on `map` without learning, in the map's own world. Episode
+/// i is reset with `seed + i` (random tasks, start-pose and laser noise, obstacle phase follow it);
+/// with `stochastic`, actions are sampled from one ChaCha8 stream seeded with `seed` across all
+/// episodes.
 pub fn evaluate(agent: &PpoAgent, map_name_or_path: &str, episodes: usize, stochastic: bool, seed: u64) -> Result<Evaluation> {
+    evaluate_in(agent, map_name_or_path, None, episodes, stochastic, seed)
+}
+
+/// [`evaluate`] in `world` instead of the map's own world profile (`None`: the map's).
+pub fn evaluate_in(
+    agent: &PpoAgent,
+    map_name_or_path: &str,
+    world: Option<&WorldSection>,
+    episodes: usize,
+    stochastic: bool,
+    seed: u64,
+) -> Result<Evaluation> {
     let map = Arc::new(load_map(map_name_or_path)?);
-    let config = EnvConfig::for_map(&map);
+    let config = env_config(&map, world);
     let mut env = Env::new(map.clone(), config.clone())?;
     let mut policy = if stochastic { PolicyController::sampled(agent, &config, seed)? } else { PolicyController::mean(agent, &config)? };
     let mut outcomes = Vec::with_capacity(episodes);

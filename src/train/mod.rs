@@ -31,10 +31,10 @@ use serde::{Deserialize, Serialize};
 use shaping::{RewardFunction, RewardKind, RewardTerms};
 
 pub use checkpoint::{Checkpoints, TrainerState, LATEST, TRAINER_STATE};
-pub use evaluate::{evaluate, Evaluation};
+pub use evaluate::{evaluate, evaluate_in, Evaluation};
 pub use potential::{build_potential, BoxedPotential, SavablePotential};
 
-use crate::config::{load_map, RunSpec, TrainConfig};
+use crate::config::{env_config, load_map, RunSpec, TrainConfig};
 use crate::error::{Error, Result};
 use crate::metrics::SuccessTracker;
 use crate::rollout::{check_policy_fits, mn_trajectory, policy_input_len};
@@ -194,7 +194,7 @@ impl<'a> Trainer<'a> {
         let started = Instant::now();
         let bad = |message: String| Error::Config { file: spec.dir.display().to_string(), message };
         let map = Arc::new(load_map(&spec.map)?);
-        let env_config = EnvConfig::for_map(&map);
+        let env_config = env_config(&map, settings.world.as_ref());
         let num_envs = settings.episodes_per_update;
         let needs_potential = spec.method.needs_potential();
         if needs_potential != potential.is_some() {
