@@ -1,11 +1,12 @@
-//! The ten maps of the paper, embedded in the crate (sources in the workspace's `assets/maps/`).
+//! The paper's ten maps (v1) and the five v2 rebuilds of its test maps (issue 13, `*_v2`),
+//! embedded in the crate (sources in the workspace's `assets/maps/`).
 
 use crate::error::{Error, Result};
 use crate::map::Map;
 
 macro_rules! builtin_maps {
     ($($name:literal),* $(,)?) => {
-        /// Names of the built-in maps, in the paper's order.
+        /// Names of the built-in maps: the ten v1 maps in the paper's order, then the five v2 maps.
         pub const NAMES: &[&str] = &[$($name),*];
         fn source(name: &str) -> Option<&'static str> {
             match name {
@@ -16,7 +17,23 @@ macro_rules! builtin_maps {
     };
 }
 
-builtin_maps!("pre_map_1", "pre_map_2", "pre_map_3", "pre_map_4", "pre_map_5", "t_map_1", "t_map_2", "gt_map_1", "gt_map_2", "dynamic_map",);
+builtin_maps!(
+    "pre_map_1",
+    "pre_map_2",
+    "pre_map_3",
+    "pre_map_4",
+    "pre_map_5",
+    "t_map_1",
+    "t_map_2",
+    "gt_map_1",
+    "gt_map_2",
+    "dynamic_map",
+    "t_map_1_v2",
+    "t_map_2_v2",
+    "gt_map_1_v2",
+    "gt_map_2_v2",
+    "dynamic_map_v2",
+);
 
 /// The five Pre-MAPs the matching network is pre-trained on.
 pub const PRE_MAPS: &[&str] = &["pre_map_1", "pre_map_2", "pre_map_3", "pre_map_4", "pre_map_5"];

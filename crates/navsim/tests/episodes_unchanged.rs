@@ -39,9 +39,13 @@ fn episode(env: &mut Env, seed: u64) -> (Vec<f32>, u32, Outcome) {
     (vec![s.x, s.y, s.theta, g.x, g.y, p.x, p.y, p.theta], env.steps(), record.outcome)
 }
 
+/// The maps the digests were recorded on: the ten v1 maps (the v2 maps came later).
+const V1_MAPS: &[&str] =
+    &["pre_map_1", "pre_map_2", "pre_map_3", "pre_map_4", "pre_map_5", "t_map_1", "t_map_2", "gt_map_1", "gt_map_2", "dynamic_map"];
+
 fn all_episodes(noise: f32) -> Vec<String> {
     let mut lines = Vec::new();
-    for name in builtin::NAMES {
+    for name in V1_MAPS {
         let map = builtin::map(name).unwrap();
         let config = EnvConfig::for_map(&map).with_noise(noise);
         let mut env = Env::new(std::sync::Arc::new(map), config).unwrap();

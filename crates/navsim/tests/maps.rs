@@ -62,9 +62,9 @@ impl FreeGrid {
 }
 
 #[test]
-fn all_ten_maps_load_and_round_trip() {
+fn all_fifteen_maps_load_and_round_trip() {
     let maps = builtin::all().unwrap();
-    assert_eq!(maps.len(), 10);
+    assert_eq!(maps.len(), 15, "ten v1 maps and five v2 maps");
     for (map, name) in maps.iter().zip(builtin::NAMES) {
         assert_eq!(map.name(), *name);
         let again = Map::from_ron_str(&map.to_ron_string(), "round-trip").unwrap();
