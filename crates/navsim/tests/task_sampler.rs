@@ -46,7 +46,7 @@ fn the_swept_variant_equals_the_datasets_former_copy() {
             }
         }
     }
-    assert_eq!(compared, 10 * 3 * 60);
+    assert_eq!(compared, builtin::NAMES.len() * 3 * 60);
 }
 
 #[test]
