@@ -201,7 +201,7 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
             MapsAction::List => {
                 for name in navsim::builtin::NAMES {
                     let map = navsim::builtin::map(name)?;
-                    println!("{name:12} {}", map.spec().description);
+                    println!("{name:16} {}", map.spec().description);
                 }
             }
             MapsAction::Validate { maps } => {
