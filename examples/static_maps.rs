@@ -101,7 +101,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let figures = o.out.join("figures");
     std::fs::create_dir_all(&tables)?;
     write_table2(&summaries, &tables)?;
-    fig10(&summaries, &figures, o.quick)?;
+    fig10(&summaries, &figures)?;
 
     // 3. Fig. 11: the path of a converged ER+MNR policy (seed 0) on each T-MAP.
     let run_dir =
@@ -233,29 +233,9 @@ fn write_table2(summaries: &[RunSummary], tables: &Path) -> Result<(), Box<dyn s
     Ok(())
 }
 
-fn fig10(summaries: &[RunSummary], figures: &Path, quick: bool) -> Result<(), Box<dyn std::error::Error>> {
-    let mut panels = Vec::new();
-    for map in MAPS {
-        let mut chart = LineChart::new(format!("Fig. 10: {map}"), "iteration", "success rate (last 25)").y_range(0.0, 1.05);
-        for method in METHODS {
-            let curves: Vec<Vec<(f64, f64)>> = summaries
-                .iter()
-                .filter(|s| map_label(&s.spec.map) == map && s.spec.method == method)
-                .map(|s| s.curve.iter().map(|&(i, r)| (i as f64, r)).collect())
-                .collect();
-            if curves.iter().all(|c| c.is_empty()) {
-                continue;
-            }
-            let (mean, band) = mean_and_band(&curves);
-            chart = chart.series(Series {
-                label: format!("{} (mean of {}, band = min..max)", method.label(), curves.len()),
-                points: mean,
-                band: Some(band),
-            });
-        }
-        panels.push(chart);
-    }
-    let _ = quick;
+fn fig10(summaries: &[RunSummary], figures: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    let maps: Vec<String> = MAPS.iter().map(|s| s.to_string()).collect();
+    let panels = mapless::report::success_rate_panels(summaries, &maps, &METHODS, "Fig. 10: ");
     save_panels(figures.join("fig10_success_rate.png"), &panels, 620, 420)?;
     Ok(())
 }

@@ -296,11 +296,17 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
             let out = experiment.output_dir();
             mapless::output::write(out.join("report.md"), md.as_bytes())?;
             mapless::output::write(out.join("report.csv"), csv.as_bytes())?;
+            mapless::report::experiment_curves(&experiment, &out.join("report_curves.png"))?;
             print!("{md}");
             if missing > 0 {
                 println!("({missing} of {} runs not finished yet)", experiment.runs().len());
             }
-            println!("wrote {} and {}", out.join("report.md").display(), out.join("report.csv").display());
+            println!(
+                "wrote {}, {} and {} (success-rate curves)",
+                out.join("report.md").display(),
+                out.join("report.csv").display(),
+                out.join("report_curves.png").display()
+            );
         }
         Command::Eval { run, map, episodes, stochastic, seed } => {
             let agent = ppo::PpoAgent::load(run.join("policy"))?;

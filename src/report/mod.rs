@@ -12,6 +12,31 @@ use crate::error::{io_err, Result};
 use crate::metrics::{RunsSummary, SuccessTracker};
 use crate::run::{collect_finished, RunSummary};
 
+/// One panel per map: the recorded success-rate curve of every method, the mean over its runs
+/// with a min–max band (Fig. 10 of the paper). `title` prefixes each panel's map name.
+pub fn success_rate_panels(summaries: &[RunSummary], maps: &[String], methods: &[RewardKind], title: &str) -> Vec<figures::LineChart> {
+    let mut panels = Vec::new();
+    for map in maps {
+        let label = map_label(map);
+        let mut chart = figures::LineChart::new(format!("{title}{label}"), "iteration", "success rate (last 25)").y_range(0.0, 1.05);
+        for &method in methods {
+            let curves: Vec<figures::Points> = summaries
+                .iter()
+                .filter(|s| map_label(&s.spec.map) == label && s.spec.method == method)
+                .map(|s| s.curve.iter().map(|&(i, r)| (i as f64, r)).collect())
+                .collect();
+            if curves.iter().all(|c| c.is_empty()) {
+                continue;
+            }
+            let (mean, band) = figures::mean_and_band(&curves);
+            let series_label = format!("{} (mean of {}, band = min..max)", method.label(), curves.len());
+            chart = chart.series(figures::Series { label: series_label, points: mean, band: Some(band) });
+        }
+        panels.push(chart);
+    }
+    panels
+}
+
 /// A Table-2 style report of an experiment's finished runs (whichever shards wrote them):
 /// Markdown, CSV, and the number of runs not finished yet.
 pub fn experiment_report(config: &ExperimentConfig) -> Result<(String, String, usize)> {
@@ -19,6 +44,14 @@ pub fn experiment_report(config: &ExperimentConfig) -> Result<(String, String, u
     let rows = table_rows(&done, &config.maps, &config.methods);
     let (md, csv) = format_table(&rows);
     Ok((md, csv, missing))
+}
+
+/// The success-rate curves of an experiment's finished runs, one panel per map, as PNG at `path`
+/// (with the curve data as CSV beside it, same stem).
+pub fn experiment_curves(config: &ExperimentConfig, path: &Path) -> Result<()> {
+    let (done, _) = collect_finished(config)?;
+    let panels = success_rate_panels(&done, &config.maps, &config.methods, &format!("{}: ", config.name));
+    figures::save_panels(path, &panels, 620, 420)
 }
 
 /// Table-2 rows: per map and method, the mean maximum success rate and training iterations.
