@@ -30,18 +30,7 @@ fn main() -> Result<(), navsim::Error> {
             ((r * a.cos()) as f32, (r * a.sin()) as f32)
         })
         .collect();
-    let spec = MapSpec {
-        name: "big".into(),
-        description: String::new(),
-        boundary,
-        obstacles: vec![],
-        moving_obstacles: vec![],
-        task: TaskSpec::Random { min_distance: 1.0, clearance: 0.3 },
-        random_obstacle_phase: false,
-        robot: None,
-        laser: None,
-        world: None,
-    };
+    let spec = MapSpec::new("big", boundary, TaskSpec::Random { min_distance: 1.0, clearance: 0.3 });
     let mut times: Vec<Duration> = (0..11)
         .map(|_| {
             let t0 = Instant::now();

@@ -219,6 +219,25 @@ pub struct MapSpec {
     pub world: Option<WorldSection>,
 }
 
+impl MapSpec {
+    /// A map of just a boundary and a task: no obstacles, no movers, no overrides (add them by
+    /// setting the fields).
+    pub fn new(name: impl Into<String>, boundary: Vec<(f32, f32)>, task: TaskSpec) -> MapSpec {
+        MapSpec {
+            name: name.into(),
+            description: String::new(),
+            boundary,
+            obstacles: Vec::new(),
+            moving_obstacles: Vec::new(),
+            task,
+            random_obstacle_phase: false,
+            robot: None,
+            laser: None,
+            world: None,
+        }
+    }
+}
+
 /// A validated map: the spec plus its origin (file name or label) for error messages.
 ///
 /// Construct with [`Map::load`], [`Map::from_ron_str`], [`Map::from_spec`] or

@@ -2,8 +2,8 @@
 //! episodes, bit for bit, as recorded before the task sampler moved to `navsim::task` (issue 12).
 //! A change to the laser, the physics, the sampler's draws or the episode loop shows up here.
 
-use navsim::rollout::{drive_agent, Agent};
-use navsim::{builtin, Action, Env, EnvConfig, Outcome};
+use navsim::rollout::drive_agent;
+use navsim::{builtin, Env, EnvConfig, Outcome};
 
 /// FNV-1a over the bits of `values` (a stable digest for the expected values).
 fn digest(values: &[f32]) -> u64 {
@@ -15,18 +15,9 @@ fn digest(values: &[f32]) -> u64 {
     h.finish()
 }
 
-/// Slows down near obstacles and turns toward the goal.
-struct Reactive;
-
-impl Agent for Reactive {
-    type Error = navsim::Error;
-    fn act(&mut self, env: &Env) -> navsim::Result<Action> {
-        let obs = env.observation();
-        let w = (obs.goal_bearing * 1.5).clamp(-0.5, 0.5);
-        let v = if obs.scan.iter().copied().fold(f32::INFINITY, f32::min) < 0.5 { 0.2 } else { 0.7 };
-        Ok(Action::new(v, w))
-    }
-}
+#[path = "support/reactive.rs"]
+mod reactive;
+use reactive::Reactive;
 
 /// Start pose, goal, final pose, steps and outcome of one episode with a reactive controller,
 /// through the one episode driver (the digests were recorded with a hand-written loop before it).

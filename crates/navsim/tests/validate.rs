@@ -57,19 +57,7 @@ fn star(n: usize) -> Vec<(f32, f32)> {
 }
 
 fn map_with_boundary(boundary: Vec<(f32, f32)>) -> navsim::Result<Map> {
-    let spec = MapSpec {
-        name: "big".into(),
-        description: String::new(),
-        boundary,
-        obstacles: vec![],
-        moving_obstacles: vec![],
-        task: TaskSpec::Random { min_distance: 1.0, clearance: 0.3 },
-        random_obstacle_phase: false,
-        robot: None,
-        laser: None,
-        world: None,
-    };
-    Map::from_spec(spec, "maps/big.ron")
+    Map::from_spec(MapSpec::new("big", boundary, TaskSpec::Random { min_distance: 1.0, clearance: 0.3 }), "maps/big.ron")
 }
 
 #[test]

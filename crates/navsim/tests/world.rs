@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use navsim::rollout::{drive_agent, Agent};
+use navsim::rollout::drive_agent;
 use navsim::world::{Actuation, JitterShape, LaserNoise, StartNoise, StepJitter, WorldConfig, WorldPreset, WorldSection};
 use navsim::{builtin, Action, CollisionKind, Env, EnvConfig, Error, Map, Outcome, Pose, Vec2, VecEnv};
 use rand::SeedableRng;
@@ -452,18 +452,9 @@ fn at_the_largest_jitter_a_fast_mover_never_passes_through_the_robot() {
     }
 }
 
-/// Slows down near obstacles and turns toward the goal.
-struct Reactive;
-
-impl Agent for Reactive {
-    type Error = navsim::Error;
-    fn act(&mut self, env: &Env) -> navsim::Result<Action> {
-        let obs = env.observation();
-        let w = (obs.goal_bearing * 1.5).clamp(-0.5, 0.5);
-        let v = if obs.scan.iter().copied().fold(f32::INFINITY, f32::min) < 0.5 { 0.2 } else { 0.7 };
-        Ok(Action::new(v, w))
-    }
-}
+#[path = "support/reactive.rs"]
+mod reactive;
+use reactive::Reactive;
 
 #[test]
 fn same_seed_same_gazebo_episode_and_different_seeds_differ() {
