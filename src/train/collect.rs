@@ -13,8 +13,9 @@ use shaping::{RewardFunction, RewardTerms, StepOutcome, Transition};
 
 use super::potential::BoxedPotential;
 use super::{StepRecord, Timings};
+use crate::config::TrainConfig;
 use crate::error::{Error, Result};
-use crate::rollout::inputs::{policy_input, split_inputs};
+use crate::rollout::inputs::{policy_input, policy_input_len, split_inputs};
 
 /// What the trainer keeps of each env's episode besides navsim's record.
 #[derive(Debug, Clone, Default)]
@@ -25,6 +26,18 @@ pub(crate) struct EpisodeExtras {
     pub terms: RewardTerms,
     /// Every step, with `record_steps`.
     pub records: Vec<StepRecord>,
+}
+
+/// What a [`Collector`] borrows from the trainer for one batch.
+pub(crate) struct CollectorParts<'a> {
+    pub agent: &'a PpoAgent,
+    pub rng: &'a mut ChaCha8Rng,
+    pub buffer: &'a mut RolloutBuffer,
+    pub reward: &'a RewardFunction,
+    pub potential: Option<&'a mut BoxedPotential>,
+    pub env_config: &'a EnvConfig,
+    pub settings: &'a TrainConfig,
+    pub timings: &'a mut Timings,
 }
 
 /// The learning controller of one batch of episodes.
@@ -53,18 +66,9 @@ pub(crate) struct Collector<'a> {
 
 impl<'a> Collector<'a> {
     /// Starts a batch on envs just reset: scores φ(s_0) of every env.
-    #[allow(clippy::too_many_arguments)]
-    pub fn start(
-        envs: &[Env],
-        agent: &'a PpoAgent,
-        rng: &'a mut ChaCha8Rng,
-        buffer: &'a mut RolloutBuffer,
-        reward: &'a RewardFunction,
-        mut potential: Option<&'a mut BoxedPotential>,
-        env_config: &'a EnvConfig,
-        (reward_scale, record_steps): (f32, bool),
-        timings: &'a mut Timings,
-    ) -> Result<Collector<'a>> {
+    pub fn start(envs: &[Env], parts: CollectorParts<'a>) -> Result<Collector<'a>> {
+        let CollectorParts { agent, rng, buffer, reward, mut potential, env_config, settings, timings } = parts;
+        let (reward_scale, record_steps) = (settings.reward_scale, settings.record_steps);
         let clock = Instant::now();
         let flats: Vec<Vec<f32>> = envs.iter().map(|e| e.observation().to_flat()).collect();
         let phi = match potential.as_deref_mut() {
@@ -176,10 +180,6 @@ impl Controller for Collector<'_> {
         self.timings.bookkeeping += scored.elapsed().as_secs_f64();
         Ok(())
     }
-}
-
-fn policy_input_len(config: &EnvConfig) -> usize {
-    crate::rollout::inputs::policy_input_len(config)
 }
 
 /// Feeds every env's current observation to the potential and returns φ per env.

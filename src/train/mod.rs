@@ -38,7 +38,7 @@ use crate::config::{env_config, load_map, RunSpec, TrainConfig};
 use crate::error::{Error, Result};
 use crate::metrics::SuccessTracker;
 use crate::rollout::{check_policy_fits, mn_trajectory, policy_input_len};
-use collect::{Collector, EpisodeExtras};
+use collect::{Collector, CollectorParts, EpisodeExtras};
 
 /// One step as the trainer saw it (kept only with `record_steps`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -302,17 +302,17 @@ impl<'a> Trainer<'a> {
             self.next_episode_seed = self.next_episode_seed.wrapping_add(1);
         }
         self.timings.sim += clock.elapsed().as_secs_f64();
-        let mut collector = Collector::start(
-            &self.envs,
-            &self.agent,
-            &mut self.action_rng,
-            &mut self.buffer,
-            &self.reward,
-            self.potential.as_mut(),
-            &self.env_config,
-            (self.settings.reward_scale, self.settings.record_steps),
-            &mut self.timings,
-        )?;
+        let parts = CollectorParts {
+            agent: &self.agent,
+            rng: &mut self.action_rng,
+            buffer: &mut self.buffer,
+            reward: &self.reward,
+            potential: self.potential.as_mut(),
+            env_config: &self.env_config,
+            settings: self.settings,
+            timings: &mut self.timings,
+        };
+        let mut collector = Collector::start(&self.envs, parts)?;
         let rollout = drive(&mut self.envs, &mut collector)?;
         let extras = std::mem::take(&mut collector.extras);
         drop(collector);
