@@ -1,5 +1,7 @@
-//! Throughput of the whole training loop on `t_map_1` — simulation, policy, MN potential, PPO
-//! updates and MN fine-tuning — for ER and ER+MNR, and where the time goes.
+//! Throughput of the whole training loop on `t_map_1` — simulation, policy, potential, PPO
+//! updates and potential fine-tuning — for ER, ER+MNR and ER+CAML in the same run, and where the
+//! time goes. The potentials run on mnreward's kernels, and again on candle autograd (the
+//! reference path, `candle_autograd: true`) for the ratio.
 //!
 //! ```text
 //! cargo run --release --example bench_trainer [-- --iterations 300 --repeats 3]
@@ -7,16 +9,16 @@
 //!
 //! Each configuration runs `--iterations` iterations without stopping at 100 % (so the episode
 //! mix is the same as in a long run), `--repeats` times; the median is printed. "2 cores" runs two
-//! independent seeds at once, as an experiment sweep does. The MN is the pre-trained one from
-//! `results/pretrain/` when present, otherwise an untrained network of the same architecture on a
-//! synthetic support pool (the cost per step is the same).
+//! independent seeds at once, as an experiment sweep does. The MN and CAML are the pre-trained ones
+//! from `results/pretrain/` when present, otherwise untrained networks of the same architecture
+//! (the cost per step is the same); CAML is adapted once on Pre-data positives before the run.
 
 use std::time::Instant;
 
 use clap::Parser;
 use mapless::config::{RunSpec, TrainConfig};
 use mapless::train::{train_run, BoxedPotential, Timings};
-use mnreward::{synthetic_dataset, Dataset, MatchingNetwork, MnConfig, MnScorer};
+use mnreward::{synthetic_dataset, Caml, CamlConfig, CamlScorer, Dataset, MatchingNetwork, MnConfig, MnScorer, OnlinePotential};
 use shaping::RewardKind;
 
 /// Throughput of the whole training loop on `t_map_1`, for ER and ER+MNR, and where the time goes.
@@ -30,10 +32,16 @@ struct Args {
     repeats: usize,
 }
 
-fn potential(settings: &TrainConfig, data: &Dataset, seed: u64) -> BoxedPotential {
+fn potential(method: RewardKind, settings: &TrainConfig, data: &Dataset, seed: u64, candle: bool) -> BoxedPotential {
+    if method == RewardKind::ErCaml {
+        let meta = Caml::load(&settings.caml.checkpoint).unwrap_or_else(|_| Caml::seeded(&CamlConfig::default()).unwrap());
+        let cfg = mnreward::CamlTrainConfig { seed, candle_autograd: candle, ..settings.caml.adapt.clone() };
+        let mut scorer = CamlScorer::new(meta, data.clone(), settings.episodes_per_update, cfg).unwrap();
+        scorer.update().unwrap();
+        return Box::new(scorer);
+    }
     let model = MatchingNetwork::load(&settings.mn.checkpoint).unwrap_or_else(|_| MatchingNetwork::seeded(&MnConfig::default()).unwrap());
-    let mut cfg = settings.mn.scorer.clone();
-    cfg.seed = seed;
+    let cfg = mnreward::ScorerConfig { seed, candle_autograd: candle, ..settings.mn.scorer.clone() };
     Box::new(MnScorer::new(model, data.clone(), settings.episodes_per_update, cfg).unwrap())
 }
 
@@ -43,9 +51,9 @@ struct Measured {
     timings: Timings,
 }
 
-fn one_run(method: RewardKind, settings: &TrainConfig, data: &Dataset, seed: u64) -> Measured {
+fn one_run(method: RewardKind, candle: bool, settings: &TrainConfig, data: &Dataset, seed: u64) -> Measured {
     let spec = RunSpec { map: "t_map_1".into(), method, seed, dir: std::env::temp_dir().join("mapless-bench") };
-    let p = method.needs_potential().then(|| potential(settings, data, seed));
+    let p = method.needs_potential().then(|| potential(method, settings, data, seed, candle));
     let t0 = Instant::now();
     let run = train_run(&spec, settings, p, &mut |_| {}).unwrap();
     Measured { steps: run.env_steps, seconds: t0.elapsed().as_secs_f64(), timings: run.timings }
@@ -66,11 +74,20 @@ fn main() {
         std::env::var("RAYON_NUM_THREADS").ok()
     );
     println!(
-        "{:<8} {:>5} {:>6} {:>12} | {:>5} {:>6} {:>6} {:>6} {:>6} {:>6}",
-        "method", "envs", "cores", "steps/s", "sim", "policy", "phi", "books", "ppo", "mn-ft"
+        "{:<8} {:<7} {:>5} {:>6} {:>12} | {:>5} {:>6} {:>6} {:>6} {:>6} {:>6}",
+        "method", "path", "envs", "cores", "steps/s", "sim", "policy", "phi", "books", "ppo", "ft"
     );
-    for method in [RewardKind::Er, RewardKind::ErMnr] {
-        for envs in [1usize, 8] {
+    let configs = [
+        (RewardKind::Er, false),
+        (RewardKind::ErMnr, false),
+        (RewardKind::ErMnr, true),
+        (RewardKind::ErCaml, false),
+        (RewardKind::ErCaml, true),
+    ];
+    for (method, candle) in configs {
+        // candle, the reference, only at the paper's set-up (1 env per update)
+        let env_counts: &[usize] = if candle { &[1] } else { &[1, 8] };
+        for &envs in env_counts {
             let settings =
                 TrainConfig { max_iterations: iterations, stop_when_solved: false, episodes_per_update: envs, ..TrainConfig::default() };
             for cores in [1usize, 2] {
@@ -78,14 +95,14 @@ fn main() {
                 let mut split = Timings::default();
                 for r in 0..repeats {
                     let runs: Vec<Measured> = if cores == 1 {
-                        vec![one_run(method, &settings, &data, r as u64)]
+                        vec![one_run(method, candle, &settings, &data, r as u64)]
                     } else {
                         let t0 = Instant::now();
                         let both: Vec<Measured> = std::thread::scope(|s| {
                             let hs: Vec<_> = (0..2)
                                 .map(|k| {
                                     let (settings, data) = (&settings, &data);
-                                    s.spawn(move || one_run(method, settings, data, (10 * r + k) as u64))
+                                    s.spawn(move || one_run(method, candle, settings, data, (10 * r + k) as u64))
                                 })
                                 .collect();
                             hs.into_iter().map(|h| h.join().unwrap()).collect()
@@ -100,8 +117,15 @@ fn main() {
                 let total = split.sim + split.policy + split.potential + split.bookkeeping + split.ppo_update + split.potential_update;
                 let pct = |x: f64| 100.0 * x / total.max(1e-12);
                 println!(
-                    "{:<8} {:>5} {:>6} {:>12.0} | {:>4.0}% {:>5.0}% {:>5.0}% {:>5.0}% {:>5.0}% {:>5.0}%",
+                    "{:<8} {:<7} {:>5} {:>6} {:>12.0} | {:>4.0}% {:>5.0}% {:>5.0}% {:>5.0}% {:>5.0}% {:>5.0}%",
                     method.label(),
+                    if !method.needs_potential() {
+                        "-"
+                    } else if candle {
+                        "candle"
+                    } else {
+                        "kernels"
+                    },
                     envs,
                     cores,
                     median(rates),

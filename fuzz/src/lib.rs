@@ -122,7 +122,7 @@ pub fn mn_checkpoint(data: &[u8]) {
     let extras = vec![1.0f32; c.n_extra];
     let mut online = mnreward::OnlineEncoder::new(1);
     let h = online.step(model.encoder(), &scans, &extras).expect("a loaded model embeds a valid state");
-    assert_eq!(h.dims(), [1, c.lstm_hidden]);
+    assert_eq!(h.len(), c.lstm_hidden);
 }
 
 /// Separates the YAML part from the image part in the `map_server` target's inputs.

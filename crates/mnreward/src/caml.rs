@@ -17,8 +17,9 @@ use crate::config::{CamlConfig, CamlTrainConfig};
 use crate::data::{Dataset, Sample, Trajectory};
 use crate::encoder::{Encoder, OnlineEncoder};
 use crate::error::{Error, Result};
+use crate::kernels::{grad_store, write_params, FlatCaml, Workspace};
 use crate::mn::copy_params;
-use crate::nn::{adam, clip_grads, param, seeded_var_builder, uniform_fan_in, vars_of, Params};
+use crate::nn::{adam, clip_grads, param, seeded_var_builder, sigmoid_f32, uniform_fan_in, vars_of, Params};
 use crate::scorer::OnlinePotential;
 use crate::train::{random_sample, History, LogEntry};
 
@@ -114,7 +115,7 @@ impl Caml {
 }
 
 /// Mean binary cross-entropy with logits (stable form) and accuracy.
-fn bce(logits: &Tensor, y: &[f32]) -> Result<(Tensor, f32)> {
+pub(crate) fn bce(logits: &Tensor, y: &[f32]) -> Result<(Tensor, f32)> {
     let yt = Tensor::from_slice(y, y.len(), &Device::Cpu)?;
     let sp = (logits.abs()?.neg()?.exp()? + 1.0)?.log()?;
     let loss = ((logits.relu()? - (logits * &yt)?)? + sp)?.mean_all()?;
@@ -133,6 +134,26 @@ fn sgd_adapt(m: &Caml, vars: &[Var], trajs: &[Trajectory], s: &[Sample], y: &[f3
                 v.set(&(v.as_tensor() - g.affine(lr, 0.0)?)?)?;
             }
         }
+    }
+    Ok(())
+}
+
+/// [`sgd_adapt`] on the kernels.
+#[allow(clippy::too_many_arguments)]
+fn sgd_adapt_kernels(
+    m: &mut FlatCaml,
+    enc: &Encoder,
+    trajs: &[Trajectory],
+    s: &[Sample],
+    y: &[f32],
+    steps: usize,
+    lr: f64,
+    ws: &mut Workspace,
+) -> Result<()> {
+    let packed = enc.pack(trajs, s)?;
+    for _ in 0..steps {
+        let (_, _, grads) = m.loss_and_grads(&packed, y, ws)?;
+        m.sgd_step(&grads, lr as f32);
     }
     Ok(())
 }
@@ -189,6 +210,20 @@ fn caml_eval(meta: &Caml, fast: &Caml, fvars: &[Var], trajs: &[Trajectory], task
     Ok((l / n, a / n))
 }
 
+fn caml_eval_kernels(meta: &Caml, trajs: &[Trajectory], tasks: &[Task], steps: usize, lr: f64, ws: &mut Workspace) -> Result<(f32, f32)> {
+    let meta_flat = FlatCaml::from_caml(meta)?;
+    let (mut l, mut a) = (0f32, 0f32);
+    for t in tasks {
+        let mut fast = meta_flat.clone();
+        sgd_adapt_kernels(&mut fast, meta.encoder(), trajs, &t.support, &t.support_y, steps, lr, ws)?;
+        let (loss, acc, _) = fast.loss_and_grads(&meta.encoder().pack(trajs, &t.query)?, &t.query_y, ws)?;
+        l += loss;
+        a += acc;
+    }
+    let n = tasks.len().max(1) as f32;
+    Ok((l / n, a / n))
+}
+
 /// Meta-trains CAML with first-order MAML: each task is one Pre-MAP (support: `k_shot` positives +
 /// `support_negatives` negatives; query: `k_shot` more of each class, distinct trajectories); `inner_steps`
 /// SGD steps on the support, then the query-loss gradient at the adapted weights is applied (averaged over
@@ -225,6 +260,7 @@ pub fn meta_train(dataset: &Dataset, cfg: &CamlTrainConfig, mut progress: impl F
     let mvars = vars_of(&meta.params)?;
     let fvars = vars_of(&fast.params)?;
     let mut opt = adam(mvars.clone(), cfg.meta_lr)?;
+    let mut workspace = (!cfg.candle_autograd).then(Workspace::default);
     let val_tasks: Vec<Task> = match &val {
         Some((p, n)) => {
             (0..cfg.val_tasks).map(|_| sample_task(trajs, p, n, cfg.k_shot, cfg.support_negatives, &mut rng)).collect::<Result<_>>()?
@@ -235,30 +271,51 @@ pub fn meta_train(dataset: &Dataset, cfg: &CamlTrainConfig, mut progress: impl F
     let mut history = History::default();
     let (mut sl, mut sa, mut k) = (0f32, 0f32, 0usize);
     for it in 1..=cfg.iterations {
-        let mut acc: Vec<Option<Tensor>> = vec![None; mvars.len()];
         let (mut bl, mut ba) = (0f32, 0f32);
-        for _ in 0..cfg.meta_batch {
-            let (_, (p, n)) = &maps[rng.random_range(0..maps.len())];
-            let task = sample_task(trajs, p, n, cfg.k_shot, cfg.support_negatives, &mut rng)?;
-            copy_params(&fast.params, &meta.params)?;
-            sgd_adapt(&fast, &fvars, trajs, &task.support, &task.support_y, cfg.inner_steps, cfg.inner_lr)?;
-            let (loss, a) = bce(&fast.logits(trajs, &task.query)?, &task.query_y)?;
-            bl += loss.to_scalar::<f32>()?;
-            ba += a;
-            let grads = loss.backward()?;
-            for (slot, v) in acc.iter_mut().zip(&fvars) {
-                if let Some(g) = grads.get(v.as_tensor()) {
-                    *slot = Some(match slot.take() {
-                        Some(s) => (s + g)?,
-                        None => g.clone(),
-                    });
+        let mut gs = GradStore::default();
+        if let Some(ws) = workspace.as_mut() {
+            // The same task draws as the candle branch below, with the kernels' gradients.
+            let meta_flat = FlatCaml::from_caml(&meta)?;
+            let mut acc: Vec<Vec<f32>> = meta_flat.values().iter().map(|p| vec![0.0; p.len()]).collect();
+            for _ in 0..cfg.meta_batch {
+                let (_, (p, n)) = &maps[rng.random_range(0..maps.len())];
+                let task = sample_task(trajs, p, n, cfg.k_shot, cfg.support_negatives, &mut rng)?;
+                let mut fast = meta_flat.clone();
+                sgd_adapt_kernels(&mut fast, meta.encoder(), trajs, &task.support, &task.support_y, cfg.inner_steps, cfg.inner_lr, ws)?;
+                let (loss, a, g) = fast.loss_and_grads(&meta.encoder().pack(trajs, &task.query)?, &task.query_y, ws)?;
+                bl += loss;
+                ba += a;
+                for (s, g) in acc.iter_mut().zip(&g) {
+                    s.iter_mut().zip(g).for_each(|(s, g)| *s += g);
                 }
             }
-        }
-        let mut gs = GradStore::default();
-        for (slot, v) in acc.into_iter().zip(&mvars) {
-            if let Some(g) = slot {
-                gs.insert(v.as_tensor(), (g / cfg.meta_batch as f64)?);
+            let scale = 1.0 / cfg.meta_batch as f32;
+            acc.iter_mut().for_each(|g| g.iter_mut().for_each(|v| *v *= scale));
+            gs = grad_store(&meta.params, &acc)?;
+        } else {
+            let mut acc: Vec<Option<Tensor>> = vec![None; mvars.len()];
+            for _ in 0..cfg.meta_batch {
+                let (_, (p, n)) = &maps[rng.random_range(0..maps.len())];
+                let task = sample_task(trajs, p, n, cfg.k_shot, cfg.support_negatives, &mut rng)?;
+                copy_params(&fast.params, &meta.params)?;
+                sgd_adapt(&fast, &fvars, trajs, &task.support, &task.support_y, cfg.inner_steps, cfg.inner_lr)?;
+                let (loss, a) = bce(&fast.logits(trajs, &task.query)?, &task.query_y)?;
+                bl += loss.to_scalar::<f32>()?;
+                ba += a;
+                let grads = loss.backward()?;
+                for (slot, v) in acc.iter_mut().zip(&fvars) {
+                    if let Some(g) = grads.get(v.as_tensor()) {
+                        *slot = Some(match slot.take() {
+                            Some(s) => (s + g)?,
+                            None => g.clone(),
+                        });
+                    }
+                }
+            }
+            for (slot, v) in acc.into_iter().zip(&mvars) {
+                if let Some(g) = slot {
+                    gs.insert(v.as_tensor(), (g / cfg.meta_batch as f64)?);
+                }
             }
         }
         let norm = clip_grads(&mut gs, &mvars, cfg.grad_clip)?;
@@ -270,7 +327,10 @@ pub fn meta_train(dataset: &Dataset, cfg: &CamlTrainConfig, mut progress: impl F
             let (val_loss, val_accuracy) = if val_tasks.is_empty() {
                 (None, None)
             } else {
-                let (l, a) = caml_eval(&meta, &fast, &fvars, trajs, &val_tasks, cfg.adapt_steps, cfg.inner_lr)?;
+                let (l, a) = match workspace.as_mut() {
+                    Some(ws) => caml_eval_kernels(&meta, trajs, &val_tasks, cfg.adapt_steps, cfg.inner_lr, ws)?,
+                    None => caml_eval(&meta, &fast, &fvars, trajs, &val_tasks, cfg.adapt_steps, cfg.inner_lr)?,
+                };
                 (Some(l), Some(a))
             };
             let e = LogEntry {
@@ -304,6 +364,11 @@ pub struct CamlScorer {
     pub(crate) n_pre: usize,
     pub(crate) rng: ChaCha8Rng,
     pub(crate) online: OnlineEncoder,
+    /// The kernels' buffers and flat weights: meta-trained, and adapted (`None` until needed);
+    /// `workspace` is `None` when computing with candle.
+    pub(crate) workspace: Option<Workspace>,
+    pub(crate) meta_flat: Option<FlatCaml>,
+    pub(crate) fast_flat: Option<FlatCaml>,
     pub(crate) version: u64,
 }
 
@@ -317,7 +382,13 @@ impl CamlScorer {
         pre_data.validate(&meta.cfg.encoder)?;
         let fast = meta.duplicate()?;
         let fvars = vars_of(&fast.params)?;
+        let candle = cfg.candle_autograd;
+        let meta_flat = if candle { None } else { Some(FlatCaml::from_caml(&meta)?) };
         Ok(Self {
+            online: if candle { OnlineEncoder::with_candle(num_envs) } else { OnlineEncoder::new(num_envs) },
+            workspace: (!candle).then(Workspace::default),
+            meta_flat,
+            fast_flat: None,
             rng: ChaCha8Rng::seed_from_u64(cfg.seed),
             meta,
             fast,
@@ -325,7 +396,6 @@ impl CamlScorer {
             cfg,
             n_pre: pre_data.len(),
             trajs: pre_data.trajectories,
-            online: OnlineEncoder::new(num_envs),
             version: 0,
         })
     }
@@ -367,8 +437,18 @@ impl CamlScorer {
             s.push(random_sample(&self.trajs, i, &mut self.rng));
             y.push(0.0);
         }
-        copy_params(&self.fast.params, &self.meta.params)?;
-        sgd_adapt(&self.fast, &self.fvars, &self.trajs, &s, &y, self.cfg.adapt_steps, self.cfg.inner_lr)?;
+        match (self.workspace.as_mut(), &self.meta_flat) {
+            (Some(ws), Some(meta_flat)) => {
+                let mut adapted = meta_flat.clone();
+                sgd_adapt_kernels(&mut adapted, self.meta.encoder(), &self.trajs, &s, &y, self.cfg.adapt_steps, self.cfg.inner_lr, ws)?;
+                write_params(&self.fast.params, &adapted.values())?;
+                self.fast_flat = Some(adapted);
+            }
+            _ => {
+                copy_params(&self.fast.params, &self.meta.params)?;
+                sgd_adapt(&self.fast, &self.fvars, &self.trajs, &s, &y, self.cfg.adapt_steps, self.cfg.inner_lr)?;
+            }
+        }
         self.online.rebuild(self.fast.encoder())?;
         self.version += 1;
         Ok(())
@@ -386,7 +466,15 @@ impl OnlinePotential for CamlScorer {
 
     fn step(&mut self, scans: &[f32], extras: &[f32]) -> Result<Vec<f32>> {
         let emb = self.online.step(self.fast.encoder(), scans, extras)?;
-        let phi: Vec<f32> = candle_nn::ops::sigmoid(&self.fast.logits_from_embeddings(&emb)?)?.to_vec1()?;
+        let phi: Vec<f32> = if self.workspace.is_some() {
+            if self.fast_flat.is_none() {
+                self.fast_flat = Some(FlatCaml::from_caml(&self.fast)?);
+            }
+            self.fast_flat.as_ref().expect("set above").logits(&emb).into_iter().map(sigmoid_f32).collect()
+        } else {
+            let emb = Tensor::from_vec(emb, (self.online.num_envs(), self.fast.cfg.encoder.lstm_hidden), &Device::Cpu)?;
+            candle_nn::ops::sigmoid(&self.fast.logits_from_embeddings(&emb)?)?.to_vec1()?
+        };
         // As for the MN: overflowing weights must not become a NaN reward.
         crate::error::check_finite("φ (the network's weights overflow)", &phi)?;
         Ok(phi)

@@ -260,6 +260,9 @@ pub struct PretrainConfig {
     pub grad_clip: Option<f32>,
     /// Seed of episode sampling.
     pub seed: u64,
+    /// Compute gradients with candle autograd instead of the [`crate::kernels`] (the slower reference
+    /// path; results agree to float rounding, not bit for bit).
+    pub candle_autograd: bool,
 }
 
 impl Default for PretrainConfig {
@@ -276,6 +279,7 @@ impl Default for PretrainConfig {
             val_episodes: 8,
             grad_clip: Some(5.0),
             seed: 0,
+            candle_autograd: false,
         }
     }
 }
@@ -314,11 +318,23 @@ pub struct ScorerConfig {
     pub max_queries_per_epoch: usize,
     /// Seed of support sampling and fine-tuning.
     pub seed: u64,
+    /// Fine-tune and score with candle autograd instead of the [`crate::kernels`] (the slower reference
+    /// path; results agree to float rounding, not bit for bit).
+    pub candle_autograd: bool,
 }
 
 impl Default for ScorerConfig {
     fn default() -> Self {
-        Self { lr: 1e-4, epochs: 3, queries_per_class: 5, episodes_per_batch: 4, grad_clip: Some(5.0), max_queries_per_epoch: 0, seed: 0 }
+        Self {
+            lr: 1e-4,
+            epochs: 3,
+            queries_per_class: 5,
+            episodes_per_batch: 4,
+            grad_clip: Some(5.0),
+            max_queries_per_epoch: 0,
+            seed: 0,
+            candle_autograd: false,
+        }
     }
 }
 
@@ -380,6 +396,9 @@ pub struct CamlTrainConfig {
     pub grad_clip: Option<f32>,
     /// Seed of task sampling.
     pub seed: u64,
+    /// Meta-train, adapt and score with candle autograd instead of the [`crate::kernels`] (the slower reference
+    /// path; results agree to float rounding, not bit for bit).
+    pub candle_autograd: bool,
 }
 
 impl Default for CamlTrainConfig {
@@ -399,6 +418,7 @@ impl Default for CamlTrainConfig {
             val_tasks: 8,
             grad_clip: Some(5.0),
             seed: 0,
+            candle_autograd: false,
         }
     }
 }

@@ -22,7 +22,50 @@ use candle_nn::VarBuilder;
 use crate::config::{EncoderConfig, HistoryMode};
 use crate::data::{Sample, Trajectory};
 use crate::error::{check_finite, shape_err, Error, Result};
+use crate::kernels::{FlatEncoder, Workspace};
 use crate::nn::{fast_tanh, param, uniform_fan_in, Params};
+
+/// See [`Encoder::normalise`].
+pub(crate) fn normalise(c: &EncoderConfig, scans: &[f32], extras: &[f32], n: usize) -> Result<(Vec<f32>, Vec<f32>)> {
+    if scans.len() != n * c.n_beams {
+        return Err(shape_err("scans (n × n_beams)", format!("{n} × {}", c.n_beams), scans.len()));
+    }
+    if extras.len() != n * c.n_extra {
+        return Err(shape_err("extras (n × n_extra)", format!("{n} × {}", c.n_extra), extras.len()));
+    }
+    check_finite("scans", scans)?;
+    check_finite("extras", extras)?;
+    let mut s = Vec::with_capacity(scans.len());
+    let (lo, hi) = (c.min_range, c.max_range);
+    let inv = 2.0 / (hi / lo).ln();
+    for &r in scans {
+        s.push((r.clamp(lo, hi) / lo).ln() * inv - 1.0);
+    }
+    let mut g = Vec::with_capacity(n * c.goal_inputs());
+    for e in extras.chunks(c.n_extra.max(1)).take(n) {
+        if c.n_extra >= 2 {
+            g.push(e[0] / c.goal_scale);
+            g.push(e[1].sin());
+            g.push(e[1].cos());
+            g.extend_from_slice(&e[2..]);
+        } else {
+            g.extend(e.iter().map(|x| x / c.goal_scale));
+        }
+    }
+    Ok((s, g))
+}
+
+/// Samples' states laid out time-major for one batched LSTM pass (like PyTorch's PackedSequence):
+/// step `k` owns rows `off[k]..off[k + 1]`, and the sequences still running at step `k + 1` are the
+/// first rows of step `k`. Sample `i`'s embedding is the hidden state of row `out_rows[i]`.
+pub(crate) struct Packed {
+    pub scans: Vec<f32>,
+    pub extras: Vec<f32>,
+    pub off: Vec<usize>,
+    pub out_rows: Vec<usize>,
+    /// Every sample ends at the last step, in order (window mode).
+    pub last_step: bool,
+}
 
 struct Conv {
     /// `[C_out, C_in, K]` (PyTorch layout).
@@ -121,33 +164,7 @@ impl Encoder {
     /// Normalises `n` raw states (`scans`: n × n_beams, `extras`: n × n_extra) into the network's input
     /// buffers `(scan: n × n_beams, goal: n × goal_inputs)`. Checks sizes and finiteness.
     pub fn normalise(&self, scans: &[f32], extras: &[f32], n: usize) -> Result<(Vec<f32>, Vec<f32>)> {
-        let c = &self.cfg;
-        if scans.len() != n * c.n_beams {
-            return Err(shape_err("scans (n × n_beams)", format!("{n} × {}", c.n_beams), scans.len()));
-        }
-        if extras.len() != n * c.n_extra {
-            return Err(shape_err("extras (n × n_extra)", format!("{n} × {}", c.n_extra), extras.len()));
-        }
-        check_finite("scans", scans)?;
-        check_finite("extras", extras)?;
-        let mut s = Vec::with_capacity(scans.len());
-        let (lo, hi) = (c.min_range, c.max_range);
-        let inv = 2.0 / (hi / lo).ln();
-        for &r in scans {
-            s.push((r.clamp(lo, hi) / lo).ln() * inv - 1.0);
-        }
-        let mut g = Vec::with_capacity(n * c.goal_inputs());
-        for e in extras.chunks(c.n_extra.max(1)).take(n) {
-            if c.n_extra >= 2 {
-                g.push(e[0] / c.goal_scale);
-                g.push(e[1].sin());
-                g.push(e[1].cos());
-                g.extend_from_slice(&e[2..]);
-            } else {
-                g.extend(e.iter().map(|x| x / c.goal_scale));
-            }
-        }
-        Ok((s, g))
+        normalise(&self.cfg, scans, extras, n)
     }
 
     /// `W_ih`, `W_hh`, `b` with the g-gate rows scaled by 2, so that one sigmoid over all gates gives
@@ -320,9 +337,9 @@ impl Encoder {
         Ok(outs)
     }
 
-    /// Embeds labelled windows: `samples[i]` is the history of `trajs[samples[i].traj]` ending at step
-    /// `samples[i].t`. Returns `[samples.len(), hidden]`. Trajectories must have been validated.
-    pub fn encode_samples(&self, trajs: &[Trajectory], samples: &[Sample]) -> Result<Tensor> {
+    /// Lays out the histories of `samples` for one batched pass (see [`Packed`]), after checking every
+    /// sample against its trajectory.
+    pub(crate) fn pack(&self, trajs: &[Trajectory], samples: &[Sample]) -> Result<Packed> {
         let c = &self.cfg;
         let (nb, ne) = (c.n_beams, c.n_extra);
         for s in samples {
@@ -335,9 +352,8 @@ impl Encoder {
             }
         }
         if samples.is_empty() {
-            return Ok(Tensor::zeros((0, c.lstm_hidden), candle_core::DType::F32, &Device::Cpu)?);
+            return Ok(Packed { scans: vec![], extras: vec![], off: vec![0], out_rows: vec![], last_step: true });
         }
-        let wt = self.weights()?;
         match c.history {
             HistoryMode::Window => {
                 let w = c.window;
@@ -353,14 +369,14 @@ impl Encoder {
                         extras.extend_from_slice(&tr.extras[st * ne..(st + 1) * ne]);
                     }
                 }
-                let off: Vec<usize> = (0..=w).map(|k| k * n).collect();
-                let p = self.packed_projections(&wt, &scans, &extras, &off)?;
-                Ok(self.recur(&wt, &p)?.pop().unwrap())
+                let off = (0..=w).map(|k| k * n).collect();
+                let out_rows = ((w - 1) * n..w * n).collect();
+                Ok(Packed { scans, extras, off, out_rows, last_step: true })
             }
             HistoryMode::Episode => {
-                // One LSTM pass per distinct trajectory, up to the latest step it is sampled at, packed like
-                // PyTorch's PackedSequence: trajectories sorted by needed length (descending), so at step k the
-                // still-running ones are rows 0..n_k and no padding is computed.
+                // One LSTM pass per distinct trajectory, up to the latest step it is sampled at: trajectories
+                // sorted by needed length (descending), so at step k the still-running ones are rows 0..n_k and
+                // no padding is computed.
                 let mut need: std::collections::HashMap<usize, usize> = std::collections::HashMap::new();
                 for s in samples {
                     let e = need.entry(s.traj).or_insert(0);
@@ -370,7 +386,6 @@ impl Encoder {
                 uniq.sort_unstable_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
                 let rank: std::collections::HashMap<usize, usize> = uniq.iter().enumerate().map(|(r, &(ti, _))| (ti, r)).collect();
                 let t_len = uniq[0].1;
-                let mut n_k = Vec::with_capacity(t_len);
                 let mut off = Vec::with_capacity(t_len + 1);
                 off.push(0usize);
                 let total: usize = uniq.iter().map(|u| u.1).sum();
@@ -383,25 +398,57 @@ impl Encoder {
                         scans.extend_from_slice(&tr.scans[k * nb..(k + 1) * nb]);
                         extras.extend_from_slice(&tr.extras[k * ne..(k + 1) * ne]);
                     }
-                    n_k.push(n);
                     off.push(off[k] + n);
                 }
-                let p = self.packed_projections(&wt, &scans, &extras, &off)?;
-                let outs = self.recur(&wt, &p)?;
-                let hs = Tensor::cat(&outs, 0)?; // [total, H], packed order
-                let rows: Vec<u32> = samples.iter().map(|s| (off[s.t] + rank[&s.traj]) as u32).collect();
-                let rows = Tensor::from_vec(rows, samples.len(), &Device::Cpu)?;
-                Ok(hs.index_select(&rows, 0)?)
+                let out_rows = samples.iter().map(|s| off[s.t] + rank[&s.traj]).collect();
+                Ok(Packed { scans, extras, off, out_rows, last_step: false })
             }
         }
     }
+
+    /// Embeds labelled windows: `samples[i]` is the history of `trajs[samples[i].traj]` ending at step
+    /// `samples[i].t`. Returns `[samples.len(), hidden]`, differentiable (candle autograd: the reference
+    /// the [`crate::kernels`] are tested against).
+    pub fn encode_samples(&self, trajs: &[Trajectory], samples: &[Sample]) -> Result<Tensor> {
+        let packed = self.pack(trajs, samples)?;
+        if samples.is_empty() {
+            return Ok(Tensor::zeros((0, self.cfg.lstm_hidden), candle_core::DType::F32, &Device::Cpu)?);
+        }
+        let wt = self.weights()?;
+        let p = self.packed_projections(&wt, &packed.scans, &packed.extras, &packed.off)?;
+        let mut outs = self.recur(&wt, &p)?;
+        if packed.last_step {
+            return Ok(outs.pop().expect("at least one step"));
+        }
+        let hs = Tensor::cat(&outs, 0)?; // [total, H], packed order
+        let rows: Vec<u32> = packed.out_rows.iter().map(|&r| r as u32).collect();
+        let rows = Tensor::from_vec(rows, samples.len(), &Device::Cpu)?;
+        Ok(hs.index_select(&rows, 0)?)
+    }
+
+    /// Embeddings `[samples.len() × hidden]` of `samples` computed by the [`crate::kernels`] (no
+    /// gradient; within float rounding of [`Encoder::encode_samples`]).
+    pub fn embed_kernels(&self, trajs: &[Trajectory], samples: &[Sample]) -> Result<Vec<f32>> {
+        let packed = self.pack(trajs, samples)?;
+        if samples.is_empty() {
+            return Ok(vec![]);
+        }
+        FlatEncoder::from_encoder(self)?.forward(&packed, &mut Workspace::default())
+    }
+}
+
+/// The weights an [`OnlineEncoder`] computes with: the [`crate::kernels`], or candle (the reference).
+enum OnlineWeights {
+    Kernels(Box<FlatEncoder>, Box<Workspace>),
+    Candle(EncoderWeights),
 }
 
 /// Per-environment incremental encoder state for online scoring (shared by the MN and CAML scorers).
 ///
 /// * [`HistoryMode::Window`]: keeps, per env, the last `window` raw states and their cached input projections
 ///   (`W_ih x + b`, computed once per state); a step projects the new state once and re-runs the LSTM
-///   recurrence over the cached window (`window` matmuls of `[num_envs, H] × [H, 4H]`, batched across envs).
+///   recurrence over the cached window (`window − 1` products of `[num_envs, H] × [H, 4H]`, batched across
+///   envs, with the gate math fused).
 /// * [`HistoryMode::Episode`]: carries `(h, c)` per env; a step is one projection plus one LSTM cell.
 ///
 /// Raw history is kept so that the state can be rebuilt exactly after the weights change
@@ -414,11 +461,12 @@ pub struct OnlineEncoder {
     proj: Vec<Vec<f32>>,
     h: Vec<f32>,
     c: Vec<f32>,
-    weights: Option<EncoderWeights>,
+    candle: bool,
+    weights: Option<OnlineWeights>,
 }
 
 impl OnlineEncoder {
-    /// State for `num_envs` environments, all freshly reset.
+    /// State for `num_envs` environments, all freshly reset, computing with the [`crate::kernels`].
     pub fn new(num_envs: usize) -> Self {
         Self {
             num_envs,
@@ -428,8 +476,14 @@ impl OnlineEncoder {
             proj: vec![Vec::new(); num_envs],
             h: Vec::new(),
             c: Vec::new(),
+            candle: false,
             weights: None,
         }
+    }
+
+    /// Like [`OnlineEncoder::new`], but computing with candle operations (the reference path).
+    pub fn with_candle(num_envs: usize) -> Self {
+        Self { candle: true, ..Self::new(num_envs) }
     }
 
     /// Number of environments.
@@ -454,9 +508,29 @@ impl OnlineEncoder {
         Ok(())
     }
 
+    fn load_weights(&mut self, enc: &Encoder) -> Result<()> {
+        self.weights = Some(if self.candle {
+            OnlineWeights::Candle(enc.weights_detached()?)
+        } else {
+            OnlineWeights::Kernels(Box::new(FlatEncoder::from_encoder(enc)?), Box::default())
+        });
+        Ok(())
+    }
+
+    /// Input projections `[n, 4H]` of `n` raw states (validates sizes and finiteness).
+    fn project(&mut self, enc: &Encoder, scans: &[f32], extras: &[f32], n: usize) -> Result<Vec<f32>> {
+        match self.weights.as_mut().expect("weights loaded") {
+            OnlineWeights::Kernels(flat, ws) => {
+                flat.project(scans, extras, n, ws)?;
+                Ok(ws.z[..n * 4 * enc.cfg.lstm_hidden].to_vec())
+            }
+            OnlineWeights::Candle(wt) => Ok(enc.project_raw(wt, scans, extras, n)?.flatten_all()?.to_vec1::<f32>()?),
+        }
+    }
+
     /// Feeds one state per env (`scans`: num_envs × n_beams, `extras`: num_envs × n_extra) and returns the
-    /// embeddings `[num_envs, hidden]` of every env's current history.
-    pub fn step(&mut self, enc: &Encoder, scans: &[f32], extras: &[f32]) -> Result<Tensor> {
+    /// embeddings (`num_envs × hidden`, row-major) of every env's current history.
+    pub fn step(&mut self, enc: &Encoder, scans: &[f32], extras: &[f32]) -> Result<Vec<f32>> {
         let c = enc.config();
         let (n, nb, ne, hd, w) = (self.num_envs, c.n_beams, c.n_extra, c.lstm_hidden, c.window);
         if self.h.len() != n * hd {
@@ -464,11 +538,9 @@ impl OnlineEncoder {
             self.c = vec![0.0; n * hd];
         }
         if self.weights.is_none() {
-            self.weights = Some(enc.weights_detached()?);
+            self.load_weights(enc)?;
         }
-        let wt = self.weights.clone().unwrap();
-        let p = enc.project_raw(&wt, scans, extras, n)?; // validates sizes + finiteness
-        let pv = p.flatten_all()?.to_vec1::<f32>()?;
+        let pv = self.project(enc, scans, extras, n)?;
         let g = 4 * hd;
         match c.history {
             HistoryMode::Window => {
@@ -502,17 +574,28 @@ impl OnlineEncoder {
                     self.raw_extras[i].extend_from_slice(&extras[i * ne..(i + 1) * ne]);
                     self.steps[i] += 1;
                 }
-                let h = Tensor::from_slice(&self.h, (n, hd), &Device::Cpu)?;
-                let cc = Tensor::from_slice(&self.c, (n, hd), &Device::Cpu)?;
-                let (h2, c2) = enc.cell_infer(&wt, &p, Some(&h), &cc)?;
-                self.h = h2.flatten_all()?.to_vec1()?;
-                self.c = c2.flatten_all()?.to_vec1()?;
-                Ok(h2)
+                match self.weights.as_mut().expect("weights loaded") {
+                    OnlineWeights::Kernels(flat, ws) => {
+                        ws.z.copy_from_slice(&pv);
+                        flat.recur(&[0, n], ws, Some((&self.h, &self.c)));
+                        self.h.copy_from_slice(&ws.h[..n * hd]);
+                        self.c.copy_from_slice(&ws.c[..n * hd]);
+                    }
+                    OnlineWeights::Candle(wt) => {
+                        let p = Tensor::from_vec(pv, (n, g), &Device::Cpu)?;
+                        let h = Tensor::from_slice(&self.h, (n, hd), &Device::Cpu)?;
+                        let cc = Tensor::from_slice(&self.c, (n, hd), &Device::Cpu)?;
+                        let (h2, c2) = enc.cell_infer(wt, &p, Some(&h), &cc)?;
+                        self.h = h2.flatten_all()?.to_vec1()?;
+                        self.c = c2.flatten_all()?.to_vec1()?;
+                    }
+                }
+                Ok(self.h.clone())
             }
         }
     }
 
-    fn window_embed(&self, enc: &Encoder) -> Result<Tensor> {
+    fn window_embed(&mut self, enc: &Encoder) -> Result<Vec<f32>> {
         let c = enc.config();
         let (n, hd, w) = (self.num_envs, c.lstm_hidden, c.window);
         let g = 4 * hd;
@@ -525,15 +608,24 @@ impl OnlineEncoder {
                 buf[(k * n + i) * g..(k * n + i + 1) * g].copy_from_slice(&self.proj[i][k * g..(k + 1) * g]);
             }
         }
-        let p = Tensor::from_vec(buf, (w, n, g), &Device::Cpu)?;
-        enc.run_infer(self.weights.as_ref().unwrap(), &p)
+        match self.weights.as_mut().expect("weights loaded") {
+            OnlineWeights::Kernels(flat, ws) => {
+                ws.z = buf;
+                let off: Vec<usize> = (0..=w).map(|k| k * n).collect();
+                flat.recur(&off, ws, None);
+                Ok(ws.h[(w - 1) * n * hd..w * n * hd].to_vec())
+            }
+            OnlineWeights::Candle(wt) => {
+                let p = Tensor::from_vec(buf, (w, n, g), &Device::Cpu)?;
+                Ok(enc.run_infer(wt, &p)?.flatten_all()?.to_vec1()?)
+            }
+        }
     }
 
     /// Recomputes every env's cached state from its raw history with `enc`'s current weights (call after the
     /// weights change so that φ stays exactly the definition).
     pub fn rebuild(&mut self, enc: &Encoder) -> Result<()> {
-        self.weights = Some(enc.weights_detached()?);
-        let wt = self.weights.clone().unwrap();
+        self.load_weights(enc)?;
         let c = enc.config();
         let hd = c.lstm_hidden;
         for i in 0..self.num_envs {
@@ -541,20 +633,34 @@ impl OnlineEncoder {
                 continue;
             }
             let len = self.raw_scans[i].len() / c.n_beams;
-            let p = enc.project_raw(&wt, &self.raw_scans[i], &self.raw_extras[i], len)?;
+            let (scans, extras) = (std::mem::take(&mut self.raw_scans[i]), std::mem::take(&mut self.raw_extras[i]));
+            let p = self.project(enc, &scans, &extras, len);
+            (self.raw_scans[i], self.raw_extras[i]) = (scans, extras);
+            let p = p?;
             match c.history {
-                HistoryMode::Window => self.proj[i] = p.flatten_all()?.to_vec1()?,
+                HistoryMode::Window => self.proj[i] = p,
                 HistoryMode::Episode => {
-                    let p = p.reshape((len, 1, 4 * hd))?;
-                    let mut h = Tensor::zeros((1, hd), candle_core::DType::F32, &Device::Cpu)?;
-                    let mut cc = h.clone();
-                    for t in 0..len {
-                        let (h2, c2) = enc.cell(&wt, &p.get(t)?, &h, &cc)?;
-                        h = h2;
-                        cc = c2;
-                    }
-                    self.h[i * hd..(i + 1) * hd].copy_from_slice(&h.flatten_all()?.to_vec1::<f32>()?);
-                    self.c[i * hd..(i + 1) * hd].copy_from_slice(&cc.flatten_all()?.to_vec1::<f32>()?);
+                    let (h, cc) = match self.weights.as_mut().expect("weights loaded") {
+                        OnlineWeights::Kernels(flat, ws) => {
+                            ws.z = p;
+                            let off: Vec<usize> = (0..=len).collect();
+                            flat.recur(&off, ws, None);
+                            (ws.h[(len - 1) * hd..len * hd].to_vec(), ws.c[(len - 1) * hd..len * hd].to_vec())
+                        }
+                        OnlineWeights::Candle(wt) => {
+                            let p = Tensor::from_vec(p, (len, 1, 4 * hd), &Device::Cpu)?;
+                            let mut h = Tensor::zeros((1, hd), candle_core::DType::F32, &Device::Cpu)?;
+                            let mut cc = h.clone();
+                            for t in 0..len {
+                                let (h2, c2) = enc.cell(wt, &p.get(t)?, &h, &cc)?;
+                                h = h2;
+                                cc = c2;
+                            }
+                            (h.flatten_all()?.to_vec1::<f32>()?, cc.flatten_all()?.to_vec1::<f32>()?)
+                        }
+                    };
+                    self.h[i * hd..(i + 1) * hd].copy_from_slice(&h);
+                    self.c[i * hd..(i + 1) * hd].copy_from_slice(&cc);
                 }
             }
         }

@@ -7,6 +7,7 @@ pub mod config;
 pub mod data;
 pub mod encoder;
 pub mod error;
+pub mod kernels;
 pub mod limits;
 pub mod mn;
 pub mod nn;

@@ -12,6 +12,7 @@ use crate::config::ScorerConfig;
 use crate::data::{Dataset, Sample, Trajectory};
 use crate::encoder::OnlineEncoder;
 use crate::error::{shape_err, Error, Result};
+use crate::kernels::{attend_phi, l2_normalize_rows, Workspace};
 use crate::mn::{check_classes, MatchingNetwork};
 use crate::nn::{adam, l2_normalize, vars_of};
 use crate::train::{random_sample, train_step, Episode};
@@ -53,10 +54,16 @@ pub struct MnScorer {
     pub(crate) rng: ChaCha8Rng,
     pub(crate) support: Vec<Sample>,
     pub(crate) support_success: Vec<bool>,
+    /// The support embeddings, L2-normalised: `[H, S]` for candle, `[S, H]` row-major for the kernels.
     pub(crate) support_t: Tensor,
+    pub(crate) support_unit: Vec<f32>,
+    /// Support labels (1 = success): `[S, 1]` for candle, flat for the kernels.
     pub(crate) y: Tensor,
+    pub(crate) y_flat: Vec<f32>,
     pub(crate) online: OnlineEncoder,
     pub(crate) opt: Option<(crate::nn::VarAdam, Vec<Var>)>,
+    /// Fine-tuning buffers of the kernels (`None`: candle autograd).
+    pub(crate) workspace: Option<Workspace>,
     pub(crate) version: u64,
 }
 
@@ -68,6 +75,7 @@ impl MnScorer {
         crate::nn::tune_allocator();
         pre_data.validate(&model.config().encoder)?;
         let n_pre = pre_data.len();
+        let candle = cfg.candle_autograd;
         let mut s = Self {
             rng: ChaCha8Rng::seed_from_u64(cfg.seed),
             model,
@@ -77,9 +85,12 @@ impl MnScorer {
             support: vec![],
             support_success: vec![],
             support_t: Tensor::zeros((1, 1), candle_core::DType::F32, &Device::Cpu)?,
+            support_unit: vec![],
             y: Tensor::zeros((1, 1), candle_core::DType::F32, &Device::Cpu)?,
-            online: OnlineEncoder::new(num_envs),
+            y_flat: vec![],
+            online: if candle { OnlineEncoder::with_candle(num_envs) } else { OnlineEncoder::new(num_envs) },
             opt: None,
+            workspace: (!candle).then(Workspace::default),
             version: 0,
         };
         s.refresh_support()?;
@@ -150,22 +161,37 @@ impl MnScorer {
 
     /// Sets an explicit support set (indices into [`MnScorer::trajectories`]) and encodes it.
     pub fn set_support(&mut self, support: Vec<Sample>, success: Vec<bool>) -> Result<()> {
-        if support.len() != success.len() {
-            return Err(shape_err("support labels", support.len(), success.len()));
-        }
-        check_classes(&success)?;
-        let emb = self.model.embed(&self.trajs, &support)?;
-        self.support_t = l2_normalize(&emb)?.t()?.contiguous()?.detach();
-        let y: Vec<f32> = success.iter().map(|&b| b as u8 as f32).collect();
-        self.y = Tensor::from_vec(y, (support.len(), 1), &Device::Cpu)?;
-        self.support = support;
-        self.support_success = success;
+        self.encode_support(support, success)?;
         self.version += 1;
         Ok(())
     }
 
-    /// φ for embeddings `[n, H]` against the cached support.
+    /// Encodes and caches a support set with the current weights (no version bump).
+    pub(crate) fn encode_support(&mut self, support: Vec<Sample>, success: Vec<bool>) -> Result<()> {
+        if support.len() != success.len() {
+            return Err(shape_err("support labels", support.len(), success.len()));
+        }
+        check_classes(&success)?;
+        let y: Vec<f32> = success.iter().map(|&b| b as u8 as f32).collect();
+        if self.workspace.is_some() {
+            let emb = self.model.encoder().embed_kernels(&self.trajs, &support)?;
+            self.support_unit = l2_normalize_rows(&emb, self.model.encoder().hidden()).0;
+            self.y_flat = y;
+        } else {
+            let emb = self.model.embed(&self.trajs, &support)?;
+            self.support_t = l2_normalize(&emb)?.t()?.contiguous()?.detach();
+            self.y = Tensor::from_vec(y, (support.len(), 1), &Device::Cpu)?;
+        }
+        self.support = support;
+        self.support_success = success;
+        Ok(())
+    }
+
+    /// φ for embeddings `[n, H]` against the cached support (candle operations).
     pub fn phi_from_embeddings(&self, emb: &Tensor) -> Result<Vec<f32>> {
+        if self.workspace.is_some() {
+            return self.phi_from_rows(&emb.flatten_all()?.to_vec1::<f32>()?);
+        }
         let mut logits = l2_normalize(emb)?.matmul(&self.support_t)?;
         if let Some(t) = self.model.config().temperature {
             logits = logits.affine(t as f64, 0.0)?;
@@ -174,6 +200,17 @@ impl MnScorer {
         let phi: Vec<f32> = att.matmul(&self.y)?.flatten_all()?.to_vec1()?;
         // Finite but extreme weights (a tampered checkpoint, a diverged fine-tuning) overflow to
         // NaN: a NaN potential would silently poison every reward after it.
+        crate::error::check_finite("φ (the network's weights overflow)", &phi)?;
+        Ok(phi)
+    }
+
+    /// φ for embeddings (`n × H`, row-major) against the cached support.
+    fn phi_from_rows(&self, emb: &[f32]) -> Result<Vec<f32>> {
+        if self.workspace.is_none() {
+            let n = emb.len() / self.model.encoder().hidden();
+            return self.phi_from_embeddings(&Tensor::from_slice(emb, (n, self.model.encoder().hidden()), &Device::Cpu)?);
+        }
+        let phi = attend_phi(emb, self.model.encoder().hidden(), &self.support_unit, &self.y_flat, self.model.config().temperature);
         crate::error::check_finite("φ (the network's weights overflow)", &phi)?;
         Ok(phi)
     }
@@ -210,7 +247,7 @@ impl MnScorer {
             }
             for batch in eps.chunks(self.cfg.episodes_per_batch.max(1)) {
                 let (opt, vars) = self.opt.as_mut().unwrap();
-                let (l, _, _) = train_step(&self.model, opt, vars, &self.trajs, batch, self.cfg.grad_clip)?;
+                let (l, _, _) = train_step(&self.model, opt, vars, &self.trajs, batch, self.cfg.grad_clip, self.workspace.as_mut())?;
                 sum += l;
                 n += 1;
             }
@@ -237,7 +274,7 @@ impl OnlinePotential for MnScorer {
 
     fn step(&mut self, scans: &[f32], extras: &[f32]) -> Result<Vec<f32>> {
         let emb = self.online.step(self.model.encoder(), scans, extras)?;
-        self.phi_from_embeddings(&emb)
+        self.phi_from_rows(&emb)
     }
 
     fn add_trajectory(&mut self, trajectory: Trajectory) -> Result<()> {

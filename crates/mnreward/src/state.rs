@@ -43,7 +43,7 @@ use crate::checkpoint::{fnv1a, safetensors_bytes, write_atomic};
 use crate::data::{Sample, Trajectory};
 use crate::error::{Error, Result};
 use crate::mn::check_classes;
-use crate::nn::{adam, l2_normalize, vars_of, Params};
+use crate::nn::{adam, vars_of, Params};
 use crate::scorer::MnScorer;
 
 /// File name of the tensors part of a state directory.
@@ -295,12 +295,7 @@ impl MnScorer {
         self.rng = rng;
         let support: Vec<Sample> = support.iter().map(|&(traj, t)| Sample { traj, t }).collect();
         // Re-encode the support with the restored weights: the same bits the saved scorer cached.
-        let emb = self.model.embed(&self.trajs, &support)?;
-        self.support_t = l2_normalize(&emb)?.t()?.contiguous()?.detach();
-        let y: Vec<f32> = success.iter().map(|&b| b as u8 as f32).collect();
-        self.y = Tensor::from_vec(y, (support.len(), 1), &Device::Cpu)?;
-        self.support = support;
-        self.support_success = success.clone();
+        self.encode_support(support, success.clone())?;
         self.version = st.meta.version;
         for env in 0..self.online.num_envs() {
             self.online.reset_env(env)?;
@@ -339,6 +334,7 @@ impl CamlScorer {
         let new = st.trajectories(enc.n_beams, enc.n_extra)?;
         let rng = st.meta.rng.clone();
         st.load_params("fast.", self.fast.params())?;
+        self.fast_flat = None; // re-read from the restored weights
         self.trajs.truncate(self.n_pre);
         self.trajs.extend(new);
         self.rng = rng;

@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use crate::config::PretrainConfig;
 use crate::data::{Dataset, Sample, Trajectory};
 use crate::error::{Error, Result};
+use crate::kernels::Workspace;
 use crate::mn::{nll, MatchingNetwork};
 use crate::nn::{adam, clip_grads, vars_of};
 
@@ -140,20 +141,17 @@ pub fn sample_episode(
     Ok(ep)
 }
 
-/// Mean query NLL and accuracy over episodes; every window of every episode is encoded in one batched call.
-pub fn episodes_loss(model: &MatchingNetwork, trajs: &[Trajectory], eps: &[Episode]) -> Result<(Tensor, f32)> {
-    if eps.is_empty() {
-        return Err(Error::Invalid("no episodes".into()));
-    }
-    // encode each distinct window once, even when episodes share windows (pooled episodes)
+/// The distinct windows of `eps` (episodes may share windows, e.g. pooled episodes), and for each episode
+/// the rows of its support and its queries among them. Checks that every support has both classes.
+pub(crate) fn dedup_windows(eps: &[Episode]) -> Result<(Vec<Sample>, Vec<(Vec<usize>, Vec<usize>)>)> {
     let mut all = Vec::new();
-    let mut row: std::collections::HashMap<Sample, u32> = std::collections::HashMap::new();
-    let mut rows_of = |xs: &[Sample], all: &mut Vec<Sample>| -> Vec<u32> {
+    let mut row: std::collections::HashMap<Sample, usize> = std::collections::HashMap::new();
+    let mut rows_of = |xs: &[Sample], all: &mut Vec<Sample>| -> Vec<usize> {
         xs.iter()
             .map(|s| {
                 *row.entry(*s).or_insert_with(|| {
                     all.push(*s);
-                    (all.len() - 1) as u32
+                    all.len() - 1
                 })
             })
             .collect()
@@ -165,14 +163,25 @@ pub fn episodes_loss(model: &MatchingNetwork, trajs: &[Trajectory], eps: &[Episo
         let qi = rows_of(&e.queries, &mut all);
         idx.push((si, qi));
     }
+    Ok((all, idx))
+}
+
+/// Mean query NLL and accuracy over episodes, with candle autograd (the reference the
+/// [`crate::kernels`] are tested against); every distinct window is encoded once, in one batched call.
+pub fn episodes_loss(model: &MatchingNetwork, trajs: &[Trajectory], eps: &[Episode]) -> Result<(Tensor, f32)> {
+    if eps.is_empty() {
+        return Err(Error::Invalid("no episodes".into()));
+    }
+    let (all, idx) = dedup_windows(eps)?;
     let emb = model.embed(trajs, &all)?;
     let mut losses = Vec::with_capacity(eps.len());
     let (mut acc, mut nq) = (0f32, 0usize);
     let dev = Device::Cpu;
+    let as_u32 = |v: Vec<usize>| v.into_iter().map(|i| i as u32).collect::<Vec<u32>>();
     for (e, (si, qi)) in eps.iter().zip(idx) {
         let (s, q) = (e.support.len(), e.queries.len());
-        let se = emb.index_select(&Tensor::from_vec(si, s, &dev)?, 0)?.unsqueeze(0)?;
-        let qe = emb.index_select(&Tensor::from_vec(qi, q, &dev)?, 0)?.unsqueeze(0)?;
+        let se = emb.index_select(&Tensor::from_vec(as_u32(si), s, &dev)?, 0)?.unsqueeze(0)?;
+        let qe = emb.index_select(&Tensor::from_vec(as_u32(qi), q, &dev)?, 0)?.unsqueeze(0)?;
         let ys: Vec<f32> = e.support_success.iter().map(|&b| b as u8 as f32).collect();
         let yq: Vec<f32> = e.query_success.iter().map(|&b| b as u8 as f32).collect();
         let ys = Tensor::from_vec(ys, (1, s), &dev)?;
@@ -192,23 +201,33 @@ pub struct MnTrainer {
     opt: crate::nn::VarAdam,
     vars: Vec<Var>,
     clip: Option<f32>,
+    /// `None`: candle autograd (the reference path).
+    workspace: Option<Workspace>,
 }
 
 impl MnTrainer {
-    /// Plain Adam (no weight decay) at `lr` with optional global-norm clipping.
+    /// Plain Adam (no weight decay) at `lr` with optional global-norm clipping; gradients come from the
+    /// [`crate::kernels`].
     pub fn new(model: &MatchingNetwork, lr: f64, clip: Option<f32>) -> Result<Self> {
         crate::nn::tune_allocator();
         let vars = vars_of(model.params())?;
-        Ok(Self { opt: adam(vars.clone(), lr)?, vars, clip })
+        Ok(Self { opt: adam(vars.clone(), lr)?, vars, clip, workspace: Some(Workspace::default()) })
+    }
+
+    /// Computes gradients with candle autograd instead of the kernels (`true`), e.g. to compare them.
+    pub fn candle_autograd(mut self, on: bool) -> Self {
+        self.workspace = if on { None } else { Some(Workspace::default()) };
+        self
     }
 
     /// One Adam step on the mean query NLL of `eps`; returns (loss, accuracy, gradient norm before clipping).
     pub fn step(&mut self, model: &MatchingNetwork, trajs: &[Trajectory], eps: &[Episode]) -> Result<(f32, f32, f32)> {
-        train_step(model, &mut self.opt, &self.vars, trajs, eps, self.clip)
+        train_step(model, &mut self.opt, &self.vars, trajs, eps, self.clip, self.workspace.as_mut())
     }
 }
 
-/// One optimiser step on a batch of episodes; returns (loss, accuracy, grad norm).
+/// One optimiser step on a batch of episodes; returns (loss, accuracy, grad norm). Gradients come from
+/// the kernels with a workspace, from candle autograd without one.
 pub(crate) fn train_step(
     model: &MatchingNetwork,
     opt: &mut crate::nn::VarAdam,
@@ -216,13 +235,23 @@ pub(crate) fn train_step(
     trajs: &[Trajectory],
     eps: &[Episode],
     clip: Option<f32>,
+    workspace: Option<&mut Workspace>,
 ) -> Result<(f32, f32, f32)> {
-    let (loss, acc) = episodes_loss(model, trajs, eps)?;
-    let l = loss.to_scalar::<f32>()?;
+    let (l, acc, mut grads) = match workspace {
+        Some(ws) => {
+            let (l, acc, grads) = crate::kernels::mn_loss_and_grads(model, trajs, eps, ws)?;
+            (l, acc, crate::kernels::grad_store(model.params(), &grads)?)
+        }
+        None => {
+            let (loss, acc) = episodes_loss(model, trajs, eps)?;
+            let l = loss.to_scalar::<f32>()?;
+            let grads = if l.is_finite() { loss.backward()? } else { Default::default() };
+            (l, acc, grads)
+        }
+    };
     if !l.is_finite() {
         return Err(Error::NonFinite { what: "training loss".into(), index: 0 });
     }
-    let mut grads = loss.backward()?;
     let norm = clip_grads(&mut grads, vars, clip)?;
     opt.step(&grads)?;
     Ok((l, acc, norm))
@@ -291,6 +320,7 @@ pub fn pretrain(dataset: &Dataset, config: &PretrainConfig, mut progress: impl F
     let model = MatchingNetwork::seeded(&cfg.model)?;
     let vars = vars_of(model.params())?;
     let mut opt = adam(vars.clone(), cfg.lr)?;
+    let mut workspace = (!cfg.candle_autograd).then(Workspace::default);
     let val_eps = if vm.is_some() {
         validation_episodes(trajs, (&pos, &neg), (&vpos, &vneg), n_shot, q, cfg.val_episodes, &mut rng)?
     } else {
@@ -305,7 +335,7 @@ pub fn pretrain(dataset: &Dataset, config: &PretrainConfig, mut progress: impl F
         } else {
             (0..cfg.episodes_per_batch).map(|_| sample_episode(trajs, &pos, &neg, n_shot, q, &mut rng)).collect::<Result<_>>()?
         };
-        let (l, a, norm) = train_step(&model, &mut opt, &vars, trajs, &eps, cfg.grad_clip)?;
+        let (l, a, norm) = train_step(&model, &mut opt, &vars, trajs, &eps, cfg.grad_clip, workspace.as_mut())?;
         sl += l;
         sa += a;
         k += 1;

@@ -18,6 +18,7 @@ fn caml_cfg() -> CamlTrainConfig {
         val_tasks: 6,
         grad_clip: Some(5.0),
         seed: 4,
+        candle_autograd: false,
     }
 }
 

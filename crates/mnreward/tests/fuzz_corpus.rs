@@ -37,7 +37,7 @@ fn run_one(dir: &Path, data: &[u8]) -> bool {
     let c = model.config().encoder.clone();
     let mut online = OnlineEncoder::new(1);
     let h = online.step(model.encoder(), &vec![1.0; c.n_beams], &vec![1.0; c.n_extra]).expect("a loaded model embeds a state");
-    assert_eq!(h.dims(), [1, c.lstm_hidden]);
+    assert_eq!(h.len(), c.lstm_hidden);
     true
 }
 

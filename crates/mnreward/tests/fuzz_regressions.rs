@@ -72,5 +72,5 @@ fn absurd_windows_are_refused() {
     let path = with_config("window-ok", |c| c.encoder.window = mnreward::limits::MAX_WINDOW);
     let m = MatchingNetwork::load(&path).unwrap();
     let h = OnlineEncoder::new(1).step(m.encoder(), &[1.0; 12], &[1.0; 2]).unwrap();
-    assert_eq!(h.dims(), [1, 4]);
+    assert_eq!(h.len(), 4);
 }

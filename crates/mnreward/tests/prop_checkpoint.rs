@@ -76,7 +76,7 @@ fn load_and_embed(path: &Path) -> bool {
         Ok(m) => {
             let c = m.config().encoder.clone();
             let h = OnlineEncoder::new(1).step(m.encoder(), &vec![1.0; c.n_beams], &vec![1.0; c.n_extra]).expect("embeds");
-            assert_eq!(h.dims(), [1, c.lstm_hidden]);
+            assert_eq!(h.len(), c.lstm_hidden);
             true
         }
         Err(e) => {

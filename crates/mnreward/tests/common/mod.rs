@@ -29,6 +29,7 @@ pub fn small_pretrain(history: HistoryMode) -> PretrainConfig {
         val_episodes: 8,
         grad_clip: Some(5.0),
         seed: 11,
+        candle_autograd: false,
     }
 }
 

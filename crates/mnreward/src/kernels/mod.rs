@@ -1,0 +1,145 @@
+//! Hand-written forward and backward passes of the encoder, the matching network and CAML, on plain
+//! `f32` slices: the hot path of pre-training, fine-tuning, CAML adaptation and online φ.
+//!
+//! candle spends about a microsecond per operation and allocates a fresh buffer for each; an MN
+//! training episode is thousands of operations on small tensors, so dispatch and allocation, not
+//! arithmetic, used to dominate. Here the matrix products go straight to the `gemm` kernels candle
+//! itself calls, the LSTM gates are one fused loop, and the buffers are reused ([`Workspace`]).
+//!
+//! candle stays the model definition (parameters, names, checkpoints, the optimiser) and the
+//! reference: `tests/kernels.rs` checks the loss and every gradient against candle autograd, and
+//! `candle_autograd: true` in [`crate::PretrainConfig`], [`crate::ScorerConfig`] or
+//! [`crate::CamlTrainConfig`] switches back to it.
+
+mod encoder;
+mod gemm;
+mod heads;
+#[cfg(test)]
+mod tests;
+
+use candle_core::backprop::GradStore;
+use candle_core::{Device, Tensor};
+
+pub(crate) use encoder::{FlatEncoder, Workspace};
+pub(crate) use heads::{attend_phi, caml_logits, l2_normalize_rows, EpisodeRows};
+
+use crate::caml::Caml;
+use crate::data::Trajectory;
+use crate::error::{Error, Result};
+use crate::mn::MatchingNetwork;
+use crate::nn::Params;
+use crate::train::{dedup_windows, Episode};
+
+/// The values of `params`, one flat vector each.
+pub(crate) fn read_params(params: &[(String, Tensor)]) -> Result<Vec<Vec<f32>>> {
+    params.iter().map(|(_, t)| Ok(t.flatten_all()?.to_vec1::<f32>()?)).collect()
+}
+
+/// Flat gradients as a candle [`GradStore`] keyed by `params` (for [`crate::VarAdam`] and clipping).
+pub(crate) fn grad_store(params: &Params, grads: &[Vec<f32>]) -> Result<GradStore> {
+    let mut store = GradStore::default();
+    for ((_, t), g) in params.iter().zip(grads) {
+        store.insert(t, Tensor::from_slice(g, t.shape(), &Device::Cpu)?);
+    }
+    Ok(store)
+}
+
+/// Writes flat values into the variables behind `params`.
+pub(crate) fn write_params(params: &Params, values: &[Vec<f32>]) -> Result<()> {
+    for ((_, t), v) in params.iter().zip(values) {
+        candle_core::Var::from_tensor(t)?.set(&Tensor::from_slice(v, t.shape(), &Device::Cpu)?)?;
+    }
+    Ok(())
+}
+
+/// Loss, accuracy and gradients (in [`MatchingNetwork::params`] order) of the mean query NLL over
+/// `eps`: what [`crate::episodes_loss`] and candle's backward compute.
+pub(crate) fn mn_loss_and_grads(
+    model: &MatchingNetwork,
+    trajs: &[Trajectory],
+    eps: &[Episode],
+    ws: &mut Workspace,
+) -> Result<(f32, f32, Vec<Vec<f32>>)> {
+    if eps.is_empty() {
+        return Err(Error::Invalid("no episodes".into()));
+    }
+    let (windows, rows) = dedup_windows(eps)?;
+    let enc = model.encoder();
+    let packed = enc.pack(trajs, &windows)?;
+    let flat = FlatEncoder::from_encoder(enc)?;
+    let emb = flat.forward(&packed, ws)?;
+    let episodes: Vec<EpisodeRows> = eps
+        .iter()
+        .zip(rows)
+        .map(|(e, (s, q))| EpisodeRows {
+            support: s,
+            support_y: e.support_success.iter().map(|&b| f32::from(u8::from(b))).collect(),
+            queries: q,
+            query_y: e.query_success.iter().map(|&b| f32::from(u8::from(b))).collect(),
+        })
+        .collect();
+    let mut d_emb = vec![0f32; emb.len()];
+    let (loss, acc) = heads::attention_nll(&emb, flat.dims().h, &episodes, model.config().temperature, &mut d_emb);
+    let mut grads = flat.zero_grads();
+    flat.backward(&packed, ws, &d_emb, &mut grads);
+    Ok((loss, acc, grads))
+}
+
+/// CAML's classifier as flat vectors: the encoder, then `ln.weight`, `ln.bias`, `head.weight`,
+/// `head.bias` (the order of [`Caml::params`]).
+#[derive(Clone)]
+pub(crate) struct FlatCaml {
+    pub encoder: FlatEncoder,
+    pub head: Vec<Vec<f32>>,
+}
+
+impl FlatCaml {
+    /// The classifier's current weights (a copy).
+    pub fn from_caml(caml: &Caml) -> Result<Self> {
+        let encoder = FlatEncoder::from_encoder(caml.encoder())?;
+        let head = read_params(&caml.params()[encoder.dims().n_params()..])?;
+        Ok(Self { encoder, head })
+    }
+
+    fn head(&self) -> heads::CamlHead<'_> {
+        heads::CamlHead { ln_w: &self.head[0], ln_b: &self.head[1], head_w: &self.head[2], head_b: self.head[3][0] }
+    }
+
+    /// Logits of embeddings `[n, H]`.
+    pub fn logits(&self, emb: &[f32]) -> Vec<f32> {
+        caml_logits(emb, self.encoder.dims().h, &self.head())
+    }
+
+    /// Mean BCE with logits, accuracy and gradients (in [`Caml::params`] order) on `packed` states
+    /// labelled `y`.
+    pub fn loss_and_grads(&self, packed: &crate::encoder::Packed, y: &[f32], ws: &mut Workspace) -> Result<(f32, f32, Vec<Vec<f32>>)> {
+        let emb = self.encoder.forward(packed, ws)?;
+        let mut d_emb = vec![0f32; emb.len()];
+        let mut head_grads: Vec<Vec<f32>> = self.head.iter().map(|p| vec![0.0; p.len()]).collect();
+        let (loss, acc) = {
+            let [ln_w, ln_b, head_w, head_b] = &mut head_grads[..] else { unreachable!("CAML has four head parameters") };
+            let grads = heads::CamlHeadGrads { ln_w, ln_b, head_w, head_b: &mut head_b[0] };
+            heads::caml_bce(&emb, self.encoder.dims().h, &self.head(), y, &mut d_emb, grads)
+        };
+        let mut grads = self.encoder.zero_grads();
+        self.encoder.backward(packed, ws, &d_emb, &mut grads);
+        grads.extend(head_grads);
+        Ok((loss, acc, grads))
+    }
+
+    /// Plain SGD on every parameter.
+    pub fn sgd_step(&mut self, grads: &[Vec<f32>], lr: f32) {
+        let n = self.encoder.dims().n_params();
+        self.encoder.sgd_step(&grads[..n], lr);
+        for (p, g) in self.head.iter_mut().zip(&grads[n..]) {
+            for (v, &d) in p.iter_mut().zip(g) {
+                *v -= lr * d;
+            }
+        }
+    }
+
+    /// All parameters in [`Caml::params`] order.
+    pub fn values(&self) -> Vec<Vec<f32>> {
+        self.encoder.params().iter().chain(&self.head).cloned().collect()
+    }
+}
