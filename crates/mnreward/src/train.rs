@@ -141,9 +141,12 @@ pub fn sample_episode(
     Ok(ep)
 }
 
+/// One episode's support and query windows, as rows of a list of distinct windows.
+pub(crate) type SupportQueryRows = (Vec<usize>, Vec<usize>);
+
 /// The distinct windows of `eps` (episodes may share windows, e.g. pooled episodes), and for each episode
 /// the rows of its support and its queries among them. Checks that every support has both classes.
-pub(crate) fn dedup_windows(eps: &[Episode]) -> Result<(Vec<Sample>, Vec<(Vec<usize>, Vec<usize>)>)> {
+pub(crate) fn dedup_windows(eps: &[Episode]) -> Result<(Vec<Sample>, Vec<SupportQueryRows>)> {
     let mut all = Vec::new();
     let mut row: std::collections::HashMap<Sample, usize> = std::collections::HashMap::new();
     let mut rows_of = |xs: &[Sample], all: &mut Vec<Sample>| -> Vec<usize> {

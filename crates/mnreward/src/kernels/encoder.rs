@@ -10,10 +10,7 @@ use crate::encoder::{normalise, Encoder, Packed};
 use crate::error::Result;
 use crate::nn::sigmoid_f32;
 
-use super::gemm::{add_bias, add_column_sums, matmul, small_rows_matmul_acc, Mat, SMALL_COLS};
-
-/// Up to this many rows per step the recurrent product uses [`small_rows_matmul_acc`], above it `gemm`.
-const SMALL_ROWS_MAX: usize = 1 << 20;
+use super::gemm::{add_bias, add_column_sums, matmul, small_rows_matmul_acc, AlignedVec, Mat, SMALL_COLS};
 
 /// One convolution's sizes (channels-last, no padding).
 #[derive(Clone, Debug)]
@@ -122,8 +119,10 @@ pub(crate) struct FlatEncoder {
     dims: Dims,
     params: Vec<Vec<f32>>,
     conv_cols: Vec<Vec<f32>>,
-    /// `W_hhᵀ` row-major `[H, 4H]`, for [`small_rows_matmul_acc`].
-    w_hh_t: Vec<f32>,
+    /// `W_hhᵀ` row-major `[H, 4H]` (forward) and `W_hh` `[4H, H]` (backward), aligned, for
+    /// [`small_rows_matmul_acc`].
+    w_hh_t: AlignedVec,
+    w_hh: AlignedVec,
 }
 
 impl FlatEncoder {
@@ -135,7 +134,7 @@ impl FlatEncoder {
     }
 
     fn from_parts(cfg: EncoderConfig, dims: Dims, params: Vec<Vec<f32>>) -> Self {
-        let mut s = Self { cfg, dims, params, conv_cols: vec![], w_hh_t: vec![] };
+        let mut s = Self { cfg, dims, params, conv_cols: vec![], w_hh_t: AlignedVec::default(), w_hh: AlignedVec::default() };
         s.refresh_kernels();
         s
     }
@@ -143,7 +142,9 @@ impl FlatEncoder {
     /// Re-derives the im2col kernels and `W_hhᵀ` after the parameters change.
     fn refresh_kernels(&mut self) {
         let (hd, w_hh) = (self.dims.h, &self.params[self.dims.w_hh()]);
-        self.w_hh_t = (0..hd * 4 * hd).map(|i| w_hh[(i % (4 * hd)) * hd + i / (4 * hd)]).collect();
+        let w_hh_t: Vec<f32> = (0..hd * 4 * hd).map(|i| w_hh[(i % (4 * hd)) * hd + i / (4 * hd)]).collect();
+        self.w_hh_t = AlignedVec::from_slice(&w_hh_t);
+        self.w_hh = AlignedVec::from_slice(w_hh);
         self.conv_cols = self
             .dims
             .convs
@@ -255,8 +256,9 @@ impl FlatEncoder {
             let n = r1 - r0;
             if k > 0 || init.is_some() {
                 // from a zero state the first step has no recurrent product
-                if g4 % SMALL_COLS == 0 && n <= SMALL_ROWS_MAX {
-                    small_rows_matmul_acc(&mut ws.z[r0 * g4..r1 * g4], &ws.h_prev[r0 * hd..r1 * hd], &self.w_hh_t, n, hd, g4);
+                // per-step batches are small (1–64 rows): gemm would repack W_hh on every call
+                if g4.is_multiple_of(SMALL_COLS) {
+                    small_rows_matmul_acc(&mut ws.z[r0 * g4..r1 * g4], &ws.h_prev[r0 * hd..r1 * hd], self.w_hh_t.as_slice(), n, hd, g4);
                 } else {
                     matmul(&mut ws.z[r0 * g4..r1 * g4], g4, Mat::new(&ws.h_prev[r0 * hd..r1 * hd], n, hd), w_hh, true);
                 }
@@ -328,7 +330,12 @@ impl FlatEncoder {
             if k > 0 {
                 // dh_{t−1} += dz_t · W_hh
                 let (dh_before, _) = ws.dh.split_at_mut(r0 * hd);
-                matmul(&mut dh_before[off[k - 1] * hd..], hd, Mat::new(&ws.z[r0 * g4..r1 * g4], r1 - r0, g4), w_hh, true);
+                let (dh_prev, dz) = (&mut dh_before[off[k - 1] * hd..], &ws.z[r0 * g4..r1 * g4]);
+                if hd.is_multiple_of(SMALL_COLS) {
+                    small_rows_matmul_acc(dh_prev, dz, self.w_hh.as_slice(), r1 - r0, g4, hd);
+                } else {
+                    matmul(dh_prev, hd, Mat::new(dz, r1 - r0, g4), w_hh, true);
+                }
             }
         }
         // Weight gradients of the LSTM, each one product over all steps.

@@ -77,13 +77,44 @@ pub(crate) fn matmul(dst: &mut [f32], ldc: usize, a: Mat, b: Mat, accumulate: bo
     }
 }
 
+/// `f32` storage whose slice starts on a 64-byte boundary: a cache line, one AVX-512 register. A
+/// `Vec<f32>` is only 4-byte aligned, and a vector load that splits a cache line costs two; for a
+/// weight matrix read 24 times per φ that made the same binary 1.7× slower from run to run.
+#[derive(Default)]
+pub(crate) struct AlignedVec {
+    buf: Vec<f32>,
+    off: usize,
+    len: usize,
+}
+
+impl AlignedVec {
+    /// An aligned copy of `x`.
+    pub fn from_slice(x: &[f32]) -> Self {
+        let mut buf = vec![0f32; x.len() + 16];
+        // the heap block never moves (the Vec is never grown), so the offset stays valid
+        let off = ((64 - buf.as_ptr() as usize % 64) % 64) / 4;
+        buf[off..off + x.len()].copy_from_slice(x);
+        Self { buf, off, len: x.len() }
+    }
+
+    pub fn as_slice(&self) -> &[f32] {
+        &self.buf[self.off..self.off + self.len]
+    }
+}
+
+impl Clone for AlignedVec {
+    fn clone(&self) -> Self {
+        Self::from_slice(self.as_slice())
+    }
+}
+
 /// `z += h · wt` for a few rows: `z` is `n × m`, `h` is `n × k`, `wt` is `k × m` (all row-major, `m` a
 /// multiple of [`SMALL_COLS`]). This is the LSTM's recurrent product with batches of 1–64 rows, where
 /// `gemm` spends as long packing the constant weight matrix on every call as multiplying; here
 /// register tiles of 4 rows × 16 columns stream `wt` once per 4 rows. `mul_add` is exactly rounded
 /// with or without FMA hardware, so every dispatch gives the same bits.
 pub(crate) fn small_rows_matmul_acc(z: &mut [f32], h: &[f32], wt: &[f32], n: usize, k: usize, m: usize) {
-    assert!(m % SMALL_COLS == 0 && z.len() >= n * m && h.len() >= n * k && wt.len() >= k * m, "small_rows_matmul_acc: shapes");
+    assert!(m.is_multiple_of(SMALL_COLS) && z.len() >= n * m && h.len() >= n * k && wt.len() >= k * m, "small_rows_matmul_acc: shapes");
     #[cfg(target_arch = "x86_64")]
     {
         #[target_feature(enable = "avx512f,avx512vl,avx2,fma")]
@@ -118,12 +149,12 @@ fn small_rows_body<const WIDE: bool>(z: &mut [f32], h: &[f32], wt: &[f32], n: us
         let (zr, hr) = (&mut z[r0 * m..(r0 + rows) * m], &h[r0 * k..(r0 + rows) * k]);
         // Fewer rows get wider tiles, so that enough independent accumulators hide the FMA latency.
         // Every output is the same sequential sum over k whatever the tile, so the bits do not change.
-        let wide = m % (4 * SMALL_COLS) == 0;
+        let wide = m.is_multiple_of(4 * SMALL_COLS);
         match rows {
             4 if WIDE && wide => tile::<4, { 4 * SMALL_COLS }>(zr, hr, wt, k, m),
             4 => tile::<4, SMALL_COLS>(zr, hr, wt, k, m),
             3 => tile::<3, SMALL_COLS>(zr, hr, wt, k, m),
-            2 if m % (2 * SMALL_COLS) == 0 => tile::<2, { 2 * SMALL_COLS }>(zr, hr, wt, k, m),
+            2 if m.is_multiple_of(2 * SMALL_COLS) => tile::<2, { 2 * SMALL_COLS }>(zr, hr, wt, k, m),
             2 => tile::<2, SMALL_COLS>(zr, hr, wt, k, m),
             _ if wide => tile::<1, { 4 * SMALL_COLS }>(zr, hr, wt, k, m),
             _ => tile::<1, SMALL_COLS>(zr, hr, wt, k, m),

@@ -4,10 +4,14 @@
 //! candle spends about a microsecond per operation and allocates a fresh buffer for each; an MN
 //! training episode is thousands of operations on small tensors, so dispatch and allocation, not
 //! arithmetic, used to dominate. Here the matrix products go straight to the `gemm` kernels candle
-//! itself calls, the LSTM gates are one fused loop, and the buffers are reused ([`Workspace`]).
+//! itself calls, except the LSTM's per-step recurrent products: with 1–64 rows `gemm` repacks the
+//! constant `W_hh` on every call, so a register-tiled loop multiplies them instead. The LSTM gates are
+//! one fused loop, compiled for AVX2 when the CPU has it, and the buffers are reused across calls.
+//! Everything is single-threaded and deterministic: the same inputs give the same bits.
 //!
 //! candle stays the model definition (parameters, names, checkpoints, the optimiser) and the
-//! reference: `tests/kernels.rs` checks the loss and every gradient against candle autograd, and
+//! reference: the tests in `src/kernels/tests.rs` check the loss and every gradient against candle
+//! autograd within 1e-4 (relative to each tensor's largest entry), and
 //! `candle_autograd: true` in [`crate::PretrainConfig`], [`crate::ScorerConfig`] or
 //! [`crate::CamlTrainConfig`] switches back to it.
 
