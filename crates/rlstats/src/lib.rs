@@ -1,0 +1,27 @@
+#![doc = include_str!("../README.md")]
+#![warn(missing_docs)]
+
+mod aggregate;
+mod bootstrap;
+mod error;
+mod holm;
+mod hypothesis;
+mod improvement;
+mod mann_whitney;
+mod normal;
+mod permutation;
+mod power;
+mod survival;
+mod validate;
+
+pub use aggregate::{iqm, mean, median, percentile, Aggregate};
+pub use bootstrap::{stratified_bootstrap_ci, Interval};
+pub use error::{Error, Result};
+pub use holm::{holm, HolmDecision};
+pub use hypothesis::{Alternative, Method, TestResult};
+pub use improvement::{probability_of_improvement, probability_of_improvement_ci};
+pub use mann_whitney::{mann_whitney, mann_whitney_u, EXACT_MAX_SAMPLE_SIZE};
+pub use normal::{erfc, normal_cdf, normal_quantile, normal_sf};
+pub use permutation::permutation_test;
+pub use power::runs_per_group;
+pub use survival::{kaplan_meier, logrank_test, KmPoint, Observation};
