@@ -143,7 +143,10 @@ mod tests {
         assert!(matches!(stratified_bootstrap_ci(&with_nan, mean, 10, 0.95, 0), Err(Error::NotFinite { index: 1, .. })));
         assert_eq!(stratified_bootstrap_ci(&tasks(), mean, 0, 0.95, 0), Err(Error::ZeroResamples));
         for confidence in [0.0, 1.0, 1.2, f64::NAN] {
-            assert!(matches!(stratified_bootstrap_ci(&tasks(), mean, 10, confidence, 0), Err(Error::OutOfRange { name: "confidence", .. })));
+            assert!(matches!(
+                stratified_bootstrap_ci(&tasks(), mean, 10, confidence, 0),
+                Err(Error::OutOfRange { name: "confidence", .. })
+            ));
         }
         assert!(matches!(stratified_bootstrap_ci(&tasks(), |_| f64::NAN, 10, 0.95, 0), Err(Error::NonFiniteStatistic { .. })));
     }

@@ -185,6 +185,9 @@ mod tests {
         assert_eq!((less.statistic, less.method), (136.0, Method::Exact));
         assert_close(less.p_value, 0.0429570099928469, 1e-12);
         assert_close(mann_whitney(&x, &y, Alternative::TwoSided).unwrap().p_value, 0.0859140199856938, 1e-12);
+        // One more run in x and the normal approximation takes over.
+        let x21: Vec<f64> = (0..21_u32).map(|i| f64::from(2 * i)).collect();
+        assert_eq!(mann_whitney(&x21, &y, Alternative::Less).unwrap().method, Method::Normal);
     }
 
     #[test]
@@ -204,9 +207,11 @@ mod tests {
         // scipy `mannwhitneyu(a, b)` (auto → asymptotic because of ties): U = 14.
         let a = [1.0, 2.0, 2.0, 3.0, 4.0, 5.0, 5.0, 6.0];
         let b = [3.0, 4.0, 4.0, 5.0, 6.0, 7.0, 8.0, 8.0, 9.0];
-        for (alternative, expected) in
-            [(Alternative::Less, 0.018570063117197645), (Alternative::Greater, 0.9854142395792239), (Alternative::TwoSided, 0.03714012623439529)]
-        {
+        for (alternative, expected) in [
+            (Alternative::Less, 0.018570063117197645),
+            (Alternative::Greater, 0.9854142395792239),
+            (Alternative::TwoSided, 0.03714012623439529),
+        ] {
             let result = mann_whitney(&a, &b, alternative).unwrap();
             assert_eq!((result.statistic, result.method), (14.0, Method::Normal));
             assert_close(result.p_value, expected, 1e-9);
@@ -218,9 +223,11 @@ mod tests {
         // 25 and 22 distinct values; scipy `method="asymptotic"`: U = 297.
         let x: Vec<f64> = (0..25_u32).map(|i| f64::from(i) * 1.5 + 0.25).collect();
         let y: Vec<f64> = (0..22_u32).map(|i| f64::from(i) * 1.3 + 3.1).collect();
-        for (alternative, expected) in
-            [(Alternative::Less, 0.6842802091766051), (Alternative::Greater, 0.32333917579043214), (Alternative::TwoSided, 0.6466783515808643)]
-        {
+        for (alternative, expected) in [
+            (Alternative::Less, 0.6842802091766051),
+            (Alternative::Greater, 0.32333917579043214),
+            (Alternative::TwoSided, 0.6466783515808643),
+        ] {
             let result = mann_whitney(&x, &y, alternative).unwrap();
             assert_eq!((result.statistic, result.method), (297.0, Method::Normal));
             assert_close(result.p_value, expected, 1e-9);

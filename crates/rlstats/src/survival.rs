@@ -207,7 +207,10 @@ mod tests {
             &[3.0, 5.0, 7.0, 9.0, 11.0, 13.0, 15.0, 15.0, 20.0, 20.0],
             &[true, true, true, true, false, true, true, false, false, false],
         );
-        let b = observations(&[1.0, 2.0, 2.0, 4.0, 5.0, 6.0, 6.0, 8.0, 10.0, 12.0], &[true, true, true, true, true, false, true, true, true, false]);
+        let b = observations(
+            &[1.0, 2.0, 2.0, 4.0, 5.0, 6.0, 6.0, 8.0, 10.0, 12.0],
+            &[true, true, true, true, true, false, true, true, true, false],
+        );
         let result = logrank_test(&a, &b).unwrap();
         // scipy.stats.logrank: z = −2.12980067851821.
         assert_close(result.statistic, 4.536050930216628, 1e-9);
