@@ -2,6 +2,7 @@
 //! the [`figures`], and publishing them into `docs/`.
 
 pub mod figures;
+pub mod stats;
 
 use std::path::Path;
 

@@ -1,0 +1,215 @@
+//! The statistics that decide the paper's claims (docs/PROTOCOL.md), on per-run outcomes: means and
+//! IQMs with stratified-bootstrap CIs, time-to-solve censored at the budget, Kaplan–Meier curves,
+//! one-sided Mann–Whitney tests and the probability of improvement. The arithmetic is `rlstats`'.
+
+use rlstats::{Aggregate, Alternative, Interval, KmPoint, Observation, TestResult};
+use serde::Deserialize;
+use shaping::RewardKind;
+
+use crate::error::{Error, Result};
+use crate::run::RunSummary;
+
+/// Bootstrap resamples behind every CI (rliable uses 50k–200k for papers; 10k is enough for a 95 % CI here).
+pub const RESAMPLES: usize = 10_000;
+
+/// One training run, as the statistics see it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunOutcome {
+    /// The map it trained on (its label, e.g. `t_map_1`).
+    pub map: String,
+    /// The reward method.
+    pub method: RewardKind,
+    /// The run's seed.
+    pub seed: u64,
+    /// Its maximum recorded success rate.
+    pub max_success_rate: f64,
+    /// Iterations until it reached 100 %, or the iterations it ran when it never did (censored).
+    pub time_to_solve: f64,
+    /// Whether it reached 100 %.
+    pub solved: bool,
+}
+
+impl From<&RunSummary> for RunOutcome {
+    fn from(s: &RunSummary) -> Self {
+        Self {
+            map: crate::config::map_label(&s.spec.map).to_string(),
+            method: s.spec.method,
+            seed: s.spec.seed,
+            max_success_rate: s.max_success_rate,
+            time_to_solve: s.iterations as f64,
+            solved: s.solved,
+        }
+    }
+}
+
+/// A row of an example's `runs.csv` (the columns the statistics need).
+#[derive(Deserialize)]
+struct RunsCsvRow {
+    map: String,
+    method: String,
+    seed: u64,
+    max_success_rate: f64,
+    iterations: usize,
+}
+
+/// Reads the per-run table an example writes (`tables/runs.csv`). A run is solved when its maximum
+/// success rate is 1 (training stops there), and its time to solve is the iterations it ran.
+pub fn read_runs_csv(path: &std::path::Path) -> Result<Vec<RunOutcome>> {
+    let file = path.display().to_string();
+    let bad = |message: String| Error::Config { file: file.clone(), message };
+    let mut reader = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
+    let mut out = Vec::new();
+    for (i, row) in reader.deserialize::<RunsCsvRow>().enumerate() {
+        let row = row.map_err(|e| bad(format!("row {}: {e}", i + 1)))?;
+        let method = row.method.parse::<RewardKind>().map_err(|e| bad(format!("row {}: field `method`: {e}", i + 1)))?;
+        if !(0.0..=1.0).contains(&row.max_success_rate) {
+            return Err(bad(format!("row {}: field `max_success_rate` is {}, not in [0, 1]", i + 1, row.max_success_rate)));
+        }
+        out.push(RunOutcome {
+            map: row.map,
+            method,
+            seed: row.seed,
+            max_success_rate: row.max_success_rate,
+            time_to_solve: row.iterations as f64,
+            solved: row.max_success_rate >= 1.0,
+        });
+    }
+    Ok(out)
+}
+
+fn stats_err(what: &str, e: rlstats::Error) -> Error {
+    Error::Config { file: "statistics".into(), message: format!("{what}: {e}") }
+}
+
+/// The runs of one method on one map.
+pub fn select<'a>(runs: &'a [RunOutcome], map: &str, method: RewardKind) -> Vec<&'a RunOutcome> {
+    runs.iter().filter(|r| r.map == map && r.method == method).collect()
+}
+
+/// What the report gives for one method on one map.
+#[derive(Clone, Debug)]
+pub struct MethodStats {
+    /// Runs.
+    pub runs: usize,
+    /// Runs that reached 100 %.
+    pub solved: usize,
+    /// Mean and IQM of the maximum success rate, with 95 % bootstrap CIs.
+    pub max_success_mean: Interval,
+    /// See `max_success_mean`.
+    pub max_success_iqm: Interval,
+    /// Mean and IQM of the iterations to solve over the solved runs only (`None` when none solved).
+    pub iterations_solved_mean: Option<Interval>,
+    /// See `iterations_solved_mean`.
+    pub iterations_solved_iqm: Option<Interval>,
+    /// IQM of the time to solve with unsolved runs counted at their censoring time (a lower bound
+    /// of the true IQM when any run is censored).
+    pub time_to_solve_iqm: Interval,
+    /// Kaplan–Meier fraction of runs solved by iteration t.
+    pub km: Vec<KmPoint>,
+}
+
+/// Aggregates one method's runs (resampled within this one task).
+pub fn method_stats(runs: &[&RunOutcome], seed: u64) -> Result<MethodStats> {
+    let ci = |x: Vec<f64>, agg: Aggregate, what: &str| {
+        rlstats::stratified_bootstrap_ci(&[x], agg.statistic(), RESAMPLES, 0.95, seed).map_err(|e| stats_err(what, e))
+    };
+    let success: Vec<f64> = runs.iter().map(|r| r.max_success_rate).collect();
+    let solved: Vec<f64> = runs.iter().filter(|r| r.solved).map(|r| r.time_to_solve).collect();
+    let times: Vec<f64> = runs.iter().map(|r| r.time_to_solve).collect();
+    let obs: Vec<Observation> =
+        runs.iter().map(|r| if r.solved { Observation::solved_at(r.time_to_solve) } else { Observation::censored_at(r.time_to_solve) }).collect();
+    Ok(MethodStats {
+        runs: runs.len(),
+        solved: solved.len(),
+        max_success_mean: ci(success.clone(), Aggregate::Mean, "max success rate")?,
+        max_success_iqm: ci(success, Aggregate::Iqm, "max success rate")?,
+        iterations_solved_mean: if solved.is_empty() { None } else { Some(ci(solved.clone(), Aggregate::Mean, "iterations")?) },
+        iterations_solved_iqm: if solved.is_empty() { None } else { Some(ci(solved, Aggregate::Iqm, "iterations")?) },
+        time_to_solve_iqm: ci(times, Aggregate::Iqm, "time to solve")?,
+        km: rlstats::kaplan_meier(&obs).map_err(|e| stats_err("Kaplan–Meier", e))?,
+    })
+}
+
+/// `a` needs fewer iterations than `b`: a one-sided Mann–Whitney test on the time to solve, censored
+/// runs at their censoring time (a censored run ranks behind every solved one, as it should when
+/// both methods share the budget), and the probability that a random run of `a` solves later than
+/// one of `b` (rliable's P(X > Y) with X = a: small is good for `a`).
+pub fn fewer_iterations(a: &[&RunOutcome], b: &[&RunOutcome]) -> Result<(TestResult, f64)> {
+    let (x, y): (Vec<f64>, Vec<f64>) = (a.iter().map(|r| r.time_to_solve).collect(), b.iter().map(|r| r.time_to_solve).collect());
+    let test = rlstats::mann_whitney(&x, &y, Alternative::Less).map_err(|e| stats_err("Mann–Whitney", e))?;
+    let p_later = rlstats::probability_of_improvement(&x, &y).map_err(|e| stats_err("probability of improvement", e))?;
+    Ok((test, p_later))
+}
+
+/// The pooled within-group standard deviation of ln(iterations to solve), over the groups (map,
+/// method) with at least two solved runs: the spread a power analysis needs. `None` without such a group.
+pub fn pooled_log_sigma(runs: &[RunOutcome]) -> Option<(f64, usize)> {
+    let mut groups: std::collections::BTreeMap<(String, String), Vec<f64>> = Default::default();
+    for r in runs.iter().filter(|r| r.solved) {
+        groups.entry((r.map.clone(), r.method.label().to_string())).or_default().push(r.time_to_solve.ln());
+    }
+    let (mut ss, mut dof) = (0.0, 0usize);
+    for logs in groups.values().filter(|g| g.len() >= 2) {
+        let m = logs.iter().sum::<f64>() / logs.len() as f64;
+        ss += logs.iter().map(|v| (v - m) * (v - m)).sum::<f64>();
+        dof += logs.len() - 1;
+    }
+    (dof > 0).then(|| ((ss / dof as f64).sqrt(), dof))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(method: RewardKind, t: f64, solved: bool) -> RunOutcome {
+        RunOutcome { map: "m".into(), method, seed: 0, max_success_rate: if solved { 1.0 } else { 0.5 }, time_to_solve: t, solved }
+    }
+
+    #[test]
+    fn the_v1_t_map_1_comparison_gives_the_exact_mann_whitney_p() {
+        let mnr: Vec<RunOutcome> = [340.0, 500.0, 230.0, 260.0, 330.0].map(|t| run(RewardKind::ErMnr, t, true)).to_vec();
+        let er: Vec<RunOutcome> = [600.0, 380.0, 300.0, 910.0, 730.0].map(|t| run(RewardKind::Er, t, true)).to_vec();
+        let (a, b): (Vec<&RunOutcome>, Vec<&RunOutcome>) = (mnr.iter().collect(), er.iter().collect());
+        let (test, p_later) = fewer_iterations(&a, &b).unwrap();
+        assert!((test.p_value - 12.0 / 252.0).abs() < 1e-12, "{}", test.p_value);
+        assert!((p_later - 4.0 / 25.0).abs() < 1e-12);
+        let s = method_stats(&a, 0).unwrap();
+        assert_eq!((s.runs, s.solved), (5, 5));
+        assert_eq!(s.iterations_solved_iqm.unwrap().point, 310.0);
+        assert!((s.max_success_mean.point - 1.0).abs() < 1e-12);
+        assert_eq!(s.km.last().unwrap().fraction_solved, 1.0);
+    }
+
+    #[test]
+    fn censored_runs_stay_in_the_time_to_solve_and_out_of_the_solved_mean() {
+        let runs = [run(RewardKind::Er, 400.0, true), run(RewardKind::Er, 600.0, true), run(RewardKind::Er, 1500.0, false)];
+        let refs: Vec<&RunOutcome> = runs.iter().collect();
+        let s = method_stats(&refs, 1).unwrap();
+        assert_eq!(s.iterations_solved_mean.unwrap().point, 500.0);
+        assert_eq!(s.time_to_solve_iqm.point, (400.0 + 600.0 + 1500.0) / 3.0);
+        assert!((s.km.last().unwrap().fraction_solved - 2.0 / 3.0).abs() < 1e-12, "the censored run is never counted as solved");
+    }
+
+    #[test]
+    fn pooled_sigma_uses_within_group_spread_only() {
+        // Two groups whose logs differ by a constant: the pooled σ ignores the shift between them.
+        let mut runs: Vec<RunOutcome> = [100.0, 200.0].map(|t| run(RewardKind::Er, t, true)).to_vec();
+        runs.extend([1000.0, 2000.0].map(|t| run(RewardKind::ErMnr, t, true)));
+        runs.push(run(RewardKind::Mnr, 1500.0, false));
+        let (sigma, dof) = pooled_log_sigma(&runs).unwrap();
+        assert_eq!(dof, 2);
+        assert!((sigma - (2f64.ln() / 2f64.sqrt())).abs() < 1e-12, "{sigma}");
+    }
+
+    #[test]
+    fn a_malformed_runs_csv_names_the_file_and_the_field() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("runs.csv");
+        std::fs::write(&path, "map,method,seed,max_success_rate,iterations\nt_map_1,ER,0,1.5,600\n").unwrap();
+        let e = read_runs_csv(&path).unwrap_err().to_string();
+        assert!(e.contains("runs.csv") && e.contains("max_success_rate"), "{e}");
+        std::fs::write(&path, "map,method,seed,max_success_rate,iterations\nt_map_1,XX,0,1,600\n").unwrap();
+        let e = read_runs_csv(&path).unwrap_err().to_string();
+        assert!(e.contains("runs.csv") && e.contains("method"), "{e}");
+    }
+}
