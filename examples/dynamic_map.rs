@@ -48,7 +48,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // Pre-data set and pre-trained networks: shared with static_maps when it has run.
     let data_prefix = PathBuf::from("data/pre_dataset");
     let data = ensure_mn_data(&data_prefix)?;
-    let plan = if quick { PretrainPlan { mn_iterations: 20, caml_iterations: 10, seed: 0 } } else { PretrainPlan::default() };
+    let plan =
+        if quick { PretrainPlan { mn_iterations: 20, caml_iterations: 10, ..PretrainPlan::default() } } else { PretrainPlan::default() };
     // The full run shares `results/pretrain` with static_maps and pretrain_mn.
     let pretrain_dir = if !quick {
         PathBuf::from("results/pretrain")
@@ -63,6 +64,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut train = TrainConfig { world: world.clone(), ..TrainConfig::default() };
     train.mn.checkpoint = pre.mn.clone();
     train.caml.checkpoint = pre.caml.clone();
+    // The paper gives CAML "positive samples of static maps" here, not expert runs past the obstacle.
+    train.caml.demonstrations_map = Some("t_map_1".into());
     if quick {
         train.max_iterations = 40;
         train.eval.episodes = 3;

@@ -3,13 +3,14 @@
 //! path and a colliding path, on a held-out Pre-MAP and on the unseen T-MAP 2).
 //!
 //! ```text
-//! cargo run --release --example pretrain_mn [-- --seed 0 --iterations 600 --out results/pretrain --figures docs/figures --data data/pre_dataset]
+//! cargo run --release --example pretrain_mn [-- --seed 0 --iterations 600 --out results/pretrain_heldout --figures docs/figures --data data/pre_dataset]
 //! ```
 //!
 //! Validation is leave-one-map-out: `pre_map_5` is held out of training and its episodes are the
 //! validation set. The Pre-data set is read from `data/pre_dataset.*` (collected first if absent).
-//! The defaults (seed 0, 600 MN and 200 CAML iterations) are those of `static_maps`, and training
-//! is deterministic, so its networks are the ones Figs. 5 and 6 show.
+//! These are diagnostic networks: the experiments' networks (`results/pretrain`, made by
+//! `static_maps` with the same seed and iterations) are trained on all five Pre-MAPs, as the
+//! paper's were, so they have no held-out map to validate on.
 
 use std::path::PathBuf;
 
@@ -31,8 +32,9 @@ struct Args {
     /// MN pre-training iterations (Adam steps of Algorithm 1).
     #[arg(long, value_name = "N", default_value_t = PretrainPlan::default().mn_iterations)]
     iterations: usize,
-    /// Directory of the networks (reused if it already holds them).
-    #[arg(long, value_name = "DIR", default_value = "results/pretrain")]
+    /// Directory of the networks (reused if it already holds them). These diagnostic networks hold
+    /// one Pre-MAP out for validation; the experiments' networks (`results/pretrain`) see all five.
+    #[arg(long, value_name = "DIR", default_value = "results/pretrain_heldout")]
     out: PathBuf,
     /// Directory of Figs. 5 and 6.
     #[arg(long, value_name = "DIR", default_value = "docs/figures")]
@@ -65,7 +67,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
 
     // --- MN (Algorithm 1) and CAML (first-order MAML over per-Pre-MAP tasks), cached in --out ---
-    let plan = PretrainPlan { mn_iterations: iterations, seed, ..PretrainPlan::default() };
+    let plan = PretrainPlan { mn_iterations: iterations, seed, hold_out: Some(HELD_OUT.into()), ..PretrainPlan::default() };
     let pre_trained = ensure_pretrained(&out, &data, plan)?;
     let mn = mnreward::MatchingNetwork::load(&pre_trained.mn)?;
     let caml = mnreward::Caml::load(&pre_trained.caml)?;

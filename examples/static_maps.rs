@@ -67,7 +67,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // 1. Pre-data set and pre-trained networks (cached).
     let data_prefix = PathBuf::from("data/pre_dataset");
     let data = ensure_mn_data(&data_prefix)?;
-    let plan = if o.quick { PretrainPlan { mn_iterations: 20, caml_iterations: 10, seed: 0 } } else { PretrainPlan::default() };
+    let plan =
+        if o.quick { PretrainPlan { mn_iterations: 20, caml_iterations: 10, ..PretrainPlan::default() } } else { PretrainPlan::default() };
     // The full run shares `results/pretrain` with pretrain_mn and dynamic_map (same seed and
     // budget, deterministic: the same networks); --quick keeps its small ones to itself.
     let pretrain_dir = if o.quick { o.out.join("pretrain") } else { PathBuf::from("results/pretrain") };

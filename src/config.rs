@@ -97,9 +97,12 @@ pub struct CamlRewardConfig {
     pub checkpoint: PathBuf,
     /// Adapt every this many iterations.
     pub update_every: usize,
-    /// Expert (A* + DWA) successes on the training map given to CAML before training: the paper
-    /// "artificially provided positive samples" to CAML; the MN gets none.
+    /// Expert (A* + DWA) successes given to CAML before training: the paper "artificially provided
+    /// positive samples" to CAML; the MN gets none.
     pub expert_positives: usize,
+    /// The map those expert successes are recorded on; `None` is the training map. The paper gives
+    /// CAML "positive samples of static maps" on the dynamic map, so `dynamic_map` names a T-MAP.
+    pub demonstrations_map: Option<String>,
     /// Adaptation settings (`k_shot`, `support_negatives`, `adapt_steps`, `inner_lr`, `seed`).
     pub adapt: CamlTrainConfig,
 }
@@ -110,6 +113,7 @@ impl Default for CamlRewardConfig {
             checkpoint: PathBuf::from("results/pretrain/caml.safetensors"),
             update_every: 3,
             expert_positives: 5,
+            demonstrations_map: None,
             adapt: CamlTrainConfig::default(),
         }
     }

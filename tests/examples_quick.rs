@@ -64,6 +64,9 @@ fn dynamic_map_quick_writes_table4_and_fig15() {
     let table4 = std::fs::read_to_string(out.join("tables/table4.csv")).unwrap_or_else(|e| panic!("{e}\n{text}"));
     assert_eq!(table4.lines().count(), 1 + 5, "3 trained rows + 2 transfer rows:\n{table4}");
     assert!(out.join("figures").read_dir().unwrap().any(|e| e.unwrap().file_name().to_string_lossy().starts_with("fig15_")));
+    // ER+CAML's expert positives are recorded on a static map (the paper's), not on the dynamic map.
+    let config = std::fs::read_to_string(out.join("runs/dynamic_map/er_caml/seed_0/config.ron")).unwrap();
+    assert!(config.contains("demonstrations_map: Some(\"t_map_1\")"), "{config}");
     std::fs::remove_dir_all(&out).unwrap();
 }
 

@@ -254,7 +254,7 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
                 }
             }
             let reused = out.join("mn.safetensors").exists() && out.join("caml.safetensors").exists();
-            let plan = mapless::run::cache::PretrainPlan { mn_iterations, caml_iterations, seed };
+            let plan = mapless::run::cache::PretrainPlan { mn_iterations, caml_iterations, seed, hold_out: None };
             let trained = mapless::run::cache::ensure_pretrained(&out, &dataset, plan)?;
             let last = |h: &mnreward::History| h.last().and_then(|e| e.val_accuracy).map_or("-".to_string(), |a| format!("{:.3}", a));
             println!(

@@ -116,8 +116,10 @@ pub fn method_stats(runs: &[&RunOutcome], seed: u64) -> Result<MethodStats> {
     let success: Vec<f64> = runs.iter().map(|r| r.max_success_rate).collect();
     let solved: Vec<f64> = runs.iter().filter(|r| r.solved).map(|r| r.time_to_solve).collect();
     let times: Vec<f64> = runs.iter().map(|r| r.time_to_solve).collect();
-    let obs: Vec<Observation> =
-        runs.iter().map(|r| if r.solved { Observation::solved_at(r.time_to_solve) } else { Observation::censored_at(r.time_to_solve) }).collect();
+    let obs: Vec<Observation> = runs
+        .iter()
+        .map(|r| if r.solved { Observation::solved_at(r.time_to_solve) } else { Observation::censored_at(r.time_to_solve) })
+        .collect();
     Ok(MethodStats {
         runs: runs.len(),
         solved: solved.len(),

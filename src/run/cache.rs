@@ -10,10 +10,11 @@ use crate::error::{io_err, Result};
 use crate::rollout::to_mn_dataset;
 use planners::dataset::{self, CollectConfig, PreDataset};
 
-/// The Pre-MAP held out of pre-training for leave-one-map-out validation.
+/// The Pre-MAP that `pretrain_mn`'s diagnostic networks hold out for leave-one-map-out validation
+/// (Figs. 5 and 6). The networks the experiments use see every Pre-MAP, as the paper's do.
 pub const HELD_OUT_MAP: &str = "pre_map_5";
 
-/// Loads the Pre-data set at `prefix`, collecting (with the default config, seed 0) and saving
+/// Loads the Pre-data set at `prefix`, collecting (with the default config, seed 2020) and saving
 /// it first if it is not there.
 pub fn ensure_pre_data(prefix: &Path) -> Result<PreDataset> {
     match PreDataset::load(prefix) {
@@ -27,8 +28,9 @@ pub fn ensure_pre_data(prefix: &Path) -> Result<PreDataset> {
     }
 }
 
-/// How much pre-training to do.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// How much pre-training to do, and on what. Saved beside the networks (`plan.ron`): a cache made
+/// with another plan is trained again, never silently reused.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PretrainPlan {
     /// MN Adam steps (Algorithm 1).
     pub mn_iterations: usize,
@@ -36,13 +38,18 @@ pub struct PretrainPlan {
     pub caml_iterations: usize,
     /// Seed of both.
     pub seed: u64,
+    /// A Pre-MAP held out for validation (`None`: train on all of them, as the paper does).
+    pub hold_out: Option<String>,
 }
 
 impl Default for PretrainPlan {
     fn default() -> Self {
-        PretrainPlan { mn_iterations: 600, caml_iterations: 200, seed: 0 }
+        PretrainPlan { mn_iterations: 600, caml_iterations: 200, seed: 0, hold_out: None }
     }
 }
+
+/// File name of the saved plan in a pre-training directory.
+pub const PLAN_FILE: &str = "plan.ron";
 
 /// The pre-trained networks of an experiment: their paths and training curves.
 #[derive(Debug, Clone)]
@@ -66,13 +73,16 @@ pub fn ensure_pretrained(dir: &Path, data: &Dataset, plan: PretrainPlan) -> Resu
     let t0 = Instant::now();
     let mut out =
         Pretrained { mn: mn.clone(), caml: caml.clone(), mn_history: History::default(), caml_history: History::default(), seconds: 0.0 };
-    if mnreward::MatchingNetwork::load(&mn).is_err() {
-        let mut cfg = PretrainConfig {
-            val_map: Some(HELD_OUT_MAP.into()),
-            seed: plan.seed,
-            iterations: plan.mn_iterations,
-            ..PretrainConfig::default()
-        };
+    let plan_path = dir.join(PLAN_FILE);
+    let same_plan = std::fs::read_to_string(&plan_path).ok().and_then(|t| ron::from_str::<PretrainPlan>(&t).ok()).as_ref() == Some(&plan);
+    if !same_plan {
+        tracing::info!(dir = %dir.display(), "no pre-training of this plan cached: training both networks");
+    }
+    let mut trained = false;
+    if !same_plan || mnreward::MatchingNetwork::load(&mn).is_err() {
+        trained = true;
+        let mut cfg =
+            PretrainConfig { val_map: plan.hold_out.clone(), seed: plan.seed, iterations: plan.mn_iterations, ..PretrainConfig::default() };
         cfg.model.seed = plan.seed;
         let (model, history) = pretrain(
             data,
@@ -84,9 +94,10 @@ pub fn ensure_pretrained(dir: &Path, data: &Dataset, plan: PretrainPlan) -> Resu
         crate::output::write(&csv, history.to_csv().as_bytes()).map_err(io_err(&csv))?;
         out.mn_history = history;
     }
-    if mnreward::Caml::load(&caml).is_err() {
+    if !same_plan || mnreward::Caml::load(&caml).is_err() {
+        trained = true;
         let cfg = CamlTrainConfig {
-            val_map: Some(HELD_OUT_MAP.into()),
+            val_map: plan.hold_out.clone(),
             seed: plan.seed,
             iterations: plan.caml_iterations,
             ..CamlTrainConfig::default()
@@ -101,7 +112,9 @@ pub fn ensure_pretrained(dir: &Path, data: &Dataset, plan: PretrainPlan) -> Resu
         crate::output::write(&csv, history.to_csv().as_bytes()).map_err(io_err(&csv))?;
         out.caml_history = history;
     }
-    out.seconds = t0.elapsed().as_secs_f64();
+    // Written last: a crash before this leaves no plan, so the next call trains again.
+    crate::output::write(&plan_path, crate::output::to_ron(&plan).as_bytes()).map_err(io_err(&plan_path))?;
+    out.seconds = if trained { t0.elapsed().as_secs_f64() } else { 0.0 };
     // Cached networks: their curves come from the CSVs written beside them.
     if out.mn_history.entries.is_empty() {
         out.mn_history = read_history_csv(&dir.join("mn_history.csv")).unwrap_or_default();

@@ -32,7 +32,7 @@ use shaping::{RewardFunction, RewardKind, RewardTerms};
 
 pub use checkpoint::{Checkpoints, TrainerState, LATEST, TRAINER_STATE};
 pub use evaluate::{evaluate, evaluate_in, Evaluation};
-pub use potential::{build_potential, BoxedPotential, SavablePotential};
+pub use potential::{build_potential, demonstrations_map, BoxedPotential, SavablePotential};
 
 use crate::config::{env_config, load_map, RunSpec, TrainConfig};
 use crate::error::{Error, Result};
@@ -226,7 +226,7 @@ impl<'a> Trainer<'a> {
             agent,
             potential,
             update_every,
-            action_rng: ChaCha8Rng::seed_from_u64(spec.seed),
+            action_rng: action_rng(spec.seed),
             next_episode_seed: spec.seed.wrapping_mul(1_000_003),
             tracker: SuccessTracker::new(),
             logs: Vec::new(),
@@ -379,6 +379,18 @@ impl<'a> Trainer<'a> {
         self.timings.checkpoint += clock.elapsed().as_secs_f64();
         Ok(())
     }
+}
+
+/// The ChaCha stream of the action-sampling RNG. PPO initialises its weights from stream 0 of the
+/// same seed (and shuffles minibatches on stream 1); sharing stream 0 made the first action noise
+/// replay the numbers the initial weights were drawn from.
+pub const ACTION_STREAM: u64 = 2;
+
+/// The action-sampling RNG of a run with this seed.
+pub fn action_rng(seed: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(ACTION_STREAM);
+    rng
 }
 
 /// The PPO action box of the env's robot: v ∈ [0, max_linear], w ∈ [−max_angular, max_angular].

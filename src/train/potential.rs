@@ -44,6 +44,11 @@ impl SavablePotential for mnreward::CamlScorer {
 /// The potential network of a run, if its method uses one.
 pub type BoxedPotential = Box<dyn SavablePotential + Send>;
 
+/// The map CAML's expert successes come from: `caml.demonstrations_map`, else the run's own map.
+pub fn demonstrations_map<'a>(spec: &'a RunSpec, settings: &'a TrainConfig) -> &'a str {
+    settings.caml.demonstrations_map.as_deref().unwrap_or(&spec.map)
+}
+
 /// Builds the potential network a run's method needs (or `None` for ER): the pre-trained MN or
 /// CAML from the configured checkpoint, scoring `episodes_per_update` envs, seeded by the run.
 /// For ER+CAML the classifier is first adapted on `expert_positives` expert successes on the
@@ -67,7 +72,8 @@ pub fn build_potential(spec: &RunSpec, settings: &TrainConfig, pre_data: Option<
             let mut cfg = settings.caml.adapt.clone();
             cfg.seed = spec.seed;
             let mut scorer = CamlScorer::new(meta, pre.clone(), n, cfg)?;
-            for trajectory in crate::rollout::expert_demonstrations(&spec.map, settings.caml.expert_positives, spec.seed)? {
+            let demonstrations_map = demonstrations_map(spec, settings);
+            for trajectory in crate::rollout::expert_demonstrations(demonstrations_map, settings.caml.expert_positives, spec.seed)? {
                 scorer.add_trajectory(trajectory)?;
             }
             scorer.update()?;
