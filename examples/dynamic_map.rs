@@ -17,10 +17,11 @@ use std::time::Instant;
 
 use clap::Parser;
 use mapless::config::{method_slug, DataConfig, ExperimentConfig, RunSpec, TrainConfig};
+use mapless::report::stats::{fmt_rate_ci, rate_ci};
 use mapless::report::{fmt_iterations, fmt_rate, table_rows};
 use mapless::run::cache::{ensure_mn_data, ensure_pretrained, PretrainPlan};
 use mapless::run::{finished_run, run_experiment, run_one, ExampleArgs};
-use mapless::train::evaluate_in;
+use mapless::train::evaluate_both;
 use navsim::render::{episode_gif, Frame, MapFigure};
 use shaping::RewardKind;
 
@@ -108,46 +109,75 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 spec.dir
             };
             let agent = ppo::PpoAgent::load(dir.join("policy"))?;
-            rates.push(evaluate_in(&agent, "dynamic_map", world.as_ref(), episodes, false, 20_000 + 1000 * seed)?.success_rate);
+            let (sampled, mean) = evaluate_both(&agent, "dynamic_map", world.as_ref(), episodes, 20_000 + 1000 * seed)?;
+            rates.push((sampled.success_rate, mean.success_rate));
         }
-        transfer_rows.push((method, rates.iter().sum::<f64>() / rates.len() as f64, rates));
+        transfer_rows.push((method, rates));
     }
 
-    // Table 4.
+    // Table 4. The paper's metric (the maximum over training windows of the stochastic training
+    // policy) and the protocol's evaluation (the final policy, 100 episodes per seed, sampled
+    // actions and the policy mean) are different statistics: separate, labelled columns.
     let tables = out.join("tables");
-    let mut md = String::from("| | average maximum success rate | average training iterations |\n|---|---|---|\n");
+    let mut md = String::from(
+        "| | training-window maximum (paper's metric), mean of runs | average training iterations | evaluation, stochastic policy [95 % CI] | evaluation, mean action [95 % CI] |\n|---|---|---|---|---|\n",
+    );
     let mut csv_rows: Vec<Vec<String>> = Vec::new();
+    let ci_seed = seeds.len() as u64;
     for (_, method, s) in &rows {
+        let runs: Vec<&mapless::run::RunSummary> = summaries.iter().filter(|r| r.spec.method == *method).collect();
+        let sampled: Vec<f64> = runs.iter().filter_map(|r| r.eval_stochastic.as_ref().map(|e| e.success_rate)).collect();
+        let mean: Vec<f64> = runs.iter().map(|r| r.eval.success_rate).collect();
+        let (sampled_ci, mean_ci) = (rate_ci(&sampled, ci_seed)?, rate_ci(&mean, ci_seed)?);
         md.push_str(&format!(
-            "| {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} |\n",
             method.label(),
             fmt_rate(s.mean_max_success_rate),
-            fmt_iterations(s.mean_training_iterations)
+            fmt_iterations(s.mean_training_iterations),
+            fmt_rate_ci(&sampled_ci),
+            fmt_rate_ci(&mean_ci)
         ));
         csv_rows.push(vec![
             method.label().to_string(),
             "dynamic_map".into(),
             s.mean_max_success_rate.to_string(),
             s.mean_training_iterations.map(|v| v.to_string()).unwrap_or_default(),
+            sampled_ci.point.to_string(),
+            mean_ci.point.to_string(),
             s.runs.to_string(),
         ]);
     }
-    for (method, mean, per_seed) in &transfer_rows {
+    for (method, per_seed) in &transfer_rows {
+        let sampled: Vec<f64> = per_seed.iter().map(|r| r.0).collect();
+        let mean: Vec<f64> = per_seed.iter().map(|r| r.1).collect();
+        let (sampled_ci, mean_ci) = (rate_ci(&sampled, ci_seed)?, rate_ci(&mean, ci_seed)?);
         md.push_str(&format!(
-            "| {} trained in t_map_1 | {} ({episodes} test episodes per seed) | untrained |\n",
+            "| {} trained in t_map_1 (no updates) | / | untrained | {} | {} |\n",
             method.label(),
-            fmt_rate(*mean)
+            fmt_rate_ci(&sampled_ci),
+            fmt_rate_ci(&mean_ci)
         ));
-        let row = [
+        csv_rows.push(vec![
             format!("{} trained in t_map_1", method.label()),
             "t_map_1".into(),
-            mean.to_string(),
             String::new(),
+            String::new(),
+            sampled_ci.point.to_string(),
+            mean_ci.point.to_string(),
             per_seed.len().to_string(),
-        ];
-        csv_rows.push(row.to_vec());
+        ]);
     }
-    let csv = mapless::output::csv_text(&["row", "trained_on", "success_rate", "training_iterations", "runs"], csv_rows);
+    md.push_str(&format!("\nEvaluations: {episodes} episodes per seed and mode, the same reset seeds for both modes.\n"));
+    let header = [
+        "row",
+        "trained_on",
+        "training_window_max_success_rate",
+        "training_iterations",
+        "eval_stochastic_success_rate",
+        "eval_mean_action_success_rate",
+        "runs",
+    ];
+    let csv = mapless::output::csv_text(&header, csv_rows);
     std::fs::create_dir_all(&tables)?;
     mapless::output::write(tables.join("table4.md"), md.as_bytes())?;
     mapless::output::write(tables.join("table4.csv"), csv.as_bytes())?;

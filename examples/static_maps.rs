@@ -19,12 +19,13 @@ use std::time::Instant;
 use clap::Parser;
 use mapless::config::{map_label, method_slug, DataConfig, ExperimentConfig, RunSpec, TrainConfig};
 use mapless::report::figures::{mean_and_band, save_panels, LineChart, Series};
+use mapless::report::stats::{fmt_rate_ci, rate_ci};
 use mapless::report::{fmt_iterations, fmt_rate, table_rows};
 use mapless::rollout::{agent_episode, expert_for, mn_trajectory, phi_along, policy_episode};
 use mapless::run::cache::{ensure_mn_data, ensure_pretrained, PretrainPlan};
 use mapless::run::{run_experiment, run_one, ExampleArgs, RunSummary};
-use mapless::train::evaluate_in;
-use mnreward::{Caml, CamlScorer, MatchingNetwork, MnScorer, OnlinePotential};
+use mapless::train::evaluate_both;
+use mnreward::{Caml, CamlScorer, MatchingNetwork, MnScorer};
 use navsim::render::MapFigure;
 use shaping::RewardKind;
 
@@ -120,9 +121,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
 
     // 4. Fig. 9: φ along that path on t_map_1, before and after training (MN and CAML, seed 0).
-    fig9(&o, &data, &pre.mn, &pre.caml, &run_dir("t_map_1", RewardKind::ErMnr, 0), &run_dir("t_map_1", RewardKind::ErCaml, 0), &figures)?;
+    fig9(
+        &train,
+        &data,
+        &pre.mn,
+        &pre.caml,
+        &run_dir("t_map_1", RewardKind::ErMnr, 0),
+        &run_dir("t_map_1", RewardKind::ErCaml, 0),
+        &figures,
+    )?;
 
-    // 5. Table 3: t_map_1 policies on the GT-MAPs, no updates.
+    // 5. Table 3: t_map_1 policies on the GT-MAPs, no updates; the protocol's one evaluation.
     let episodes = if o.quick { 10 } else { 100 };
     let mut t3 = Vec::new();
     let mut rows3 = Vec::new();
@@ -131,29 +140,26 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let (mut det, mut sto) = (Vec::new(), Vec::new());
             for &seed in &seeds {
                 let agent = ppo::PpoAgent::load(run_dir("t_map_1", method, seed).join("policy"))?;
-                let world = o.world.as_ref();
-                let d = evaluate_in(&agent, gt, world, 1, false, 0)?; // the mean action: one episode (in the ideal world every episode is this one)
-                let s = evaluate_in(&agent, gt, world, episodes, true, 10_000 + seed * 1000)?;
+                let (s, d) = evaluate_both(&agent, gt, o.world.as_ref(), episodes, 10_000 + seed * 1000)?;
                 let cells =
                     [gt.to_string(), method.label().into(), seed.to_string(), d.success_rate.to_string(), s.success_rate.to_string()];
                 t3.push([&cells[..], &[episodes.to_string()]].concat());
                 det.push(d.success_rate);
                 sto.push(s.success_rate);
             }
-            let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
-            rows3.push((gt, method, mean(&det), mean(&sto)));
+            rows3.push((gt, method, rate_ci(&sto, seeds.len() as u64)?, rate_ci(&det, seeds.len() as u64)?));
         }
     }
     let header = ["map", "method", "seed", "deterministic_success", "stochastic_success", "episodes"];
     mapless::output::write(tables.join("table3.csv"), mapless::output::csv_text(&header, t3).as_bytes())?;
     let mut md3 = format!(
-        "| map | method | success, stochastic policy ({episodes} episodes × {} seeds) | success, mean action (1 episode × {} seeds) |\n|---|---|---|---|\n",
-        seeds.len(),
-        seeds.len()
+        "| map | method | success, stochastic policy: mean of {n} seeds [95 % CI] | success, mean action: mean of {n} seeds [95 % CI] |\n|---|---|---|---|\n",
+        n = seeds.len()
     );
-    for (gt, method, d, s) in &rows3 {
-        md3.push_str(&format!("| {gt} | {} | {} | {} |\n", method.label(), fmt_rate(*s), fmt_rate(*d)));
+    for (gt, method, s, d) in &rows3 {
+        md3.push_str(&format!("| {gt} | {} | {} | {} |\n", method.label(), fmt_rate_ci(s), fmt_rate_ci(d)));
     }
+    md3.push_str(&format!("\n{episodes} episodes per seed and mode, the same reset seeds for both modes.\n"));
     mapless::output::write(tables.join("table3.md"), md3.as_bytes())?;
     println!("\nTable 3 (t_map_1 policies on the GT-MAPs):\n{md3}");
 
@@ -211,6 +217,7 @@ fn write_table2(summaries: &[RunSummary], tables: &Path) -> Result<(), Box<dyn s
             s.training_iterations.map(|v| v.to_string()).unwrap_or_default(),
             s.iterations.to_string(),
             s.eval.success_rate.to_string(),
+            s.eval_stochastic.as_ref().map(|e| e.success_rate.to_string()).unwrap_or_default(),
             format!("{:.1}", s.wall_seconds),
             s.env_steps.to_string(),
         ]
@@ -223,6 +230,7 @@ fn write_table2(summaries: &[RunSummary], tables: &Path) -> Result<(), Box<dyn s
         "training_iterations",
         "iterations",
         "eval_success_rate",
+        "eval_stochastic_success_rate",
         "wall_seconds",
         "env_steps",
     ];
@@ -255,7 +263,7 @@ fn curve(label: &str, phi: &[f32]) -> Series {
 
 #[allow(clippy::too_many_arguments)]
 fn fig9(
-    o: &Options,
+    train: &TrainConfig,
     data: &mnreward::Dataset,
     mn: &Path,
     caml: &Path,
@@ -263,17 +271,22 @@ fn fig9(
     caml_run: &Path,
     figures: &Path,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    let _ = o;
     let agent = ppo::PpoAgent::load(mnr_run.join("policy"))?;
     let cfg = navsim::EnvConfig::for_map(&navsim::builtin::map("t_map_1")?);
     let episode = policy_episode(&agent, "t_map_1", 0, false)?;
     let path = mn_trajectory(&episode.observations, cfg.laser.beams, episode.arrived(), "t_map_1");
+    // "After": each run's potential rebuilt as the run built it, then restored to its final state
+    // (weights, support set, L′): the φ the agent was shaped with at the end, not a re-scoring.
+    let final_potential = |method: RewardKind, dir: &Path| -> Result<mapless::train::BoxedPotential, Box<dyn std::error::Error>> {
+        let spec = RunSpec { map: "t_map_1".into(), method, seed: 0, dir: dir.to_path_buf() };
+        let mut p = mapless::train::build_potential(&spec, train, Some(data))?.ok_or("the method has a potential")?;
+        p.restore_state(&dir.join(mapless::run::POTENTIAL_STATE))?;
+        Ok(p)
+    };
     let before = phi_along(&mut mn_scorer(mn, data)?, &path)?;
-    let after = phi_along(&mut mn_scorer(&mnr_run.join("potential.safetensors"), data)?, &path)?;
+    let after = phi_along(final_potential(RewardKind::ErMnr, mnr_run)?.as_mut(), &path)?;
     let caml_before = phi_along(&mut caml_scorer(caml, data)?, &path)?;
-    // The run's CAML as adapted at the end of training (its weights are the adapted ones).
-    let mut adapted = caml_scorer(&caml_run.join("potential.safetensors"), data)?;
-    let caml_after = phi_along(&mut adapted as &mut dyn OnlinePotential, &path)?;
+    let caml_after = phi_along(final_potential(RewardKind::ErCaml, caml_run)?.as_mut(), &path)?;
     let a = LineChart::new("Fig. 9a: MN on the t_map_1 ER+MNR path", "step", "φ")
         .y_range(0.0, 1.0)
         .series(curve("pre-trained MN (before PPO training)", &before))

@@ -123,9 +123,10 @@ impl Default for CamlRewardConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EvalConfig {
-    /// Number of episodes.
+    /// Number of episodes, each reset with its own seed (the world's start-pose initialisation).
     pub episodes: usize,
-    /// Sample actions from the policy instead of taking its mean.
+    /// Sample actions for a run's `eval` instead of taking the policy mean. Either way every run is
+    /// also evaluated with sampled actions (`eval_stochastic`), so both are always reported.
     pub stochastic: bool,
     /// Seed of the first evaluation episode (episode i uses `seed + i`).
     pub seed: u64,
@@ -133,7 +134,7 @@ pub struct EvalConfig {
 
 impl Default for EvalConfig {
     fn default() -> Self {
-        EvalConfig { episodes: 20, stochastic: false, seed: 1_000_000 }
+        EvalConfig { episodes: 100, stochastic: false, seed: 1_000_000 }
     }
 }
 

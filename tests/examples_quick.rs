@@ -54,6 +54,14 @@ fn static_maps_quick_writes_every_table_and_figure() {
     // A second run skips the finished runs and gives the same table.
     run("static_maps", &out);
     assert_eq!(std::fs::read_to_string(out.join("tables/table2.csv")).unwrap(), table2);
+    // Fig. 9's "after" curves restore the runs' final potentials: their states are saved.
+    for method in ["er_mnr", "er_caml"] {
+        let state = out.join(format!("runs/t_map_1/{method}/seed_0/potential_state/state.ron"));
+        assert!(state.exists(), "{} missing", state.display());
+    }
+    // Every run is evaluated with sampled actions as well as with the policy mean.
+    let runs_header = std::fs::read_to_string(out.join("tables/runs.csv")).unwrap();
+    assert!(runs_header.lines().next().unwrap().contains("eval_stochastic_success_rate"), "{runs_header}");
     std::fs::remove_dir_all(&out).unwrap();
 }
 

@@ -143,6 +143,18 @@ pub fn fewer_iterations(a: &[&RunOutcome], b: &[&RunOutcome]) -> Result<(TestRes
     Ok((test, p_later))
 }
 
+/// The mean over seeds of per-seed rates (success rates of evaluations), with its 95 % bootstrap CI
+/// over the seeds.
+pub fn rate_ci(rates: &[f64], seed: u64) -> Result<Interval> {
+    rlstats::stratified_bootstrap_ci(&[rates.to_vec()], Aggregate::Mean.statistic(), RESAMPLES, 0.95, seed)
+        .map_err(|e| stats_err("success rate", e))
+}
+
+/// `63 % [48, 77]`: a rate and its CI in percent.
+pub fn fmt_rate_ci(i: &Interval) -> String {
+    format!("{:.0} % [{:.0}, {:.0}]", 100.0 * i.point, 100.0 * i.lo, 100.0 * i.hi)
+}
+
 /// The pooled within-group standard deviation of ln(iterations to solve), over the groups (map,
 /// method) with at least two solved runs: the spread a power analysis needs. `None` without such a group.
 pub fn pooled_log_sigma(runs: &[RunOutcome]) -> Option<(f64, usize)> {
@@ -190,6 +202,14 @@ mod tests {
         assert_eq!(s.iterations_solved_mean.unwrap().point, 500.0);
         assert_eq!(s.time_to_solve_iqm.point, (400.0 + 600.0 + 1500.0) / 3.0);
         assert!((s.km.last().unwrap().fraction_solved - 2.0 / 3.0).abs() < 1e-12, "the censored run is never counted as solved");
+    }
+
+    #[test]
+    fn rates_get_a_ci_over_seeds() {
+        let ci = rate_ci(&[0.2, 0.4, 0.6], 3).unwrap();
+        assert!((ci.point - 0.4).abs() < 1e-12 && ci.lo >= 0.2 && ci.hi <= 0.6 && ci.lo < ci.point && ci.point < ci.hi, "{ci:?}");
+        assert_eq!(fmt_rate_ci(&rlstats::Interval { point: 0.634, lo: 0.48, hi: 0.771 }), "63 % [48, 77]");
+        assert!(rate_ci(&[], 0).is_err(), "no seeds is an error, not a panic");
     }
 
     #[test]

@@ -82,8 +82,12 @@ pub struct RunSummary {
     pub wall_seconds: f64,
     /// The recorded curve: (iteration, success rate).
     pub curve: Vec<(usize, f64)>,
-    /// Evaluation after training.
+    /// Evaluation after training (the policy mean unless `train.eval.stochastic`).
     pub eval: Evaluation,
+    /// Evaluation after training with sampled actions, over the same episode seeds (`None` in runs
+    /// finished before issue 15).
+    #[serde(default)]
+    pub eval_stochastic: Option<Evaluation>,
 }
 
 fn write_text(path: &Path, text: &str) -> Result<()> {
@@ -161,6 +165,10 @@ pub fn run_checkpoints(spec: &RunSpec, settings: &TrainConfig, resume: bool) -> 
     Checkpoints { dir: spec.dir.join("checkpoint"), every: settings.checkpoint_every, resume }
 }
 
+/// Directory, inside a finished run, of its potential's final state (see
+/// [`crate::train::SavablePotential::save_state`]).
+pub const POTENTIAL_STATE: &str = "potential_state";
+
 /// Trains, evaluates and writes one run (or returns its summary if it already finished). The run
 /// saves its whole state every `settings.checkpoint_every` iterations into `<dir>/checkpoint`;
 /// with `resume` an unfinished run continues from its latest checkpoint (which must have been
@@ -203,10 +211,17 @@ pub fn run_one(
     run.agent.save(spec.dir.join("policy"))?;
     if let Some(p) = &run.potential {
         p.save(&spec.dir.join("potential.safetensors"))?;
+        // Everything the run changed in it (weights, support set, L′, RNG), so that figures can
+        // score with the very φ the agent was shaped with at the end.
+        p.save_state(&spec.dir.join(POTENTIAL_STATE))?;
     }
-    let eval =
-        evaluate_in(&run.agent, &spec.map, settings.world.as_ref(), settings.eval.episodes, settings.eval.stochastic, settings.eval.seed)?;
+    let evaluate_with = |stochastic: bool| {
+        evaluate_in(&run.agent, &spec.map, settings.world.as_ref(), settings.eval.episodes, stochastic, settings.eval.seed)
+    };
+    let eval = evaluate_with(settings.eval.stochastic)?;
+    let eval_stochastic = if settings.eval.stochastic { eval.clone() } else { evaluate_with(true)? };
     write_text(&spec.dir.join("eval.ron"), &to_ron(&eval))?;
+    write_text(&spec.dir.join("eval_stochastic.ron"), &to_ron(&eval_stochastic))?;
     let summary = RunSummary {
         spec: spec.clone(),
         max_success_rate: run.tracker.max_success_rate(),
@@ -217,6 +232,7 @@ pub fn run_one(
         wall_seconds: run.wall_seconds,
         curve: run.tracker.curve().iter().map(|p| (p.iteration, p.success_rate)).collect(),
         eval,
+        eval_stochastic: Some(eval_stochastic),
     };
     write_text(&spec.dir.join("summary.ron"), &to_ron(&summary))?;
     // Finished: policy/, potential.safetensors and the CSVs hold the final state.

@@ -46,6 +46,22 @@ pub fn evaluate(agent: &PpoAgent, map_name_or_path: &str, episodes: usize, stoch
     evaluate_in(agent, map_name_or_path, None, episodes, stochastic, seed)
 }
 
+/// The one evaluation of every trained policy and transfer (docs/PROTOCOL.md): `episodes`
+/// episodes with sampled actions and `episodes` with the policy mean, over the same reset seeds
+/// `seed..seed + episodes`. Returns `(stochastic, mean action)`.
+pub fn evaluate_both(
+    agent: &PpoAgent,
+    map_name_or_path: &str,
+    world: Option<&WorldSection>,
+    episodes: usize,
+    seed: u64,
+) -> Result<(Evaluation, Evaluation)> {
+    Ok((
+        evaluate_in(agent, map_name_or_path, world, episodes, true, seed)?,
+        evaluate_in(agent, map_name_or_path, world, episodes, false, seed)?,
+    ))
+}
+
 /// [`evaluate`] in `world` instead of the map's own world profile (`None`: the map's).
 pub fn evaluate_in(
     agent: &PpoAgent,

@@ -31,7 +31,7 @@ use serde::{Deserialize, Serialize};
 use shaping::{RewardFunction, RewardKind, RewardTerms};
 
 pub use checkpoint::{Checkpoints, TrainerState, LATEST, TRAINER_STATE};
-pub use evaluate::{evaluate, evaluate_in, Evaluation};
+pub use evaluate::{evaluate, evaluate_both, evaluate_in, Evaluation};
 pub use potential::{build_potential, demonstrations_map, BoxedPotential, SavablePotential};
 
 use crate::config::{env_config, load_map, RunSpec, TrainConfig};
