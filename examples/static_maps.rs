@@ -19,7 +19,7 @@ use std::time::Instant;
 use clap::Parser;
 use mapless::config::{map_label, method_slug, DataConfig, ExperimentConfig, RunSpec, TrainConfig};
 use mapless::report::figures::{mean_and_band, save_panels, LineChart, Series};
-use mapless::report::stats::{fmt_rate_ci, rate_ci};
+use mapless::report::stats::{fmt_rate_ci, km_panels, rate_ci, statistics_markdown, RunOutcome};
 use mapless::report::{fmt_iterations, fmt_rate, table_rows};
 use mapless::rollout::{agent_episode, expert_for, mn_trajectory, phi_along, policy_episode};
 use mapless::run::cache::{ensure_mn_data, ensure_pretrained, PretrainPlan};
@@ -103,6 +103,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let figures = o.out.join("figures");
     std::fs::create_dir_all(&tables)?;
     write_table2(&summaries, &tables)?;
+    // The statistics of docs/PROTOCOL.md beside the paper's metrics, and the time-to-solve curves.
+    let outcomes: Vec<RunOutcome> = summaries.iter().map(RunOutcome::from).collect();
+    let maps: Vec<String> = MAPS.iter().map(|s| s.to_string()).collect();
+    let statistics = statistics_markdown(&outcomes, &maps, &METHODS)?;
+    mapless::output::write(tables.join("statistics.md"), statistics.as_bytes())?;
+    save_panels(figures.join("km_time_to_solve.png"), &km_panels(&outcomes, &maps, &METHODS), 560, 400)?;
+    println!("\nStatistics (docs/PROTOCOL.md):\n{statistics}");
     fig10(&summaries, &figures)?;
 
     // 3. Fig. 11: the path of a converged ER+MNR policy (seed 0) on each T-MAP.

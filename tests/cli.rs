@@ -90,6 +90,9 @@ fn collect_pretrain_train_report_eval_replay() {
     ok(&["train", "--config", s(&config), "--shard", "1/2"]);
     let report = ok(&["report", "--config", s(&config)]);
     assert!(report.contains("ER+MNR") && !report.contains("not finished"), "{report}");
+    // The protocol's statistics come with the report: CIs and the Kaplan–Meier figure.
+    assert!(report.contains("max success, IQM [95 % CI]"), "{report}");
+    assert_eq!(&std::fs::read(out.join("report_time_to_solve.png")).unwrap()[1..4], b"PNG");
 
     let run = out.join("t_map_1/er_mnr/seed_0");
     let text = ok(&["eval", "--run", s(&run), "--map", "t_map_2", "--episodes", "3"]);

@@ -297,15 +297,20 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
             mapless::output::write(out.join("report.md"), md.as_bytes())?;
             mapless::output::write(out.join("report.csv"), csv.as_bytes())?;
             mapless::report::experiment_curves(&experiment, &out.join("report_curves.png"))?;
-            print!("{md}");
+            let (stats, km) = mapless::report::experiment_statistics(&experiment)?;
+            mapless::output::write(out.join("report_statistics.md"), stats.as_bytes())?;
+            mapless::report::figures::save_panels(out.join("report_time_to_solve.png"), &km, 620, 420)?;
+            print!("{md}\n{stats}");
             if missing > 0 {
                 println!("({missing} of {} runs not finished yet)", experiment.runs().len());
             }
             println!(
-                "wrote {}, {} and {} (success-rate curves)",
+                "wrote {}, {}, {} (success-rate curves), {} and {} (Kaplan–Meier time to solve)",
                 out.join("report.md").display(),
                 out.join("report.csv").display(),
-                out.join("report_curves.png").display()
+                out.join("report_curves.png").display(),
+                out.join("report_statistics.md").display(),
+                out.join("report_time_to_solve.png").display()
             );
         }
         Command::Eval { run, map, episodes, stochastic, seed } => {

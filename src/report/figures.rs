@@ -217,9 +217,36 @@ pub fn mean_and_band(curves: &[Points]) -> (Points, Points) {
     (mean, band)
 }
 
+/// The mean of several runs' curves with a 95 % bootstrap CI of the mean at each x (2 000
+/// resamples over the runs, seeded by `seed`); a run that stopped early keeps its last value, as
+/// in [`mean_and_band`].
+pub fn mean_and_ci_band(curves: &[Points], seed: u64) -> (Points, Points) {
+    let longest = curves.iter().max_by_key(|c| c.len()).cloned().unwrap_or_default();
+    let mut mean = Vec::with_capacity(longest.len());
+    let mut band = Vec::with_capacity(longest.len());
+    for (k, &(x, _)) in longest.iter().enumerate() {
+        let ys: Vec<f64> = curves.iter().filter_map(|c| c.get(k).or(c.last()).map(|p| p.1)).collect();
+        let ci = rlstats::stratified_bootstrap_ci(&[ys.clone()], rlstats::Aggregate::Mean.statistic(), 2_000, 0.95, seed);
+        let m = ys.iter().sum::<f64>() / ys.len().max(1) as f64;
+        mean.push((x, m));
+        band.push(ci.map_or((m, m), |c| (c.lo, c.hi)));
+    }
+    (mean, band)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ci_band_lies_inside_the_min_max_band_and_around_the_mean() {
+        let curves: Vec<Points> = (0..8).map(|r| vec![(30.0, r as f64 / 8.0), (40.0, 1.0)]).collect();
+        let (mean, band) = mean_and_ci_band(&curves, 0);
+        let (_, minmax) = mean_and_band(&curves);
+        assert!(band[0].0 >= minmax[0].0 && band[0].1 <= minmax[0].1 && band[0].0 < mean[0].1 && mean[0].1 < band[0].1, "{band:?}");
+        assert!(band[0].1 - band[0].0 < minmax[0].1 - minmax[0].0, "a CI of the mean is narrower than the spread of the runs");
+        assert_eq!(band[1], (1.0, 1.0), "no spread, no band");
+    }
 
     #[test]
     fn mean_band_extends_runs_that_stopped() {

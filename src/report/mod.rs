@@ -14,7 +14,7 @@ use crate::metrics::{RunsSummary, SuccessTracker};
 use crate::run::{collect_finished, RunSummary};
 
 /// One panel per map: the recorded success-rate curve of every method, the mean over its runs
-/// with a min–max band (Fig. 10 of the paper). `title` prefixes each panel's map name.
+/// with a 95 % bootstrap CI band of that mean (Fig. 10 of the paper). `title` prefixes each panel's map name.
 pub fn success_rate_panels(summaries: &[RunSummary], maps: &[String], methods: &[RewardKind], title: &str) -> Vec<figures::LineChart> {
     let mut panels = Vec::new();
     for map in maps {
@@ -29,8 +29,8 @@ pub fn success_rate_panels(summaries: &[RunSummary], maps: &[String], methods: &
             if curves.iter().all(|c| c.is_empty()) {
                 continue;
             }
-            let (mean, band) = figures::mean_and_band(&curves);
-            let series_label = format!("{} (mean of {}, band = min..max)", method.label(), curves.len());
+            let (mean, band) = figures::mean_and_ci_band(&curves, 0);
+            let series_label = format!("{} (mean of {}, band = 95 % CI)", method.label(), curves.len());
             chart = chart.series(figures::Series { label: series_label, points: mean, band: Some(band) });
         }
         panels.push(chart);
@@ -53,6 +53,15 @@ pub fn experiment_curves(config: &ExperimentConfig, path: &Path) -> Result<()> {
     let (done, _) = collect_finished(config)?;
     let panels = success_rate_panels(&done, &config.maps, &config.methods, &format!("{}: ", config.name));
     figures::save_panels(path, &panels, 620, 420)
+}
+
+/// The statistics of an experiment's finished runs (docs/PROTOCOL.md): Markdown, and the
+/// Kaplan–Meier panels of the fraction of runs solved by iteration t.
+pub fn experiment_statistics(config: &ExperimentConfig) -> Result<(String, Vec<figures::LineChart>)> {
+    let (done, _) = collect_finished(config)?;
+    let runs: Vec<stats::RunOutcome> = done.iter().map(stats::RunOutcome::from).collect();
+    let maps: Vec<String> = config.maps.iter().map(|m| map_label(m).to_string()).collect();
+    Ok((stats::statistics_markdown(&runs, &maps, &config.methods)?, stats::km_panels(&runs, &maps, &config.methods)))
 }
 
 /// Table-2 rows: per map and method, the mean maximum success rate and training iterations.

@@ -143,6 +143,86 @@ pub fn fewer_iterations(a: &[&RunOutcome], b: &[&RunOutcome]) -> Result<(TestRes
     Ok((test, p_later))
 }
 
+/// Markdown of the per-(map, method) statistics and of ER+MNR's comparisons with ER and ER+CAML
+/// (where those methods ran): what `mapless report` and the examples print beside Table 2.
+pub fn statistics_markdown(runs: &[RunOutcome], maps: &[String], methods: &[RewardKind]) -> Result<String> {
+    let ci = |i: &Interval, pct: bool| {
+        if pct {
+            fmt_rate_ci(i)
+        } else {
+            format!("{:.0} [{:.0}, {:.0}]", i.point, i.lo, i.hi)
+        }
+    };
+    let mut md = String::from(
+        "| map | method | runs | solved | max success, mean [95 % CI] | max success, IQM [95 % CI] | iterations, solved runs only: mean [CI] | IQM [CI] | time to solve, censored at the budget: IQM [CI] |\n|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for map in maps {
+        for &method in methods {
+            let group = select(runs, map, method);
+            if group.is_empty() {
+                continue;
+            }
+            let s = method_stats(&group, 0)?;
+            let solved = |i: &Option<Interval>| i.as_ref().map_or("/".to_string(), |i| ci(i, false));
+            md.push_str(&format!(
+                "| {map} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+                method.label(),
+                s.runs,
+                s.solved,
+                ci(&s.max_success_mean, true),
+                ci(&s.max_success_iqm, true),
+                solved(&s.iterations_solved_mean),
+                solved(&s.iterations_solved_iqm),
+                ci(&s.time_to_solve_iqm, false)
+            ));
+        }
+    }
+    md.push_str("\n| map | comparison | Mann–Whitney U | one-sided p | P(a run of the first solves later) |\n|---|---|---|---|---|\n");
+    for map in maps {
+        for other in [RewardKind::Er, RewardKind::ErCaml] {
+            let (a, b) = (select(runs, map, RewardKind::ErMnr), select(runs, map, other));
+            if a.is_empty() || b.is_empty() {
+                continue;
+            }
+            let (test, p_later) = fewer_iterations(&a, &b)?;
+            md.push_str(&format!(
+                "| {map} | ER+MNR needs fewer iterations than {} | {} | {:.4} ({:?}) | {:.2} |\n",
+                other.label(),
+                test.statistic,
+                test.p_value,
+                test.method,
+                p_later
+            ));
+        }
+    }
+    md.push_str("\nTime to solve: iterations until 100 %; a run that never got there counts at the iterations it ran. CIs: 10 000 bootstrap resamples over runs.\n");
+    Ok(md)
+}
+
+/// One panel per map: the Kaplan–Meier fraction of each method's runs solved by iteration t.
+pub fn km_panels(runs: &[RunOutcome], maps: &[String], methods: &[RewardKind]) -> Vec<crate::report::figures::LineChart> {
+    use crate::report::figures::{LineChart, Series};
+    maps.iter()
+        .map(|map| {
+            let mut chart = LineChart::new(format!("time to solve: {map}"), "iteration", "fraction of runs solved").y_range(0.0, 1.05);
+            for &method in methods {
+                let group = select(runs, map, method);
+                let Ok(s) = method_stats(&group, 0) else { continue };
+                // a step curve: flat until each event time, then up
+                let mut points = vec![(0.0, 0.0)];
+                let mut last = 0.0;
+                for p in &s.km {
+                    points.push((p.time, last));
+                    points.push((p.time, p.fraction_solved));
+                    last = p.fraction_solved;
+                }
+                chart = chart.series(Series::new(format!("{} ({} runs)", method.label(), s.runs), points));
+            }
+            chart
+        })
+        .collect()
+}
+
 /// The mean over seeds of per-seed rates (success rates of evaluations), with its 95 % bootstrap CI
 /// over the seeds.
 pub fn rate_ci(rates: &[f64], seed: u64) -> Result<Interval> {
