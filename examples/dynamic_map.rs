@@ -1,7 +1,8 @@
 //! The dynamic-map experiments of §6.2: Table 4 and Fig. 15.
 //!
 //! ```text
-//! cargo run --release --example dynamic_map              # full: 5 seeds, up to 1500 iterations
+//! cargo run --release --example dynamic_map              # the protocol: dynamic_map_v2, gazebo world, 20 seeds
+//! cargo run --release --example dynamic_map -- --maps v1 --world ideal --seeds 5   # the original set-up
 //! cargo run --release --example dynamic_map -- --quick   # 1 seed, small budget (CI)
 //! cargo run --release --example dynamic_map -- --publish docs/results/dynamic_map
 //! ```
@@ -40,11 +41,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let Args { run } = Args::parse();
     let out = run.out_dir("dynamic_map");
     let world = run.world_section();
+    let (dynamic, t1) = (run.map("dynamic_map"), run.map("t_map_1"));
+    // static_maps' output with the same choices, whose T-MAP 1 policies it reuses
+    let static_out = run.default_out("static_maps");
+    let seeds = run.seeds_for(RewardKind::Er);
     let ExampleArgs { quick, publish, jobs, .. } = run;
-    let static_out = PathBuf::from(if quick { "results/static_maps_quick" } else { "results/static_maps" });
     let started = Instant::now();
-    let seeds: Vec<u64> = if quick { vec![0] } else { (0..5).collect() };
-    println!("dynamic_map ({}): seeds {seeds:?}, output {}", if quick { "quick" } else { "full" }, out.display());
+    println!("dynamic_map ({}): {dynamic}, seeds 0..{}, output {}", if quick { "quick" } else { "full" }, seeds.len(), out.display());
 
     // Pre-data set and pre-trained networks: shared with static_maps when it has run.
     let data_prefix = PathBuf::from("data/pre_dataset");
@@ -66,7 +69,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     train.mn.checkpoint = pre.mn.clone();
     train.caml.checkpoint = pre.caml.clone();
     // The paper gives CAML "positive samples of static maps" here, not expert runs past the obstacle.
-    train.caml.demonstrations_map = Some("t_map_1".into());
+    train.caml.demonstrations_map = Some(t1.clone());
     if quick {
         train.max_iterations = 40;
         train.eval.episodes = 3;
@@ -75,7 +78,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let methods = vec![RewardKind::ErMnr, RewardKind::ErCaml, RewardKind::Er];
     let experiment = ExperimentConfig {
         name: "dynamic_map".into(),
-        maps: vec!["dynamic_map".into()],
+        maps: vec![dynamic.clone()],
         methods: methods.clone(),
         seeds: seeds.clone(),
         output: Some(out.join("runs")),
@@ -87,7 +90,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let t0 = Instant::now();
     let summaries = run_experiment(&experiment)?;
     let training_seconds = t0.elapsed().as_secs_f64();
-    let rows = table_rows(&summaries, &["dynamic_map".to_string()], &methods);
+    let rows = table_rows(&summaries, std::slice::from_ref(&dynamic), &methods);
 
     // The t_map_1 policies: reuse static_maps' runs, or train them here.
     let episodes = if quick { 10 } else { 100 };
@@ -95,12 +98,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for method in [RewardKind::ErMnr, RewardKind::ErCaml] {
         let mut rates = Vec::new();
         for &seed in &seeds {
-            let shared = static_out.join("runs/t_map_1").join(method_slug(method)).join(format!("seed_{seed}"));
+            let shared = static_out.join("runs").join(&t1).join(method_slug(method)).join(format!("seed_{seed}"));
             let dir = if finished_run(&shared)?.is_some() {
                 shared
             } else {
                 let spec = RunSpec {
-                    map: "t_map_1".into(),
+                    map: t1.clone(),
                     method,
                     seed,
                     dir: out.join("t_map_1_runs").join(method_slug(method)).join(format!("seed_{seed}")),
@@ -109,7 +112,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 spec.dir
             };
             let agent = ppo::PpoAgent::load(dir.join("policy"))?;
-            let (sampled, mean) = evaluate_both(&agent, "dynamic_map", world.as_ref(), episodes, 20_000 + 1000 * seed)?;
+            let (sampled, mean) = evaluate_both(&agent, &dynamic, world.as_ref(), episodes, 20_000 + 1000 * seed)?;
             rates.push((sampled.success_rate, mean.success_rate));
         }
         transfer_rows.push((method, rates));
@@ -139,7 +142,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ));
         csv_rows.push(vec![
             method.label().to_string(),
-            "dynamic_map".into(),
+            dynamic.clone(),
             s.mean_max_success_rate.to_string(),
             s.mean_training_iterations.map(|v| v.to_string()).unwrap_or_default(),
             sampled_ci.point.to_string(),
@@ -152,14 +155,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mean: Vec<f64> = per_seed.iter().map(|r| r.1).collect();
         let (sampled_ci, mean_ci) = (rate_ci(&sampled, ci_seed)?, rate_ci(&mean, ci_seed)?);
         md.push_str(&format!(
-            "| {} trained in t_map_1 (no updates) | / | untrained | {} | {} |\n",
+            "| {} trained in {t1} (no updates) | / | untrained | {} | {} |\n",
             method.label(),
             fmt_rate_ci(&sampled_ci),
             fmt_rate_ci(&mean_ci)
         ));
         csv_rows.push(vec![
-            format!("{} trained in t_map_1", method.label()),
-            "t_map_1".into(),
+            format!("{} trained in {t1}", method.label()),
+            t1.clone(),
             String::new(),
             String::new(),
             sampled_ci.point.to_string(),
@@ -185,13 +188,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     // Fig. 15: a success and a failure of the dynamic-map ER+MNR policy (seed 0) against the obstacle.
     let figures = out.join("figures");
-    let policy_dir = out.join("runs/dynamic_map").join(method_slug(RewardKind::ErMnr)).join("seed_0/policy");
+    let policy_dir = out.join("runs").join(&dynamic).join(method_slug(RewardKind::ErMnr)).join("seed_0/policy");
     let agent = ppo::PpoAgent::load(&policy_dir)?;
-    let map = navsim::builtin::map("dynamic_map")?;
+    let map = navsim::builtin::map(&dynamic)?;
     let config = navsim::EnvConfig::for_map(&map);
     let mut found: [Option<(u64, Vec<Frame>)>; 2] = [None, None];
     for seed in 0..200u64 {
-        let episode = mapless::rollout::policy_episode(&agent, "dynamic_map", 30_000 + seed, false)?;
+        let episode = mapless::rollout::policy_episode(&agent, &dynamic, 30_000 + seed, false)?;
         let slot = if episode.arrived() { 0 } else { 1 };
         if found[slot].is_none() {
             found[slot] = Some((30_000 + seed, episode.frames()));

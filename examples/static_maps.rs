@@ -1,7 +1,8 @@
 //! The static-map experiments of §6.1: Table 2, Figs. 9, 10, 11, Table 3 and Fig. 13.
 //!
 //! ```text
-//! cargo run --release --example static_maps              # full: 5 seeds, up to 1500 iterations
+//! cargo run --release --example static_maps              # the protocol: v2 maps, gazebo world, 20 seeds (MNR 10), up to 1500 iterations
+//! cargo run --release --example static_maps -- --maps v1 --world ideal --seeds 5   # the original set-up of docs/RESULTS.md
 //! cargo run --release --example static_maps -- --quick   # 1 seed, small budget (CI)
 //! cargo run --release --example static_maps -- --publish docs/results   # also copy figures/tables
 //! ```
@@ -29,7 +30,6 @@ use mnreward::{Caml, CamlScorer, MatchingNetwork, MnScorer};
 use navsim::render::MapFigure;
 use shaping::RewardKind;
 
-const MAPS: [&str; 2] = ["t_map_1", "t_map_2"];
 const METHODS: [RewardKind; 4] = [RewardKind::Er, RewardKind::Mnr, RewardKind::ErCaml, RewardKind::ErMnr];
 
 /// The static-map experiments of §6.1: Table 2, Figs. 9, 10, 11, Table 3 and Fig. 13.
@@ -39,19 +39,32 @@ struct Args {
     run: ExampleArgs,
 }
 
-/// The parsed arguments, with the output directory resolved.
+/// The parsed arguments, with the output directory and the map set resolved.
 struct Options {
     quick: bool,
     world: Option<navsim::world::WorldSection>,
     out: PathBuf,
     publish: Option<PathBuf>,
     jobs: usize,
+    /// The training maps (T-MAP 1, T-MAP 2) and the test maps (GT-MAP 1, GT-MAP 2) of the map set.
+    maps: [String; 2],
+    gt_maps: [String; 2],
+    args: ExampleArgs,
 }
 
 impl From<Args> for Options {
     fn from(a: Args) -> Self {
-        let out = a.run.out_dir("static_maps");
-        Options { quick: a.run.quick, world: a.run.world_section(), out, publish: a.run.publish, jobs: a.run.jobs }
+        let r = a.run;
+        Options {
+            quick: r.quick,
+            world: r.world_section(),
+            out: r.out_dir("static_maps"),
+            publish: r.publish.clone(),
+            jobs: r.jobs,
+            maps: [r.map("t_map_1"), r.map("t_map_2")],
+            gt_maps: [r.map("gt_map_1"), r.map("gt_map_2")],
+            args: r,
+        }
     }
 }
 
@@ -62,8 +75,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .init();
     let o = Options::from(Args::parse());
     let started = Instant::now();
-    let seeds: Vec<u64> = if o.quick { vec![0] } else { (0..5).collect() };
-    println!("static_maps ({}): seeds {seeds:?}, output {}", if o.quick { "quick" } else { "full" }, o.out.display());
+    let seeds = o.args.seeds_for(RewardKind::Er);
+    let mnr_seeds = o.args.seeds_for(RewardKind::Mnr);
+    let (t1, t2) = (o.maps[0].as_str(), o.maps[1].as_str());
+    println!(
+        "static_maps ({}): maps {t1}, {t2} in the {} world; seeds 0..{} (MNR 0..{}), output {}",
+        if o.quick { "quick" } else { "full" },
+        o.args.world,
+        seeds.len(),
+        mnr_seeds.len(),
+        o.out.display()
+    );
 
     // 1. Pre-data set and pre-trained networks (cached).
     let data_prefix = PathBuf::from("data/pre_dataset");
@@ -85,37 +107,42 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         train.eval.episodes = 3;
         train.caml.expert_positives = 2;
     }
-    let experiment = ExperimentConfig {
-        name: "static_maps".into(),
-        maps: MAPS.iter().map(|s| s.to_string()).collect(),
-        methods: METHODS.to_vec(),
-        seeds: seeds.clone(),
-        output: Some(o.out.join("runs")),
+    // MNR, the negative control, runs fewer seeds (docs/PROTOCOL.md): a second experiment.
+    let experiment = |name: &str, methods: Vec<RewardKind>, seeds: &[u64], runs: &str| ExperimentConfig {
+        name: name.into(),
+        maps: o.maps.to_vec(),
+        methods,
+        seeds: seeds.to_vec(),
+        output: Some(o.out.join(runs)),
         jobs: o.jobs,
         data: DataConfig { pre_dataset: data_prefix.clone() },
         train: train.clone(),
     };
-    experiment.validate("static_maps")?;
+    let main = experiment("static_maps", vec![RewardKind::Er, RewardKind::ErCaml, RewardKind::ErMnr], &seeds, "runs");
+    let mnr = experiment("static_maps_mnr", vec![RewardKind::Mnr], &mnr_seeds, "runs_mnr");
+    main.validate("static_maps")?;
+    mnr.validate("static_maps_mnr")?;
     let t0 = Instant::now();
-    let summaries = run_experiment(&experiment)?;
+    let mut summaries = run_experiment(&main)?;
+    summaries.extend(run_experiment(&mnr)?);
     let training_seconds = t0.elapsed().as_secs_f64();
     let tables = o.out.join("tables");
     let figures = o.out.join("figures");
     std::fs::create_dir_all(&tables)?;
-    write_table2(&summaries, &tables)?;
+    write_table2(&summaries, &o.maps, &tables)?;
     // The statistics of docs/PROTOCOL.md beside the paper's metrics, and the time-to-solve curves.
     let outcomes: Vec<RunOutcome> = summaries.iter().map(RunOutcome::from).collect();
-    let maps: Vec<String> = MAPS.iter().map(|s| s.to_string()).collect();
+    let maps = o.maps.to_vec();
     let statistics = statistics_markdown(&outcomes, &maps, &METHODS)?;
     mapless::output::write(tables.join("statistics.md"), statistics.as_bytes())?;
     save_panels(figures.join("km_time_to_solve.png"), &km_panels(&outcomes, &maps, &METHODS), 560, 400)?;
     println!("\nStatistics (docs/PROTOCOL.md):\n{statistics}");
-    fig10(&summaries, &figures)?;
+    fig10(&summaries, &maps, &figures)?;
 
     // 3. Fig. 11: the path of a converged ER+MNR policy (seed 0) on each T-MAP.
     let run_dir =
         |map: &str, method: RewardKind, seed: u64| o.out.join("runs").join(map).join(method_slug(method)).join(format!("seed_{seed}"));
-    for map in MAPS {
+    for map in o.maps.iter().map(String::as_str) {
         let agent = ppo::PpoAgent::load(run_dir(map, RewardKind::ErMnr, 0).join("policy"))?;
         let m = navsim::builtin::map(map)?;
         let ep = policy_episode(&agent, map, 0, false)?;
@@ -128,25 +155,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
 
     // 4. Fig. 9: φ along that path on t_map_1, before and after training (MN and CAML, seed 0).
-    fig9(
-        &train,
-        &data,
-        &pre.mn,
-        &pre.caml,
-        &run_dir("t_map_1", RewardKind::ErMnr, 0),
-        &run_dir("t_map_1", RewardKind::ErCaml, 0),
-        &figures,
-    )?;
+    fig9(t1, &train, &data, &pre.mn, &pre.caml, &run_dir(t1, RewardKind::ErMnr, 0), &run_dir(t1, RewardKind::ErCaml, 0), &figures)?;
 
     // 5. Table 3: t_map_1 policies on the GT-MAPs, no updates; the protocol's one evaluation.
     let episodes = if o.quick { 10 } else { 100 };
     let mut t3 = Vec::new();
     let mut rows3 = Vec::new();
-    for gt in ["gt_map_1", "gt_map_2"] {
+    for gt in o.gt_maps.iter().map(String::as_str) {
         for method in [RewardKind::ErMnr, RewardKind::ErCaml] {
             let (mut det, mut sto) = (Vec::new(), Vec::new());
             for &seed in &seeds {
-                let agent = ppo::PpoAgent::load(run_dir("t_map_1", method, seed).join("policy"))?;
+                let agent = ppo::PpoAgent::load(run_dir(t1, method, seed).join("policy"))?;
                 let (s, d) = evaluate_both(&agent, gt, o.world.as_ref(), episodes, 10_000 + seed * 1000)?;
                 let cells =
                     [gt.to_string(), method.label().into(), seed.to_string(), d.success_rate.to_string(), s.success_rate.to_string()];
@@ -173,12 +192,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // 6. Fig. 13: ER+MNR on gt_map_2 from the t_map_1 model versus from scratch.
     // Independent runs: both cores, like the main sweep.
     let pool = rayon::ThreadPoolBuilder::new().num_threads(o.jobs).build()?;
-    let jobs: Vec<(u64, bool)> = seeds.iter().flat_map(|&s| [(s, true), (s, false)]).collect();
+    // C5 of docs/PROTOCOL.md: half the seeds, as for MNR.
+    let jobs: Vec<(u64, bool)> = mnr_seeds.iter().flat_map(|&s| [(s, true), (s, false)]).collect();
     let done: Vec<Result<RunSummary, mapless::Error>> = pool.install(|| {
         use rayon::prelude::*;
         jobs.par_iter()
             .map(|&(seed, from_t_map_1)| {
-                let source = run_dir("t_map_1", RewardKind::ErMnr, seed);
+                let source = run_dir(t1, RewardKind::ErMnr, seed);
                 let mut settings = train.clone();
                 let kind = if from_t_map_1 { "from_t_map_1" } else { "from_scratch" };
                 if from_t_map_1 {
@@ -186,7 +206,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     settings.mn.checkpoint = source.join("potential.safetensors");
                 }
                 let spec = RunSpec {
-                    map: "gt_map_2".into(),
+                    map: o.gt_maps[1].clone(),
                     method: RewardKind::ErMnr,
                     seed,
                     dir: o.out.join("fig13").join(kind).join(format!("seed_{seed}")),
@@ -198,7 +218,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let done: Vec<RunSummary> = done.into_iter().collect::<Result<_, _>>()?;
     let transfer: Vec<RunSummary> = done.iter().step_by(2).cloned().collect();
     let scratch: Vec<RunSummary> = done.iter().skip(1).step_by(2).cloned().collect();
-    fig13(&o, &data, &pre.mn, &run_dir("t_map_1", RewardKind::ErMnr, 0), &transfer, &scratch, &figures, &tables)?;
+    fig13(&o, &data, &pre.mn, &run_dir(t1, RewardKind::ErMnr, 0), &transfer, &scratch, &figures, &tables)?;
 
     let total = started.elapsed().as_secs_f64();
     let timing = format!("training sweep {training_seconds:.0} s, whole example {total:.0} s ({:.1} min), jobs {}\n", total / 60.0, o.jobs);
@@ -211,9 +231,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
-fn write_table2(summaries: &[RunSummary], tables: &Path) -> Result<(), Box<dyn std::error::Error>> {
-    let maps: Vec<String> = MAPS.iter().map(|s| s.to_string()).collect();
-    let rows = table_rows(summaries, &maps, &METHODS);
+fn write_table2(summaries: &[RunSummary], maps: &[String], tables: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    let rows = table_rows(summaries, maps, &METHODS);
     let (md, csv) = mapless::report::format_table(&rows);
     let per_run_rows = summaries.iter().map(|s| {
         vec![
@@ -249,9 +268,8 @@ fn write_table2(summaries: &[RunSummary], tables: &Path) -> Result<(), Box<dyn s
     Ok(())
 }
 
-fn fig10(summaries: &[RunSummary], figures: &Path) -> Result<(), Box<dyn std::error::Error>> {
-    let maps: Vec<String> = MAPS.iter().map(|s| s.to_string()).collect();
-    let panels = mapless::report::success_rate_panels(summaries, &maps, &METHODS, "Fig. 10: ");
+fn fig10(summaries: &[RunSummary], maps: &[String], figures: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    let panels = mapless::report::success_rate_panels(summaries, maps, &METHODS, "Fig. 10: ");
     save_panels(figures.join("fig10_success_rate.png"), &panels, 620, 420)?;
     Ok(())
 }
@@ -270,6 +288,7 @@ fn curve(label: &str, phi: &[f32]) -> Series {
 
 #[allow(clippy::too_many_arguments)]
 fn fig9(
+    t1: &str,
     train: &TrainConfig,
     data: &mnreward::Dataset,
     mn: &Path,
@@ -279,13 +298,13 @@ fn fig9(
     figures: &Path,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let agent = ppo::PpoAgent::load(mnr_run.join("policy"))?;
-    let cfg = navsim::EnvConfig::for_map(&navsim::builtin::map("t_map_1")?);
-    let episode = policy_episode(&agent, "t_map_1", 0, false)?;
-    let path = mn_trajectory(&episode.observations, cfg.laser.beams, episode.arrived(), "t_map_1");
+    let cfg = navsim::EnvConfig::for_map(&navsim::builtin::map(t1)?);
+    let episode = policy_episode(&agent, t1, 0, false)?;
+    let path = mn_trajectory(&episode.observations, cfg.laser.beams, episode.arrived(), t1);
     // "After": each run's potential rebuilt as the run built it, then restored to its final state
     // (weights, support set, L′): the φ the agent was shaped with at the end, not a re-scoring.
     let final_potential = |method: RewardKind, dir: &Path| -> Result<mapless::train::BoxedPotential, Box<dyn std::error::Error>> {
-        let spec = RunSpec { map: "t_map_1".into(), method, seed: 0, dir: dir.to_path_buf() };
+        let spec = RunSpec { map: t1.into(), method, seed: 0, dir: dir.to_path_buf() };
         let mut p = mapless::train::build_potential(&spec, train, Some(data))?.ok_or("the method has a potential")?;
         p.restore_state(&dir.join(mapless::run::POTENTIAL_STATE))?;
         Ok(p)
@@ -294,7 +313,7 @@ fn fig9(
     let after = phi_along(final_potential(RewardKind::ErMnr, mnr_run)?.as_mut(), &path)?;
     let caml_before = phi_along(&mut caml_scorer(caml, data)?, &path)?;
     let caml_after = phi_along(final_potential(RewardKind::ErCaml, caml_run)?.as_mut(), &path)?;
-    let a = LineChart::new("Fig. 9a: MN on the t_map_1 ER+MNR path", "step", "φ")
+    let a = LineChart::new(format!("Fig. 9a: MN on the {t1} ER+MNR path"), "step", "φ")
         .y_range(0.0, 1.0)
         .series(curve("pre-trained MN (before PPO training)", &before))
         .series(curve("fine-tuned MN (after training)", &after));
@@ -330,9 +349,9 @@ fn fig13(
 ) -> Result<(), Box<dyn std::error::Error>> {
     let _ = o;
     // (a) φ on gt_map_2 along the expert's path: the pre-trained MN and the MN evolved on t_map_1.
-    let gt_map_2 = navsim::builtin::map("gt_map_2")?;
-    let episode = agent_episode("gt_map_2", 0, &mut expert_for(&gt_map_2)?)?;
-    let expert = mn_trajectory(&episode.observations, navsim::EnvConfig::for_map(&gt_map_2).laser.beams, episode.arrived(), "gt_map_2");
+    let gt_map_2 = navsim::builtin::map(&o.gt_maps[1])?;
+    let episode = agent_episode(&o.gt_maps[1], 0, &mut expert_for(&gt_map_2)?)?;
+    let expert = mn_trajectory(&episode.observations, navsim::EnvConfig::for_map(&gt_map_2).laser.beams, episode.arrived(), &o.gt_maps[1]);
     let pre = phi_along(&mut mn_scorer(pretrained_mn, data)?, &expert)?;
     let evolved = phi_along(&mut mn_scorer(&t_map_1_run.join("potential.safetensors"), data)?, &expert)?;
     let a = LineChart::new("Fig. 13a: φ along the expert path on gt_map_2", "step", "φ")

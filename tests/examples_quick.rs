@@ -39,8 +39,8 @@ fn static_maps_quick_writes_every_table_and_figure() {
     }
     for f in [
         "fig10_success_rate.png",
-        "fig11_path_t_map_1.png",
-        "fig11_path_t_map_2.png",
+        "fig11_path_t_map_1_v2.png",
+        "fig11_path_t_map_2_v2.png",
         "fig9_phi_before_after.png",
         "fig13_transfer_gt_map_2.png",
     ] {
@@ -56,7 +56,7 @@ fn static_maps_quick_writes_every_table_and_figure() {
     assert_eq!(std::fs::read_to_string(out.join("tables/table2.csv")).unwrap(), table2);
     // Fig. 9's "after" curves restore the runs' final potentials: their states are saved.
     for method in ["er_mnr", "er_caml"] {
-        let state = out.join(format!("runs/t_map_1/{method}/seed_0/potential_state/state.ron"));
+        let state = out.join(format!("runs/t_map_1_v2/{method}/seed_0/potential_state/state.ron"));
         assert!(state.exists(), "{} missing", state.display());
     }
     // Every run is evaluated with sampled actions as well as with the policy mean.
@@ -73,18 +73,20 @@ fn dynamic_map_quick_writes_table4_and_fig15() {
     assert_eq!(table4.lines().count(), 1 + 5, "3 trained rows + 2 transfer rows:\n{table4}");
     assert!(out.join("figures").read_dir().unwrap().any(|e| e.unwrap().file_name().to_string_lossy().starts_with("fig15_")));
     // ER+CAML's expert positives are recorded on a static map (the paper's), not on the dynamic map.
-    let config = std::fs::read_to_string(out.join("runs/dynamic_map/er_caml/seed_0/config.ron")).unwrap();
-    assert!(config.contains("demonstrations_map: Some(\"t_map_1\")"), "{config}");
+    // The defaults are the protocol's: the v2 maps in the gazebo world.
+    let config = std::fs::read_to_string(out.join("runs/dynamic_map_v2/er_caml/seed_0/config.ron")).unwrap();
+    assert!(config.contains("demonstrations_map: Some(\"t_map_1_v2\")"), "{config}");
+    assert!(config.contains("preset: Gazebo"), "{config}");
     std::fs::remove_dir_all(&out).unwrap();
 }
 
-/// `--world gazebo` trains and evaluates every run in the Gazebo-like world: the runs record it.
+/// `--maps v1 --world ideal` is the original set-up of docs/RESULTS.md: the runs record it.
 #[test]
-fn dynamic_map_quick_runs_in_the_gazebo_world() {
-    let out = std::env::temp_dir().join(format!("mapless-dynamic-gazebo-{}", std::process::id()));
-    let text = run_with("dynamic_map", &out, &["--world", "gazebo"]);
+fn dynamic_map_quick_runs_the_original_setup() {
+    let out = std::env::temp_dir().join(format!("mapless-dynamic-v1-{}", std::process::id()));
+    let text = run_with("dynamic_map", &out, &["--maps", "v1", "--world", "ideal"]);
     assert!(out.join("tables/table4.csv").exists(), "{text}");
     let config = std::fs::read_to_string(out.join("runs/dynamic_map/er/seed_0/config.ron")).unwrap();
-    assert!(config.contains("preset: Gazebo"), "{config}");
+    assert!(config.contains("preset: Ideal"), "{config}");
     std::fs::remove_dir_all(&out).unwrap();
 }

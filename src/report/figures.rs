@@ -226,7 +226,7 @@ pub fn mean_and_ci_band(curves: &[Points], seed: u64) -> (Points, Points) {
     let mut band = Vec::with_capacity(longest.len());
     for (k, &(x, _)) in longest.iter().enumerate() {
         let ys: Vec<f64> = curves.iter().filter_map(|c| c.get(k).or(c.last()).map(|p| p.1)).collect();
-        let ci = rlstats::stratified_bootstrap_ci(&[ys.clone()], rlstats::Aggregate::Mean.statistic(), 2_000, 0.95, seed);
+        let ci = rlstats::stratified_bootstrap_ci(std::slice::from_ref(&ys), rlstats::Aggregate::Mean.statistic(), 2_000, 0.95, seed);
         let m = ys.iter().sum::<f64>() / ys.len().max(1) as f64;
         mean.push((x, m));
         band.push(ci.map_or((m, m), |c| (c.lo, c.hi)));

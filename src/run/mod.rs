@@ -23,13 +23,17 @@ use crate::config::{ExperimentConfig, RunSpec, TrainConfig};
 use crate::error::{io_err, Error, Result};
 use crate::train::{build_potential, evaluate_in, train_run_checkpointed, Checkpoints, Evaluation, IterationLog, TrainedRun};
 
-/// The command line the paper's experiment examples share (`static_maps`, `dynamic_map`).
+/// The command line the paper's experiment examples share (`static_maps`, `dynamic_map`). The
+/// defaults are the protocol of docs/PROTOCOL.md: the v2 maps, the gazebo world, 20 seeds (10 for
+/// MNR); `--maps v1 --world ideal --seeds 5` is the original set-up of docs/RESULTS.md.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ExampleArgs {
-    /// One seed and a small budget (what CI runs) instead of 5 seeds and up to 1500 iterations.
+    /// One seed and a small budget (what CI runs) instead of the protocol's seeds and up to 1500
+    /// iterations.
     #[arg(long)]
     pub quick: bool,
-    /// Output directory [default: results/EXAMPLE, or results/EXAMPLE_quick with --quick].
+    /// Output directory [default: results/EXAMPLE, with _v1, _ideal and _quick after the
+    /// non-default choices].
     #[arg(long, value_name = "DIR")]
     pub out: Option<std::path::PathBuf>,
     /// Also copy the figures and tables to DIR.
@@ -38,28 +42,57 @@ pub struct ExampleArgs {
     /// Training runs at once.
     #[arg(long, value_name = "N", default_value_t = 2)]
     pub jobs: usize,
-    /// The world profile of training and evaluation [default: each map's own, ideal for the
-    /// built-in maps]; see docs/world.md.
-    #[arg(long, value_parser = ["ideal", "gazebo"])]
-    pub world: Option<String>,
+    /// The map set: the reconstructed maps of v1, or the v2 maps built from the paper's criteria
+    /// (docs/PROTOCOL.md).
+    #[arg(long, value_parser = ["v1", "v2"], default_value = "v2")]
+    pub maps: String,
+    /// The world profile of training and evaluation; see docs/world.md.
+    #[arg(long, value_parser = ["ideal", "gazebo"], default_value = "gazebo")]
+    pub world: String,
+    /// Training seeds per method (0..N), from the power analysis of docs/PROTOCOL.md; MNR, the
+    /// negative control, uses at most half as many.
+    #[arg(long, value_name = "N", default_value_t = 20)]
+    pub seeds: u64,
 }
 
 impl ExampleArgs {
-    /// `--out`, or `results/NAME` for the example NAME, with `_gazebo` after a `--world gazebo`
-    /// and `_quick` after `--quick`.
+    /// `--out`, or [`ExampleArgs::default_out`].
     pub fn out_dir(&self, name: &str) -> std::path::PathBuf {
-        let world = if self.world.as_deref() == Some("gazebo") { "_gazebo" } else { "" };
-        let quick = if self.quick { "_quick" } else { "" };
-        self.out.clone().unwrap_or_else(|| std::path::PathBuf::from("results").join(format!("{name}{world}{quick}")))
+        self.out.clone().unwrap_or_else(|| self.default_out(name))
     }
 
-    /// The `--world` as a `train.world` section (`None`: each map's own).
+    /// `results/NAME`, with `_v1` after `--maps v1`, `_ideal` after `--world ideal` and `_quick`
+    /// after `--quick`: where the example NAME writes with these choices.
+    pub fn default_out(&self, name: &str) -> std::path::PathBuf {
+        let maps = if self.maps == "v1" { "_v1" } else { "" };
+        let world = if self.world == "ideal" { "_ideal" } else { "" };
+        let quick = if self.quick { "_quick" } else { "" };
+        std::path::PathBuf::from("results").join(format!("{name}{maps}{world}{quick}"))
+    }
+
+    /// The `--world` as a `train.world` section.
     pub fn world_section(&self) -> Option<navsim::world::WorldSection> {
-        let preset = match self.world.as_deref()? {
-            "gazebo" => navsim::WorldPreset::Gazebo,
-            _ => navsim::WorldPreset::Ideal,
-        };
+        let preset = if self.world == "gazebo" { navsim::WorldPreset::Gazebo } else { navsim::WorldPreset::Ideal };
         Some(navsim::world::WorldSection { preset, ..Default::default() })
+    }
+
+    /// The built-in map of the chosen set standing for the paper's map `base` (`t_map_1`, …,
+    /// `dynamic_map`): `base` itself in v1, `base_v2` in v2.
+    pub fn map(&self, base: &str) -> String {
+        if self.maps == "v1" {
+            base.to_string()
+        } else {
+            format!("{base}_v2")
+        }
+    }
+
+    /// The training seeds of a method: one with `--quick`, else `0..--seeds` (MNR: half as many, at least 1).
+    pub fn seeds_for(&self, method: shaping::RewardKind) -> Vec<u64> {
+        if self.quick {
+            return vec![0];
+        }
+        let n = if method == shaping::RewardKind::Mnr { self.seeds.div_ceil(2) } else { self.seeds };
+        (0..n.max(1)).collect()
     }
 }
 
