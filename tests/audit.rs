@@ -1,4 +1,5 @@
-//! Checks for the errors issue 15's audit found, each of which would have caught its error.
+//! Checks for issue 15: one per error its audit found (each would have caught it), and the
+//! protocol's committed experiment configs.
 
 use mapless::config::{RunSpec, TrainConfig};
 use mapless::train::{action_rng, demonstrations_map};
@@ -43,7 +44,7 @@ fn experiment_networks_see_every_pre_map_and_stale_caches_are_retrained() {
     use mapless::run::cache::{ensure_pretrained, PretrainPlan, PLAN_FILE};
     let data = mnreward::synthetic_dataset(3, 40, (10, 20), 90, 5);
     let dir = tempfile::tempdir().unwrap();
-    let held_out = PretrainPlan { mn_iterations: 2, caml_iterations: 1, seed: 0, hold_out: Some("map2".into()) };
+    let held_out = PretrainPlan { mn_iterations: 2, caml_iterations: 1, hold_out: Some("map2".into()), ..PretrainPlan::default() };
     let first = ensure_pretrained(dir.path(), &data, held_out).unwrap();
     assert!(first.mn_history.last().unwrap().val_accuracy.is_some(), "the held-out plan validates on map2");
     let all = PretrainPlan { mn_iterations: 2, caml_iterations: 1, ..PretrainPlan::default() };
@@ -64,4 +65,21 @@ fn results_state_the_pre_data_seed_the_code_uses() {
     let seed = planners::dataset::CollectConfig::default().seed;
     let stated = text.split("the Pre-data set uses seed ").nth(1).and_then(|t| t.split(|c: char| !c.is_ascii_digit()).next()).unwrap();
     assert_eq!(stated, seed.to_string(), "RESULTS.md says the Pre-data set uses seed {stated}, the code uses {seed}");
+}
+
+/// Every committed experiment config (the protocol's claims and ablations among them) loads and
+/// validates, so a typo is found before a multi-hour run, not after.
+#[test]
+fn every_committed_experiment_config_loads() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/experiments");
+    let mut n = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "ron") {
+            let config = mapless::config::ExperimentConfig::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            assert!(!config.runs().is_empty(), "{}", path.display());
+            n += 1;
+        }
+    }
+    assert!(n >= 8, "found only {n} configs");
 }

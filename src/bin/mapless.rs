@@ -44,7 +44,8 @@ enum Command {
         negatives: usize,
     },
     /// Pre-train the matching network (Algorithm 1) and meta-train CAML on the Pre-data set.
-    /// Networks already in --out are reused unless --force.
+    /// Networks already in --out are reused unless --force, or unless they were trained with
+    /// another plan (iterations, seed, held-out map).
     ///
     /// Example: mapless pretrain --data data/pre_dataset --out results/pretrain --mn-iterations 600
     Pretrain {
@@ -63,6 +64,9 @@ enum Command {
         /// CAML meta steps.
         #[arg(long, default_value_t = 200)]
         caml_iterations: usize,
+        /// What history the encoders see: the last 25 states, or the whole episode prefix.
+        #[arg(long, value_parser = ["window", "episode"], default_value = "window")]
+        history: String,
         /// Retrain even if --out already holds the networks.
         #[arg(long)]
         force: bool,
@@ -245,7 +249,7 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
                 tensors.display()
             );
         }
-        Command::Pretrain { data, out, seed, mn_iterations, caml_iterations, force } => {
+        Command::Pretrain { data, out, seed, mn_iterations, caml_iterations, history, force } => {
             let pre = planners::dataset::PreDataset::load(&data)?;
             let dataset = mapless::rollout::to_mn_dataset(&pre);
             if force {
@@ -253,8 +257,8 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
                     let _ = std::fs::remove_file(out.join(f));
                 }
             }
-            let reused = out.join("mn.safetensors").exists() && out.join("caml.safetensors").exists();
-            let plan = mapless::run::cache::PretrainPlan { mn_iterations, caml_iterations, seed, hold_out: None };
+            let history = if history == "episode" { mnreward::HistoryMode::Episode } else { mnreward::HistoryMode::Window };
+            let plan = mapless::run::cache::PretrainPlan { mn_iterations, caml_iterations, seed, hold_out: None, history };
             let trained = mapless::run::cache::ensure_pretrained(&out, &dataset, plan)?;
             let last = |h: &mnreward::History| h.last().and_then(|e| e.val_accuracy).map_or("-".to_string(), |a| format!("{:.3}", a));
             println!(
@@ -264,7 +268,7 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
                 trained.caml.display(),
                 last(&trained.caml_history),
                 trained.seconds,
-                if reused { " (both reused; --force retrains)" } else { "" }
+                if trained.seconds == 0.0 { " (both reused; --force retrains)" } else { "" }
             );
         }
         Command::Replay(args) => replay(args)?,

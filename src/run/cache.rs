@@ -40,11 +40,14 @@ pub struct PretrainPlan {
     pub seed: u64,
     /// A Pre-MAP held out for validation (`None`: train on all of them, as the paper does).
     pub hold_out: Option<String>,
+    /// What history both encoders see (the window-vs-episode ablation of docs/PROTOCOL.md).
+    #[serde(default)]
+    pub history: mnreward::HistoryMode,
 }
 
 impl Default for PretrainPlan {
     fn default() -> Self {
-        PretrainPlan { mn_iterations: 600, caml_iterations: 200, seed: 0, hold_out: None }
+        PretrainPlan { mn_iterations: 600, caml_iterations: 200, seed: 0, hold_out: None, history: mnreward::HistoryMode::Window }
     }
 }
 
@@ -84,6 +87,7 @@ pub fn ensure_pretrained(dir: &Path, data: &Dataset, plan: PretrainPlan) -> Resu
         let mut cfg =
             PretrainConfig { val_map: plan.hold_out.clone(), seed: plan.seed, iterations: plan.mn_iterations, ..PretrainConfig::default() };
         cfg.model.seed = plan.seed;
+        cfg.model.encoder.history = plan.history;
         let (model, history) = pretrain(
             data,
             &cfg,
@@ -96,12 +100,13 @@ pub fn ensure_pretrained(dir: &Path, data: &Dataset, plan: PretrainPlan) -> Resu
     }
     if !same_plan || mnreward::Caml::load(&caml).is_err() {
         trained = true;
-        let cfg = CamlTrainConfig {
+        let mut cfg = CamlTrainConfig {
             val_map: plan.hold_out.clone(),
             seed: plan.seed,
             iterations: plan.caml_iterations,
             ..CamlTrainConfig::default()
         };
+        cfg.model.encoder.history = plan.history;
         let (model, history) = meta_train(
             data,
             &cfg,
