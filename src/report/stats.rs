@@ -27,6 +27,11 @@ pub struct RunOutcome {
     pub time_to_solve: f64,
     /// Whether it reached 100 %.
     pub solved: bool,
+    /// Success rate of the final policy's evaluation with sampled actions, and with the policy
+    /// mean (`None` where the run or table has none).
+    pub eval_stochastic: Option<f64>,
+    /// See `eval_stochastic`.
+    pub eval_mean: Option<f64>,
 }
 
 impl From<&RunSummary> for RunOutcome {
@@ -38,6 +43,8 @@ impl From<&RunSummary> for RunOutcome {
             max_success_rate: s.max_success_rate,
             time_to_solve: s.iterations as f64,
             solved: s.solved,
+            eval_stochastic: s.eval_stochastic.as_ref().map(|e| e.success_rate),
+            eval_mean: (!s.eval.stochastic).then_some(s.eval.success_rate),
         }
     }
 }
@@ -50,6 +57,8 @@ struct RunsCsvRow {
     seed: u64,
     max_success_rate: f64,
     iterations: usize,
+    eval_success_rate: Option<f64>,
+    eval_stochastic_success_rate: Option<f64>,
 }
 
 /// Reads the per-run table an example writes (`tables/runs.csv`). A run is solved when its maximum
@@ -72,6 +81,8 @@ pub fn read_runs_csv(path: &std::path::Path) -> Result<Vec<RunOutcome>> {
             max_success_rate: row.max_success_rate,
             time_to_solve: row.iterations as f64,
             solved: row.max_success_rate >= 1.0,
+            eval_stochastic: row.eval_stochastic_success_rate,
+            eval_mean: row.eval_success_rate,
         });
     }
     Ok(out)
@@ -154,7 +165,7 @@ pub fn statistics_markdown(runs: &[RunOutcome], maps: &[String], methods: &[Rewa
         }
     };
     let mut md = String::from(
-        "| map | method | runs | solved | max success, mean [95 % CI] | max success, IQM [95 % CI] | iterations, solved runs only: mean [CI] | IQM [CI] | time to solve, censored at the budget: IQM [CI] |\n|---|---|---|---|---|---|---|---|---|\n",
+        "| map | method | runs | solved | max success, mean [95 % CI] | max success, IQM [95 % CI] | iterations, solved runs only: mean [CI] | IQM [CI] | time to solve, censored at the budget: IQM [CI] | evaluation, stochastic policy [CI] | evaluation, mean action [CI] |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for map in maps {
         for &method in methods {
@@ -164,8 +175,12 @@ pub fn statistics_markdown(runs: &[RunOutcome], maps: &[String], methods: &[Rewa
             }
             let s = method_stats(&group, 0)?;
             let solved = |i: &Option<Interval>| i.as_ref().map_or("/".to_string(), |i| ci(i, false));
+            let eval = |pick: fn(&RunOutcome) -> Option<f64>| -> Result<String> {
+                let rates: Vec<f64> = group.iter().filter_map(|r| pick(r)).collect();
+                Ok(if rates.is_empty() { "/".into() } else { fmt_rate_ci(&rate_ci(&rates, 0)?) })
+            };
             md.push_str(&format!(
-                "| {map} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+                "| {map} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
                 method.label(),
                 s.runs,
                 s.solved,
@@ -173,7 +188,9 @@ pub fn statistics_markdown(runs: &[RunOutcome], maps: &[String], methods: &[Rewa
                 ci(&s.max_success_iqm, true),
                 solved(&s.iterations_solved_mean),
                 solved(&s.iterations_solved_iqm),
-                ci(&s.time_to_solve_iqm, false)
+                ci(&s.time_to_solve_iqm, false),
+                eval(|r| r.eval_stochastic)?,
+                eval(|r| r.eval_mean)?
             ));
         }
     }
@@ -256,7 +273,16 @@ mod tests {
     use super::*;
 
     fn run(method: RewardKind, t: f64, solved: bool) -> RunOutcome {
-        RunOutcome { map: "m".into(), method, seed: 0, max_success_rate: if solved { 1.0 } else { 0.5 }, time_to_solve: t, solved }
+        RunOutcome {
+            map: "m".into(),
+            method,
+            seed: 0,
+            max_success_rate: if solved { 1.0 } else { 0.5 },
+            time_to_solve: t,
+            solved,
+            eval_stochastic: Some(0.5),
+            eval_mean: None,
+        }
     }
 
     #[test]
