@@ -68,7 +68,11 @@ fn collect_pretrain_train_report_eval_replay() {
     assert!(text.contains("120 trajectories (60 positive, 60 negative), seed 5"), "{text}");
     let text = ok(&["pretrain", "--data", s(&pre), "--out", s(&pt), "--mn-iterations", "3", "--caml-iterations", "2"]);
     assert!(pt.join("mn.safetensors").exists() && pt.join("caml.safetensors").exists(), "{text}");
-    assert!(ok(&["pretrain", "--data", s(&pre), "--out", s(&pt)]).contains("reused"));
+    let same = ["pretrain", "--data", s(&pre), "--out", s(&pt), "--mn-iterations", "3", "--caml-iterations", "2"];
+    assert!(ok(&same).contains("reused"), "the same plan reuses the cache");
+    // Another plan is trained again, never served from a cache made for a different one.
+    let other = ok(&["pretrain", "--data", s(&pre), "--out", s(&pt), "--mn-iterations", "4", "--caml-iterations", "2"]);
+    assert!(!other.contains("reused"), "{other}");
 
     let config = d.join("exp.ron");
     std::fs::write(
