@@ -576,7 +576,7 @@ impl OnlineEncoder {
                 }
                 match self.weights.as_mut().expect("weights loaded") {
                     OnlineWeights::Kernels(flat, ws) => {
-                        ws.z.copy_from_slice(&pv);
+                        // `ws.z` still holds this step's projections (`pv` is their copy)
                         flat.recur(&[0, n], ws, Some((&self.h, &self.c)));
                         self.h.copy_from_slice(&ws.h[..n * hd]);
                         self.c.copy_from_slice(&ws.c[..n * hd]);

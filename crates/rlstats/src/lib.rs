@@ -12,6 +12,8 @@ mod normal;
 mod permutation;
 mod power;
 mod survival;
+#[cfg(test)]
+mod test_support;
 mod validate;
 
 pub use aggregate::{iqm, mean, median, percentile, Aggregate};

@@ -129,15 +129,10 @@ fn normal_upper_tail(u: f64, n: usize, m: usize, tie_term: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::{assert_close, ER, ER_MNR};
     use crate::Error;
 
     // ER+MNR vs ER from the statistics notes; scipy 1.17 `mannwhitneyu(x, y, method="exact")`.
-    const ER_MNR: [f64; 5] = [340.0, 500.0, 230.0, 260.0, 330.0];
-    const ER: [f64; 5] = [600.0, 380.0, 300.0, 910.0, 730.0];
-
-    fn assert_close(actual: f64, expected: f64, tolerance: f64) {
-        assert!((actual - expected).abs() < tolerance, "{actual} vs {expected}");
-    }
 
     #[test]
     fn u_counts_pairs_with_half_ties() {

@@ -123,14 +123,8 @@ fn for_each_split(pooled: &[f64], size: usize, mut visit: impl FnMut(&[f64], &[f
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::{assert_close, ER, ER_MNR};
     use crate::Error;
-
-    const ER_MNR: [f64; 5] = [340.0, 500.0, 230.0, 260.0, 330.0];
-    const ER: [f64; 5] = [600.0, 380.0, 300.0, 910.0, 730.0];
-
-    fn assert_close(actual: f64, expected: f64, tolerance: f64) {
-        assert!((actual - expected).abs() < tolerance, "{actual} vs {expected}");
-    }
 
     #[test]
     fn exact_difference_of_means_matches_scipy() {

@@ -143,13 +143,10 @@ fn grouped_by_time(samples: &[(&str, &[Observation])]) -> Result<Vec<TimeGroup>>
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::assert_close;
 
     fn observations(times: &[f64], solved: &[bool]) -> Vec<Observation> {
         times.iter().zip(solved).map(|(&time, &solved)| Observation { time, solved }).collect()
-    }
-
-    fn assert_close(actual: f64, expected: f64, tolerance: f64) {
-        assert!((actual - expected).abs() < tolerance, "{actual} vs {expected}");
     }
 
     #[test]
