@@ -3,7 +3,8 @@
 //! ```text
 //! cargo run --release --example dynamic_map              # the protocol: dynamic_map_v2, gazebo world, 20 seeds
 //! cargo run --release --example dynamic_map -- --maps v1 --world ideal --seeds 5   # the original set-up
-//! cargo run --release --example dynamic_map -- --quick   # 1 seed, small budget (CI)
+//! cargo run --release --example dynamic_map -- --quick   # ~3 min: 3 seeds, 1000 iterations
+//! cargo run --release --example dynamic_map -- --smoke   # seconds: 1 seed, 40 iterations (the tests)
 //! cargo run --release --example dynamic_map -- --publish docs/results/dynamic_map
 //! ```
 //!
@@ -18,9 +19,10 @@ use std::time::Instant;
 
 use clap::Parser;
 use mapless::config::{method_slug, DataConfig, ExperimentConfig, RunSpec, TrainConfig};
+use mapless::report::claims;
 use mapless::report::stats::{fmt_rate_ci, rate_ci};
 use mapless::report::{fmt_iterations, fmt_rate, table_rows};
-use mapless::run::cache::{ensure_mn_data, ensure_pretrained, PretrainPlan};
+use mapless::run::cache::{ensure_mn_data, ensure_pretrained};
 use mapless::run::{finished_run, run_experiment, run_one, ExampleArgs};
 use mapless::train::evaluate_both;
 use navsim::render::{episode_gif, Frame, MapFigure};
@@ -45,23 +47,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // static_maps' output with the same choices, whose T-MAP 1 policies it reuses
     let static_out = run.default_out("static_maps");
     let seeds = run.seeds_for(RewardKind::Er);
-    let ExampleArgs { quick, publish, jobs, .. } = run;
     let started = Instant::now();
-    println!("dynamic_map ({}): {dynamic}, seeds 0..{}, output {}", if quick { "quick" } else { "full" }, seeds.len(), out.display());
+    let scale = format!("{:?}", run.scale()).to_lowercase();
+    println!("dynamic_map ({scale}): {dynamic}, seeds 0..{}, output {}", seeds.len(), out.display());
 
     // Pre-data set and pre-trained networks: shared with static_maps when it has run.
     let data_prefix = PathBuf::from("data/pre_dataset");
     let data = ensure_mn_data(&data_prefix)?;
-    let plan =
-        if quick { PretrainPlan { mn_iterations: 20, caml_iterations: 10, ..PretrainPlan::default() } } else { PretrainPlan::default() };
-    // The full run shares `results/pretrain` with static_maps and pretrain_mn.
-    let pretrain_dir = if !quick {
-        PathBuf::from("results/pretrain")
-    } else if static_out.join("pretrain/mn.safetensors").exists() {
-        static_out.join("pretrain")
-    } else {
-        out.join("pretrain")
-    };
+    // `results/pretrain` is shared with static_maps and pretrain_mn; --smoke reuses static_maps'
+    // tiny networks when it has made them.
+    let (plan, mut pretrain_dir) = run.pretraining(&out);
+    if run.smoke && static_out.join("pretrain/mn.safetensors").exists() {
+        pretrain_dir = static_out.join("pretrain");
+    }
     let pre = ensure_pretrained(&pretrain_dir, &data, plan)?;
     println!("pre-trained networks: {}", pretrain_dir.display());
 
@@ -70,11 +68,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     train.caml.checkpoint = pre.caml.clone();
     // The paper gives CAML "positive samples of static maps" here, not expert runs past the obstacle.
     train.caml.demonstrations_map = Some(t1.clone());
-    if quick {
-        train.max_iterations = 40;
-        train.eval.episodes = 3;
-        train.caml.expert_positives = 2;
-    }
+    let episodes = run.apply_scale(&mut train);
+    let ExampleArgs { publish, jobs, .. } = run;
     let methods = vec![RewardKind::ErMnr, RewardKind::ErCaml, RewardKind::Er];
     let experiment = ExperimentConfig {
         name: "dynamic_map".into(),
@@ -93,7 +88,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let rows = table_rows(&summaries, std::slice::from_ref(&dynamic), &methods);
 
     // The t_map_1 policies: reuse static_maps' runs, or train them here.
-    let episodes = if quick { 10 } else { 100 };
     let mut transfer_rows = Vec::new();
     for method in [RewardKind::ErMnr, RewardKind::ErCaml] {
         let mut rates = Vec::new();
@@ -126,7 +120,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "| | training-window maximum (paper's metric), mean of runs | average training iterations | evaluation, stochastic policy [95 % CI] | evaluation, mean action [95 % CI] |\n|---|---|---|---|---|\n",
     );
     let mut csv_rows: Vec<Vec<String>> = Vec::new();
-    let ci_seed = seeds.len() as u64;
+    // the bootstrap seed of every CI in the reports, so a claim and its table row agree
+    let ci_seed = 0;
     for (_, method, s) in &rows {
         let runs: Vec<&mapless::run::RunSummary> = summaries.iter().filter(|r| r.spec.method == *method).collect();
         let sampled: Vec<f64> = runs.iter().filter_map(|r| r.eval_stochastic.as_ref().map(|e| e.success_rate)).collect();
@@ -185,6 +180,51 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     mapless::output::write(tables.join("table4.md"), md.as_bytes())?;
     mapless::output::write(tables.join("table4.csv"), csv.as_bytes())?;
     println!("\nTable 4:\n{md}");
+    let (seeds_ref, t1_ref) = (&seeds, &t1);
+    let per_seed = transfer_rows.iter().flat_map(|(method, rates)| {
+        seeds_ref.iter().zip(rates).map(move |(seed, (sampled, mean))| {
+            vec![method.label().to_string(), t1_ref.clone(), seed.to_string(), sampled.to_string(), mean.to_string(), episodes.to_string()]
+        })
+    });
+    let header = ["method", "trained_on", "seed", "eval_stochastic_success_rate", "eval_mean_action_success_rate", "episodes"];
+    mapless::output::write(tables.join("table4_transfer_runs.csv"), mapless::output::csv_text(&header, per_seed).as_bytes())?;
+
+    // C6 and C7 of docs/PROTOCOL.md; with static_maps' C1–C5 (same set-up) they complete Holm's family.
+    let eval_of = |method: RewardKind| -> Vec<f64> {
+        summaries.iter().filter(|r| r.spec.method == method).filter_map(|r| r.eval_stochastic.as_ref().map(|e| e.success_rate)).collect()
+    };
+    let (mnr, caml, er) = (eval_of(RewardKind::ErMnr), eval_of(RewardKind::ErCaml), eval_of(RewardKind::Er));
+    let transfer_of = |method: RewardKind| -> Vec<f64> {
+        transfer_rows.iter().filter(|(m, _)| *m == method).flat_map(|(_, r)| r.iter().map(|x| x.0)).collect()
+    };
+    let mine = vec![
+        claims::higher_success_claim(
+            "C6a",
+            format!("on {dynamic}, ER+MNR succeeds more than ER+CAML"),
+            ("ER+MNR", &mnr),
+            ("ER+CAML", &caml),
+            0,
+        )?,
+        claims::higher_success_claim("C6b", format!("on {dynamic}, ER+CAML succeeds more than ER"), ("ER+CAML", &caml), ("ER", &er), 0)?,
+        claims::higher_success_claim(
+            "C7",
+            format!("on {dynamic}, ER+MNR trained on {t1} beats ER+CAML trained on {t1} (no updates)"),
+            ("ER+MNR", &transfer_of(RewardKind::ErMnr)),
+            ("ER+CAML", &transfer_of(RewardKind::ErCaml)),
+            0,
+        )?,
+    ];
+    mapless::output::write(tables.join("claims.csv"), claims::claims_csv(&mine)?.as_bytes())?;
+    let static_claims = static_out.join("tables/claims.csv");
+    let all = if static_claims.exists() {
+        println!("with static_maps' claims from {}", static_claims.display());
+        claims::merge(&[claims::read_claims_csv(&static_claims)?, mine])
+    } else {
+        mine
+    };
+    let verdicts = claims::verdicts_markdown(&all)?;
+    mapless::output::write(tables.join("verdicts.md"), verdicts.as_bytes())?;
+    println!("\nClaims (docs/PROTOCOL.md):\n{verdicts}");
 
     // Fig. 15: a success and a failure of the dynamic-map ER+MNR policy (seed 0) against the obstacle.
     let figures = out.join("figures");

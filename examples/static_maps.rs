@@ -3,14 +3,15 @@
 //! ```text
 //! cargo run --release --example static_maps              # the protocol: v2 maps, gazebo world, 20 seeds (MNR 10), up to 1500 iterations
 //! cargo run --release --example static_maps -- --maps v1 --world ideal --seeds 5   # the original set-up of docs/RESULTS.md
-//! cargo run --release --example static_maps -- --quick   # 1 seed, small budget (CI)
+//! cargo run --release --example static_maps -- --quick   # ~3 min: T-MAP 1, 3 seeds, 1000 iterations
+//! cargo run --release --example static_maps -- --smoke   # seconds: 1 seed, 40 iterations (the tests)
 //! cargo run --release --example static_maps -- --publish docs/results   # also copy figures/tables
 //! ```
 //!
 //! Steps (each cached, so a rerun skips what is done): the Pre-data set (`data/pre_dataset`),
 //! the pre-trained MN and CAML (`results/pretrain/`, shared with `pretrain_mn`; `OUT/pretrain/`
-//! with `--quick`), then ER, MNR, ER+CAML and ER+MNR trained on
-//! `t_map_1` and `t_map_2` (`OUT/runs/`), the generalisation tests on `gt_map_1` and `gt_map_2`
+//! with `--smoke`), then ER, MNR, ER+CAML and ER+MNR trained on
+//! `t_map_1` and `t_map_2` (`OUT/runs/`; `t_map_1` only with `--quick`), the generalisation tests on `gt_map_1` and `gt_map_2`
 //! (Table 3) and the `gt_map_2` transfer runs (Fig. 13, `OUT/fig13/`). Tables and figures go to
 //! `OUT/tables/` and `OUT/figures/`.
 
@@ -19,12 +20,13 @@ use std::time::Instant;
 
 use clap::Parser;
 use mapless::config::{map_label, method_slug, DataConfig, ExperimentConfig, RunSpec, TrainConfig};
-use mapless::report::figures::{mean_and_band, save_panels, LineChart, Series};
-use mapless::report::stats::{fmt_rate_ci, km_panels, rate_ci, statistics_markdown, RunOutcome};
+use mapless::report::claims::{self, ClaimResult};
+use mapless::report::figures::{mean_and_ci_band, save_panels, LineChart, Series};
+use mapless::report::stats::{fmt_rate_ci, km_panels, km_series, rate_ci, select, statistics_markdown, RunOutcome};
 use mapless::report::{fmt_iterations, fmt_rate, table_rows};
 use mapless::rollout::{agent_episode, expert_for, mn_trajectory, phi_along, policy_episode};
-use mapless::run::cache::{ensure_mn_data, ensure_pretrained, PretrainPlan};
-use mapless::run::{run_experiment, run_one, ExampleArgs, RunSummary};
+use mapless::run::cache::{ensure_mn_data, ensure_pretrained};
+use mapless::run::{run_experiment, run_one, ExampleArgs, RunSummary, Scale};
 use mapless::train::evaluate_both;
 use mnreward::{Caml, CamlScorer, MatchingNetwork, MnScorer};
 use navsim::render::MapFigure;
@@ -41,13 +43,14 @@ struct Args {
 
 /// The parsed arguments, with the output directory and the map set resolved.
 struct Options {
-    quick: bool,
+    scale: Scale,
     world: Option<navsim::world::WorldSection>,
     out: PathBuf,
     publish: Option<PathBuf>,
     jobs: usize,
-    /// The training maps (T-MAP 1, T-MAP 2) and the test maps (GT-MAP 1, GT-MAP 2) of the map set.
-    maps: [String; 2],
+    /// The training maps (T-MAP 1, T-MAP 2; T-MAP 1 alone with `--quick`) and the test maps
+    /// (GT-MAP 1, GT-MAP 2) of the map set.
+    maps: Vec<String>,
     gt_maps: [String; 2],
     args: ExampleArgs,
 }
@@ -56,12 +59,12 @@ impl From<Args> for Options {
     fn from(a: Args) -> Self {
         let r = a.run;
         Options {
-            quick: r.quick,
+            scale: r.scale(),
             world: r.world_section(),
             out: r.out_dir("static_maps"),
             publish: r.publish.clone(),
             jobs: r.jobs,
-            maps: [r.map("t_map_1"), r.map("t_map_2")],
+            maps: if r.scale() == Scale::Quick { vec![r.map("t_map_1")] } else { vec![r.map("t_map_1"), r.map("t_map_2")] },
             gt_maps: [r.map("gt_map_1"), r.map("gt_map_2")],
             args: r,
         }
@@ -77,10 +80,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let started = Instant::now();
     let seeds = o.args.seeds_for(RewardKind::Er);
     let mnr_seeds = o.args.seeds_for(RewardKind::Mnr);
-    let (t1, t2) = (o.maps[0].as_str(), o.maps[1].as_str());
+    let t1 = o.maps[0].as_str();
     println!(
-        "static_maps ({}): maps {t1}, {t2} in the {} world; seeds 0..{} (MNR 0..{}), output {}",
-        if o.quick { "quick" } else { "full" },
+        "static_maps ({}): maps {} in the {} world; seeds 0..{} (MNR 0..{}), output {}",
+        format!("{:?}", o.scale).to_lowercase(),
+        o.maps.join(", "),
         o.args.world,
         seeds.len(),
         mnr_seeds.len(),
@@ -90,11 +94,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // 1. Pre-data set and pre-trained networks (cached).
     let data_prefix = PathBuf::from("data/pre_dataset");
     let data = ensure_mn_data(&data_prefix)?;
-    let plan =
-        if o.quick { PretrainPlan { mn_iterations: 20, caml_iterations: 10, ..PretrainPlan::default() } } else { PretrainPlan::default() };
-    // The full run shares `results/pretrain` with pretrain_mn and dynamic_map (same seed and
-    // budget, deterministic: the same networks); --quick keeps its small ones to itself.
-    let pretrain_dir = if o.quick { o.out.join("pretrain") } else { PathBuf::from("results/pretrain") };
+    // `results/pretrain` is shared with pretrain_mn and dynamic_map (same seed and budget,
+    // deterministic: the same networks); --smoke keeps its tiny ones to itself.
+    let (plan, pretrain_dir) = o.args.pretraining(&o.out);
     let pre = ensure_pretrained(&pretrain_dir, &data, plan)?;
     println!("pre-trained MN and CAML in {} ({:.0} s)", pretrain_dir.display(), pre.seconds);
 
@@ -102,11 +104,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut train = TrainConfig { world: o.world.clone(), ..TrainConfig::default() };
     train.mn.checkpoint = pre.mn.clone();
     train.caml.checkpoint = pre.caml.clone();
-    if o.quick {
-        train.max_iterations = 40;
-        train.eval.episodes = 3;
-        train.caml.expert_positives = 2;
-    }
+    let episodes = o.args.apply_scale(&mut train);
     // MNR, the negative control, runs fewer seeds (docs/PROTOCOL.md): a second experiment.
     let experiment = |name: &str, methods: Vec<RewardKind>, seeds: &[u64], runs: &str| ExperimentConfig {
         name: name.into(),
@@ -158,9 +156,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     fig9(t1, &train, &data, &pre.mn, &pre.caml, &run_dir(t1, RewardKind::ErMnr, 0), &run_dir(t1, RewardKind::ErCaml, 0), &figures)?;
 
     // 5. Table 3: t_map_1 policies on the GT-MAPs, no updates; the protocol's one evaluation.
-    let episodes = if o.quick { 10 } else { 100 };
     let mut t3 = Vec::new();
     let mut rows3 = Vec::new();
+    // per (GT map, method): the per-seed stochastic-policy success rates, for C4
+    let mut transfer_rates: Vec<(String, RewardKind, Vec<f64>)> = Vec::new();
     for gt in o.gt_maps.iter().map(String::as_str) {
         for method in [RewardKind::ErMnr, RewardKind::ErCaml] {
             let (mut det, mut sto) = (Vec::new(), Vec::new());
@@ -173,7 +172,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 det.push(d.success_rate);
                 sto.push(s.success_rate);
             }
-            rows3.push((gt, method, rate_ci(&sto, seeds.len() as u64)?, rate_ci(&det, seeds.len() as u64)?));
+            rows3.push((gt, method, rate_ci(&sto, 0)?, rate_ci(&det, 0)?));
+            transfer_rates.push((gt.to_string(), method, sto));
         }
     }
     let header = ["map", "method", "seed", "deterministic_success", "stochastic_success", "episodes"];
@@ -219,6 +219,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let transfer: Vec<RunSummary> = done.iter().step_by(2).cloned().collect();
     let scratch: Vec<RunSummary> = done.iter().skip(1).step_by(2).cloned().collect();
     fig13(&o, &data, &pre.mn, &run_dir(t1, RewardKind::ErMnr, 0), &transfer, &scratch, &figures, &tables)?;
+
+    // 7. The claims C1–C5 of docs/PROTOCOL.md, and their verdicts (Holm over the family; C6 and
+    // C7 come from dynamic_map, which completes the family).
+    let mnr_rates = |gt: &str| transfer_rates.iter().find(|(m, k, _)| m == gt && *k == RewardKind::ErMnr).map(|(_, _, r)| r.clone());
+    let gt_rates = [mnr_rates(&o.gt_maps[0]).unwrap_or_default(), mnr_rates(&o.gt_maps[1]).unwrap_or_default()];
+    let adaptation = [transfer.iter().map(RunOutcome::from).collect::<Vec<_>>(), scratch.iter().map(RunOutcome::from).collect()];
+    let claims = static_claims(&outcomes, &maps, &o.gt_maps, &gt_rates, &adaptation)?;
+    mapless::output::write(tables.join("claims.csv"), claims::claims_csv(&claims)?.as_bytes())?;
+    let verdicts = claims::verdicts_markdown(&claims)?;
+    mapless::output::write(tables.join("verdicts.md"), verdicts.as_bytes())?;
+    println!("\nClaims (docs/PROTOCOL.md):\n{verdicts}");
 
     let total = started.elapsed().as_secs_f64();
     let timing = format!("training sweep {training_seconds:.0} s, whole example {total:.0} s ({:.1} min), jobs {}\n", total / 60.0, o.jobs);
@@ -266,6 +277,51 @@ fn write_table2(summaries: &[RunSummary], maps: &[String], tables: &Path) -> Res
     mapless::output::write(tables.join("runs.csv"), per_run.as_bytes())?;
     println!("\nTable 2:\n{md}");
     Ok(())
+}
+
+/// C1–C5 on this example's runs: `runs` on the T-MAPs, the per-seed GT-MAP success rates of the
+/// T-MAP 1 ER+MNR policies, and the GT-MAP 2 runs from the T-MAP 1 model and from scratch.
+fn static_claims(
+    runs: &[RunOutcome],
+    maps: &[String],
+    gt_maps: &[String; 2],
+    gt_rates: &[Vec<f64>; 2],
+    adaptation: &[Vec<RunOutcome>; 2],
+) -> Result<Vec<ClaimResult>, mapless::Error> {
+    let mut out = Vec::new();
+    for (map, suffix) in maps.iter().zip(["a", "b"]) {
+        let (mnr, er, caml) =
+            (select(runs, map, RewardKind::ErMnr), select(runs, map, RewardKind::Er), select(runs, map, RewardKind::ErCaml));
+        if !mnr.is_empty() && !er.is_empty() {
+            let statement = format!("ER+MNR needs fewer training iterations than ER on {map}");
+            out.push(claims::fewer_iterations_claim(&format!("C1{suffix}"), statement, ("ER+MNR", &mnr), ("ER", &er))?);
+        }
+        if !mnr.is_empty() && !caml.is_empty() {
+            out.push(claims::non_inferior_claim(&format!("C2{suffix}"), map, &mnr, &caml)?);
+        }
+    }
+    let control: Vec<(String, Vec<f64>)> = maps
+        .iter()
+        .map(|m| (m.clone(), select(runs, m, RewardKind::Mnr).iter().map(|r| r.max_success_rate).collect::<Vec<f64>>()))
+        .filter(|(_, r)| !r.is_empty())
+        .collect();
+    if !control.is_empty() {
+        out.push(claims::negative_control_claim(&control, 0)?);
+    }
+    if !gt_rates[0].is_empty() {
+        out.push(claims::transfer_success_claim(&gt_maps[0], &gt_rates[0], 0)?);
+    }
+    if !gt_rates[0].is_empty() && !gt_rates[1].is_empty() {
+        let statement = format!("T-MAP 1 ER+MNR policies succeed less on {} than on {}", gt_maps[1], gt_maps[0]);
+        out.push(claims::higher_success_claim("C4b", statement, (&gt_maps[0], &gt_rates[0]), (&gt_maps[1], &gt_rates[1]), 0)?);
+    }
+    let [from_t_map_1, scratch] = adaptation;
+    if !from_t_map_1.is_empty() && !scratch.is_empty() {
+        let statement = format!("on {}, ER+MNR from the T-MAP 1 model converges faster than from scratch", gt_maps[1]);
+        let (a, b): (Vec<&RunOutcome>, Vec<&RunOutcome>) = (from_t_map_1.iter().collect(), scratch.iter().collect());
+        out.push(claims::fewer_iterations_claim("C5", statement, ("from T-MAP 1", &a), ("from scratch", &b))?);
+    }
+    Ok(claims::merge(&[out]))
 }
 
 fn fig10(summaries: &[RunSummary], maps: &[String], figures: &Path) -> Result<(), Box<dyn std::error::Error>> {
@@ -361,14 +417,23 @@ fn fig13(
     // (b) success-rate curves.
     let series = |label: &str, runs: &[RunSummary]| {
         let curves: Vec<Vec<(f64, f64)>> = runs.iter().map(|s| s.curve.iter().map(|&(i, r)| (i as f64, r)).collect()).collect();
-        let (mean, band) = mean_and_band(&curves);
-        Series { label: format!("{label} (mean of {})", runs.len()), points: mean, band: Some(band) }
+        let (mean, band) = mean_and_ci_band(&curves, 0);
+        Series { label: format!("{label} (mean of {}, band = 95 % CI)", runs.len()), points: mean, band: Some(band) }
     };
     let b = LineChart::new("Fig. 13b: ER+MNR training on gt_map_2", "iteration", "success rate (last 25)")
         .y_range(0.0, 1.05)
         .series(series("from the t_map_1 model", transfer))
         .series(series("from scratch", scratch));
-    save_panels(figures.join("fig13_transfer_gt_map_2.png"), &[a, b], 560, 400)?;
+    // (c) C5's statistic: the fraction of runs solved by iteration t.
+    let (from_t1, fresh): (Vec<RunOutcome>, Vec<RunOutcome>) =
+        (transfer.iter().map(RunOutcome::from).collect(), scratch.iter().map(RunOutcome::from).collect());
+    let mut c = LineChart::new("Fig. 13c: time to solve on gt_map_2", "iteration", "fraction of runs solved").y_range(0.0, 1.05);
+    for (label, runs) in [("from the t_map_1 model", &from_t1), ("from scratch", &fresh)] {
+        if let Some(series) = km_series(label, &runs.iter().collect::<Vec<_>>()) {
+            c = c.series(series);
+        }
+    }
+    save_panels(figures.join("fig13_transfer_gt_map_2.png"), &[a, b, c], 560, 400)?;
     let mean = |runs: &[RunSummary]| {
         let its: Vec<f64> = runs.iter().filter_map(|s| s.training_iterations.map(|i| i as f64)).collect();
         let rate = runs.iter().map(|s| s.max_success_rate).sum::<f64>() / runs.len() as f64;

@@ -97,6 +97,10 @@ fn collect_pretrain_train_report_eval_replay() {
     // The protocol's statistics come with the report: CIs and the Kaplan–Meier figure.
     assert!(report.contains("max success, IQM [95 % CI]"), "{report}");
     assert_eq!(&std::fs::read(out.join("report_time_to_solve.png")).unwrap()[1..4], b"PNG");
+    // An ablation's comparison: the experiment against itself is no difference at all.
+    let against = ok(&["report", "--config", s(&config), "--against", s(&config)]);
+    assert!(against.contains("| 1.0000 | 0.50 |"), "{against}");
+    assert_eq!(&std::fs::read(out.join("report_ablation.png")).unwrap()[1..4], b"PNG");
 
     let run = out.join("t_map_1/er_mnr/seed_0");
     let text = ok(&["eval", "--run", s(&run), "--map", "t_map_2", "--episodes", "3"]);

@@ -96,6 +96,10 @@ enum Command {
         /// Experiment config (RON).
         #[arg(long)]
         config: PathBuf,
+        /// Also compare with this experiment, on the seeds both ran (an ablation's baseline arm):
+        /// writes report_ablation.md and report_ablation.png.
+        #[arg(long, value_name = "CONFIG")]
+        against: Option<PathBuf>,
     },
     /// Replay one episode of a trained policy as an animated GIF.
     ///
@@ -294,7 +298,7 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
                 );
             }
         }
-        Command::Report { config } => {
+        Command::Report { config, against } => {
             let experiment = ExperimentConfig::load(&config)?;
             let (md, csv, missing) = mapless::report::experiment_report(&experiment)?;
             let out = experiment.output_dir();
@@ -307,6 +311,13 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
             print!("{md}\n{stats}");
             if missing > 0 {
                 println!("({missing} of {} runs not finished yet)", experiment.runs().len());
+            }
+            if let Some(baseline) = against {
+                let baseline = ExperimentConfig::load(&baseline)?;
+                let (md, panels) = mapless::report::ablation_statistics(&experiment, &baseline)?;
+                mapless::output::write(out.join("report_ablation.md"), md.as_bytes())?;
+                mapless::report::figures::save_panels(out.join("report_ablation.png"), &panels, 620, 420)?;
+                println!("\n{} against {}:\n{md}wrote {}", experiment.name, baseline.name, out.join("report_ablation.md").display());
             }
             println!(
                 "wrote {}, {}, {} (success-rate curves), {} and {} (Kaplan–Meier time to solve)",

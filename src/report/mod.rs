@@ -1,6 +1,7 @@
 //! Reports: the paper's tables of finished runs (Table 2 and the like, in Markdown and CSV),
 //! the [`figures`], and publishing them into `docs/`.
 
+pub mod claims;
 pub mod figures;
 pub mod stats;
 
@@ -62,6 +63,33 @@ pub fn experiment_statistics(config: &ExperimentConfig) -> Result<(String, Vec<f
     let runs: Vec<stats::RunOutcome> = done.iter().map(stats::RunOutcome::from).collect();
     let maps: Vec<String> = config.maps.iter().map(|m| map_label(m).to_string()).collect();
     Ok((stats::statistics_markdown(&runs, &maps, &config.methods)?, stats::km_panels(&runs, &maps, &config.methods)))
+}
+
+/// An ablation's comparison of the experiment `changed` with the experiment `baseline` on the
+/// seeds both ran (docs/PROTOCOL.md): Markdown, and Kaplan–Meier panels with both arms per method.
+pub fn ablation_statistics(changed: &ExperimentConfig, baseline: &ExperimentConfig) -> Result<(String, Vec<figures::LineChart>)> {
+    let outcomes = |config: &ExperimentConfig| -> Result<Vec<stats::RunOutcome>> {
+        Ok(collect_finished(config)?.0.iter().map(stats::RunOutcome::from).collect())
+    };
+    let (a, b) = (outcomes(changed)?, outcomes(baseline)?);
+    let seeds: Vec<u64> = a.iter().map(|r| r.seed).collect();
+    let b: Vec<stats::RunOutcome> = b.into_iter().filter(|r| seeds.contains(&r.seed)).collect();
+    let maps: Vec<String> = changed.maps.iter().map(|m| map_label(m).to_string()).collect();
+    let md = stats::ablation_markdown(&a, &b, &maps, &changed.methods)?;
+    // one panel per method, both arms on it
+    let mut panels = Vec::new();
+    for &method in &changed.methods {
+        let mut chart = figures::LineChart::new(format!("{}: time to solve", method.label()), "iteration", "fraction of runs solved")
+            .y_range(0.0, 1.05);
+        for (arm, name) in [(&a, &changed.name), (&b, &baseline.name)] {
+            let runs: Vec<&stats::RunOutcome> = arm.iter().filter(|r| r.method == method).collect();
+            if let Some(series) = stats::km_series(name, &runs) {
+                chart = chart.series(series);
+            }
+        }
+        panels.push(chart);
+    }
+    Ok((md, panels))
 }
 
 /// Table-2 rows: per map and method, the mean maximum success rate and training iterations.

@@ -216,28 +216,83 @@ pub fn statistics_markdown(runs: &[RunOutcome], maps: &[String], methods: &[Rewa
     Ok(md)
 }
 
+/// An ablation (docs/PROTOCOL.md): per map and method, the changed arm against the baseline arm
+/// on the seeds both ran. Time to solve in each arm, the two-sided Mann–Whitney p between them and
+/// the probability that a changed-arm run solves later than a baseline run.
+pub fn ablation_markdown(changed: &[RunOutcome], baseline: &[RunOutcome], maps: &[String], methods: &[RewardKind]) -> Result<String> {
+    let mut md = String::from(
+        "| map | method | seeds | changed arm: solved; time to solve, median and IQM [CI]; max success [CI]; evaluation, stochastic policy [CI] | baseline arm: the same | two-sided Mann–Whitney p | P(a changed-arm run solves later) |\n|---|---|---|---|---|---|---|\n",
+    );
+    for map in maps {
+        for &method in methods {
+            let a = select(changed, map, method);
+            let seeds: Vec<u64> = a.iter().map(|r| r.seed).collect();
+            let b: Vec<&RunOutcome> = select(baseline, map, method).into_iter().filter(|r| seeds.contains(&r.seed)).collect();
+            if a.is_empty() || b.is_empty() {
+                continue;
+            }
+            let (x, y): (Vec<f64>, Vec<f64>) = (a.iter().map(|r| r.time_to_solve).collect(), b.iter().map(|r| r.time_to_solve).collect());
+            let test = rlstats::mann_whitney(&x, &y, Alternative::TwoSided).map_err(|e| stats_err("Mann–Whitney", e))?;
+            let p_later = rlstats::probability_of_improvement(&x, &y).map_err(|e| stats_err("probability of improvement", e))?;
+            let arm = |runs: &[&RunOutcome], t: &[f64]| -> Result<String> {
+                let s = method_stats(runs, 0)?;
+                let median = rlstats::median(t).map_err(|e| stats_err("median", e))?;
+                let iqm = &s.time_to_solve_iqm;
+                let evals: Vec<f64> = runs.iter().filter_map(|r| r.eval_stochastic).collect();
+                let eval = if evals.is_empty() { "/".to_string() } else { fmt_rate_ci(&rate_ci(&evals, 0)?) };
+                Ok(format!(
+                    "{}/{} solved; {median:.0}, {:.0} [{:.0}, {:.0}]; {}; {eval}",
+                    s.solved,
+                    s.runs,
+                    iqm.point,
+                    iqm.lo,
+                    iqm.hi,
+                    fmt_rate_ci(&s.max_success_mean)
+                ))
+            };
+            md.push_str(&format!(
+                "| {map} | {} | {} | {} | {} | {:.4} | {p_later:.2} |\n",
+                method.label(),
+                a.len(),
+                arm(&a, &x)?,
+                arm(&b, &y)?,
+                test.p_value
+            ));
+        }
+    }
+    md.push_str("\nTime to solve: iterations until 100 %, censored at the iterations run. Exploratory: no correction, no verdict.\n");
+    Ok(md)
+}
+
 /// One panel per map: the Kaplan–Meier fraction of each method's runs solved by iteration t.
 pub fn km_panels(runs: &[RunOutcome], maps: &[String], methods: &[RewardKind]) -> Vec<crate::report::figures::LineChart> {
-    use crate::report::figures::{LineChart, Series};
+    use crate::report::figures::LineChart;
     maps.iter()
         .map(|map| {
             let mut chart = LineChart::new(format!("time to solve: {map}"), "iteration", "fraction of runs solved").y_range(0.0, 1.05);
             for &method in methods {
-                let group = select(runs, map, method);
-                let Ok(s) = method_stats(&group, 0) else { continue };
-                // a step curve: flat until each event time, then up
-                let mut points = vec![(0.0, 0.0)];
-                let mut last = 0.0;
-                for p in &s.km {
-                    points.push((p.time, last));
-                    points.push((p.time, p.fraction_solved));
-                    last = p.fraction_solved;
+                if let Some(series) = km_series(method.label(), &select(runs, map, method)) {
+                    chart = chart.series(series);
                 }
-                chart = chart.series(Series::new(format!("{} ({} runs)", method.label(), s.runs), points));
             }
             chart
         })
         .collect()
+}
+
+/// The Kaplan–Meier fraction of `runs` solved by iteration t as a step curve labelled
+/// `label (n runs)`; `None` without runs.
+pub fn km_series(label: &str, runs: &[&RunOutcome]) -> Option<crate::report::figures::Series> {
+    let s = method_stats(runs, 0).ok()?;
+    // a step curve: flat until each event time, then up
+    let mut points = vec![(0.0, 0.0)];
+    let mut last = 0.0;
+    for p in &s.km {
+        points.push((p.time, last));
+        points.push((p.time, p.fraction_solved));
+        last = p.fraction_solved;
+    }
+    Some(crate::report::figures::Series::new(format!("{label} ({} runs)", s.runs), points))
 }
 
 /// The mean over seeds of per-seed rates (success rates of evaluations), with its 95 % bootstrap CI
@@ -327,6 +382,21 @@ mod tests {
         let (sigma, dof) = pooled_log_sigma(&runs).unwrap();
         assert_eq!(dof, 2);
         assert!((sigma - (2f64.ln() / 2f64.sqrt())).abs() < 1e-12, "{sigma}");
+    }
+
+    #[test]
+    fn an_ablation_compares_the_arms_on_the_seeds_both_ran() {
+        let arm = |times: &[f64]| -> Vec<RunOutcome> {
+            times.iter().enumerate().map(|(i, &t)| RunOutcome { seed: i as u64, ..run(RewardKind::ErMnr, t, t < 1500.0) }).collect()
+        };
+        let changed = arm(&[100.0, 110.0, 120.0, 130.0]);
+        // the baseline ran 6 seeds; seeds 4 and 5 (fast) must be left out
+        let baseline = arm(&[500.0, 510.0, 520.0, 1500.0, 1.0, 2.0]);
+        let md = ablation_markdown(&changed, &baseline, &["m".to_string()], &[RewardKind::ErMnr]).unwrap();
+        // all 4 changed-arm runs beat all 4 baseline runs: exact two-sided p = 2/C(8,4) = 2/70
+        assert!(md.contains(&format!("{:.4}", 2.0 / 70.0)), "{md}");
+        assert!(md.contains("| 4 | 4/4 solved;") && md.contains("| 3/4 solved;"), "{md}");
+        assert!(md.contains("| 0.00 |"), "P(a changed-arm run solves later) is 0:\n{md}");
     }
 
     #[test]

@@ -28,10 +28,14 @@ use crate::train::{build_potential, evaluate_in, train_run_checkpointed, Checkpo
 /// MNR); `--maps v1 --world ideal --seeds 5` is the original set-up of docs/RESULTS.md.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ExampleArgs {
-    /// One seed and a small budget (what CI runs) instead of the protocol's seeds and up to 1500
-    /// iterations.
+    /// A demonstration in about 3 minutes on 2 cores: T-MAP 1 only, 3 seeds (MNR 2), up to
+    /// 1000 iterations, with the full pre-trained networks; ER and ER+MNR reach a visible success rate.
     #[arg(long)]
     pub quick: bool,
+    /// One seed and 40 iterations with tiny pre-trained networks: checks that every table and
+    /// figure is written, and learns nothing (what the tests run).
+    #[arg(long, conflicts_with = "quick")]
+    pub smoke: bool,
     /// Output directory [default: results/EXAMPLE, with _v1, _ideal and _quick after the
     /// non-default choices].
     #[arg(long, value_name = "DIR")]
@@ -61,13 +65,57 @@ impl ExampleArgs {
         self.out.clone().unwrap_or_else(|| self.default_out(name))
     }
 
-    /// `results/NAME`, with `_v1` after `--maps v1`, `_ideal` after `--world ideal` and `_quick`
-    /// after `--quick`: where the example NAME writes with these choices.
+    /// `results/NAME`, with `_v1` after `--maps v1`, `_ideal` after `--world ideal`, and `_quick`
+    /// or `_smoke` after those: where the example NAME writes with these choices.
     pub fn default_out(&self, name: &str) -> std::path::PathBuf {
         let maps = if self.maps == "v1" { "_v1" } else { "" };
         let world = if self.world == "ideal" { "_ideal" } else { "" };
-        let quick = if self.quick { "_quick" } else { "" };
-        std::path::PathBuf::from("results").join(format!("{name}{maps}{world}{quick}"))
+        let scale = match self.scale() {
+            Scale::Full => "",
+            Scale::Quick => "_quick",
+            Scale::Smoke => "_smoke",
+        };
+        std::path::PathBuf::from("results").join(format!("{name}{maps}{world}{scale}"))
+    }
+
+    /// Which of the three sizes was asked for.
+    pub fn scale(&self) -> Scale {
+        if self.smoke {
+            Scale::Smoke
+        } else if self.quick {
+            Scale::Quick
+        } else {
+            Scale::Full
+        }
+    }
+
+    /// The pre-training plan and where its networks are cached: the full plan in
+    /// `results/pretrain`, shared by the examples and `pretrain_mn`, except with `--smoke`, whose
+    /// tiny networks stay in `OUT/pretrain`.
+    pub fn pretraining(&self, out: &std::path::Path) -> (cache::PretrainPlan, std::path::PathBuf) {
+        match self.scale() {
+            Scale::Smoke => (cache::PretrainPlan { mn_iterations: 20, caml_iterations: 10, ..Default::default() }, out.join("pretrain")),
+            Scale::Quick | Scale::Full => (cache::PretrainPlan::default(), std::path::PathBuf::from("results/pretrain")),
+        }
+    }
+
+    /// Applies the size to the training settings (budget, evaluation episodes, CAML positives),
+    /// and returns the episodes of each transfer evaluation (Tables 3 and 4).
+    pub fn apply_scale(&self, train: &mut TrainConfig) -> usize {
+        match self.scale() {
+            Scale::Smoke => {
+                train.max_iterations = 40;
+                train.eval.episodes = 3;
+                train.caml.expert_positives = 2;
+                10
+            }
+            Scale::Quick => {
+                train.max_iterations = 1000;
+                train.eval.episodes = 50;
+                50
+            }
+            Scale::Full => 100,
+        }
     }
 
     /// The `--world` as a `train.world` section.
@@ -86,14 +134,28 @@ impl ExampleArgs {
         }
     }
 
-    /// The training seeds of a method: one with `--quick`, else `0..--seeds` (MNR: half as many, at least 1).
+    /// The training seeds of a method: `0..--seeds` (3 with `--quick`, 1 with `--smoke`); MNR,
+    /// the negative control, half as many, at least 1.
     pub fn seeds_for(&self, method: shaping::RewardKind) -> Vec<u64> {
-        if self.quick {
-            return vec![0];
-        }
-        let n = if method == shaping::RewardKind::Mnr { self.seeds.div_ceil(2) } else { self.seeds };
+        let n = match self.scale() {
+            Scale::Smoke => 1,
+            Scale::Quick => 3,
+            Scale::Full => self.seeds,
+        };
+        let n = if method == shaping::RewardKind::Mnr { n.div_ceil(2) } else { n };
         (0..n.max(1)).collect()
     }
+}
+
+/// The three sizes of an experiment example.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scale {
+    /// The protocol (docs/PROTOCOL.md).
+    Full,
+    /// `--quick`: a few minutes, a visible effect.
+    Quick,
+    /// `--smoke`: seconds; every output written, nothing learnt.
+    Smoke,
 }
 
 /// What a finished run reports (`summary.ron`).

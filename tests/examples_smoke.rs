@@ -1,4 +1,4 @@
-//! The experiment examples run end to end in `--quick` mode (1 seed, small budget): every table
+//! The experiment examples run end to end in `--smoke` mode (1 seed, 40 iterations): every table
 //! and figure they promise is written.
 
 use std::path::PathBuf;
@@ -19,22 +19,31 @@ fn run(name: &str, out: &std::path::Path) -> String {
 
 fn run_with(name: &str, out: &std::path::Path, extra: &[&str]) -> String {
     let output = Command::new(example(name))
-        .args(["--quick", "--out"])
+        .args(["--smoke", "--out"])
         .arg(out)
         .args(extra)
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&output.stdout).to_string() + &String::from_utf8_lossy(&output.stderr);
-    assert!(output.status.success(), "{name} --quick failed:\n{text}");
+    assert!(output.status.success(), "{name} --smoke failed:\n{text}");
     text
 }
 
 #[test]
-fn static_maps_quick_writes_every_table_and_figure() {
-    let out = std::env::temp_dir().join(format!("mapless-static-quick-{}", std::process::id()));
+fn static_maps_smoke_writes_every_table_and_figure() {
+    let out = std::env::temp_dir().join(format!("mapless-static-smoke-{}", std::process::id()));
     let text = run("static_maps", &out);
-    for f in ["tables/table2.md", "tables/table2.csv", "tables/runs.csv", "tables/table3.md", "tables/fig13.md", "tables/wall_time.txt"] {
+    for f in [
+        "tables/table2.md",
+        "tables/table2.csv",
+        "tables/runs.csv",
+        "tables/table3.md",
+        "tables/fig13.md",
+        "tables/wall_time.txt",
+        "tables/claims.csv",
+        "tables/verdicts.md",
+    ] {
         assert!(out.join(f).exists(), "{f} missing\n{text}");
     }
     for f in [
@@ -60,18 +69,30 @@ fn static_maps_quick_writes_every_table_and_figure() {
         assert!(state.exists(), "{} missing", state.display());
     }
     // Every run is evaluated with sampled actions as well as with the policy mean.
+    let verdicts = std::fs::read_to_string(out.join("tables/verdicts.md")).unwrap();
+    for id in ["C1a", "C1b", "C2a", "C2b", "C3", "C4a", "C4b", "C5"] {
+        assert!(verdicts.contains(&format!("| {id} |")), "{id} missing:\n{verdicts}");
+    }
+    assert!(verdicts.contains("C6a, C6b, C7 not run here"), "{verdicts}");
     let runs_header = std::fs::read_to_string(out.join("tables/runs.csv")).unwrap();
     assert!(runs_header.lines().next().unwrap().contains("eval_stochastic_success_rate"), "{runs_header}");
     std::fs::remove_dir_all(&out).unwrap();
 }
 
 #[test]
-fn dynamic_map_quick_writes_table4_and_fig15() {
-    let out = std::env::temp_dir().join(format!("mapless-dynamic-quick-{}", std::process::id()));
+fn dynamic_map_smoke_writes_table4_and_fig15() {
+    let out = std::env::temp_dir().join(format!("mapless-dynamic-smoke-{}", std::process::id()));
     let text = run("dynamic_map", &out);
     let table4 = std::fs::read_to_string(out.join("tables/table4.csv")).unwrap_or_else(|e| panic!("{e}\n{text}"));
     assert_eq!(table4.lines().count(), 1 + 5, "3 trained rows + 2 transfer rows:\n{table4}");
     assert!(out.join("figures").read_dir().unwrap().any(|e| e.unwrap().file_name().to_string_lossy().starts_with("fig15_")));
+    // C6 and C7 are measured, and the per-seed transfer evaluations behind C7 are kept.
+    let claims = std::fs::read_to_string(out.join("tables/claims.csv")).unwrap();
+    for id in ["C6a", "C6b", "C7"] {
+        assert!(claims.lines().any(|l| l.starts_with(id)), "{id} missing:\n{claims}");
+    }
+    let transfer = std::fs::read_to_string(out.join("tables/table4_transfer_runs.csv")).unwrap();
+    assert_eq!(transfer.lines().count(), 1 + 2, "ER+MNR and ER+CAML, 1 seed each:\n{transfer}");
     // ER+CAML's expert positives are recorded on a static map (the paper's), not on the dynamic map.
     // The defaults are the protocol's: the v2 maps in the gazebo world.
     let config = std::fs::read_to_string(out.join("runs/dynamic_map_v2/er_caml/seed_0/config.ron")).unwrap();
@@ -82,7 +103,7 @@ fn dynamic_map_quick_writes_table4_and_fig15() {
 
 /// `--maps v1 --world ideal` is the original set-up of docs/RESULTS.md: the runs record it.
 #[test]
-fn dynamic_map_quick_runs_the_original_setup() {
+fn dynamic_map_smoke_runs_the_original_setup() {
     let out = std::env::temp_dir().join(format!("mapless-dynamic-v1-{}", std::process::id()));
     let text = run_with("dynamic_map", &out, &["--maps", "v1", "--world", "ideal"]);
     assert!(out.join("tables/table4.csv").exists(), "{text}");
