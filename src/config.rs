@@ -24,6 +24,8 @@ pub const MAX_EVAL_EPISODES: usize = 1_000_000;
 pub const MAX_EXPERT_POSITIVES: usize = 10_000;
 /// Most parallel runs.
 pub const MAX_JOBS: usize = 1024;
+/// Largest `train.train_maps` pool.
+pub const MAX_TRAIN_MAPS: usize = 100_000;
 
 /// The reward terms of eq. 7 and their scales (the method is chosen per run).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -176,6 +178,10 @@ pub struct TrainConfig {
     /// jitter, start-pose noise; see `docs/world.md`), e.g. `world: (preset: Gazebo)`. It replaces
     /// the map's own `world:` section; absent, the map's (ideal unless the map says otherwise).
     pub world: Option<WorldSection>,
+    /// Train on these maps (built-in names or RON files) instead of the run's map: each episode
+    /// draws one by its reset seed, a new map per episode (the benchmark's training split). The
+    /// run's `maps` entry is then only the pool's label. Empty: the run's map.
+    pub train_maps: Vec<String>,
 }
 
 impl Default for TrainConfig {
@@ -195,6 +201,7 @@ impl Default for TrainConfig {
             init_policy: None,
             checkpoint_every: 50,
             world: None,
+            train_maps: Vec::new(),
         }
     }
 }
@@ -313,9 +320,23 @@ impl ExperimentConfig {
         if self.maps.is_empty() || self.methods.is_empty() || self.seeds.is_empty() {
             return bad("fields `maps`, `methods` and `seeds` must each list at least one entry".into());
         }
-        for (i, m) in self.maps.iter().enumerate() {
-            if let Err(e) = load_map(m) {
-                return bad(format!("field `maps[{i}]`: {e}"));
+        if self.train.train_maps.is_empty() {
+            for (i, m) in self.maps.iter().enumerate() {
+                if let Err(e) = load_map(m) {
+                    return bad(format!("field `maps[{i}]`: {e}"));
+                }
+            }
+        } else {
+            if self.maps.len() != 1 {
+                return bad(format!("with `train.train_maps`, field `maps` is the pool's one label, got {} entries", self.maps.len()));
+            }
+            if self.train.train_maps.len() > MAX_TRAIN_MAPS {
+                return bad(format!("field `train.train_maps` lists {} maps, at most {MAX_TRAIN_MAPS}", self.train.train_maps.len()));
+            }
+            for (i, m) in self.train.train_maps.iter().enumerate() {
+                if let Err(e) = load_map(m) {
+                    return bad(format!("field `train.train_maps[{i}]`: {e}"));
+                }
             }
         }
         if self.jobs == 0 || self.jobs > MAX_JOBS {

@@ -18,9 +18,12 @@
 //!   update the potential → checkpoint if due; evaluation; the checkpoint format.
 //! * [`run`] — experiments: run directories, caches, shards, resume and progress.
 //! * [`report`] — tables and figures of finished runs.
+//! * [`benchmark`] — the generalisation benchmark (`mapless benchmark gen-v1`): generated maps in a
+//!   fixed train/test split, every method trained on one and scored with two baselines on the other.
 
 #![warn(missing_docs)]
 
+pub mod benchmark;
 pub mod config;
 mod error;
 pub mod metrics;

@@ -46,6 +46,9 @@ fn every_subcommand_documents_an_example() {
         vec!["maps", "list"],
         vec!["maps", "validate"],
         vec!["maps", "render"],
+        vec!["maps", "generate"],
+        vec!["maps", "check"],
+        vec!["benchmark"],
         vec!["collect"],
         vec!["pretrain"],
         vec!["train"],
@@ -183,4 +186,21 @@ fn map_server_maps_validate_render_and_train() {
     std::fs::write(d.join("lab.yaml"), std::fs::read_to_string(d.join("lab.yaml")).unwrap().replace("office.pgm", "lab.pgm")).unwrap();
     assert!(fails(&["maps", "validate", s(&d.join("lab.yaml"))]).contains("lab.task.ron"));
     std::fs::remove_dir_all(&d).ok();
+}
+
+#[test]
+fn maps_generate_writes_a_valid_map_byte_identically_and_rejects_bad_knobs() {
+    let d = tmp("generate");
+    let (a, b) = (d.join("a.ron"), d.join("b.ron"));
+    let said = ok(&["maps", "generate", "--seed", "5", "--difficulty", "hard", "--out", s(&a)]);
+    assert!(said.contains("gen_hard_5") && said.contains("attempts"), "{said}");
+    ok(&["maps", "generate", "--seed", "5", "--difficulty", "hard", "--out", s(&b)]);
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap(), "same seed and knobs, same bytes");
+    ok(&["maps", "validate", s(&a)]);
+    let err = fails(&["maps", "generate", "--seed", "5", "--narrowest-gap", "NaN", "--out", s(&a)]);
+    assert!(err.contains("narrowest_gap"), "{err}");
+    let err = fails(&["maps", "generate", "--seed", "5", "--difficulty", "extreme", "--out", s(&a)]);
+    assert!(err.contains("extreme") && err.contains("easy"), "{err}");
+    let err = fails(&["benchmark", "no-such-benchmark"]);
+    assert!(err.contains("no-such-benchmark") && err.contains("gen-v1"), "{err}");
 }

@@ -147,3 +147,70 @@ fn the_policy_acts_in_the_map_robots_action_box() {
     assert!(fastest > 0.8 && fastest <= 1.0, "fastest applied v = {fastest}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A pool of one map trains exactly as that map: `train_maps` changes nothing else.
+#[test]
+fn a_one_map_pool_is_the_map_itself() {
+    let mut settings = small_settings();
+    settings.max_iterations = 8;
+    settings.episodes_per_update = 2;
+    let key = |r: &mapless::train::TrainedRun| r.iterations.iter().map(|l| (l.steps, l.episode_return.to_bits())).collect::<Vec<_>>();
+    let plain = train_run(&spec(RewardKind::Er), &settings, None, &mut |_| {}).unwrap();
+    settings.train_maps = vec!["t_map_1".into()];
+    let pooled = train_run(&spec(RewardKind::Er), &settings, None, &mut |_| {}).unwrap();
+    assert_eq!(key(&plain), key(&pooled));
+}
+
+/// With a map pool each episode is on the map its seed draws: over 24 episodes all three maps
+/// come up, and every episode starts at its map's fixed start.
+#[test]
+fn a_map_pool_draws_a_new_map_per_episode() {
+    // Three generated maps: each has its own fixed start.
+    let dir = tempfile::tempdir().unwrap();
+    let generated: Vec<mapgen::Generated> =
+        (0..3).map(|seed| mapgen::generate(seed, &mapgen::Difficulty::Easy.knobs(), &format!("pool_{seed}")).unwrap()).collect();
+    let mut settings = small_settings();
+    settings.max_iterations = 24;
+    settings.episodes_per_update = 4;
+    for (k, g) in generated.iter().enumerate() {
+        let path = dir.path().join(format!("pool_{k}.ron"));
+        std::fs::write(&path, &g.ron).unwrap();
+        settings.train_maps.push(path.display().to_string());
+    }
+    let run = train_run(&spec(RewardKind::Er), &settings, None, &mut |_| {}).unwrap();
+    let starts: Vec<(f32, f32)> = generated
+        .iter()
+        .map(|g| match g.map.task() {
+            navsim::map::TaskSpec::Fixed { start, .. } => (start.x, start.y),
+            _ => unreachable!("generated maps have fixed tasks"),
+        })
+        .collect();
+    let mut seen = [false; 3];
+    for log in &run.iterations {
+        let p = log.poses[0];
+        let k = starts.iter().position(|s| (s.0 - p.x).abs() < 1e-4 && (s.1 - p.y).abs() < 1e-4);
+        let k = k.unwrap_or_else(|| panic!("episode {} starts at ({}, {}), no pool map's start", log.iteration, p.x, p.y));
+        seen[k] = true;
+    }
+    assert_eq!(seen, [true; 3], "24 episodes should visit every map of a 3-map pool");
+    // The draw is the documented one.
+    let first_seed = 3u64.wrapping_mul(1_000_003);
+    let k = mapless::train::pool_index(first_seed, 3);
+    let p = run.iterations[0].poses[0];
+    assert!((starts[k].0 - p.x).abs() < 1e-4 && (starts[k].1 - p.y).abs() < 1e-4);
+}
+
+/// One policy needs one observation and action space: a pool map with another robot is an error
+/// naming it.
+#[test]
+fn a_pool_of_different_robots_is_an_error_naming_the_map() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut spec_text = navsim::builtin::map("t_map_1_v2").unwrap().to_ron_string();
+    spec_text = spec_text.replacen("robot: None", "robot: Some((radius: Some(0.25)))", 1);
+    let odd = dir.path().join("odd_robot.ron");
+    std::fs::write(&odd, spec_text).unwrap();
+    let mut settings = small_settings();
+    settings.train_maps = vec!["t_map_1_v2".into(), odd.display().to_string()];
+    let err = train_run(&spec(RewardKind::Er), &settings, None, &mut |_| {}).err().expect("a mixed pool must fail").to_string();
+    assert!(err.contains("odd_robot.ron") && err.contains("robot"), "{err}");
+}

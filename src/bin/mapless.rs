@@ -101,6 +101,12 @@ enum Command {
         #[arg(long, value_name = "CONFIG")]
         against: Option<PathBuf>,
     },
+    /// The generalisation benchmark (docs/BENCHMARK.md): generate the split's maps, train every
+    /// method on the training maps, score them with the expert and greedy baselines on the unseen
+    /// test maps, and write the report with CIs per difficulty level and its figures.
+    ///
+    /// Example: mapless benchmark gen-v1 --publish docs/results/benchmark/gen_v1
+    Benchmark(BenchmarkArgs),
     /// Replay one episode of a trained policy as an animated GIF.
     ///
     /// Example: mapless replay --run results/t_map_1/t_map_1/er_mnr/seed_0 --seed 30000 --out episode.gif
@@ -125,6 +131,26 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         seed: u64,
     },
+}
+
+#[derive(clap::Args)]
+struct BenchmarkArgs {
+    /// A built-in benchmark (gen-v1) or a benchmark RON file.
+    #[arg(default_value = "gen-v1")]
+    benchmark: String,
+    /// Output directory [default: results/benchmark/NAME, with _smoke after --smoke].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Training runs (and scoring jobs) at once [default: the definition's].
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Seconds instead of minutes: 2 training and 3 test maps per level, one seed, 16 iterations,
+    /// tiny pre-trained networks (what the tests run); nothing is learnt.
+    #[arg(long)]
+    smoke: bool,
+    /// Also copy report.md, tables/ and figures/ to DIR.
+    #[arg(long, value_name = "DIR")]
+    publish: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -188,6 +214,37 @@ enum MapsAction {
         #[arg(long, value_parser = ["ideal", "gazebo"])]
         world: Option<String>,
     },
+    /// Generate a map with the seeded procedural generator (mapgen): a room, clutter, traps that
+    /// face the start and, at high difficulty, a moving obstacle; the A* + DWA expert succeeds on
+    /// every generated task. The same seed and knobs write a byte-identical file.
+    ///
+    /// Example: mapless maps generate --seed 7 --difficulty hard --out hard_7.ron
+    Generate {
+        /// Generator seed.
+        #[arg(long)]
+        seed: u64,
+        /// Difficulty preset (easy, medium, hard); the knob flags below override its values.
+        #[arg(long, default_value = "medium")]
+        difficulty: mapgen::Difficulty,
+        /// Clutter obstacles per m² of floor.
+        #[arg(long)]
+        clutter_density: Option<f32>,
+        /// Smallest free gap between obstacles (m).
+        #[arg(long)]
+        narrowest_gap: Option<f32>,
+        /// Concave traps facing the start.
+        #[arg(long)]
+        traps: Option<usize>,
+        /// Speed of the moving obstacle (m/s; 0: none).
+        #[arg(long)]
+        mover_speed: Option<f32>,
+        /// The map's name [default: gen_<difficulty>_<seed>].
+        #[arg(long)]
+        name: Option<String>,
+        /// Output RON file.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Render maps to PNG or SVG.
     ///
     /// Example: mapless maps render t_map_1 --out docs/maps
@@ -223,6 +280,27 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
             }
             MapsAction::Check { map, against, episodes, seed, world } => {
                 check_map(&map, against.as_deref(), episodes, seed, world.as_deref())?
+            }
+            MapsAction::Generate { seed, difficulty, clutter_density, narrowest_gap, traps, mover_speed, name, out } => {
+                let mut knobs = difficulty.knobs();
+                knobs.clutter_density = clutter_density.unwrap_or(knobs.clutter_density);
+                knobs.narrowest_gap = narrowest_gap.unwrap_or(knobs.narrowest_gap);
+                knobs.traps = traps.unwrap_or(knobs.traps);
+                knobs.mover_speed = mover_speed.unwrap_or(knobs.mover_speed);
+                let name = name.unwrap_or_else(|| format!("gen_{}_{seed}", difficulty.name()));
+                let generated = mapgen::generate(seed, &knobs, &name)?;
+                mapless::output::write(&out, generated.ron.as_bytes()).map_err(|e| format!("{}: {e}", out.display()))?;
+                let st = &generated.stats;
+                println!(
+                    "{} -> {} ({} attempts; straight {:.2} m, A* {:.2} m, greedy failed {}/{})",
+                    name,
+                    out.display(),
+                    generated.attempts,
+                    st.straight_distance,
+                    st.shortest_path,
+                    st.greedy_failures,
+                    st.greedy_episodes
+                );
             }
             MapsAction::Render { maps, out, format } => {
                 for m in &maps {
@@ -276,6 +354,7 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
             );
         }
         Command::Replay(args) => replay(args)?,
+        Command::Benchmark(args) => benchmark(args)?,
         Command::Train { config, jobs, shard, resume } => {
             let mut experiment = ExperimentConfig::load(&config)?;
             if let Some(jobs) = jobs {
@@ -376,6 +455,53 @@ fn check_map(map: &str, against: Option<&str>, episodes: usize, seed: u64, world
             change.length_ratio,
             figures.free_area / base.free_area.max(1e-9)
         );
+    }
+    Ok(())
+}
+
+fn benchmark(args: BenchmarkArgs) -> Result<(), Box<dyn std::error::Error>> {
+    use mapless::benchmark::{run_benchmark, BenchmarkDef, BenchmarkOptions};
+    let mut def = BenchmarkDef::load(&args.benchmark)?;
+    if args.smoke {
+        def = def.smoke();
+    }
+    if let Some(jobs) = args.jobs {
+        def.jobs = jobs;
+    }
+    def.validate(&args.benchmark)?;
+    let suffix = if args.smoke { "_smoke" } else { "" };
+    let out = args.out.unwrap_or_else(|| PathBuf::from("results/benchmark").join(format!("{}{suffix}", def.name)));
+    let (levels, train, test) = (def.levels.len() as u64, def.train_seeds, def.test_seeds);
+    println!(
+        "benchmark {}: {} training maps (seeds {}..{}), {} test maps (seeds {}..{}) + {} paper maps × {} episodes; {} × seeds {:?}; output {}",
+        def.name,
+        levels * (train.1 - train.0),
+        train.0,
+        train.1,
+        levels * (test.1 - test.0),
+        test.0,
+        test.1,
+        def.paper_maps.len(),
+        def.score.paper_map_episodes,
+        def.methods.iter().map(|m| m.label()).collect::<Vec<_>>().join(", "),
+        def.seeds,
+        out.display()
+    );
+    let t0 = std::time::Instant::now();
+    let outcome = run_benchmark(&def, &BenchmarkOptions { out: out.clone(), smoke: args.smoke })?;
+    print!("{}", outcome.report);
+    let [maps, pretrain, train, score, report] = outcome.stage_seconds;
+    println!(
+        "\nwall time {:.1} min: maps {maps:.0} s, pre-training {pretrain:.0} s, training {train:.0} s, scoring {score:.0} s, report {report:.0} s",
+        t0.elapsed().as_secs_f64() / 60.0
+    );
+    if let Some(dir) = args.publish {
+        for name in ["report.md", "scores.csv", "benchmark.ron", "maps/index.csv"] {
+            let bytes = std::fs::read(out.join(name)).map_err(|e| format!("{}: {e}", out.join(name).display()))?;
+            mapless::output::write(dir.join(name), &bytes)?;
+        }
+        mapless::report::publish(&out, &dir)?;
+        println!("published to {}", dir.display());
     }
     Ok(())
 }

@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{ExperimentConfig, RunSpec, TrainConfig};
 use crate::error::{io_err, Error, Result};
-use crate::train::{build_potential, evaluate_in, train_run_checkpointed, Checkpoints, Evaluation, IterationLog, TrainedRun};
+use crate::train::{build_potential, evaluate_on_maps, train_run_checkpointed, Checkpoints, Evaluation, IterationLog, TrainedRun};
 
 /// The command line the paper's experiment examples share (`static_maps`, `dynamic_map`). The
 /// defaults are the protocol of docs/PROTOCOL.md: the v2 maps, the gazebo world, 20 seeds (10 for
@@ -310,8 +310,10 @@ pub fn run_one(
         // score with the very φ the agent was shaped with at the end.
         p.save_state(&spec.dir.join(POTENTIAL_STATE))?;
     }
+    // A run trained on a map pool is evaluated on its pool, one map after another.
+    let eval_maps = if settings.train_maps.is_empty() { std::slice::from_ref(&spec.map) } else { &settings.train_maps[..] };
     let evaluate_with = |stochastic: bool| {
-        evaluate_in(&run.agent, &spec.map, settings.world.as_ref(), settings.eval.episodes, stochastic, settings.eval.seed)
+        evaluate_on_maps(&run.agent, eval_maps, settings.world.as_ref(), settings.eval.episodes, stochastic, settings.eval.seed)
     };
     let eval = evaluate_with(settings.eval.stochastic)?;
     let eval_stochastic = if settings.eval.stochastic { eval.clone() } else { evaluate_with(true)? };

@@ -71,15 +71,36 @@ pub fn evaluate_in(
     stochastic: bool,
     seed: u64,
 ) -> Result<Evaluation> {
-    let map = Arc::new(load_map(map_name_or_path)?);
-    let config = env_config(&map, world);
-    let mut env = Env::new(map.clone(), config.clone())?;
+    evaluate_on_maps(agent, std::slice::from_ref(&map_name_or_path.to_string()), world, episodes, stochastic, seed)
+}
+
+/// [`evaluate_in`] over several maps: episode i is reset with `seed + i` on the map that seed
+/// draws from the pool, as in training ([`crate::train::pool_index`]; a run trained on a map pool
+/// is evaluated on its pool). The result's `map` is the map's name, or "N maps".
+pub fn evaluate_on_maps(
+    agent: &PpoAgent,
+    maps: &[String],
+    world: Option<&WorldSection>,
+    episodes: usize,
+    stochastic: bool,
+    seed: u64,
+) -> Result<Evaluation> {
+    let maps: Vec<Arc<navsim::Map>> = maps.iter().map(|m| Ok(Arc::new(load_map(m)?))).collect::<Result<_>>()?;
+    let first =
+        maps.first().ok_or_else(|| crate::error::Error::Config { file: "evaluation".into(), message: "no maps to evaluate on".into() })?;
+    let config = env_config(first, world);
+    let mut env = Env::new(first.clone(), config.clone())?;
     let mut policy = if stochastic { PolicyController::sampled(agent, &config, seed)? } else { PolicyController::mean(agent, &config)? };
     let mut outcomes = Vec::with_capacity(episodes);
     let mut paths = Vec::with_capacity(episodes);
     let mut success_steps = Vec::new();
     for e in 0..episodes {
-        env.reset(Some(seed.wrapping_add(e as u64)))?;
+        let episode_seed = seed.wrapping_add(e as u64);
+        let map = &maps[super::pool_index(episode_seed, maps.len())];
+        if !Arc::ptr_eq(env.map(), map) {
+            env = Env::new(map.clone(), env_config(map, world))?;
+        }
+        env.reset(Some(episode_seed))?;
         let episode = drive_one(&mut env, &mut policy)?;
         if episode.arrived() {
             success_steps.push(episode.steps() as f64);
@@ -89,7 +110,7 @@ pub fn evaluate_in(
     }
     let rate = |o: Outcome| outcomes.iter().filter(|&&x| x == o).count() as f64 / episodes.max(1) as f64;
     Ok(Evaluation {
-        map: map.name().to_string(),
+        map: if maps.len() == 1 { first.name().to_string() } else { format!("{} maps", maps.len()) },
         episodes,
         success_rate: rate(Outcome::Arrived),
         collision_rate: rate(Outcome::Collided),

@@ -23,7 +23,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use navsim::rollout::{drive, EpisodeRecord};
-use navsim::{Env, EnvConfig, Outcome};
+use navsim::{Env, EnvConfig, Map, Outcome};
 use ppo::{ActionSpace, PpoAgent, RolloutBuffer, UpdateStats};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -31,7 +31,7 @@ use serde::{Deserialize, Serialize};
 use shaping::{RewardFunction, RewardKind, RewardTerms};
 
 pub use checkpoint::{Checkpoints, TrainerState, LATEST, TRAINER_STATE};
-pub use evaluate::{evaluate, evaluate_both, evaluate_in, Evaluation};
+pub use evaluate::{evaluate, evaluate_both, evaluate_in, evaluate_on_maps, Evaluation};
 pub use potential::{build_potential, demonstrations_map, BoxedPotential, SavablePotential};
 
 use crate::config::{env_config, load_map, RunSpec, TrainConfig};
@@ -167,7 +167,8 @@ pub fn train_run_checkpointed(
 pub struct Trainer<'a> {
     settings: &'a TrainConfig,
     started: Instant,
-    map_name: String,
+    /// The maps episodes are drawn from: the run's map, or `settings.train_maps`.
+    maps: Vec<Arc<Map>>,
     env_config: EnvConfig,
     envs: Vec<Env>,
     reward: RewardFunction,
@@ -193,8 +194,16 @@ impl<'a> Trainer<'a> {
     pub fn new(spec: &'a RunSpec, settings: &'a TrainConfig, potential: Option<BoxedPotential>) -> Result<Trainer<'a>> {
         let started = Instant::now();
         let bad = |message: String| Error::Config { file: spec.dir.display().to_string(), message };
-        let map = Arc::new(load_map(&spec.map)?);
+        let maps = training_maps(spec, settings)?;
+        let map = maps[0].clone();
         let env_config = env_config(&map, settings.world.as_ref());
+        if let Some(other) = maps.iter().find(|m| crate::config::env_config(m, settings.world.as_ref()) != env_config) {
+            return Err(bad(format!(
+                "training map {} has another robot, laser or world than {}: one policy needs one observation and action space",
+                other.origin(),
+                map.origin()
+            )));
+        }
         let num_envs = settings.episodes_per_update;
         let needs_potential = spec.method.needs_potential();
         if needs_potential != potential.is_some() {
@@ -218,7 +227,7 @@ impl<'a> Trainer<'a> {
         Ok(Trainer {
             settings,
             started,
-            map_name: map.name().to_string(),
+            maps,
             buffer: RolloutBuffer::new(num_envs, obs_len, 2)?,
             env_config,
             envs,
@@ -298,8 +307,14 @@ impl<'a> Trainer<'a> {
     fn collect_episodes(&mut self) -> Result<Vec<(EpisodeRecord, EpisodeExtras)>> {
         let clock = Instant::now();
         for env in self.envs.iter_mut() {
-            env.reset(Some(self.next_episode_seed))?;
-            self.next_episode_seed = self.next_episode_seed.wrapping_add(1);
+            let seed = self.next_episode_seed;
+            // A map pool: a new map per episode, chosen by the episode seed (so a resume replays it).
+            let map = &self.maps[pool_index(seed, self.maps.len())];
+            if !Arc::ptr_eq(env.map(), map) {
+                *env = Env::new(map.clone(), self.env_config.clone())?;
+            }
+            env.reset(Some(seed))?;
+            self.next_episode_seed = seed.wrapping_add(1);
         }
         self.timings.sim += clock.elapsed().as_secs_f64();
         let parts = CollectorParts {
@@ -330,14 +345,14 @@ impl<'a> Trainer<'a> {
         observer: &mut dyn FnMut(&IterationLog),
     ) -> Result<()> {
         let beams = self.env_config.laser.beams;
-        for (episode, extras) in episodes {
+        for (i, (episode, extras)) in episodes.into_iter().enumerate() {
             let success = episode.arrived();
             let point = self.tracker.push(success);
             let iteration = self.tracker.iterations();
             let mut potential_updated = false;
             if let Some(p) = self.potential.as_mut() {
                 let clock = Instant::now();
-                p.add_trajectory(mn_trajectory(&episode.observations, beams, success, &self.map_name))?;
+                p.add_trajectory(mn_trajectory(&episode.observations, beams, success, self.envs[i].map().name()))?;
                 if iteration.is_multiple_of(self.update_every) {
                     // Only between episodes: no transition mixes two snapshots.
                     p.update()?;
@@ -379,6 +394,25 @@ impl<'a> Trainer<'a> {
         self.timings.checkpoint += clock.elapsed().as_secs_f64();
         Ok(())
     }
+}
+
+/// The maps a run trains on: `settings.train_maps` when given, else the run's map.
+pub fn training_maps(spec: &RunSpec, settings: &TrainConfig) -> Result<Vec<Arc<Map>>> {
+    if settings.train_maps.is_empty() {
+        return Ok(vec![Arc::new(load_map(&spec.map)?)]);
+    }
+    settings.train_maps.iter().map(|m| Ok(Arc::new(load_map(m)?))).collect()
+}
+
+/// The pool map of the episode reset with `seed` (splitmix64, so consecutive seeds spread out).
+pub fn pool_index(seed: u64, pool: usize) -> usize {
+    if pool <= 1 {
+        return 0;
+    }
+    let mut z = seed.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    ((z ^ (z >> 31)) % pool as u64) as usize
 }
 
 /// The ChaCha stream of the action-sampling RNG. PPO initialises its weights from stream 0 of the

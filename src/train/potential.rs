@@ -44,9 +44,10 @@ impl SavablePotential for mnreward::CamlScorer {
 /// The potential network of a run, if its method uses one.
 pub type BoxedPotential = Box<dyn SavablePotential + Send>;
 
-/// The map CAML's expert successes come from: `caml.demonstrations_map`, else the run's own map.
+/// The map CAML's expert successes come from: `caml.demonstrations_map`, else the run's own map
+/// (the first of `train_maps` for a map pool).
 pub fn demonstrations_map<'a>(spec: &'a RunSpec, settings: &'a TrainConfig) -> &'a str {
-    settings.caml.demonstrations_map.as_deref().unwrap_or(&spec.map)
+    settings.caml.demonstrations_map.as_deref().or(settings.train_maps.first().map(String::as_str)).unwrap_or(&spec.map)
 }
 
 /// Builds the potential network a run's method needs (or `None` for ER): the pre-trained MN or

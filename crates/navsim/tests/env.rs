@@ -230,6 +230,41 @@ fn vec_env_parallel_equals_sequential_with_autoreset() {
     assert_eq!(sequential, run(2).0);
 }
 
+/// A vector env over a map pool: vector episode e runs on map e mod pool, autoreset moves an env
+/// to its next map, and threads change nothing.
+#[test]
+fn vec_env_over_a_map_pool_cycles_the_maps_and_is_thread_independent() {
+    let names = ["t_map_1", "t_map_2", "gt_map_1"];
+    let maps: Vec<Arc<Map>> = names.iter().map(|m| Arc::new(builtin::map(m).unwrap())).collect();
+    let config = EnvConfig::for_map(&maps[0]);
+    let run = |threads: usize| {
+        let mut venv = VecEnv::over_maps(maps.clone(), config.clone(), 4).unwrap().with_threads(threads).unwrap();
+        venv.reset(9).unwrap();
+        let mut visits: Vec<Vec<String>> = venv.envs().iter().map(|e| vec![e.map().name().to_string()]).collect();
+        let mut log = Vec::new();
+        for _ in 0..400 {
+            let step = venv.step(&[Action::new(0.8, 0.1); 4]).unwrap();
+            log.push(step.observations.to_vec());
+            let ended: Vec<usize> = step.results.iter().enumerate().filter(|(_, r)| r.outcome.is_done()).map(|(i, _)| i).collect();
+            for i in ended {
+                visits[i].push(venv.envs()[i].map().name().to_string());
+            }
+        }
+        (visits, log)
+    };
+    let (visits, log) = run(1);
+    for (i, v) in visits.iter().enumerate() {
+        assert!(v.len() >= 3, "env {i} should finish episodes: {v:?}");
+        for (k, name) in v.iter().enumerate() {
+            assert_eq!(name, names[(i + 4 * k) % 3], "env {i}, episode {k}");
+        }
+    }
+    assert_eq!(log, run(2).1, "parallel stepping must match sequential");
+    let odd = Arc::new(builtin::map("t_map_1").unwrap());
+    assert!(VecEnv::over_maps(vec![], config.clone(), 2).is_err());
+    assert!(VecEnv::over_maps(vec![odd], config, 0).is_err());
+}
+
 #[test]
 fn vec_env_rejects_wrong_action_count() {
     let m = Arc::new(builtin::map("t_map_1").unwrap());

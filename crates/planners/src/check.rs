@@ -6,6 +6,7 @@
 use std::collections::VecDeque;
 use std::sync::Arc;
 
+use navsim::map::TaskSpec;
 use navsim::{Env, EnvConfig, Map, Outcome, Vec2};
 use serde::{Deserialize, Serialize};
 
@@ -14,6 +15,7 @@ use crate::error::{Error, Result};
 use crate::expert::{run_episode, Expert, ExpertConfig};
 use crate::greedy::{GreedyAgent, GreedyConfig};
 use crate::grid::{Cell, GridConfig, OccupancyGrid};
+use navsim::rollout::drive_agent;
 
 /// How to check a map.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -91,6 +93,8 @@ pub struct MapCheck {
     pub free_area: f64,
     /// The A* path from the map's start to its goal (the reset of `seed`), for comparisons.
     pub reference_path: Vec<Vec2>,
+    /// Distance (m) the expert drove in each episode, in episode order (0 for an infeasible one).
+    pub expert_distances: Vec<f32>,
 }
 
 impl MapCheck {
@@ -110,15 +114,21 @@ pub fn check_map(map: &Map, env_config: &EnvConfig, config: &MapCheckConfig) -> 
     let mut expert = Expert::for_map(&map, config.expert.clone())?;
     let mut greedy = GreedyAgent::new(config.greedy.clone())?;
     let (mut greedy_counts, mut expert_counts) = (OutcomeCounts::default(), OutcomeCounts::default());
+    let mut expert_distances = Vec::with_capacity(config.episodes);
     for k in 0..config.episodes as u64 {
         let seed = config.seed.wrapping_add(k);
         env.reset(Some(seed))?;
         greedy_counts.push(run_episode(&mut greedy, &mut env)?.outcome);
         env.reset(Some(seed))?;
-        match run_episode(&mut expert, &mut env) {
-            Ok(result) => expert_counts.push(result.outcome),
+        // `drive_agent` rather than `run_episode`: the poses give the distance driven.
+        match drive_agent(&mut env, &mut expert) {
+            Ok(record) => {
+                expert_counts.push(record.outcome);
+                expert_distances.push(record.poses.windows(2).map(|w| w[0].position().distance(w[1].position())).sum());
+            }
             Err(Error::StartBlocked { .. } | Error::GoalBlocked { .. } | Error::Unreachable { .. } | Error::OutOfGrid { .. }) => {
-                expert_counts.infeasible += 1
+                expert_counts.infeasible += 1;
+                expert_distances.push(0.0);
             }
             Err(e) => return Err(e),
         }
@@ -133,7 +143,25 @@ pub fn check_map(map: &Map, env_config: &EnvConfig, config: &MapCheckConfig) -> 
         expert: expert_counts,
         free_area: reachable_area(&grid, start),
         reference_path,
+        expert_distances,
     })
+}
+
+/// Length (m) of the A* path ([`plan`] with its default line-of-sight pruning, summed over the
+/// waypoints' segments) from a fixed task's start, as the map file gives it (no start noise), to
+/// its goal on [`OccupancyGrid::from_map`]`(map, grid)`: the geodesic a planner would follow.
+/// Errors: a random task ([`Error::InvalidConfig`] naming `task`), a blocked or unreachable goal
+/// (the errors of [`plan`]).
+pub fn shortest_path_length(map: &Map, grid: &GridConfig) -> Result<f32> {
+    let TaskSpec::Fixed { start, goal, .. } = map.task() else {
+        return Err(Error::InvalidConfig {
+            field: "task",
+            reason: format!("map `{}` has a random task: a shortest path needs a fixed start and goal", map.name()),
+        });
+    };
+    let grid = OccupancyGrid::from_map(map, grid)?;
+    let path = plan(&grid, Vec2::new(start.x, start.y), Vec2::new(goal.x, goal.y), &PlanConfig::default())?;
+    Ok(path.waypoints.windows(2).map(|w| w[0].distance(w[1])).sum())
 }
 
 /// Area (m²) of the free cells of `grid` 8-connected to the cell of `from` (0 if it is blocked).
@@ -217,6 +245,23 @@ fn distance_to_polyline(q: Vec2, p: &[Vec2]) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use navsim::map::{GoalPoint, MapSpec, StartPose};
+
+    fn task_map(task: TaskSpec) -> Map {
+        Map::from_spec(MapSpec::new("empty", vec![(0.0, 0.0), (8.0, 0.0), (8.0, 5.0), (0.0, 5.0)], task), "test").unwrap()
+    }
+
+    #[test]
+    fn the_shortest_path_in_an_empty_room_is_the_straight_line_and_a_random_task_is_an_error() {
+        let fixed =
+            TaskSpec::Fixed { start: StartPose { x: 1.0, y: 1.0, heading_deg: 0.0 }, goal: GoalPoint { x: 7.0, y: 4.0 }, clearance: 0.3 };
+        let length = shortest_path_length(&task_map(fixed), &GridConfig::default()).unwrap();
+        let straight = 45f32.sqrt();
+        assert!((length / straight - 1.0).abs() < 0.03, "{length} vs {straight}");
+        let random = TaskSpec::Random { min_distance: 3.0, clearance: 0.3 };
+        let err = shortest_path_length(&task_map(random), &GridConfig::default()).unwrap_err();
+        assert!(err.to_string().contains("task"), "{err}");
+    }
 
     #[test]
     fn a_path_against_itself_has_no_change_and_a_shifted_one_its_offset() {

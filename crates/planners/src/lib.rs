@@ -12,7 +12,7 @@ pub mod grid;
 pub mod random;
 
 pub use astar::{astar, plan, GridPath, PlanConfig, WorldPath};
-pub use check::{check_map, path_change, MapCheck, MapCheckConfig, OutcomeCounts, PathChange};
+pub use check::{check_map, path_change, shortest_path_length, MapCheck, MapCheckConfig, OutcomeCounts, PathChange};
 pub use dwa::{Dwa, DwaChoice, DwaConfig};
 pub use error::{Error, Result};
 pub use expert::{run_episode, Agent, EpisodeResult, Expert, ExpertConfig, ExpertStats};

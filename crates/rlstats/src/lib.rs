@@ -3,6 +3,7 @@
 
 mod aggregate;
 mod bootstrap;
+mod crossed;
 mod error;
 mod holm;
 mod hypothesis;
@@ -18,6 +19,7 @@ mod validate;
 
 pub use aggregate::{iqm, mean, median, percentile, Aggregate};
 pub use bootstrap::{stratified_bootstrap_ci, Interval};
+pub use crossed::crossed_bootstrap_ci;
 pub use error::{Error, Result};
 pub use holm::{holm, HolmDecision};
 pub use hypothesis::{Alternative, Method, TestResult};
