@@ -207,6 +207,20 @@ impl<'a> MapFigure<'a> {
         }
     }
 
+    /// The figure as an RGB image in memory: `(width, height, pixels)`, row-major, 3 bytes a pixel
+    /// (what a Gymnasium `render_mode="rgb_array"` returns).
+    pub fn to_rgb(&self) -> Result<(u32, u32, Vec<u8>)> {
+        let (w, h) = self.size();
+        let mut pixels = vec![0u8; w as usize * h as usize * 3];
+        {
+            let root = BitMapBackend::with_buffer(&mut pixels, (w, h)).into_drawing_area();
+            let here = Path::new("<memory>");
+            self.draw(&root, here)?;
+            root.present().map_err(|e| render_err(here, e))?;
+        }
+        Ok((w, h, pixels))
+    }
+
     /// Draws the figure onto any plotters drawing area (`file` is only used in errors).
     pub fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, file: &Path) -> Result<()> {
         register_font();

@@ -58,3 +58,22 @@ fn unsupported_extension_and_unwritable_path_are_errors() {
     assert!(MapFigure::new(&map).save(file.join("sub/a.png")).is_err());
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn a_figure_renders_to_an_rgb_array_the_size_of_its_png() {
+    let map = navsim::builtin::map("t_map_1").unwrap();
+    let figure = navsim::render::MapFigure::new(&map).title("t_map_1").width(320);
+    let (w, h, pixels) = figure.to_rgb().unwrap();
+    assert_eq!(w, 320);
+    assert_eq!(pixels.len(), (w * h * 3) as usize);
+    // Mostly white background, some dark walls.
+    let white = pixels.chunks_exact(3).filter(|p| p == &[255, 255, 255]).count();
+    let dark = pixels.chunks_exact(3).filter(|p| p.iter().all(|&c| c < 120)).count();
+    assert!(white > pixels.len() / 6 && dark > 50, "white {white}, dark {dark}");
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("f.png");
+    figure.save(&png).unwrap();
+    let decoder = png::Decoder::new(std::fs::File::open(&png).unwrap());
+    let info = decoder.read_info().unwrap().info().clone();
+    assert_eq!((info.width, info.height), (w, h));
+}

@@ -1,0 +1,220 @@
+"""mapless for Python: navsim as a Gymnasium env and vector env, and the matching-network reward.
+
+>>> import mapless
+>>> env = mapless.NavEnv("t_map_1")
+>>> obs, info = env.reset(seed=0)
+>>> obs.shape
+(94,)
+>>> obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+>>> info["outcome"] in mapless.OUTCOMES
+True
+
+The simulation runs in Rust (``mapless._native``); bad input raises ``ValueError`` with the Rust
+error message.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from . import _native
+from ._native import builtin_maps, rust_rollout, shaping_term
+
+__all__ = [
+    "OUTCOMES",
+    "NavEnv",
+    "NavVectorEnv",
+    "MnPotential",
+    "MnShaping",
+    "builtin_maps",
+    "rust_rollout",
+    "shaping_term",
+]
+
+#: What an episode step can end in; ``info["outcome"]`` is one of these.
+OUTCOMES = ("running", "arrived", "collided", "timed_out")
+
+
+def _spaces(native) -> tuple[spaces.Box, spaces.Box]:
+    obs = spaces.Box(native.observation_low(), native.observation_high(), dtype=np.float32)
+    (lo, hi) = native.action_bounds()
+    act = spaces.Box(np.array(lo, dtype=np.float32), np.array(hi, dtype=np.float32), dtype=np.float32)
+    return obs, act
+
+
+class NavEnv(gym.Env):
+    """A navsim map as a Gymnasium env.
+
+    The observation is ``[scan (beams, m), goal distance (m), goal bearing (rad), previous v,
+    previous w]``; the action is ``(v, w)`` in the robot's box (``[0, 0.8] × [-0.5, 0.5]`` for the
+    paper's robot). The reward is the paper's ER: +100 on arrival, −50 on collision, and
+    100 · (d_{t−1} − d_t). ``terminated`` is arrival or collision, ``truncated`` the step limit.
+
+    Args:
+        map: a built-in map (``"t_map_1"``, see :func:`builtin_maps`), a RON map file, or a ROS
+            map_server YAML file with its task file.
+        world: ``"ideal"`` or ``"gazebo"`` (laser noise, acceleration limits, step jitter,
+            start-pose noise); ``None`` keeps the map's own.
+        beams: laser beams (default: the map's, 90).
+        max_steps: the step limit (default 200).
+        render_mode: ``None`` or ``"rgb_array"``.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
+
+    def __init__(
+        self,
+        map: str = "t_map_1",
+        world: str | None = None,
+        beams: int | None = None,
+        max_steps: int | None = None,
+        render_mode: str | None = None,
+    ):
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self._native = _native.NativeEnv(map, world, beams, max_steps)
+        self.observation_space, self.action_space = _spaces(self._native)
+        self.render_mode = render_mode
+        self.beams = self._native.beams
+        self.map_name = self._native.map_name
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        # navsim seeds itself: a seed restarts its stream, None continues it.
+        obs = self._native.reset(seed)
+        return obs, {}
+
+    def step(self, action):
+        action = np.asarray(action, dtype=np.float32).reshape(-1)
+        obs, reward, terminated, truncated, code, d, d_prev = self._native.step(action)
+        info = {"outcome": OUTCOMES[code], "goal_distance": d, "prev_goal_distance": d_prev}
+        return obs, reward, terminated, truncated, info
+
+    def render(self):
+        if self.render_mode == "rgb_array":
+            return self._native.render()
+        return None
+
+
+# `gymnasium.make("mapless/Nav-v0", map="t_map_1")` builds a NavEnv (with Gymnasium's wrappers).
+gym.register(id="mapless/Nav-v0", entry_point="mapless:NavEnv")
+
+
+class NavVectorEnv(VectorEnv):
+    """``num_envs`` copies of a navsim map stepped in Rust, as a Gymnasium vector env.
+
+    Autoreset is Gymnasium's default, next-step: the step after an episode ends resets that env
+    and returns its first observation with reward 0 (its action is ignored). ``reset(seed=s)``
+    seeds env ``i`` with ``s + i``, as ``gymnasium.vector.SyncVectorEnv`` does, and gives exactly
+    the numbers of a ``SyncVectorEnv`` of :class:`NavEnv` s.
+
+    The arrays returned by :meth:`step` and :meth:`reset` are buffers that the env overwrites on
+    its next call (no copy per step); copy them to keep them. ``info`` holds ``"outcome"`` (codes
+    into :data:`OUTCOMES`) and ``"goal_distance"``.
+
+    Args:
+        num_envs: how many envs.
+        map, world, beams, max_steps: as for :class:`NavEnv`.
+        threads: Rust threads that step the envs (default: the machine's cores).
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(
+        self,
+        num_envs: int,
+        map: str = "t_map_1",
+        world: str | None = None,
+        beams: int | None = None,
+        max_steps: int | None = None,
+        threads: int | None = None,
+    ):
+        self._native = _native.NativeVecEnv(map, num_envs, world, beams, max_steps, threads)
+        single = _native.NativeEnv(map, world, beams, max_steps)
+        self.num_envs = num_envs
+        self.single_observation_space, self.single_action_space = _spaces(single)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self._mask = np.ones(num_envs, dtype=bool)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        return self._native.reset(seed), {}
+
+    def step(self, actions):
+        actions = np.ascontiguousarray(actions, dtype=np.float32)
+        obs, rewards, terminated, truncated, outcomes, distance = self._native.step(actions)
+        info = {"outcome": outcomes, "_outcome": self._mask, "goal_distance": distance, "_goal_distance": self._mask}
+        return obs, rewards, terminated, truncated, info
+
+
+class MnPotential:
+    """The pre-trained matching network as a potential φ ∈ (0, 1) of the trajectory so far.
+
+    Load it with :meth:`load`; feed it every state of an episode with :meth:`step` after
+    :meth:`reset_env`. It is frozen: Python learners get the pre-trained network's φ.
+    """
+
+    def __init__(self, native):
+        self._native = native
+
+    @classmethod
+    def load(cls, checkpoint: str, pre_dataset: str = "data/pre_dataset", num_envs: int = 1, seed: int = 0) -> "MnPotential":
+        """The network of ``checkpoint`` (``mn.safetensors``, its ``mn.ron`` beside it), with its
+        support set drawn from the Pre-data set at ``pre_dataset`` (``mapless collect`` makes it)."""
+        return cls(_native.NativeMnPotential(checkpoint, pre_dataset, num_envs, seed))
+
+    @property
+    def num_envs(self) -> int:
+        return self._native.num_envs
+
+    def reset_env(self, env: int = 0) -> None:
+        self._native.reset_env(env)
+
+    def step(self, observations: np.ndarray, beams: int) -> np.ndarray:
+        """φ after feeding ``observations`` (``(num_envs, obs_len)`` NavEnv observations)."""
+        obs = np.atleast_2d(np.asarray(observations, dtype=np.float32))
+        scans = np.ascontiguousarray(obs[:, :beams])
+        extras = np.ascontiguousarray(obs[:, beams : beams + 2])
+        return self._native.step(scans, extras)
+
+
+class MnShaping(gym.Wrapper):
+    """Adds the paper's MN shaping term to a :class:`NavEnv`'s reward:
+    ``scale · (γ·φ(s′) − φ(s))``, with φ = 0 at terminal states (arrival, collision), so the
+    optimal policy is unchanged (Ng et al. 1999). With ER underneath this is the paper's ER+MNR.
+
+    ``info["phi"]`` is φ(s′) and ``info["shaping"]`` the term added.
+    """
+
+    def __init__(self, env: gym.Env, potential: MnPotential, gamma: float = 0.96, scale: float = 100.0):
+        super().__init__(env)
+        if potential.num_envs != 1:
+            raise ValueError(f"MnShaping wraps one env; the potential scores {potential.num_envs}")
+        self.potential = potential
+        self.gamma = float(gamma)
+        self.scale = float(scale)
+        self._beams = env.unwrapped.beams
+        self._phi = 0.0
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self.potential.reset_env(0)
+        self._phi = float(self.potential.step(obs, self._beams)[0])
+        info["phi"] = self._phi
+        return obs, info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        phi_next = float(self.potential.step(obs, self._beams)[0])
+        term = self.scale * shaping_term(self._phi, phi_next, bool(terminated), self.gamma)
+        self._phi = phi_next
+        info["phi"] = phi_next
+        info["shaping"] = term
+        return obs, reward + term, terminated, truncated, info
