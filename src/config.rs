@@ -293,6 +293,15 @@ pub fn map_label(name_or_path: &str) -> String {
     Path::new(name_or_path).file_stem().and_then(|s| s.to_str()).unwrap_or(name_or_path).to_string()
 }
 
+/// Parses a RON config (`implicit_some`: `world: (preset: Gazebo)` needs no `Some`); a syntax or
+/// schema error names `origin`, the line and the column.
+pub fn parse_ron<T: serde::de::DeserializeOwned>(text: &str, origin: &str) -> Result<T> {
+    ron::Options::default()
+        .with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
+        .from_str(text)
+        .map_err(|e| Error::Config { file: origin.to_string(), message: format!("{}:{}: {}", e.position.line, e.position.col, e.code) })
+}
+
 impl ExperimentConfig {
     /// Reads and validates an experiment file.
     pub fn load(path: impl AsRef<Path>) -> Result<ExperimentConfig> {
@@ -303,10 +312,7 @@ impl ExperimentConfig {
 
     /// Parses and validates RON; `origin` names the source in errors.
     pub fn from_ron_str(text: &str, origin: &str) -> Result<ExperimentConfig> {
-        let config: ExperimentConfig =
-            ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME).from_str(text).map_err(|e| {
-                Error::Config { file: origin.to_string(), message: format!("{}:{}: {}", e.position.line, e.position.col, e.code) }
-            })?;
+        let config: ExperimentConfig = parse_ron(text, origin)?;
         config.validate(origin)?;
         Ok(config)
     }

@@ -122,10 +122,7 @@ impl BenchmarkDef {
 
     /// Parses and validates RON; `origin` names the source in errors.
     pub fn from_ron_str(text: &str, origin: &str) -> Result<BenchmarkDef> {
-        let def: BenchmarkDef =
-            ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME).from_str(text).map_err(|e| {
-                Error::Config { file: origin.into(), message: format!("{}:{}: {}", e.position.line, e.position.col, e.code) }
-            })?;
+        let def: BenchmarkDef = crate::config::parse_ron(text, origin)?;
         def.validate(origin)?;
         Ok(def)
     }
