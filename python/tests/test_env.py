@@ -151,3 +151,18 @@ def test_vector_env_reuses_its_buffers():
     obs, _ = venv.reset(seed=0)
     step_obs = venv.step(np.zeros((8, 2), dtype=np.float32))[0]
     assert np.shares_memory(obs, step_obs), "no per-step copy: the same buffer is returned"
+
+
+def test_vector_env_works_under_gymnasiums_vector_wrappers():
+    # Gymnasium 1.x ships no vector-env checker; its own vector wrappers are the users' check.
+    from gymnasium.wrappers.vector import RecordEpisodeStatistics
+
+    venv = RecordEpisodeStatistics(mapless.NavVectorEnv(4, map="t_map_1", max_steps=30))
+    venv.reset(seed=0)
+    episodes = 0
+    for _ in range(100):
+        _, _, _, _, info = venv.step(venv.action_space.sample())
+        if "episode" in info:
+            episodes += int(info["_episode"].sum())
+            assert (info["episode"]["l"][info["_episode"]] <= 30).all()
+    assert episodes >= 4
