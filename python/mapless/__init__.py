@@ -48,6 +48,14 @@ def _spaces(native) -> tuple[spaces.Box, spaces.Box]:
     return obs, act
 
 
+def _first_seed(env, seed: int | None) -> int | None:
+    """`seed`, or for an env never seeded a seed drawn from its Gymnasium generator."""
+    if seed is None and not getattr(env, "_seeded", False):
+        seed = int(env.np_random.integers(0, 2**63 - 1))
+    env._seeded = True
+    return seed
+
+
 class NavEnv(gym.Env):
     """A navsim map as a Gymnasium env.
 
@@ -86,7 +94,9 @@ class NavEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        # navsim seeds itself: a seed restarts its stream, None continues it.
+        # navsim seeds itself: a seed restarts its stream, None continues it. The first reset
+        # without a seed draws one from Gymnasium's generator (OS entropy), as Gymnasium envs do.
+        seed = _first_seed(self, seed)
         obs = self._native.reset(seed)
         return obs, {}
 
@@ -145,7 +155,7 @@ class NavVectorEnv(VectorEnv):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        return self._native.reset(seed), {}
+        return self._native.reset(_first_seed(self, seed)), {}
 
     def step(self, actions):
         actions = np.ascontiguousarray(actions, dtype=np.float32)

@@ -166,3 +166,14 @@ def test_vector_env_works_under_gymnasiums_vector_wrappers():
             episodes += int(info["_episode"].sum())
             assert (info["episode"]["l"][info["_episode"]] <= 30).all()
     assert episodes >= 4
+
+
+def test_unseeded_envs_differ_and_seeded_ones_repeat():
+    starts = {tuple(mapless.NavEnv("t_map_1_v2", world="gazebo").reset()[0][-4:-2]) for _ in range(4)}
+    assert len(starts) > 1, "unseeded gazebo envs draw their own start noise"
+    a, b = mapless.NavEnv("t_map_1_v2", world="gazebo"), mapless.NavEnv("t_map_1_v2", world="gazebo")
+    np.testing.assert_array_equal(a.reset(seed=9)[0], b.reset(seed=9)[0])
+    np.testing.assert_array_equal(a.reset()[0], b.reset()[0])
+    venv = mapless.NavVectorEnv(4, map="t_map_1_v2", world="gazebo")
+    rows = venv.reset()[0]
+    assert len({tuple(r[-4:-2]) for r in rows}) == 4, "every sub-env gets its own seed"
