@@ -177,3 +177,10 @@ def test_unseeded_envs_differ_and_seeded_ones_repeat():
     venv = mapless.NavVectorEnv(4, map="t_map_1_v2", world="gazebo")
     rows = venv.reset()[0]
     assert len({tuple(r[-4:-2]) for r in rows}) == 4, "every sub-env gets its own seed"
+
+
+def test_the_package_docstring_example_runs():
+    import doctest
+
+    result = doctest.testmod(mapless)
+    assert result.attempted >= 5 and result.failed == 0, result
