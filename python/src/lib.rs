@@ -12,7 +12,7 @@ use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyRe
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use rayon::prelude::*;
-use shaping::{RewardConfig, RewardFunction, RewardKind, Shaper, StepOutcome, Transition};
+use shaping::{RewardConfig, RewardFunction, RewardKind, Shaper, Transition};
 
 /// Largest vector env.
 const MAX_ENVS: usize = 65_536;
@@ -59,12 +59,7 @@ fn outcome_code(o: Outcome) -> u8 {
 }
 
 fn step_reward(reward: &RewardFunction, step: &Step) -> Result<f32, shaping::Error> {
-    let outcome = match step.outcome {
-        Outcome::Running => StepOutcome::Running,
-        Outcome::Arrived => StepOutcome::Arrived,
-        Outcome::Collided => StepOutcome::Collided,
-        Outcome::TimedOut => StepOutcome::TimedOut,
-    };
+    let outcome = mapless::rollout::step_outcome(step.outcome);
     Ok(reward.reward(&Transition::new(outcome, step.info.prev_goal_distance, step.info.goal_distance))?.total)
 }
 

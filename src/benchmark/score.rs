@@ -9,7 +9,7 @@ use navsim::rollout::{drive, drive_agent, EpisodeRecord};
 use navsim::{Env, EnvConfig, Map, Outcome};
 use planners::astar::{plan, PlanConfig};
 use planners::grid::{GridConfig, OccupancyGrid};
-use planners::{Expert, ExpertConfig, GreedyAgent, GreedyConfig};
+use planners::{Expert, GreedyAgent, GreedyConfig};
 use ppo::PpoAgent;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -98,25 +98,30 @@ pub struct ScoreRow {
     pub spl: f32,
 }
 
-/// ℓ of every item, and whether it is the straight-line fallback.
+/// ℓ of every item, and whether it is the straight-line fallback. Items of one map are
+/// consecutive (the paper maps' episodes): each map's grid is inflated once.
 fn references(items: &[TestItem], world: Option<&navsim::world::WorldSection>) -> Result<Vec<(f32, bool)>> {
-    items
+    let runs = items.chunk_by(|a, b| Arc::ptr_eq(&a.map, &b.map)).collect::<Vec<_>>();
+    let per_map: Vec<Vec<(f32, bool)>> = runs
         .par_iter()
-        .map(|item| {
-            let mut env = Env::new(item.map.clone(), env_config(&item.map, world))?;
-            env.reset(Some(item.episode_seed))?;
-            let (start, goal) = (env.pose().position(), env.goal());
-            let grid = OccupancyGrid::from_map(&item.map, &GridConfig::default())?;
-            Ok(match plan(&grid, start, goal, &PlanConfig::default()) {
-                Ok(path) => (path_length(&path.waypoints), false),
-                Err(_) => (goal.distance(start), true),
-            })
+        .map(|same_map| {
+            let map = &same_map[0].map;
+            let grid = OccupancyGrid::from_map(map, &GridConfig::default())?;
+            let mut env = Env::new(map.clone(), env_config(map, world))?;
+            same_map
+                .iter()
+                .map(|item| {
+                    env.reset(Some(item.episode_seed))?;
+                    let (start, goal) = (env.pose().position(), env.goal());
+                    Ok(match plan(&grid, start, goal, &PlanConfig::default()) {
+                        Ok(path) => (path.length, false),
+                        Err(_) => (goal.distance(start), true),
+                    })
+                })
+                .collect()
         })
-        .collect()
-}
-
-fn path_length(points: &[navsim::Vec2]) -> f32 {
-    points.windows(2).map(|w| w[0].distance(w[1])).sum()
+        .collect::<Result<_>>()?;
+    Ok(per_map.concat())
 }
 
 fn row(controller: &str, train_seed: Option<u64>, item: &TestItem, reference: (f32, bool), episode: Option<&EpisodeRecord>) -> ScoreRow {
@@ -127,8 +132,7 @@ fn row(controller: &str, train_seed: Option<u64>, item: &TestItem, reference: (f
                 Outcome::Collided => ItemOutcome::Collided,
                 _ => ItemOutcome::TimedOut,
             };
-            let positions: Vec<navsim::Vec2> = e.poses.iter().map(|p| p.position()).collect();
-            (outcome, e.steps(), path_length(&positions))
+            (outcome, e.steps(), e.path_length())
         }
         None => (ItemOutcome::Infeasible, 0, 0.0),
     };
@@ -234,7 +238,7 @@ fn score_expert(items: &[TestItem], refs: &[(f32, bool)], config: &EnvConfig) ->
     for (item, r) in items.iter().zip(refs) {
         // One expert per map: its grid is inflated once.
         if expert.as_ref().is_none_or(|(origin, _)| origin != item.map.origin()) {
-            expert = Some((item.map.origin().into(), Expert::for_map(&item.map, ExpertConfig::default())?));
+            expert = Some((item.map.origin().into(), crate::rollout::expert_for(&item.map)?));
         }
         let (_, agent) = expert.as_mut().expect("just built");
         let mut env = reset_envs(std::slice::from_ref(item), config)?.pop().expect("one item");

@@ -483,7 +483,7 @@ fn figures(def: &BenchmarkDef, cells: &[Cell], runs: &[RunSummary], split: &Spli
             Ok((start, goal, agent(&mut env)?))
         };
         let (start, goal, expert) = episode(&mut |env| {
-            let mut expert = planners::Expert::for_map(env.map(), planners::ExpertConfig::default())?;
+            let mut expert = crate::rollout::expert_for(env.map())?;
             Ok(drive_agent(env, &mut expert).map(|e| e.poses).unwrap_or_default())
         })?;
         let (_, _, greedy) = episode(&mut |env| {

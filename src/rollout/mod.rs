@@ -77,6 +77,17 @@ pub fn check_policy_fits(agent: &PpoAgent, config: &EnvConfig, what: &str) -> Re
     Ok(())
 }
 
+/// How a navsim step ended, as the reward terms of `shaping` see it (`shaping` knows nothing of
+/// the simulator).
+pub fn step_outcome(o: navsim::Outcome) -> shaping::StepOutcome {
+    match o {
+        navsim::Outcome::Running => shaping::StepOutcome::Running,
+        navsim::Outcome::Arrived => shaping::StepOutcome::Arrived,
+        navsim::Outcome::Collided => shaping::StepOutcome::Collided,
+        navsim::Outcome::TimedOut => shaping::StepOutcome::TimedOut,
+    }
+}
+
 /// The A* + DWA expert of a map with the default config (its grid is inflated for the map's robot).
 pub fn expert_for(map: &Map) -> Result<Expert> {
     Ok(Expert::for_map(map, ExpertConfig::default())?)

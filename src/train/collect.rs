@@ -6,16 +6,17 @@
 use std::time::Instant;
 
 use navsim::rollout::Controller;
-use navsim::{Action, Env, EnvConfig, Outcome, Step};
+use navsim::{Action, Env, EnvConfig, Step};
 use ppo::{ActOutput, BufferStep, PpoAgent, RolloutBuffer};
 use rand_chacha::ChaCha8Rng;
-use shaping::{RewardFunction, RewardTerms, StepOutcome, Transition};
+use shaping::{RewardFunction, RewardTerms, Transition};
 
 use super::potential::BoxedPotential;
 use super::{StepRecord, Timings};
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
 use crate::rollout::inputs::{policy_input, policy_input_len, split_inputs};
+use crate::rollout::step_outcome;
 
 /// What the trainer keeps of each env's episode besides navsim's record.
 #[derive(Debug, Clone, Default)]
@@ -186,15 +187,6 @@ impl Controller for Collector<'_> {
 fn potential_step(potential: &mut BoxedPotential, flats: &[Vec<f32>], beams: usize) -> Result<Vec<f32>> {
     let (scans, extras) = split_inputs(flats, beams);
     Ok(potential.step(&scans, &extras)?)
-}
-
-fn step_outcome(o: Outcome) -> StepOutcome {
-    match o {
-        Outcome::Running => StepOutcome::Running,
-        Outcome::Arrived => StepOutcome::Arrived,
-        Outcome::Collided => StepOutcome::Collided,
-        Outcome::TimedOut => StepOutcome::TimedOut,
-    }
 }
 
 fn add_terms(sum: &mut RewardTerms, t: &RewardTerms) {

@@ -138,6 +138,11 @@ impl EpisodeRecord {
         self.actions.len()
     }
 
+    /// Length (m) of the path the robot drove: the sum of its pose-to-pose distances.
+    pub fn path_length(&self) -> f32 {
+        self.poses.windows(2).map(|w| w[0].position().distance(w[1].position())).sum()
+    }
+
     /// Whether the robot reached the goal.
     pub fn arrived(&self) -> bool {
         self.outcome == Outcome::Arrived

@@ -120,11 +120,11 @@ pub fn check_map(map: &Map, env_config: &EnvConfig, config: &MapCheckConfig) -> 
         env.reset(Some(seed))?;
         greedy_counts.push(run_episode(&mut greedy, &mut env)?.outcome);
         env.reset(Some(seed))?;
-        // `drive_agent` rather than `run_episode`: the poses give the distance driven.
+        // `drive_agent` rather than `run_episode`: the record gives the distance driven.
         match drive_agent(&mut env, &mut expert) {
             Ok(record) => {
                 expert_counts.push(record.outcome);
-                expert_distances.push(record.poses.windows(2).map(|w| w[0].position().distance(w[1].position())).sum());
+                expert_distances.push(record.path_length());
             }
             Err(Error::StartBlocked { .. } | Error::GoalBlocked { .. } | Error::Unreachable { .. } | Error::OutOfGrid { .. }) => {
                 expert_counts.infeasible += 1;
@@ -160,8 +160,7 @@ pub fn shortest_path_length(map: &Map, grid: &GridConfig) -> Result<f32> {
         });
     };
     let grid = OccupancyGrid::from_map(map, grid)?;
-    let path = plan(&grid, Vec2::new(start.x, start.y), Vec2::new(goal.x, goal.y), &PlanConfig::default())?;
-    Ok(path.waypoints.windows(2).map(|w| w[0].distance(w[1])).sum())
+    Ok(plan(&grid, Vec2::new(start.x, start.y), Vec2::new(goal.x, goal.y), &PlanConfig::default())?.length)
 }
 
 /// Area (m²) of the free cells of `grid` 8-connected to the cell of `from` (0 if it is blocked).
