@@ -5,7 +5,6 @@
 
 use mapless::config::env_config;
 use navsim::builtin;
-use navsim::geometry::StaticGeometry;
 use navsim::map::{Obstacle, Point, TaskSpec};
 use navsim::world::WorldSection;
 use navsim::{Map, Vec2, WorldPreset};
@@ -144,7 +143,7 @@ fn gt_map_1_v2_changes_the_path_with_at_most_two_obstacles_and_keeps_wide_routes
     assert!(change.mean_deviation >= 0.3, "the A* path moves only {:.2} m on average", change.mean_deviation);
     // The start (1, 2.5) and the goal (7, 2.5) are more than 0.3 m from every surface, so the whole
     // path is checked, its ends included.
-    let geometry = StaticGeometry::build(&gt);
+    let geometry = gt.static_geometry();
     let points = resample(&gt_check.reference_path, 0.05);
     let (worst, at) =
         points.iter().map(|&p| (geometry.clearance(p), p)).fold((f32::INFINITY, Vec2::new(0.0, 0.0)), |a, b| if b.0 < a.0 { b } else { a });

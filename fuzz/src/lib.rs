@@ -1,9 +1,9 @@
 //! The bodies of the fuzz targets, shared by the `fuzz_targets/*` binaries.
 //!
 //! Each function takes the raw fuzzer input and must never panic (nor abort, nor hang) whatever
-//! the bytes: bad input is an `Err` from the library. The same input formats are decoded by the
-//! corpus-replay tests in `crates/*/tests/fuzz_corpus.rs`, which keep CI checking the committed
-//! corpora; keep both in step (see `fuzz/README.md`).
+//! the bytes: bad input is an `Err` from the library. `tests/replay.rs` runs these same functions
+//! over the committed corpora and crash regressions on stable, so CI checks every input on every
+//! submission (see `fuzz/README.md`).
 
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};

@@ -10,7 +10,8 @@
 True
 
 The simulation runs in Rust (``mapless._native``); bad input raises ``ValueError`` with the Rust
-error message.
+error message, or naming the argument out of range; ``step`` before ``reset`` raises Gymnasium's
+``ResetNeeded``, as its ``OrderEnforcing`` wrapper does.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
@@ -46,6 +48,28 @@ def _spaces(native) -> tuple[spaces.Box, spaces.Box]:
     (lo, hi) = native.action_bounds()
     act = spaces.Box(np.array(lo, dtype=np.float32), np.array(hi, dtype=np.float32), dtype=np.float32)
     return obs, act
+
+
+#: The most Rust threads a vector env may ask for.
+MAX_THREADS = 1024
+
+
+def _check_int(name: str, value, lo: int, hi: int | None = None, optional: bool = True):
+    """``value`` (``None`` when optional) as an int in ``[lo, hi]``, else a ``ValueError`` naming
+    ``name``: out-of-range numbers never reach Rust, where they would be an ``OverflowError``."""
+    if value is None and optional:
+        return None
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    value = int(value)
+    if value < lo or (hi is not None and value > hi):
+        bound = f"in {lo}..={hi}" if hi is not None else f">= {lo}"
+        raise ValueError(f"{name} must be {bound}, got {value}")
+    return value
+
+
+def _check_seed(seed):
+    return _check_int("seed", seed, 0, 2**64 - 1)
 
 
 def _first_seed(env, seed: int | None) -> int | None:
@@ -86,14 +110,18 @@ class NavEnv(gym.Env):
     ):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        beams, max_steps = _check_int("beams", beams, 1), _check_int("max_steps", max_steps, 1, 2**32 - 1)
         self._native = _native.NativeEnv(map, world, beams, max_steps)
+        self._needs_reset = True
         self.observation_space, self.action_space = _spaces(self._native)
         self.render_mode = render_mode
         self.beams = self._native.beams
         self.map_name = self._native.map_name
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        seed = _check_seed(seed)
         super().reset(seed=seed)
+        self._needs_reset = False
         # navsim seeds itself: a seed restarts its stream, None continues it. The first reset
         # without a seed draws one from Gymnasium's generator (OS entropy), as Gymnasium envs do.
         seed = _first_seed(self, seed)
@@ -101,6 +129,8 @@ class NavEnv(gym.Env):
         return obs, {}
 
     def step(self, action):
+        if self._needs_reset:
+            raise ResetNeeded("Cannot call env.step() before calling env.reset()")
         action = np.asarray(action, dtype=np.float32).reshape(-1)
         obs, reward, terminated, truncated, code, d, d_prev = self._native.step(action)
         info = {"outcome": OUTCOMES[code], "goal_distance": d, "prev_goal_distance": d_prev}
@@ -131,7 +161,8 @@ class NavVectorEnv(VectorEnv):
     Args:
         num_envs: how many envs.
         map, world, beams, max_steps: as for :class:`NavEnv`.
-        threads: Rust threads that step the envs (default: the machine's cores).
+        threads: Rust threads that step the envs, 1 to :data:`MAX_THREADS` (default: the
+            machine's cores).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
@@ -145,7 +176,11 @@ class NavVectorEnv(VectorEnv):
         max_steps: int | None = None,
         threads: int | None = None,
     ):
+        num_envs = _check_int("num_envs", num_envs, 1, optional=False)
+        beams, max_steps = _check_int("beams", beams, 1), _check_int("max_steps", max_steps, 1, 2**32 - 1)
+        threads = _check_int("threads", threads, 1, MAX_THREADS)
         self._native = _native.NativeVecEnv(map, num_envs, world, beams, max_steps, threads)
+        self._needs_reset = True
         single = _native.NativeEnv(map, world, beams, max_steps)
         self.num_envs = num_envs
         self.single_observation_space, self.single_action_space = _spaces(single)
@@ -154,10 +189,14 @@ class NavVectorEnv(VectorEnv):
         self._mask = np.ones(num_envs, dtype=bool)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        seed = _check_seed(seed)
         super().reset(seed=seed)
+        self._needs_reset = False
         return self._native.reset(_first_seed(self, seed)), {}
 
     def step(self, actions):
+        if self._needs_reset:
+            raise ResetNeeded("Cannot call env.step() before calling env.reset()")
         actions = np.ascontiguousarray(actions, dtype=np.float32)
         obs, rewards, terminated, truncated, outcomes, distance = self._native.step(actions)
         info = {"outcome": outcomes, "_outcome": self._mask, "goal_distance": distance, "_goal_distance": self._mask}
@@ -178,6 +217,8 @@ class MnPotential:
     def load(cls, checkpoint: str, pre_dataset: str = "data/pre_dataset", num_envs: int = 1, seed: int = 0) -> "MnPotential":
         """The network of ``checkpoint`` (``mn.safetensors``, its ``mn.ron`` beside it), with its
         support set drawn from the Pre-data set at ``pre_dataset`` (``mapless collect`` makes it)."""
+        num_envs = _check_int("num_envs", num_envs, 1, optional=False)
+        seed = _check_int("seed", seed, 0, 2**64 - 1, optional=False)
         return cls(_native.NativeMnPotential(checkpoint, pre_dataset, num_envs, seed))
 
     @property
@@ -185,7 +226,7 @@ class MnPotential:
         return self._native.num_envs
 
     def reset_env(self, env: int = 0) -> None:
-        self._native.reset_env(env)
+        self._native.reset_env(_check_int("env", env, 0, self.num_envs - 1, optional=False))
 
     def step(self, observations: np.ndarray, beams: int) -> np.ndarray:
         """φ after feeding ``observations`` (``(num_envs, obs_len)`` NavEnv observations)."""
@@ -207,6 +248,10 @@ class MnShaping(gym.Wrapper):
         super().__init__(env)
         if potential.num_envs != 1:
             raise ValueError(f"MnShaping wraps one env; the potential scores {potential.num_envs}")
+        if not 0.0 < float(gamma) <= 1.0:
+            raise ValueError(f"gamma must be in (0, 1], got {gamma}")
+        if not np.isfinite(float(scale)):
+            raise ValueError(f"scale must be finite, got {scale}")
         self.potential = potential
         self.gamma = float(gamma)
         self.scale = float(scale)

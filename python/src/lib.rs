@@ -281,6 +281,9 @@ impl NativeVecEnv {
         let config = env_config(&map, world, beams, max_steps)?;
         let first = Env::new(map, config).map_err(value_error)?;
         let obs_len = first.observation_len();
+        if threads == Some(0) {
+            return Err(value_error("threads must be at least 1, got 0"));
+        }
         let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
         let pool =
             if threads > 1 { Some(rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(value_error)?) } else { None };
@@ -509,7 +512,7 @@ fn rust_rollout<'py>(
 #[allow(clippy::type_complexity)]
 fn map_geometry<'py>(py: Python<'py>, map: &str) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyArray2<f32>>)> {
     let map = load_map(map)?;
-    let g = navsim::geometry::StaticGeometry::build(&map);
+    let g = map.static_geometry();
     let s = &g.primitives.segments;
     let segments: Vec<Vec<f32>> = (0..s.ax.len()).map(|i| vec![s.ax[i], s.ay[i], s.bx[i], s.by[i]]).collect();
     let c = &g.primitives.circles;

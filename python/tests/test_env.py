@@ -88,6 +88,15 @@ def test_maps_load_from_ron_and_map_server_yaml(tmp_path):
         (lambda: mapless.NavEnv("t_map_1", world="mars"), "world"),
         (lambda: mapless.NavEnv("t_map_1", beams=0), "beams"),
         (lambda: mapless.NavVectorEnv(0), "num_envs"),
+        (lambda: mapless.NavVectorEnv(2, threads=0), "threads must be in 1..=1024, got 0"),
+        (lambda: mapless.NavVectorEnv(2, threads=10**6), "threads"),
+        (lambda: mapless.NavVectorEnv(-1), "num_envs"),
+        (lambda: mapless.NavVectorEnv(2.5), "num_envs must be an integer"),
+        (lambda: mapless.NavEnv("t_map_1", beams=-3), "beams"),
+        (lambda: mapless.NavEnv("t_map_1", max_steps=0), "max_steps"),
+        (lambda: mapless.NavEnv("t_map_1", max_steps=2**40), "max_steps"),
+        (lambda: mapless.NavEnv("t_map_1").reset(seed=-1), "seed"),
+        (lambda: mapless.NavVectorEnv(2).reset(seed=2**64), "seed"),
     ],
 )
 def test_bad_construction_raises_with_the_rust_message(make, message):
@@ -184,3 +193,17 @@ def test_the_package_docstring_example_runs():
 
     result = doctest.testmod(mapless)
     assert result.attempted >= 5 and result.failed == 0, result
+
+
+@pytest.mark.parametrize("make", [lambda: mapless.NavEnv("t_map_1"), lambda: mapless.NavVectorEnv(2)])
+def test_step_before_reset_raises_as_gymnasiums_envs_do(make):
+    env = make()
+    with pytest.raises(gym.error.ResetNeeded):
+        env.step(env.action_space.sample())
+    env.reset(seed=0)
+    env.step(env.action_space.sample())
+
+
+def test_the_native_vector_env_refuses_zero_threads():
+    with pytest.raises(ValueError, match="threads must be at least 1"):
+        mapless._native.NativeVecEnv("t_map_1", 2, None, None, None, 0)

@@ -68,8 +68,12 @@ def test_bad_potential_input_raises(tiny_mn):
     with pytest.raises(ValueError, match="no_such"):
         mapless.MnPotential.load("no_such.safetensors", str(pre))
     potential = mapless.MnPotential.load(str(checkpoint), str(pre), num_envs=2)
-    with pytest.raises(ValueError, match="out of range"):
+    with pytest.raises(ValueError, match="env must be in 0..=1, got 5"):
         potential.reset_env(5)
+    with pytest.raises(ValueError, match="num_envs"):
+        mapless.MnPotential.load(str(checkpoint), str(pre), num_envs=0)
+    with pytest.raises(ValueError, match="seed"):
+        mapless.MnPotential.load(str(checkpoint), str(pre), seed=-1)
     with pytest.raises(ValueError):
         potential.step(np.zeros((1, 94), dtype=np.float32), 90)
     bad = np.zeros((2, 94), dtype=np.float32)
@@ -78,5 +82,10 @@ def test_bad_potential_input_raises(tiny_mn):
         potential.step(bad, 90)
     with pytest.raises(ValueError):
         mapless.MnShaping(mapless.NavEnv(), potential)
+    one = mapless.MnPotential.load(str(checkpoint), str(pre))
+    with pytest.raises(ValueError, match="gamma"):
+        mapless.MnShaping(mapless.NavEnv(), one, gamma=1.5)
+    with pytest.raises(ValueError, match="scale"):
+        mapless.MnShaping(mapless.NavEnv(), one, scale=float("inf"))
     with pytest.raises(ValueError):
         mapless.shaping_term(0.5, np.nan, False)

@@ -15,7 +15,7 @@ pub(crate) struct Footprint {
 impl Footprint {
     /// The exact footprint of a static obstacle.
     pub fn of(obstacle: &Obstacle) -> Footprint {
-        match StaticShape::from_obstacle(obstacle) {
+        match obstacle.shape() {
             StaticShape::Polygon(points) => Footprint { points, radius: 0.0 },
             StaticShape::Circle { center, radius } => Footprint { points: vec![center], radius },
         }

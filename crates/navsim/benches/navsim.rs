@@ -8,7 +8,7 @@ use std::hint::black_box;
 use std::sync::Arc;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use navsim::geometry::{StaticGeometry, Vec2};
+use navsim::geometry::Vec2;
 #[path = "../tests/support/reference.rs"]
 mod reference;
 use navsim::{builtin, Action, Env, EnvConfig, Laser, LaserConfig, Pose, VecEnv};
@@ -17,7 +17,7 @@ use rand_chacha::ChaCha8Rng;
 use reference::ReferenceWorld;
 
 fn free_poses(map: &navsim::Map, n: usize) -> Vec<Pose> {
-    let geometry = StaticGeometry::build(map);
+    let geometry = map.static_geometry();
     let (lo, hi) = map.bounds();
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let mut poses = Vec::with_capacity(n);
@@ -32,7 +32,7 @@ fn free_poses(map: &navsim::Map, n: usize) -> Vec<Pose> {
 
 fn scans(c: &mut Criterion) {
     let map = builtin::map("t_map_1").unwrap();
-    let geometry = StaticGeometry::build(&map);
+    let geometry = map.static_geometry();
     let reference = ReferenceWorld::new(&map, 0.0);
     let poses = free_poses(&map, 256);
     let mut group = c.benchmark_group("scan_t_map_1");

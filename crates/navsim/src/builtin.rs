@@ -40,7 +40,7 @@ pub const PRE_MAPS: &[&str] = &["pre_map_1", "pre_map_2", "pre_map_3", "pre_map_
 
 /// The RON source of a built-in map.
 pub fn map_source(name: &str) -> Result<&'static str> {
-    source(name).ok_or_else(|| Error::UnknownMap(name.to_string()))
+    source(name).ok_or_else(|| Error::UnknownMap { name: name.to_string(), known: NAMES.join(", ") })
 }
 
 /// A built-in map by name, parsed and validated.

@@ -10,7 +10,9 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::geometry::{wrap_angle, Mover, Pose, Primitives, StaticGeometry, Vec2};
 use crate::laser::{Laser, LaserConfig};
-use crate::map::{Map, RobotOverrides, TaskSpec};
+use crate::map::{Map, TaskSpec};
+pub use crate::outcome::{CollisionKind, Outcome};
+pub use crate::robot::RobotConfig;
 use crate::task::TaskSampler;
 use crate::world::{ramp, LaserNoise, WorldConfig, WorldModel};
 
@@ -20,36 +22,6 @@ const RAMP_PIECES: u32 = 4;
 
 /// Range (s) of the random obstacle phase drawn at reset on maps with `random_obstacle_phase`.
 const OBSTACLE_CLOCK_RANGE: f32 = 100.0;
-
-/// The robot: a disc driven as a unicycle. Defaults are the paper's limits.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct RobotConfig {
-    /// Radius (m). 0.15 m is a TurtleBot-sized base.
-    pub radius: f32,
-    /// Maximum linear speed v (m/s); v is clipped to `[0, max_linear]`.
-    pub max_linear: f32,
-    /// Maximum angular speed |w| (rad/s); w is clipped to `[−max_angular, max_angular]`.
-    pub max_angular: f32,
-}
-
-impl Default for RobotConfig {
-    fn default() -> Self {
-        RobotConfig { radius: 0.15, max_linear: 0.8, max_angular: 0.5 }
-    }
-}
-
-impl RobotConfig {
-    /// Applies a map's overrides.
-    pub fn with_overrides(mut self, o: Option<&RobotOverrides>) -> RobotConfig {
-        if let Some(o) = o {
-            self.radius = o.radius.unwrap_or(self.radius);
-            self.max_linear = o.max_linear.unwrap_or(self.max_linear);
-            self.max_angular = o.max_angular.unwrap_or(self.max_angular);
-        }
-        self
-    }
-}
 
 /// Environment configuration. [`EnvConfig::for_map`] applies a map's overrides to the defaults,
 /// which are the paper's: 0.5 s steps, 200 steps, goal radius 0.5 m, collision at a laser
@@ -252,39 +224,6 @@ impl Observation {
     }
 }
 
-/// How a step ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum Outcome {
-    /// The episode goes on.
-    Running,
-    /// Goal distance below the goal radius: terminated.
-    Arrived,
-    /// Contact with an obstacle, or a laser reading below the collision range: terminated.
-    Collided,
-    /// Step limit reached: truncated, not terminated.
-    TimedOut,
-}
-
-impl Outcome {
-    /// Arrived or Collided.
-    pub fn is_terminal(self) -> bool {
-        matches!(self, Outcome::Arrived | Outcome::Collided)
-    }
-    /// Anything but Running.
-    pub fn is_done(self) -> bool {
-        self != Outcome::Running
-    }
-}
-
-/// Why a collision was declared.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum CollisionKind {
-    /// The robot's disc touched an obstacle during a substep.
-    Contact,
-    /// The smallest laser reading fell below the collision range (the paper's rule).
-    Laser,
-}
-
 /// Diagnostics of one step. navsim computes no reward; these are what rewards are built from.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepInfo {
@@ -357,8 +296,8 @@ impl Env {
     /// Builds an environment; `config` usually comes from [`EnvConfig::for_map`].
     pub fn new(map: Arc<Map>, config: EnvConfig) -> Result<Env> {
         config.validate()?;
-        let geometry = Arc::new(StaticGeometry::build(&map));
-        let movers = Arc::new(map.spec().moving_obstacles.iter().map(Mover::new).collect());
+        let geometry = Arc::new(map.static_geometry());
+        let movers = Arc::new(map.spec().moving_obstacles.iter().map(crate::map::MovingObstacle::mover).collect());
         let laser = Laser::new(config.laser.clone())?;
         let world = WorldModel::new(&config.world, &config.laser_noise())?;
         let beams = config.laser.beams;
@@ -681,6 +620,12 @@ impl Env {
     /// The moving obstacles.
     pub fn movers(&self) -> &[Mover] {
         &self.movers
+    }
+
+    /// [`TaskSampler::sample_for_any_phase`] on this env's map: a task free of the static
+    /// obstacles and of each moving obstacle's whole path, whatever the episode's phase.
+    pub fn sample_task_for_any_phase(&self, sampler: &TaskSampler, rng: &mut impl Rng) -> Result<(Pose, Vec2)> {
+        sampler.sample_for_any_phase(&self.map, &self.geometry, &self.movers, rng)
     }
     /// Current pose.
     pub fn pose(&self) -> Pose {

@@ -58,7 +58,7 @@ pub enum Error {
     #[error("step called after the episode ended ({outcome:?}); call reset first")]
     EpisodeOver {
         /// How the episode ended.
-        outcome: crate::Outcome,
+        outcome: crate::outcome::Outcome,
     },
     /// Random task sampling found no valid start/goal pair.
     #[error("map `{map}`: no valid random task found in {attempts} attempts (min_distance {min_distance} m, clearance {clearance} m)")]
@@ -72,9 +72,22 @@ pub enum Error {
         /// Required clearance.
         clearance: f32,
     },
+    /// An input file is larger than navsim reads (see [`crate::read`]).
+    #[error("{}: the file is larger than the limit of {limit} bytes", file.display())]
+    FileTooLarge {
+        /// The file.
+        file: PathBuf,
+        /// The limit it exceeds.
+        limit: u64,
+    },
     /// No built-in map has this name.
-    #[error("no built-in map named `{0}` (known: {known})", known = crate::builtin::NAMES.join(", "))]
-    UnknownMap(String),
+    #[error("no built-in map named `{name}` (known: {known})")]
+    UnknownMap {
+        /// The name asked for.
+        name: String,
+        /// The built-in names, comma-separated.
+        known: String,
+    },
     /// A vector-environment call got the wrong number of actions.
     #[error("expected {expected} actions (one per env), got {got}")]
     ActionCount {

@@ -14,7 +14,22 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::geometry::{fast_atan2, Pose, Primitives, Vec2};
-use crate::map::LaserOverrides;
+
+/// Per-map laser overrides; absent fields keep [`LaserConfig`]'s defaults.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LaserOverrides {
+    /// Number of beams.
+    pub beams: Option<usize>,
+    /// Field of view in degrees.
+    pub fov_deg: Option<f32>,
+    /// Minimum range (m).
+    pub range_min: Option<f32>,
+    /// Maximum range (m).
+    pub range_max: Option<f32>,
+    /// Standard deviation of Gaussian range noise (m).
+    pub noise_std: Option<f32>,
+}
 
 /// Laser parameters. Defaults are the paper's: 270° field, 0.1–10 m.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -22,6 +22,11 @@
 //!   noise, acceleration limits and actuation noise, step jitter, start-pose noise, all seeded
 //!   from the episode seed.
 //!
+//! Each module imports only modules below it, in this order: `outcome`, `robot`, `geometry`
+//! (plain data and geometry, importing nothing); `error`, `read`, `world`, `laser`; `map` (the
+//! schema and its validation); `builtin`, `map_server`, `load`, `validate`, `task`; `env`,
+//! `vec_env`; `render`, `rollout`.
+//!
 //! navsim computes no learning reward: each step reports d_{t−1} and d_t, and rewards belong to
 //! the `shaping` crate.
 //!
@@ -58,8 +63,11 @@ pub mod laser;
 mod load;
 pub mod map;
 pub mod map_server;
+mod outcome;
+pub mod read;
 #[cfg(feature = "render")]
 pub mod render;
+pub mod robot;
 pub mod rollout;
 pub mod task;
 pub mod validate;

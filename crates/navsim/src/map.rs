@@ -8,7 +8,12 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::geometry::{self, Vec2};
+use crate::geometry::{self, Mover, StaticGeometry, StaticShape, Vec2};
+pub use crate::geometry::{MovingShape, PathMode};
+use crate::laser::LaserConfig;
+pub use crate::laser::LaserOverrides;
+use crate::robot::RobotConfig;
+pub use crate::robot::RobotOverrides;
 use crate::world::WorldSection;
 
 /// A 2-D point `(x, y)` in metres, as written in map files.
@@ -51,34 +56,6 @@ pub enum Obstacle {
     },
 }
 
-/// The shape of a moving obstacle (centred on its path point).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub enum MovingShape {
-    /// A disc of this radius.
-    Circle {
-        /// Radius (> 0).
-        radius: f32,
-    },
-    /// A box with these half extents and a fixed rotation.
-    Box {
-        /// Half width and half height.
-        half_extents: Point,
-        /// Counter-clockwise rotation in degrees (constant along the path).
-        #[serde(default)]
-        rotation_deg: f32,
-    },
-}
-
-/// How a moving obstacle traverses its waypoint path.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum PathMode {
-    /// Last waypoint back to the first, round and round.
-    Loop,
-    /// First to last, then back, and so on.
-    PingPong,
-}
-
 /// An obstacle moving at constant speed along a waypoint path.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -94,6 +71,49 @@ pub struct MovingObstacle {
     /// Distance along the path (m) at which the obstacle is at time 0.
     #[serde(default)]
     pub phase: f32,
+}
+
+impl Obstacle {
+    /// The obstacle as geometry: boxes and walls become counter-clockwise polygons.
+    pub fn shape(&self) -> StaticShape {
+        match self {
+            Obstacle::Box { center, half_extents, rotation_deg } => {
+                StaticShape::Polygon(geometry::box_corners(Vec2::from(*center), Vec2::from(*half_extents), rotation_deg.to_radians()))
+            }
+            Obstacle::Circle { center, radius } => StaticShape::Circle { center: Vec2::from(*center), radius: *radius },
+            Obstacle::Polygon { points } => {
+                let mut pts: Vec<Vec2> = points.iter().map(|&p| Vec2::from(p)).collect();
+                if geometry::signed_area(&pts) < 0.0 {
+                    pts.reverse();
+                }
+                StaticShape::Polygon(pts)
+            }
+            Obstacle::Wall { from, to, thickness } => {
+                let (a, b) = (Vec2::from(*from), Vec2::from(*to));
+                let d = b - a;
+                let center = (a + b) * 0.5;
+                StaticShape::Polygon(geometry::box_corners(center, Vec2::new(d.length() * 0.5, thickness * 0.5), d.y.atan2(d.x)))
+            }
+        }
+    }
+
+    /// How many vertices the obstacle counts for in [`MAX_MAP_VERTICES`]: a polygon's own, 4
+    /// for a box or a wall, 1 for a circle.
+    pub fn vertex_count(&self) -> usize {
+        match self {
+            Obstacle::Polygon { points } => points.len(),
+            Obstacle::Circle { .. } => 1,
+            Obstacle::Box { .. } | Obstacle::Wall { .. } => 4,
+        }
+    }
+}
+
+impl MovingObstacle {
+    /// The obstacle as a function of time.
+    pub fn mover(&self) -> Mover {
+        let path: Vec<Vec2> = self.path.iter().map(|&p| Vec2::from(p)).collect();
+        Mover::new(self.shape.clone(), &path, self.speed, self.mode, self.phase)
+    }
 }
 
 /// A robot pose in a map file.
@@ -154,34 +174,6 @@ impl TaskSpec {
             TaskSpec::Fixed { clearance, .. } | TaskSpec::Random { clearance, .. } => *clearance,
         }
     }
-}
-
-/// Per-map robot overrides; absent fields keep [`RobotConfig`](crate::RobotConfig)'s defaults.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct RobotOverrides {
-    /// Robot radius (m).
-    pub radius: Option<f32>,
-    /// Maximum linear speed (m/s).
-    pub max_linear: Option<f32>,
-    /// Maximum angular speed (rad/s).
-    pub max_angular: Option<f32>,
-}
-
-/// Per-map laser overrides; absent fields keep [`LaserConfig`](crate::LaserConfig)'s defaults.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct LaserOverrides {
-    /// Number of beams.
-    pub beams: Option<usize>,
-    /// Field of view in degrees.
-    pub fov_deg: Option<f32>,
-    /// Minimum range (m).
-    pub range_min: Option<f32>,
-    /// Maximum range (m).
-    pub range_max: Option<f32>,
-    /// Standard deviation of Gaussian range noise (m).
-    pub noise_std: Option<f32>,
 }
 
 /// A map as written in a RON file. Build a validated [`Map`] from it with [`Map::from_spec`].
@@ -259,7 +251,7 @@ impl Map {
     /// Reads and validates a RON map file.
     pub fn load(path: impl AsRef<Path>) -> Result<Map> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io { file: path.to_path_buf(), source })?;
+        let text = crate::read::read_text(path)?;
         Map::from_ron_str(&text, &path.display().to_string())
     }
 
@@ -314,6 +306,11 @@ impl Map {
     pub fn task(&self) -> &TaskSpec {
         &self.spec.task
     }
+
+    /// The static boundary and obstacles compiled for distance and containment queries.
+    pub fn static_geometry(&self) -> StaticGeometry {
+        StaticGeometry::new(&self.boundary_ccw, self.spec.obstacles.iter().map(Obstacle::shape).collect())
+    }
 }
 
 struct Validator<'a> {
@@ -355,11 +352,67 @@ const INSIDE_TOLERANCE: f32 = 1e-3;
 /// indoor map, and keeps every area, squared distance and sampling range finite in f32.
 pub const MAX_COORDINATE: f32 = 1e6;
 
+/// The most vertices one polygon of a map may have: the boundary, a polygon obstacle, or a
+/// moving obstacle's path. A hand-drawn or traced indoor map has hundreds.
+pub const MAX_POLYGON_VERTICES: usize = 65_536;
+
+/// The most vertices a whole map may have, counting the boundary, each polygon's points, 4 for
+/// a box or a wall, 1 for a circle, and every moving obstacle's waypoints. A map_server map of
+/// [`crate::map_server::MAX_BOXES`] boxes fits.
+pub const MAX_MAP_VERTICES: usize = 262_144;
+
+/// The most edge tests the containment checks (obstacles and paths inside the boundary) may
+/// make. On ordinary maps they make a few per obstacle vertex; only a map built to defeat the
+/// edge index (many long boundary edges whose boxes overlap, with many obstacles among them)
+/// comes near, and then validation stops with an error instead of running for minutes.
+pub const MAX_CONTAINMENT_TESTS: u64 = 1 << 24;
+
+fn check_sizes(spec: &MapSpec, v: &Validator) -> Result<()> {
+    let per_polygon = |field: String, n: usize| {
+        if n > MAX_POLYGON_VERTICES {
+            return Err(v.err(field, format!("has {n} points, more than the limit of {MAX_POLYGON_VERTICES} per polygon")));
+        }
+        Ok(())
+    };
+    let per_map = |field: String, total: usize| {
+        if total > MAX_MAP_VERTICES {
+            return Err(v.err(
+                field,
+                format!(
+                    "brings the map to {total} vertices, more than the limit of {MAX_MAP_VERTICES} per map \
+                     (boxes and walls count 4, circles 1)"
+                ),
+            ));
+        }
+        Ok(())
+    };
+    per_polygon("boundary".into(), spec.boundary.len())?;
+    let mut total = spec.boundary.len();
+    for (i, obstacle) in spec.obstacles.iter().enumerate() {
+        if let Obstacle::Polygon { points } = obstacle {
+            per_polygon(format!("obstacles[{i}].points"), points.len())?;
+        }
+        total += obstacle.vertex_count();
+        per_map(format!("obstacles[{i}]"), total)?;
+    }
+    for (i, mover) in spec.moving_obstacles.iter().enumerate() {
+        per_polygon(format!("moving_obstacles[{i}].path"), mover.path.len())?;
+        total += mover.path.len();
+        per_map(format!("moving_obstacles[{i}]"), total)?;
+    }
+    Ok(())
+}
+
+/// Every check is O(n log n) in the map's vertices or better, within the caps above: the
+/// boundary's simplicity and every point's side of it are exact sweeps
+/// ([`geometry::sweep`]); the tolerance and crossing tests near the boundary ask an R-tree
+/// ([`geometry::edge_index`]), bounded by [`MAX_CONTAINMENT_TESTS`].
 fn validate(spec: &MapSpec, origin: &str) -> Result<Vec<Vec2>> {
     let v = Validator { origin };
     if spec.name.trim().is_empty() {
         return Err(v.err("name", "must not be empty"));
     }
+    check_sizes(spec, &v)?;
 
     // Boundary: a simple polygon with positive area.
     if spec.boundary.len() < 3 {
@@ -372,18 +425,25 @@ fn validate(spec: &MapSpec, origin: &str) -> Result<Vec<Vec2>> {
     if area.abs() < 1e-6 {
         return Err(v.err("boundary", "has zero area"));
     }
-    if let Some((i, j)) = geometry::self_intersection(&boundary) {
-        return Err(v.err("boundary", format!("is not a simple polygon: edge {i} crosses edge {j}")));
+    if let Some(crossing) = geometry::sweep::polygon_crossing(&boundary) {
+        use geometry::sweep::Crossing;
+        let reason = match crossing {
+            Crossing::Edges(i, j) => format!("is not a simple polygon: edge {i} crosses edge {j}"),
+            Crossing::RepeatedVertex { vertex, .. } => {
+                let p = boundary[vertex];
+                format!("is not a simple polygon: points {vertex} and {} are the same, ({}, {})", (vertex + 1) % boundary.len(), p.x, p.y)
+            }
+            Crossing::Fold { vertex, edges: (i, j) } => {
+                format!("is not a simple polygon: it folds back on itself at point {vertex} (edge {i} touches edge {j})")
+            }
+        };
+        return Err(v.err("boundary", reason));
     }
     if area < 0.0 {
         boundary.reverse();
     }
 
-    let inside =
-        |p: Vec2| geometry::point_in_polygon(p, &boundary) || geometry::distance_to_polyline_closed(p, &boundary) <= INSIDE_TOLERANCE;
-    let crosses_boundary = |a: Vec2, b: Vec2| geometry::segment_crosses_polygon(a, b, &boundary, INSIDE_TOLERANCE);
-
-    // Static obstacles.
+    // Static obstacles: their own numbers and shapes first.
     for (i, obstacle) in spec.obstacles.iter().enumerate() {
         let field = |name: &str| format!("obstacles[{i}].{name}");
         match obstacle {
@@ -415,30 +475,9 @@ fn validate(spec: &MapSpec, origin: &str) -> Result<Vec<Vec2>> {
                 }
             }
         }
-        match geometry::StaticShape::from_obstacle(obstacle) {
-            geometry::StaticShape::Circle { center, radius } => {
-                if !geometry::point_in_polygon(center, &boundary)
-                    || geometry::distance_to_polyline_closed(center, &boundary) + INSIDE_TOLERANCE < radius
-                {
-                    return Err(v.err(field("center"), "circle is not inside the boundary"));
-                }
-            }
-            geometry::StaticShape::Polygon(pts) => {
-                for (k, &p) in pts.iter().enumerate() {
-                    if !inside(p) {
-                        return Err(v.err(field("shape"), format!("vertex {k} at ({:.3}, {:.3}) is outside the boundary", p.x, p.y)));
-                    }
-                }
-                for k in 0..pts.len() {
-                    if crosses_boundary(pts[k], pts[(k + 1) % pts.len()]) {
-                        return Err(v.err(field("shape"), "crosses the boundary"));
-                    }
-                }
-            }
-        }
     }
 
-    // Moving obstacles.
+    // Moving obstacles: their own numbers.
     for (i, mover) in spec.moving_obstacles.iter().enumerate() {
         let field = |name: &str| format!("moving_obstacles[{i}].{name}");
         match &mover.shape {
@@ -456,19 +495,15 @@ fn validate(spec: &MapSpec, origin: &str) -> Result<Vec<Vec2>> {
         }
         let flat: Vec<f32> = mover.path.iter().flat_map(|&(x, y)| [x, y]).collect();
         v.finite(&field("path"), &flat)?;
-        for (k, &p) in mover.path.iter().enumerate() {
-            if !inside(Vec2::from(p)) {
-                return Err(v.err(field("path"), format!("waypoint {k} ({:.3}, {:.3}) is outside the boundary", p.0, p.1)));
-            }
-        }
         let length: f32 = mover.path.windows(2).map(|w| Vec2::from(w[0]).distance(Vec2::from(w[1]))).sum();
         if length < 1e-6 {
             return Err(v.err(field("path"), "has zero length"));
         }
     }
 
+    check_containment(spec, &boundary, &v)?;
     // Overrides.
-    let robot_radius = crate::RobotConfig::default().with_overrides(spec.robot.as_ref()).radius;
+    let robot_radius = RobotConfig::default().with_overrides(spec.robot.as_ref()).radius;
     if let Some(robot) = &spec.robot {
         for (name, value) in [("radius", robot.radius), ("max_linear", robot.max_linear), ("max_angular", robot.max_angular)] {
             if let Some(value) = value {
@@ -480,7 +515,7 @@ fn validate(spec: &MapSpec, origin: &str) -> Result<Vec<Vec2>> {
         if laser.beams == Some(0) {
             return Err(v.err("laser.beams", "must be at least 1"));
         }
-        let cfg = crate::LaserConfig::default().with_overrides(Some(laser));
+        let cfg = LaserConfig::default().with_overrides(Some(laser));
         cfg.validate().map_err(|e| match e {
             Error::InvalidConfig { field, reason } => v.err(field, reason),
             other => other,
@@ -502,8 +537,8 @@ fn validate(spec: &MapSpec, origin: &str) -> Result<Vec<Vec2>> {
     }
 
     // Task: start and goal must be free with the required clearance.
-    let world = geometry::StaticGeometry::build_with_boundary(spec, &boundary);
-    let movers: Vec<geometry::Mover> = spec.moving_obstacles.iter().map(geometry::Mover::new).collect();
+    let world = StaticGeometry::new(&boundary, spec.obstacles.iter().map(Obstacle::shape).collect());
+    let movers: Vec<Mover> = spec.moving_obstacles.iter().map(MovingObstacle::mover).collect();
     let clearance_at = |p: Vec2| {
         let mut d = world.distance(p);
         for m in &movers {
@@ -550,4 +585,80 @@ fn validate(spec: &MapSpec, origin: &str) -> Result<Vec<Vec2>> {
         }
     }
     Ok(boundary)
+}
+
+/// Every static obstacle and every moving obstacle's path inside the boundary (obstacles may
+/// touch it, within [`INSIDE_TOLERANCE`]): one exact sweep finds each point's side of the
+/// boundary, and an edge index answers the tolerance and crossing tests near it.
+fn check_containment(spec: &MapSpec, boundary: &[Vec2], v: &Validator) -> Result<()> {
+    use geometry::sweep::Side;
+    let shapes: Vec<StaticShape> = spec.obstacles.iter().map(Obstacle::shape).collect();
+    let mut probes: Vec<Vec2> = Vec::new();
+    for shape in &shapes {
+        match shape {
+            StaticShape::Polygon(pts) => probes.extend_from_slice(pts),
+            StaticShape::Circle { center, .. } => probes.push(*center),
+        }
+    }
+    for mover in &spec.moving_obstacles {
+        probes.extend(mover.path.iter().map(|&p| Vec2::from(p)));
+    }
+    let sides = geometry::sweep::points_in_simple_polygon(boundary, &probes);
+    let index = geometry::edge_index::EdgeIndex::new(boundary);
+    let budget = |field: String| {
+        if index.tests() > MAX_CONTAINMENT_TESTS {
+            return Err(v.err(
+                field,
+                format!(
+                    "checking that the obstacles lie inside the boundary took more than {MAX_CONTAINMENT_TESTS} edge tests: \
+                     the boundary's {} edges overlap too much around the obstacles; simplify the boundary",
+                    boundary.len()
+                ),
+            ));
+        }
+        Ok(())
+    };
+    let inside = |k: usize, p: Vec2| sides[k] != Side::Outside || index.any_distance(p, INSIDE_TOLERANCE, |d| d <= INSIDE_TOLERANCE);
+    let mut k = 0;
+    for (i, shape) in shapes.iter().enumerate() {
+        let field = |name: &str| format!("obstacles[{i}].{name}");
+        match shape {
+            StaticShape::Circle { center, radius } => {
+                let reaches_boundary = index.any_distance(*center, *radius, |d| d + INSIDE_TOLERANCE < *radius);
+                if sides[k] == Side::Outside || reaches_boundary {
+                    return Err(v.err(field("center"), "circle is not inside the boundary"));
+                }
+                k += 1;
+            }
+            StaticShape::Polygon(pts) => {
+                for (j, &p) in pts.iter().enumerate() {
+                    if !inside(k + j, p) {
+                        return Err(v.err(field("shape"), format!("vertex {j} at ({:.3}, {:.3}) is outside the boundary", p.x, p.y)));
+                    }
+                    budget(format!("obstacles[{i}]"))?;
+                }
+                for j in 0..pts.len() {
+                    if index.crosses(pts[j], pts[(j + 1) % pts.len()], INSIDE_TOLERANCE) {
+                        return Err(v.err(field("shape"), "crosses the boundary"));
+                    }
+                    budget(format!("obstacles[{i}]"))?;
+                }
+                k += pts.len();
+            }
+        }
+        budget(format!("obstacles[{i}]"))?;
+    }
+    for (i, mover) in spec.moving_obstacles.iter().enumerate() {
+        for (j, &p) in mover.path.iter().enumerate() {
+            if !inside(k + j, Vec2::from(p)) {
+                return Err(
+                    v.err(format!("moving_obstacles[{i}].path"), format!("waypoint {j} ({:.3}, {:.3}) is outside the boundary", p.0, p.1))
+                );
+            }
+            budget(format!("moving_obstacles[{i}]"))?;
+        }
+        k += mover.path.len();
+        budget(format!("moving_obstacles[{i}]"))?;
+    }
+    Ok(())
 }

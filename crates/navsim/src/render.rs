@@ -11,7 +11,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::geometry::{Mover, Pose, StaticShape, Vec2};
+use crate::geometry::{Pose, StaticShape, Vec2};
 use crate::laser::LaserConfig;
 use crate::map::{Map, MovingShape};
 
@@ -247,7 +247,7 @@ impl<'a> MapFigure<'a> {
         outline.push(outline[0]);
         chart.draw_series(std::iter::once(PathElement::new(outline, rgb(palette::OBSTACLE).stroke_width(3)))).map_err(e)?;
         for obstacle in &self.map.spec().obstacles {
-            let pts = match StaticShape::from_obstacle(obstacle) {
+            let pts = match obstacle.shape() {
                 StaticShape::Polygon(p) => p.iter().map(|v| (v.x, v.y)).collect(),
                 StaticShape::Circle { center, radius } => disc(center, radius, 48),
             };
@@ -255,7 +255,7 @@ impl<'a> MapFigure<'a> {
         }
         if let Some(t) = self.movers_time {
             for spec in &self.map.spec().moving_obstacles {
-                let mover = Mover::new(spec);
+                let mover = spec.mover();
                 let mut path: Vec<(f32, f32)> = spec.path.clone();
                 if spec.mode == crate::map::PathMode::Loop {
                     path.push(path[0]);

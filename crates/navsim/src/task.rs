@@ -1,5 +1,6 @@
-//! Random tasks: the one rejection sampler of start/goal pairs, used by [`Env::reset`] on maps
-//! with a [`TaskSpec::Random`](crate::map::TaskSpec::Random) task and by dataset collection.
+//! Random tasks: the one rejection sampler of start/goal pairs, used by the env's resets on maps
+//! with a [`TaskSpec::Random`](crate::map::TaskSpec::Random) task and by dataset collection
+//! (through `Env::sample_task_for_any_phase`). It knows maps and geometry, not the env.
 //!
 //! # Draw order
 //!
@@ -14,9 +15,9 @@
 
 use rand::Rng;
 
-use crate::env::Env;
 use crate::error::{Error, Result};
-use crate::geometry::{Pose, Vec2};
+use crate::geometry::{Mover, Pose, StaticGeometry, Vec2};
+use crate::map::Map;
 
 /// A rejection sampler of random tasks: a start at least `min_distance` from the goal, both with
 /// `clearance` from every obstacle, tried at most `attempts` times (see the module doc for the
@@ -32,7 +33,7 @@ pub struct TaskSampler {
 }
 
 impl TaskSampler {
-    /// The attempts bound of the env's resets ([`Env::reset`]).
+    /// The attempts bound of the env's resets.
     pub const ENV_ATTEMPTS: usize = 100_000;
 
     /// A sampler with the env's attempts bound, [`TaskSampler::ENV_ATTEMPTS`].
@@ -71,13 +72,13 @@ impl TaskSampler {
         None
     }
 
-    /// Samples a task on `env`'s map *before the episode's obstacle phase is known*: clearance
+    /// Samples a task on `map` (compiled as `geometry`, with its `movers`) *before the episode's
+    /// obstacle phase is known*: clearance
     /// from the static geometry and from each moving obstacle's whole swept path, so the task is
     /// free whatever the phase. This is what dataset collection uses, with its own generator
     /// (`ChaCha8Rng::seed_from_u64(seed)`) and 10,000 attempts. Fails with
     /// [`Error::TaskSampling`] naming the map when no task was found.
-    pub fn sample_for_any_phase(&self, env: &Env, rng: &mut impl Rng) -> Result<(Pose, Vec2)> {
-        let (geometry, movers) = (env.geometry(), env.movers());
+    pub fn sample_for_any_phase(&self, map: &Map, geometry: &StaticGeometry, movers: &[Mover], rng: &mut impl Rng) -> Result<(Pose, Vec2)> {
         let clearance_at = |p: Vec2| {
             // Static geometry first: a point it rejects needs no mover distances.
             let d = geometry.clearance(p);
@@ -87,7 +88,7 @@ impl TaskSampler {
             }
             movers.iter().fold(d, |d, m| d.min(m.distance_to_swept_path(p)))
         };
-        self.sample(env.map().bounds(), rng, clearance_at).ok_or_else(|| self.failure(env.map().name()))
+        self.sample(map.bounds(), rng, clearance_at).ok_or_else(|| self.failure(map.name()))
     }
 
     /// The error of a sampler that found no task on map `map`.

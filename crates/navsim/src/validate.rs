@@ -1,11 +1,11 @@
 //! Checks beyond what [`Map::from_spec`] enforces, for `maps validate`: they prove a map unusable
 //! rather than malformed, so loading does not run them (a map that loads today keeps loading).
 
-use crate::env::RobotConfig;
 use crate::error::{Error, Result};
-use crate::geometry::{StaticGeometry, Vec2};
+use crate::geometry::Vec2;
 use crate::map::{Map, TaskSpec};
 use crate::map_server::grid_path_exists;
+use crate::robot::RobotConfig;
 
 /// Finest grid [`reachability`] uses (m per cell).
 pub const REACHABILITY_RESOLUTION: f32 = 0.02;
@@ -37,7 +37,7 @@ const REACHABILITY_WORK: f64 = 2e7;
 pub fn reachability(map: &Map) -> Result<()> {
     let TaskSpec::Fixed { start, goal, .. } = map.task() else { return Ok(()) };
     let radius = RobotConfig::default().with_overrides(map.spec().robot.as_ref()).radius;
-    let geometry = StaticGeometry::build(map);
+    let geometry = map.static_geometry();
     let (lo, hi) = map.bounds();
     let (sx, sy) = (f64::from(hi.x - lo.x), f64::from(hi.y - lo.y));
     let segments = (geometry.primitives.segments.len() + geometry.primitives.circles.r.len()).max(1) as f64;

@@ -152,3 +152,14 @@ fn impossible_random_task_is_an_error_not_a_hang() {
         .unwrap_err();
     assert!(matches!(err, Error::TaskSampling { .. }), "{err:?}");
 }
+
+#[test]
+fn an_absurdly_large_file_is_refused_before_it_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("huge.ron");
+    // A sparse file: no disk is used, but its length is past the limit.
+    std::fs::File::create(&path).unwrap().set_len(navsim::read::MAX_TEXT_FILE_BYTES + 1).unwrap();
+    let err = Map::load(&path).unwrap_err();
+    assert!(matches!(&err, Error::FileTooLarge { file, .. } if file == &path), "{err:?}");
+    assert!(err.to_string().contains("huge.ron") && err.to_string().contains("limit"), "{err}");
+}

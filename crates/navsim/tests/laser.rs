@@ -59,8 +59,8 @@ fn exact_range(pose: Pose, angle: f32, sets: &[&Primitives], config: &LaserConfi
 /// beam turns by 1 µrad, the f32 round-off of its angle) or rapier's own f32 answer is more than
 /// 1e-4 from the exact (f64) range while the kernel is within 1e-5 of it.
 fn compare_on_map(map: &Map, config: LaserConfig, poses: usize, seed: u64) -> (f32, usize) {
-    let geometry = StaticGeometry::build(map);
-    let movers: Vec<Mover> = map.spec().moving_obstacles.iter().map(Mover::new).collect();
+    let geometry = map.static_geometry();
+    let movers: Vec<Mover> = map.spec().moving_obstacles.iter().map(navsim::map::MovingObstacle::mover).collect();
     let mut laser = Laser::new(config.clone()).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let static_reference = movers.is_empty().then(|| ReferenceWorld::new(map, 0.0));
@@ -125,7 +125,7 @@ fn kernel_equals_rapier_at_other_beam_counts_and_fields_of_view() {
 #[test]
 fn kernel_equals_brute_force() {
     let map = builtin::map("pre_map_4").unwrap();
-    let geometry = StaticGeometry::build(&map);
+    let geometry = map.static_geometry();
     let mut laser = Laser::new(LaserConfig::default()).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let (mut a, mut b) = (vec![0.0; 90], vec![0.0; 90]);
@@ -153,7 +153,7 @@ fn ranges_are_clamped_and_beams_are_ordered_right_to_left() {
         "test",
     )
     .unwrap();
-    let geometry = StaticGeometry::build(&map);
+    let geometry = map.static_geometry();
     let mut laser = Laser::new(LaserConfig { beams: 91, ..config.clone() }).unwrap();
     let mut out = vec![0.0; 91];
     laser.scan(Pose::new(10.0, 0.5, 0.0), &[&geometry.primitives], &mut out);
@@ -171,7 +171,7 @@ fn reference_contact_agrees_with_the_static_clearance() {
     for map in static_maps.take(4) {
         let name = map.name().to_string();
         let world = ReferenceWorld::new(&map, 0.0);
-        let geometry = StaticGeometry::build(&map);
+        let geometry = map.static_geometry();
         let (lo, hi) = map.bounds();
         let mut checked = 0;
         while checked < 2000 {

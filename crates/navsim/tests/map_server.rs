@@ -5,7 +5,6 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use navsim::geometry::StaticGeometry;
 use navsim::map::{Obstacle, TaskSpec};
 use navsim::map_server::{self, CellState, DecodedImage, ImageFormat, MapYaml, OccupancyImage, MAX_SIDE};
 use navsim::{Env, Error, Laser, LaserConfig, Pose, Vec2};
@@ -176,7 +175,7 @@ fn clearance_field_is_exact() {
     let loaded = map_server::load_full(assets().join("office.yaml"), assets().join("office.task.ron")).unwrap();
     let occ = &loaded.occupancy;
     let field = occ.clearance_field();
-    let geometry = StaticGeometry::build(&loaded.map);
+    let geometry = loaded.map.static_geometry();
     for y in 0..occ.height() {
         for x in 0..occ.width() {
             let c = field[y * occ.width() + x];
@@ -255,7 +254,7 @@ fn ray_to_blocked(occ: &OccupancyImage, p: Vec2, angle: f64) -> f64 {
 fn the_laser_sees_the_walls_of_the_image() {
     let loaded = map_server::load_full(assets().join("office.yaml"), assets().join("office.task.ron")).unwrap();
     let occ = &loaded.occupancy;
-    let geometry = StaticGeometry::build(&loaded.map);
+    let geometry = loaded.map.static_geometry();
     let config = LaserConfig { beams: 720, fov_deg: 360.0, range_min: 0.01, range_max: 20.0, noise_std: 0.0 };
     let mut laser = Laser::new(config).unwrap();
     let angles = laser.angles();

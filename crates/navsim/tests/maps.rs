@@ -106,7 +106,7 @@ fn fixed_tasks_block_the_straight_line() {
     for map in builtin::all().unwrap() {
         let TaskSpec::Fixed { start, goal, .. } = map.task() else { continue };
         let radius = EnvConfig::for_map(&map).robot.radius;
-        let geometry = StaticGeometry::build(&map);
+        let geometry = map.static_geometry();
         let (a, b) = (Vec2::new(start.x, start.y), Vec2::new(goal.x, goal.y));
         let blocked = (0..=1000).any(|k| {
             let p = a + (b - a) * (k as f32 / 1000.0);

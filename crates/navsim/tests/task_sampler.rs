@@ -40,7 +40,7 @@ fn the_swept_variant_equals_the_datasets_former_copy() {
             for seed in 0..60 {
                 let want = reference_dataset_sampler(&env, seed, min_distance, clearance);
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
-                let got = sampler.sample_for_any_phase(&env, &mut rng).ok();
+                let got = env.sample_task_for_any_phase(&sampler, &mut rng).ok();
                 assert_eq!(got, want, "{name} seed {seed} ({min_distance}, {clearance})");
                 compared += 1;
             }
@@ -54,7 +54,7 @@ fn an_impossible_task_is_an_error_naming_the_map() {
     let env = Env::for_map(builtin::map("pre_map_1").unwrap()).unwrap();
     let sampler = TaskSampler::new(1.0, 50.0).with_attempts(10_000);
     assert_eq!(reference_dataset_sampler(&env, 3, 1.0, 50.0), None);
-    let err = sampler.sample_for_any_phase(&env, &mut ChaCha8Rng::seed_from_u64(3)).unwrap_err();
+    let err = env.sample_task_for_any_phase(&sampler, &mut ChaCha8Rng::seed_from_u64(3)).unwrap_err();
     assert!(matches!(&err, Error::TaskSampling { map, attempts: 10_000, .. } if map == "pre_map_1"), "{err:?}");
     assert!(err.to_string().contains("pre_map_1"), "{err}");
 }

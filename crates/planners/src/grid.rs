@@ -109,7 +109,7 @@ impl OccupancyGrid {
     /// an obstacle, outside the boundary, or nearer than [`GridConfig::inflation`] to any static
     /// surface. Moving obstacles are not in the grid (the DWA sees them through the laser).
     pub fn from_map(map: &Map, config: &GridConfig) -> Result<OccupancyGrid> {
-        OccupancyGrid::from_geometry(&StaticGeometry::build(map), map.bounds(), &EnvConfig::for_map(map).robot, config)
+        OccupancyGrid::from_geometry(&map.static_geometry(), map.bounds(), &EnvConfig::for_map(map).robot, config)
     }
 
     /// As [`OccupancyGrid::from_map`], from already compiled geometry (e.g. `env.geometry()`)

@@ -138,7 +138,7 @@ fn map_grid_is_inflated_and_expert_rejects_blocked_tasks() {
     let grid = OccupancyGrid::from_map(&map, &config).unwrap();
     assert_eq!((grid.width(), grid.height()), (160, 100));
     // Every free cell centre keeps the inflation clearance; cells right next to a wall are occupied.
-    let geometry = navsim::geometry::StaticGeometry::build(&map);
+    let geometry = map.static_geometry();
     for y in 0..grid.height() {
         for x in 0..grid.width() {
             let c = Cell::new(x, y);

@@ -3,7 +3,6 @@
 //! limits and the env's control period. For the default robot every derived value is exactly
 //! what the hard-coded one was.
 
-use navsim::geometry::StaticGeometry;
 use navsim::{Action, Env, EnvConfig, Map, Outcome, RobotConfig, Vec2};
 use planners::{run_episode, Agent, Cell, Dwa, DwaConfig, Error, Expert, ExpertConfig, RandomAgent, RandomAgentConfig};
 
@@ -38,7 +37,7 @@ fn the_expert_plans_for_the_maps_robot_disc() {
     assert_eq!(default_robot.inflation(), 0.15 + 0.15);
     // Every free cell keeps 0.25 m + margin from every surface, and the band between the
     // default robot's inflation and the big robot's is occupied: the plan is for a 0.25 m disc.
-    let geometry = StaticGeometry::build(&map);
+    let geometry = map.static_geometry();
     let (grid, small) = (expert.grid(), default_robot.grid());
     let mut band = 0;
     for y in 0..grid.height() {

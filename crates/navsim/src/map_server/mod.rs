@@ -109,11 +109,13 @@ pub fn from_memory(yaml: &str, yaml_origin: &str, image: &[u8], image_origin: &s
 pub fn load_occupancy(yaml: impl AsRef<Path>) -> Result<(MapYaml, OccupancyImage)> {
     let yaml_path = yaml.as_ref();
     let yaml_origin = yaml_path.display().to_string();
-    let text = std::fs::read_to_string(yaml_path).map_err(|source| Error::Io { file: yaml_path.to_path_buf(), source })?;
+    let text = crate::read::read_text(yaml_path)?;
     let meta = parse_yaml(&text, &yaml_origin)?;
     let image_path = meta.image_path(yaml_path);
-    let bytes =
-        std::fs::read(&image_path).map_err(|e| yaml_err(&yaml_origin, "image", format!("cannot read `{}`: {e}", image_path.display())))?;
+    let bytes = crate::read::read_bounded(&image_path, crate::read::MAX_IMAGE_FILE_BYTES).map_err(|e| match e {
+        Error::Io { source, .. } => yaml_err(&yaml_origin, "image", format!("cannot read `{}`: {source}", image_path.display())),
+        other => other,
+    })?;
     let decoded = decode_image(&bytes, &image_path.display().to_string())?;
     let occupancy = OccupancyImage::from_image(&decoded, &meta);
     Ok((meta, occupancy))
@@ -146,7 +148,7 @@ pub fn task_path(yaml: impl AsRef<Path>) -> Result<PathBuf> {
     if own.exists() {
         return Ok(own);
     }
-    let text = std::fs::read_to_string(yaml).map_err(|source| Error::Io { file: yaml.to_path_buf(), source })?;
+    let text = crate::read::read_text(yaml)?;
     let parsed = parse_yaml(&text, &yaml.display().to_string())?;
     if let Some(stem) = Path::new(&parsed.image).file_stem() {
         let by_image = beside(stem);

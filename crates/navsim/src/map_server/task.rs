@@ -66,7 +66,7 @@ impl MapTask {
     /// Reads and parses a task file.
     pub fn load(path: impl AsRef<Path>) -> Result<MapTask> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io { file: path.to_path_buf(), source })?;
+        let text = crate::read::read_text(path)?;
         MapTask::from_ron_str(&text, &path.display().to_string())
     }
 }
@@ -122,7 +122,7 @@ pub fn build_map(occupancy: &OccupancyImage, task: &MapTask, yaml_origin: &str, 
         other => other,
     })?;
     if let TaskSpec::Fixed { start, goal, .. } = map.task() {
-        let radius = crate::RobotConfig::default().with_overrides(map.spec().robot.as_ref()).radius;
+        let radius = crate::robot::RobotConfig::default().with_overrides(map.spec().robot.as_ref()).radius;
         let (s, g) = (Vec2::new(start.x, start.y), Vec2::new(goal.x, goal.y));
         if !reachable(occupancy, s, g, radius) {
             return Err(Error::InvalidMap {

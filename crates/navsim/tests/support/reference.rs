@@ -8,7 +8,7 @@
 
 use rapier2d::prelude::*;
 
-use navsim::geometry::{Mover, Pose as NavPose};
+use navsim::geometry::Pose as NavPose;
 use navsim::map::{Map, MovingShape, Obstacle};
 use navsim::LaserConfig;
 
@@ -67,7 +67,7 @@ impl ReferenceWorld {
             world.insert_collider(collider, None);
         }
         for mover_spec in &spec.moving_obstacles {
-            let mover = Mover::new(mover_spec);
+            let mover = mover_spec.mover();
             let c = mover.position_at(t);
             let collider = match mover.shape() {
                 MovingShape::Circle { radius } => ColliderBuilder::ball(*radius),

@@ -105,7 +105,7 @@ pub fn episode_seed(base: u64, map_index: usize, driver: Driver, k: usize) -> u6
 /// not known yet), at least `min_distance` apart; `None` when 10 000 draws find no valid pair.
 pub(super) fn sample_task(env: &Env, seed: u64, min_distance: f32, clearance: f32) -> Option<(Pose, Vec2)> {
     let sampler = navsim::task::TaskSampler::new(min_distance, clearance).with_attempts(10_000);
-    sampler.sample_for_any_phase(env, &mut ChaCha8Rng::seed_from_u64(seed)).ok()
+    env.sample_task_for_any_phase(&sampler, &mut ChaCha8Rng::seed_from_u64(seed)).ok()
 }
 
 /// Runs one episode from the env's current state to its end (navsim's driver), recording it.

@@ -1,9 +1,43 @@
 //! Plain 2-D geometry: vectors, poses, polygons, and the compiled struct-of-arrays world
 //! (segments and circles) that the laser kernel and the collision test run on.
 //!
-//! Kept free of dynamics: moving obstacles are pure functions of time ([`Mover`]).
+//! Kept free of dynamics: moving obstacles are pure functions of time ([`Mover`]). Knows nothing
+//! of map files: `map` turns its schema into these types ([`crate::map::Obstacle::shape`],
+//! [`crate::Map::static_geometry`], [`crate::map::MovingObstacle::mover`]). [`sweep`] has the
+//! O(n log n) polygon checks that map validation runs.
 
-use crate::map::{MapSpec, MovingObstacle, MovingShape, Obstacle, PathMode};
+use serde::{Deserialize, Serialize};
+
+pub mod edge_index;
+pub mod sweep;
+
+/// The shape of a moving obstacle (centred on its path point).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum MovingShape {
+    /// A disc of this radius.
+    Circle {
+        /// Radius (> 0).
+        radius: f32,
+    },
+    /// A box with these half extents and a fixed rotation.
+    Box {
+        /// Half width and half height.
+        half_extents: (f32, f32),
+        /// Counter-clockwise rotation in degrees (constant along the path).
+        #[serde(default)]
+        rotation_deg: f32,
+    },
+}
+
+/// How a moving obstacle traverses its waypoint path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PathMode {
+    /// Last waypoint back to the first, round and round.
+    Loop,
+    /// First to last, then back, and so on.
+    PingPong,
+}
 
 /// A 2-D vector / point in metres.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -133,49 +167,15 @@ pub fn segments_intersect(a: Vec2, b: Vec2, c: Vec2, d: Vec2) -> bool {
     on(a, b, c, d1) || on(a, b, d, d2) || on(c, d, a, d3) || on(c, d, b, d4)
 }
 
-/// The first pair `(i, j)`, `i < j`, of non-adjacent edges of a closed polygon that intersect
-/// ([`segments_intersect`], touching included), if any; edge `i` runs from vertex `i` to `i + 1`.
+/// A pair `(i, j)`, `i < j`, of non-adjacent edges of a closed polygon that share a point
+/// (touching included), if any; edge `i` runs from vertex `i` to `i + 1`. A repeated vertex or
+/// an edge folding back onto the next one counts (the edges either side touch).
 ///
-/// A sweep over x (sort and prune): edges sorted by their left end, each tested only against
-/// the earlier edges whose x and y extents overlap its own, so a simple polygon of n vertices
-/// costs O(n log n) plus the overlapping pairs (20,000 vertices validate in milliseconds instead
-/// of the seconds of all n²/2 pairs). Edges whose boxes do not overlap cannot intersect, so the
-/// answer is the all-pairs one; only a comb of many long edges stacked over one x range
-/// approaches n² work again.
+/// [`sweep::polygon_crossing`] with exact predicates: O(n log n) for any polygon, one that crosses
+/// itself everywhere included (it stops at the first crossing the sweep meets, which need not be
+/// the lowest-index pair). Use that function for why the polygon is not simple.
 pub fn self_intersection(poly: &[Vec2]) -> Option<(usize, usize)> {
-    let n = poly.len();
-    let edge = |i: usize| (poly[i], poly[(i + 1) % n]);
-    let left = |i: usize| {
-        let (a, b) = edge(i);
-        a.x.min(b.x)
-    };
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&i, &j| left(i).total_cmp(&left(j)));
-    // Edges already swept whose right end is not left of the current edge's left end.
-    let mut active: Vec<usize> = Vec::new();
-    let mut first: Option<(usize, usize)> = None;
-    for &k in &order {
-        let (a, b) = edge(k);
-        let (x0, y0, y1) = (a.x.min(b.x), a.y.min(b.y), a.y.max(b.y));
-        active.retain(|&m| {
-            let (c, d) = edge(m);
-            c.x.max(d.x) >= x0
-        });
-        for &m in &active {
-            let (c, d) = edge(m);
-            if c.y.max(d.y) < y0 || c.y.min(d.y) > y1 {
-                continue;
-            }
-            let (i, j) = (k.min(m), k.max(m));
-            let adjacent = j == i + 1 || (i == 0 && j == n - 1);
-            // The same argument order as an all-pairs scan, so the same floating-point answer.
-            if !adjacent && segments_intersect(poly[i], poly[(i + 1) % n], poly[j], poly[(j + 1) % n]) {
-                first = Some(first.map_or((i, j), |f| f.min((i, j))));
-            }
-        }
-        active.push(k);
-    }
-    first
+    sweep::polygon_crossing(poly).map(sweep::Crossing::edges)
 }
 
 /// Even–odd point-in-polygon test.
@@ -208,29 +208,27 @@ pub fn distance_to_polyline_closed(p: Vec2, poly: &[Vec2]) -> f32 {
 }
 
 /// Whether segment `ab` properly crosses an edge of `poly` (crossings within `tol` of either
-/// segment's end are ignored, so shapes may touch the boundary).
+/// segment's end are ignored, so shapes may touch the boundary). O(n): validation asks an
+/// [`edge_index::EdgeIndex`] instead.
 pub fn segment_crosses_polygon(a: Vec2, b: Vec2, poly: &[Vec2], tol: f32) -> bool {
     let n = poly.len();
+    (0..n).any(|i| segment_crosses_segment(a, b, poly[i], poly[(i + 1) % n], tol))
+}
+
+/// Whether segment `ab` properly crosses segment `cd`: they cross at a point more than `tol`
+/// from either segment's ends (parallel segments never cross).
+pub fn segment_crosses_segment(a: Vec2, b: Vec2, c: Vec2, d: Vec2, tol: f32) -> bool {
     let ab = b - a;
-    let len_ab = ab.length();
-    for i in 0..n {
-        let c = poly[i];
-        let d = poly[(i + 1) % n];
-        let cd = d - c;
-        let denom = ab.cross(cd);
-        if denom.abs() < 1e-12 {
-            continue;
-        }
-        let t = (c - a).cross(cd) / denom;
-        let u = (c - a).cross(ab) / denom;
-        let len_cd = cd.length();
-        let t_tol = tol / len_ab.max(1e-9);
-        let u_tol = tol / len_cd.max(1e-9);
-        if t > t_tol && t < 1.0 - t_tol && u > u_tol && u < 1.0 - u_tol {
-            return true;
-        }
+    let cd = d - c;
+    let denom = ab.cross(cd);
+    if denom.abs() < 1e-12 {
+        return false;
     }
-    false
+    let t = (c - a).cross(cd) / denom;
+    let u = (c - a).cross(ab) / denom;
+    let t_tol = tol / ab.length().max(1e-9);
+    let u_tol = tol / cd.length().max(1e-9);
+    t > t_tol && t < 1.0 - t_tol && u > u_tol && u < 1.0 - u_tol
 }
 
 /// Whether the polygon is strictly convex: parry's convex hull keeps every vertex.
@@ -263,31 +261,6 @@ pub enum StaticShape {
         /// Radius.
         radius: f32,
     },
-}
-
-impl StaticShape {
-    /// Converts a map obstacle (boxes and walls become polygons).
-    pub fn from_obstacle(obstacle: &Obstacle) -> StaticShape {
-        match obstacle {
-            Obstacle::Box { center, half_extents, rotation_deg } => {
-                StaticShape::Polygon(box_corners(Vec2::from(*center), Vec2::from(*half_extents), rotation_deg.to_radians()))
-            }
-            Obstacle::Circle { center, radius } => StaticShape::Circle { center: Vec2::from(*center), radius: *radius },
-            Obstacle::Polygon { points } => {
-                let mut pts: Vec<Vec2> = points.iter().map(|&p| Vec2::from(p)).collect();
-                if signed_area(&pts) < 0.0 {
-                    pts.reverse();
-                }
-                StaticShape::Polygon(pts)
-            }
-            Obstacle::Wall { from, to, thickness } => {
-                let (a, b) = (Vec2::from(*from), Vec2::from(*to));
-                let d = b - a;
-                let center = (a + b) * 0.5;
-                StaticShape::Polygon(box_corners(center, Vec2::new(d.length() * 0.5, thickness * 0.5), d.y.atan2(d.x)))
-            }
-        }
-    }
 }
 
 /// Line segments in struct-of-arrays layout. Each segment is *visible* only from its right-hand
@@ -431,19 +404,15 @@ pub struct StaticGeometry {
 }
 
 impl StaticGeometry {
-    /// Compiles a map.
-    pub fn build(map: &crate::Map) -> StaticGeometry {
-        StaticGeometry::build_with_boundary(map.spec(), map.boundary())
-    }
-
-    pub(crate) fn build_with_boundary(spec: &MapSpec, boundary_ccw: &[Vec2]) -> StaticGeometry {
+    /// Compiles a counter-clockwise boundary and the obstacles' shapes (a map's are
+    /// [`crate::Map::static_geometry`]).
+    pub fn new(boundary_ccw: &[Vec2], shapes: Vec<StaticShape>) -> StaticGeometry {
         let mut primitives = Primitives::default();
         let n = boundary_ccw.len();
         for i in 0..n {
             // Reverse the edge so free space (inside) is on its right.
             primitives.segments.push(boundary_ccw[(i + 1) % n], boundary_ccw[i]);
         }
-        let shapes: Vec<StaticShape> = spec.obstacles.iter().map(StaticShape::from_obstacle).collect();
         for shape in &shapes {
             match shape {
                 StaticShape::Polygon(pts) => primitives.segments.push_polygon_outside(pts),
@@ -494,10 +463,11 @@ pub struct Mover {
 }
 
 impl Mover {
-    /// Prepares a map's moving obstacle.
-    pub fn new(spec: &MovingObstacle) -> Mover {
-        let mut points: Vec<Vec2> = spec.path.iter().map(|&p| Vec2::from(p)).collect();
-        if spec.mode == PathMode::Loop {
+    /// An obstacle of `shape` moving at `speed` (m/s) along the waypoints `path` (at least
+    /// two), `phase` metres along it at time 0 (a map's are [`crate::map::MovingObstacle::mover`]).
+    pub fn new(shape: MovingShape, path: &[Vec2], speed: f32, mode: PathMode, phase: f32) -> Mover {
+        let mut points: Vec<Vec2> = path.to_vec();
+        if mode == PathMode::Loop {
             points.push(points[0]);
         }
         let mut cumulative = vec![0.0];
@@ -505,7 +475,7 @@ impl Mover {
             cumulative.push(cumulative.last().unwrap() + w[0].distance(w[1]));
         }
         let length = *cumulative.last().unwrap();
-        Mover { points, cumulative, length, speed: spec.speed, phase: spec.phase, mode: spec.mode, shape: spec.shape.clone() }
+        Mover { points, cumulative, length, speed, phase, mode, shape }
     }
 
     /// The obstacle's shape.
@@ -619,18 +589,13 @@ mod tests {
 
     #[test]
     fn mover_ping_pong_and_loop() {
-        let spec = |mode| MovingObstacle {
-            shape: MovingShape::Circle { radius: 0.2 },
-            path: vec![(0.0, 0.0), (2.0, 0.0)],
-            speed: 1.0,
-            mode,
-            phase: 0.0,
-        };
-        let pp = Mover::new(&spec(PathMode::PingPong));
+        let path = [Vec2::new(0.0, 0.0), Vec2::new(2.0, 0.0)];
+        let spec = |mode| Mover::new(MovingShape::Circle { radius: 0.2 }, &path, 1.0, mode, 0.0);
+        let pp = spec(PathMode::PingPong);
         assert!((pp.position_at(1.5).x - 1.5).abs() < 1e-6);
         assert!((pp.position_at(2.5).x - 1.5).abs() < 1e-6);
         assert!((pp.position_at(4.0).x - 0.0).abs() < 1e-6);
-        let lp = Mover::new(&spec(PathMode::Loop));
+        let lp = spec(PathMode::Loop);
         assert!((lp.position_at(3.0).x - 1.0).abs() < 1e-6); // on the way back along the closing edge
         assert!((lp.position_at(4.5).x - 0.5).abs() < 1e-5);
     }
