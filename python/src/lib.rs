@@ -468,6 +468,62 @@ fn shaping_term(phi_prev: f32, phi_next: f32, terminated: bool, gamma: f32) -> P
     shaping_term_impl(phi_prev, phi_next, terminated, gamma)
 }
 
+/// The Rust trainer's ER+MNR rewards along a fixed action sequence: a `mapless::train::Trainer`
+/// on `map` (in `world`) with the MN of `checkpoint` frozen and its support set drawn with
+/// `seed`, one episode, driven by `actions` (`(n, 2)`; `(0, 0)` once they run out) through
+/// `Trainer::score_actions`, in `num_envs` envs at once (`episodes_per_update`). Returns
+/// `(reward_scale, [(episode seed, learner rewards, φ(s_0..s_T))] per env)`: each learner reward
+/// is the paper-unit reward times `reward_scale`, and divided by it is what `MnShaping` over a
+/// `NavEnv` reset with that episode seed must give (`tests/test_reward_paths.py`).
+#[pyfunction]
+#[pyo3(signature = (map, checkpoint, pre_dataset, actions, seed=0, world=None, num_envs=1))]
+#[allow(clippy::type_complexity)]
+fn trainer_rewards(
+    map: &str,
+    checkpoint: &str,
+    pre_dataset: &str,
+    actions: PyReadonlyArray2<'_, f32>,
+    seed: u64,
+    world: Option<&str>,
+    num_envs: usize,
+) -> PyResult<(f32, Vec<(u64, Vec<f32>, Vec<f32>)>)> {
+    use mapless::config::{RunSpec, TrainConfig};
+    use navsim::world::{WorldPreset, WorldSection};
+    if actions.shape()[1] != 2 {
+        return Err(value_error(format!("actions must have shape (n, 2), got {:?}", actions.shape())));
+    }
+    let a = actions.as_slice().map_err(value_error)?;
+    let script = a.chunks_exact(2).map(|p| check_action(p[0], p[1])).collect::<PyResult<Vec<Action>>>()?;
+    let preset = match world {
+        None => None,
+        Some("ideal") => Some(WorldPreset::Ideal),
+        Some("gazebo") => Some(WorldPreset::Gazebo),
+        Some(other) => return Err(value_error(format!("world must be \"ideal\" or \"gazebo\", got {other:?}"))),
+    };
+    let mut settings = TrainConfig {
+        episodes_per_update: num_envs,
+        world: preset.map(|preset| WorldSection { preset, ..WorldSection::default() }),
+        ..TrainConfig::default()
+    };
+    settings.mn.checkpoint = checkpoint.into();
+    // Frozen: no fine-tuning within the episode (there is none before its end anyway).
+    settings.mn.update_every = usize::MAX;
+    let spec = RunSpec { map: map.to_string(), method: RewardKind::ErMnr, seed, dir: std::env::temp_dir() };
+    let data = mapless::run::cache::load_mn_data(std::path::Path::new(pre_dataset)).map_err(value_error)?;
+    let potential = mapless::train::build_potential(&spec, &settings, Some(&data)).map_err(value_error)?;
+    let mut trainer = mapless::train::Trainer::new(&spec, &settings, potential).map_err(value_error)?;
+    let episodes = trainer.score_actions(&script).map_err(value_error)?;
+    let per_env = episodes
+        .into_iter()
+        .map(|(episode_seed, records)| {
+            let rewards = records.iter().map(|r| r.learner_reward).collect();
+            let phis = records.first().map(|r| r.phi_prev).into_iter().chain(records.iter().map(|r| r.phi_next)).collect();
+            (episode_seed, rewards, phis)
+        })
+        .collect();
+    Ok((settings.reward_scale, per_env))
+}
+
 /// Replays actions in a plain Rust env through navsim's episode driver.
 struct Replay {
     actions: Vec<Action>,
@@ -540,6 +596,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<NativeMnPotential>()?;
     m.add_function(wrap_pyfunction!(shaping_term, m)?)?;
     m.add_function(wrap_pyfunction!(rust_rollout, m)?)?;
+    m.add_function(wrap_pyfunction!(trainer_rewards, m)?)?;
     m.add_function(wrap_pyfunction!(builtin_maps, m)?)?;
     m.add_function(wrap_pyfunction!(map_geometry, m)?)?;
     Ok(())

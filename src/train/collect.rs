@@ -196,3 +196,29 @@ fn add_terms(sum: &mut RewardTerms, t: &RewardTerms) {
     sum.potential += t.potential;
     sum.total += t.total;
 }
+
+/// A [`Collector`] whose envs follow a fixed action sequence instead of the policy's samples
+/// (then `(0, 0)` once it runs out): the same potential stepping, reward terms and bookkeeping,
+/// so a test can drive the trainer's reward along a trajectory it chose. The policy still
+/// samples every step (the buffer needs its outputs), so the buffer of a scripted batch must not
+/// be learnt from.
+pub(crate) struct ScriptedCollector<'a, 's> {
+    pub inner: Collector<'a>,
+    pub script: &'s [Action],
+    pub t: usize,
+}
+
+impl Controller for ScriptedCollector<'_, '_> {
+    type Error = Error;
+
+    fn act(&mut self, envs: &[Env], running: &[usize]) -> Result<Vec<Action>> {
+        self.inner.act(envs, running)?;
+        let action = self.script.get(self.t).copied().unwrap_or(Action::new(0.0, 0.0));
+        self.t += 1;
+        Ok(vec![action; running.len()])
+    }
+
+    fn observe(&mut self, envs: &[Env], steps: &[(usize, &Step)]) -> Result<()> {
+        self.inner.observe(envs, steps)
+    }
+}
