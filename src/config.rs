@@ -351,6 +351,11 @@ impl ExperimentConfig {
         self.train.validate().or_else(bad)
     }
 
+    /// The experiment as it runs ([`TrainConfig::as_run`]), for `experiment.ron`.
+    pub fn as_run(&self) -> ExperimentConfig {
+        ExperimentConfig { train: self.train.as_run(), ..self.clone() }
+    }
+
     /// The output directory.
     pub fn output_dir(&self) -> PathBuf {
         self.output.clone().unwrap_or_else(|| PathBuf::from("results").join(&self.name))
@@ -373,6 +378,14 @@ impl ExperimentConfig {
 }
 
 impl TrainConfig {
+    /// The settings as they run, for the files a run writes: PPO's discount is `gamma` (the
+    /// field `ppo.gamma` is overridden by it, see [`TrainConfig::ppo_for`]).
+    pub fn as_run(&self) -> TrainConfig {
+        let mut settings = self.clone();
+        settings.ppo.gamma = self.gamma;
+        settings
+    }
+
     /// Checks ranges and the one-discount rule; the message names the field.
     pub fn validate(&self) -> std::result::Result<(), String> {
         if !(self.gamma > 0.0 && self.gamma <= 1.0) {

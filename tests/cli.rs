@@ -107,7 +107,26 @@ fn collect_pretrain_train_report_eval_replay() {
 
     let run = out.join("t_map_1/er_mnr/seed_0");
     let text = ok(&["eval", "--run", s(&run), "--map", "t_map_2", "--episodes", "3"]);
-    assert!(text.contains("over 3 episodes"), "{text}");
+    assert!(text.contains("over 3 episodes") && text.contains("the map's own world"), "{text}");
+    let text = ok(&["eval", "--run", s(&run), "--map", "t_map_2", "--episodes", "3", "--world", "gazebo"]);
+    assert!(text.contains("gazebo world"), "{text}");
+    // A run trained in the gazebo world is evaluated in it by default.
+    let gazebo_run = d.join("gazebo_run");
+    std::fs::create_dir_all(gazebo_run.join("policy")).unwrap();
+    for f in std::fs::read_dir(run.join("policy")).unwrap() {
+        let f = f.unwrap().path();
+        std::fs::copy(&f, gazebo_run.join("policy").join(f.file_name().unwrap())).unwrap();
+    }
+    let config_ron = std::fs::read_to_string(run.join("config.ron")).unwrap();
+    assert!(config_ron.contains("world: None"), "{config_ron}");
+    std::fs::write(gazebo_run.join("config.ron"), config_ron.replace("world: None", "world: Some((preset: Gazebo))")).unwrap();
+    let text = ok(&["eval", "--run", s(&gazebo_run), "--map", "t_map_2", "--episodes", "3"]);
+    assert!(text.contains("gazebo world"), "{text}");
+    // What runs is what is written: PPO's discount is train.gamma, in both saved configs.
+    for saved in [out.join("experiment.ron"), run.join("config.ron")] {
+        let text = std::fs::read_to_string(&saved).unwrap();
+        assert!(text.contains("gamma: 0.96") && !text.contains("gamma: 0.99"), "{}: {text}", saved.display());
+    }
     let gif = d.join("ep.gif");
     let text = ok(&["replay", "--run", s(&run), "--seed", "3", "--out", s(&gif)]);
     assert!(text.contains("t_map_1, seed 3"), "{text}");

@@ -111,7 +111,8 @@ enum Command {
     ///
     /// Example: mapless replay --run results/t_map_1/t_map_1/er_mnr/seed_0 --seed 30000 --out episode.gif
     Replay(ReplayArgs),
-    /// Evaluate a finished run's policy on a map.
+    /// Evaluate a finished run's policy on a map, in the world the run trained in (its
+    /// `config.ron`) unless `--world` says otherwise.
     ///
     /// Example: mapless eval --run results/t_map_1/t_map_1/er_mnr/seed_0 --map gt_map_1 --episodes 100
     Eval {
@@ -130,6 +131,9 @@ enum Command {
         /// Seed of the first episode.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// World profile [default: the run's own, from its config.ron].
+        #[arg(long, value_parser = ["ideal", "gazebo"])]
+        world: Option<String>,
     },
 }
 
@@ -407,11 +411,16 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
                 out.join("report_time_to_solve.png").display()
             );
         }
-        Command::Eval { run, map, episodes, stochastic, seed } => {
+        Command::Eval { run, map, episodes, stochastic, seed, world } => {
             let agent = ppo::PpoAgent::load(run.join("policy"))?;
-            let eval = mapless::train::evaluate(&agent, &map, episodes, stochastic, seed)?;
+            let world = match world {
+                Some(w) => world_section(Some(&w)),
+                None => run_world(&run)?,
+            };
+            let eval = mapless::train::evaluate_in(&agent, &map, world.as_ref(), episodes, stochastic, seed)?;
+            let world_name = world.as_ref().map_or("the map's own world".to_string(), |w| format!("{:?} world", w.preset).to_lowercase());
             println!(
-                "{}: success {:.1} %, collision {:.1} %, timeout {:.1} % over {episodes} episodes (seed {seed}, {})",
+                "{}: success {:.1} %, collision {:.1} %, timeout {:.1} % over {episodes} episodes (seed {seed}, {}, {world_name})",
                 eval.map,
                 100.0 * eval.success_rate,
                 100.0 * eval.collision_rate,
@@ -421,6 +430,16 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     Ok(())
+}
+
+/// The world a run trained in: `train.world` of its `config.ron` (`None`: the map's own).
+fn run_world(run: &std::path::Path) -> Result<Option<navsim::world::WorldSection>, Box<dyn std::error::Error>> {
+    let path = run.join("config.ron");
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| format!("{}: cannot read the run's settings ({e}); pass --world to choose the world", path.display()))?;
+    let (_, settings): (mapless::config::RunSpec, mapless::config::TrainConfig) =
+        mapless::config::parse_ron(&text, &path.display().to_string())?;
+    Ok(settings.world)
 }
 
 fn world_section(world: Option<&str>) -> Option<navsim::world::WorldSection> {

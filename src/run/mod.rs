@@ -218,6 +218,12 @@ struct IterationRow {
     value_loss: f32,
     entropy: f32,
     approx_kl: f32,
+    clip_fraction: f32,
+    grad_norm: f32,
+    explained_variance: f32,
+    log_std_v: f32,
+    log_std_w: f32,
+    kl_stopped: bool,
     potential_updated: bool,
 }
 
@@ -240,6 +246,12 @@ pub fn iterations_csv(logs: &[IterationLog]) -> String {
         value_loss: l.value_loss,
         entropy: l.entropy,
         approx_kl: l.approx_kl,
+        clip_fraction: l.clip_fraction,
+        grad_norm: l.grad_norm,
+        explained_variance: l.explained_variance,
+        log_std_v: l.log_std[0],
+        log_std_w: l.log_std[1],
+        kl_stopped: l.kl_stopped,
         potential_updated: l.potential_updated,
     });
     crate::output::csv_rows(rows)
@@ -281,7 +293,7 @@ pub fn run_one(
     std::fs::create_dir_all(&spec.dir).map_err(io_err(&spec.dir))?;
     let checkpoints = run_checkpoints(spec, settings, resume);
     let config_path = spec.dir.join("config.ron");
-    let config_text = to_ron(&(spec, settings));
+    let config_text = to_ron(&(spec, settings.as_run()));
     if checkpoints.latest()?.is_some() {
         if resume {
             // A checkpoint of other settings would silently splice two different runs.
@@ -379,7 +391,7 @@ pub fn run_experiment_shard(config: &ExperimentConfig, shard: Option<(usize, usi
     let pre_data = if needs_data { Some(Arc::new(cache::load_mn_data(&config.data.pre_dataset)?)) } else { None };
     let out = config.output_dir();
     std::fs::create_dir_all(&out).map_err(io_err(&out))?;
-    write_text(&out.join("experiment.ron"), &to_ron(config))?;
+    write_text(&out.join("experiment.ron"), &to_ron(&config.as_run()))?;
 
     let multi = MultiProgress::with_draw_target(ProgressDrawTarget::stderr_with_hz(4));
     let overall = multi.add(ProgressBar::new(runs.len() as u64));

@@ -85,6 +85,21 @@ pub struct IterationLog {
     pub entropy: f32,
     /// Approximate KL of that update.
     pub approx_kl: f32,
+    /// Fraction of that update's samples whose ratio was clipped.
+    #[serde(default)]
+    pub clip_fraction: f32,
+    /// Mean gradient norm (before clipping) of that update's minibatches.
+    #[serde(default)]
+    pub grad_norm: f32,
+    /// Explained variance of the values that update was computed from.
+    #[serde(default)]
+    pub explained_variance: f32,
+    /// log σ of v and of w after that update.
+    #[serde(default)]
+    pub log_std: [f32; 2],
+    /// Whether `target_kl` stopped that update early.
+    #[serde(default)]
+    pub kl_stopped: bool,
     /// Whether the potential network was updated after this iteration.
     pub potential_updated: bool,
     /// Poses of the episode (start included), for figures.
@@ -492,6 +507,11 @@ impl IterationLog {
             value_loss: stats.value_loss,
             entropy: stats.entropy,
             approx_kl: stats.approx_kl,
+            clip_fraction: stats.clip_fraction,
+            grad_norm: stats.grad_norm,
+            explained_variance: stats.explained_variance,
+            log_std: [stats.log_std.first().copied().unwrap_or(f32::NAN), stats.log_std.get(1).copied().unwrap_or(f32::NAN)],
+            kl_stopped: stats.stopped_early,
             potential_updated,
             poses: episode.poses.clone(),
             step_records: extras.records,

@@ -6,8 +6,8 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
-use crate::buffer::{Batch, RolloutBuffer};
-use crate::config::{LrSchedule, PpoConfig};
+use crate::buffer::{Batch, Minibatch, RolloutBuffer};
+use crate::config::{KlStop, LrSchedule, PpoConfig};
 use crate::error::{check_finite, check_rows};
 use crate::fast::{gaussian_entropy, gaussian_log_prob, FastActorCritic};
 use crate::grad::{loss_and_grad, Coefs, MbOut, Scratch};
@@ -59,6 +59,10 @@ pub struct UpdateStats {
     pub minibatches: usize,
     /// Samples in the buffer.
     pub samples: usize,
+    /// Whether `target_kl` stopped the update before its last epoch.
+    pub stopped_early: bool,
+    /// log σ per action dimension after the update.
+    pub log_std: Vec<f32>,
 }
 
 /// A PPO learner for continuous actions in a box.
@@ -99,10 +103,11 @@ impl PpoAgent {
         if obs_dim == 0 {
             return Err(Error::Config("obs_dim must be positive".into()));
         }
-        let dims = ModelDims { obs_dim, act_dim: space.dim(), hidden: cfg.hidden.clone() };
+        let dims = ModelDims { obs_dim, act_dim: space.dim(), hidden: cfg.hidden.clone(), activation: cfg.activation };
         dims.validate()?;
+        let log_std = cfg.log_std_init.for_dims(dims.act_dim)?;
         let mut init_rng = ChaCha8Rng::seed_from_u64(cfg.seed);
-        let params = init_params(&dims, cfg.log_std_init, &mut init_rng);
+        let params = init_params(&dims, &log_std, &mut init_rng);
         let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
         rng.set_stream(SHUFFLE_STREAM);
         let obs_rms = cfg.normalize_obs.then(|| RunningMeanStd::new(obs_dim));
@@ -278,6 +283,7 @@ impl PpoAgent {
         }
         acc.explained_variance = explained_variance(&batch.values, &batch.returns);
         self.fast = FastActorCritic::from_flat(&self.dims, &self.params);
+        acc.log_std = self.fast.log_std.clone();
         self.sync_vars()?;
         if let Some(rms) = &mut self.obs_rms {
             for o in buffer.observations() {
@@ -302,17 +308,27 @@ impl PpoAgent {
             vf_coef: self.cfg.vf_coef,
             ent_coef: self.cfg.ent_coef,
         };
-        for _epoch in 0..self.cfg.epochs {
+        // SB3's check: a minibatch whose KL is past 1.5 × target_kl is not applied, and the update ends.
+        let minibatch_kl_limit = match (self.cfg.kl_stop, self.cfg.target_kl) {
+            (KlStop::Minibatch, Some(t)) => Some(1.5 * t),
+            _ => None,
+        };
+        for epoch in 0..self.cfg.epochs {
             // Fresh shuffle every epoch: minibatches are decorrelated samples of the rollout.
             shuffle(&mut idx, &mut self.rng);
             let mut epoch_kl = 0.0;
             let mut epoch_mbs = 0;
             for chunk in idx.chunks(self.cfg.minibatch_size) {
                 mb.gather(batch, chunk, self.dims.obs_dim, self.dims.act_dim, self.cfg.norm_adv);
-                let s = if self.cfg.candle_autograd {
-                    self.minibatch_step(&mb, lr)?
+                let step = if self.cfg.candle_autograd {
+                    self.minibatch_step(&mb, lr, minibatch_kl_limit)?
                 } else {
-                    self.fused_minibatch_step(&mb, lr, coefs, &mut grads, &mut scratch)?
+                    self.fused_minibatch_step(&mb, lr, coefs, &mut grads, &mut scratch, minibatch_kl_limit)?
+                };
+                let Some(s) = step else {
+                    acc.stopped_early = true;
+                    acc.epochs += 1;
+                    return Ok(());
                 };
                 acc.policy_loss += s.policy_loss;
                 acc.value_loss += s.value_loss;
@@ -326,14 +342,18 @@ impl PpoAgent {
             }
             acc.epochs += 1;
             // Early stop: the policy moved further than the trust region we want.
-            if matches!(self.cfg.target_kl, Some(t) if epoch_kl / epoch_mbs as f32 > t) {
+            let epoch_check = self.cfg.kl_stop == KlStop::EpochMean;
+            if epoch_check && matches!(self.cfg.target_kl, Some(t) if epoch_kl / epoch_mbs as f32 > t) {
+                acc.stopped_early = epoch + 1 < self.cfg.epochs;
                 break;
             }
         }
         Ok(())
     }
 
-    /// Hand-written loss + backward ([`crate::grad`]), global grad-norm clip and Adam step.
+    /// Hand-written loss + backward ([`crate::grad`]), global grad-norm clip and Adam step;
+    /// `None` (and no step) when the minibatch's approximate KL is past `kl_limit`.
+    #[allow(clippy::too_many_arguments)]
     fn fused_minibatch_step(
         &mut self,
         mb: &Minibatch,
@@ -341,24 +361,32 @@ impl PpoAgent {
         coefs: Coefs,
         grads: &mut [f32],
         scratch: &mut Scratch,
-    ) -> Result<UpdateStats> {
+        kl_limit: Option<f32>,
+    ) -> Result<Option<UpdateStats>> {
         let out = loss_and_grad(&self.dims, &self.params, mb, coefs, grads, scratch);
         if !out.loss.is_finite() {
             return Err(Error::Diverged(format!("loss is {}", out.loss)));
         }
+        if kl_limit.is_some_and(|limit| out.approx_kl > limit) {
+            return Ok(None);
+        }
         let grad_norm = self.clip_and_step(grads, lr)?;
-        Ok(minibatch_stats(&out, grad_norm))
+        Ok(Some(minibatch_stats(&out, grad_norm)))
     }
 
-    /// Loss, candle autograd backward, global grad-norm clip and Adam step on one minibatch.
-    fn minibatch_step(&mut self, mb: &Minibatch, lr: f64) -> Result<UpdateStats> {
+    /// Loss, candle autograd backward, global grad-norm clip and Adam step on one minibatch
+    /// (`None` past `kl_limit`, as [`PpoAgent::fused_minibatch_step`]).
+    fn minibatch_step(&mut self, mb: &Minibatch, lr: f64, kl_limit: Option<f32>) -> Result<Option<UpdateStats>> {
         let (out, mut flat) = self.candle_loss_and_grad(mb)?;
         if !out.loss.is_finite() {
             return Err(Error::Diverged(format!("loss is {}", out.loss)));
         }
+        if kl_limit.is_some_and(|limit| out.approx_kl > limit) {
+            return Ok(None);
+        }
         let grad_norm = self.clip_and_step(&mut flat, lr)?;
         self.sync_vars()?;
-        Ok(minibatch_stats(&out, grad_norm))
+        Ok(Some(minibatch_stats(&out, grad_norm)))
     }
 
     /// The minibatch loss and its gradient (canonical flat order) through candle autograd.
@@ -497,43 +525,6 @@ fn minibatch_stats(out: &MbOut, grad_norm: f32) -> UpdateStats {
     }
 }
 
-/// One minibatch gathered from a [`Batch`].
-#[derive(Default)]
-pub(crate) struct Minibatch {
-    pub obs: Vec<f32>,
-    pub raw_actions: Vec<f32>,
-    pub log_probs: Vec<f32>,
-    pub values: Vec<f32>,
-    pub advantages: Vec<f32>,
-    pub returns: Vec<f32>,
-}
-
-impl Minibatch {
-    pub fn gather(&mut self, b: &Batch, idx: &[usize], od: usize, ad: usize, norm_adv: bool) {
-        self.obs.clear();
-        self.raw_actions.clear();
-        self.log_probs.clear();
-        self.values.clear();
-        self.advantages.clear();
-        self.returns.clear();
-        for &i in idx {
-            self.obs.extend_from_slice(&b.obs[i * od..(i + 1) * od]);
-            self.raw_actions.extend_from_slice(&b.raw_actions[i * ad..(i + 1) * ad]);
-            self.log_probs.push(b.log_probs[i]);
-            self.values.push(b.values[i]);
-            self.advantages.push(b.advantages[i]);
-            self.returns.push(b.returns[i]);
-        }
-        // Per-minibatch advantage normalisation: scale-free policy step size (unbiased std, as torch).
-        if norm_adv && idx.len() > 1 {
-            let n = idx.len() as f32;
-            let m = self.advantages.iter().sum::<f32>() / n;
-            let sd = (self.advantages.iter().map(|a| (a - m).powi(2)).sum::<f32>() / (n - 1.0)).sqrt();
-            self.advantages.iter_mut().for_each(|a| *a = (*a - m) / (sd + 1e-8));
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -542,8 +533,15 @@ mod tests {
     /// The hand-written backward pass must give candle autograd's loss and gradient.
     #[test]
     fn fused_gradient_matches_candle_autograd() {
-        for clip_vloss in [None, Some(0.3)] {
-            let cfg = PpoConfig::default().hidden(vec![16, 8]).clip_vloss(clip_vloss).ent_coef(0.01).log_std_init(-0.3).seed(3);
+        use crate::model::Activation;
+        for (clip_vloss, activation) in [(None, Activation::Relu), (Some(0.3), Activation::Relu), (Some(0.3), Activation::Tanh)] {
+            let cfg = PpoConfig::default()
+                .hidden(vec![16, 8])
+                .activation(activation)
+                .clip_vloss(clip_vloss)
+                .ent_coef(0.01)
+                .log_std_init(-0.3)
+                .seed(3);
             let space = ActionSpace::new(vec![-1.0, 0.0], vec![1.0, 2.0]).unwrap();
             let mut agent = PpoAgent::new(5, space, cfg).unwrap();
             let mut rng = ChaCha8Rng::seed_from_u64(9);

@@ -3,7 +3,63 @@
 use serde::{Deserialize, Serialize};
 
 use crate::limits::{MAX_LAYERS, MAX_PARAMETERS, MAX_WIDTH};
+use crate::model::Activation;
 use crate::{Error, Result};
+
+/// The initial log σ of the Gaussian policy: one value for every action dimension, or one per
+/// dimension (`log_std_init: -0.5` or `log_std_init: [0.92, 0.69]` in RON).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum LogStdInit {
+    /// The same log σ for every dimension.
+    All(f32),
+    /// One log σ per action dimension.
+    PerDimension(Vec<f32>),
+}
+
+impl From<f32> for LogStdInit {
+    fn from(v: f32) -> Self {
+        LogStdInit::All(v)
+    }
+}
+
+impl From<Vec<f32>> for LogStdInit {
+    fn from(v: Vec<f32>) -> Self {
+        LogStdInit::PerDimension(v)
+    }
+}
+
+impl LogStdInit {
+    /// The values for `act_dim` dimensions, or an error naming the field when a per-dimension
+    /// list has another length.
+    pub fn for_dims(&self, act_dim: usize) -> Result<Vec<f32>> {
+        match self {
+            LogStdInit::All(v) => Ok(vec![*v; act_dim]),
+            LogStdInit::PerDimension(v) if v.len() == act_dim => Ok(v.clone()),
+            LogStdInit::PerDimension(v) => {
+                Err(Error::Config(format!("log_std_init lists {} values for {act_dim} action dimensions", v.len())))
+            }
+        }
+    }
+
+    fn all_finite(&self) -> bool {
+        match self {
+            LogStdInit::All(v) => v.is_finite(),
+            LogStdInit::PerDimension(v) => v.iter().all(|x| x.is_finite()),
+        }
+    }
+}
+
+/// When [`PpoConfig::target_kl`] stops an update.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum KlStop {
+    /// After an epoch whose mean approximate KL exceeds `target_kl` (CleanRL).
+    #[default]
+    EpochMean,
+    /// Before the step of the first minibatch whose approximate KL exceeds 1.5 × `target_kl`,
+    /// that minibatch not applied (Stable-Baselines3's `target_kl`).
+    Minibatch,
+}
 
 /// Learning-rate schedule.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -23,8 +79,10 @@ pub enum LrSchedule {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PpoConfig {
-    /// Hidden-layer widths of both the actor and the critic MLP (ReLU, Fig. 7 of the paper).
+    /// Hidden-layer widths of both the actor and the critic MLP.
     pub hidden: Vec<usize>,
+    /// The hidden layers' nonlinearity: ReLU (Fig. 7 of the paper, CleanRL) or tanh (SB3).
+    pub activation: Activation,
     /// Discount factor γ.
     pub gamma: f32,
     /// GAE λ.
@@ -49,16 +107,22 @@ pub struct PpoConfig {
     pub ent_coef: f32,
     /// Global gradient-norm clip.
     pub max_grad_norm: f32,
-    /// Stop the epochs of one update early once the approximate KL exceeds this (None: never).
+    /// Stop the epochs of one update early once the approximate KL exceeds this (None: never);
+    /// how it is checked is [`PpoConfig::kl_stop`].
     pub target_kl: Option<f32>,
+    /// CleanRL's check of `target_kl` (per epoch) or SB3's (per minibatch).
+    pub kl_stop: KlStop,
     /// Normalise advantages per minibatch.
     pub norm_adv: bool,
     /// Running observation normalisation (stats are saved with the checkpoint).
     pub normalize_obs: bool,
     /// Clip normalised observations to ±this.
     pub obs_clip: f32,
-    /// Initial log σ of the Gaussian policy in the normalised [-1, 1] action space.
-    pub log_std_init: f32,
+    /// Initial log σ of the Gaussian policy in the normalised [-1, 1] action space, for every
+    /// action dimension or per dimension. SB3 samples in the env's units instead: its
+    /// `log_std_init = c` is `c − ln(half-width)` here, per dimension (for v ∈ [0, 0.8] and
+    /// w ∈ [−0.5, 0.5], SB3's default 0 is `[0.916, 0.693]`).
+    pub log_std_init: LogStdInit,
     /// Seed of the weight initialisation and of the minibatch shuffling.
     pub seed: u64,
     /// Compute minibatch gradients with candle autograd instead of the hand-written backward pass
@@ -70,6 +134,7 @@ impl Default for PpoConfig {
     fn default() -> Self {
         Self {
             hidden: vec![64, 64],
+            activation: Activation::Relu,
             gamma: 0.99,
             gae_lambda: 0.95,
             learning_rate: 3e-4,
@@ -83,10 +148,11 @@ impl Default for PpoConfig {
             ent_coef: 0.0,
             max_grad_norm: 0.5,
             target_kl: None,
+            kl_stop: KlStop::EpochMean,
             norm_adv: true,
             normalize_obs: false,
             obs_clip: 10.0,
-            log_std_init: 0.0,
+            log_std_init: LogStdInit::All(0.0),
             seed: 0,
             candle_autograd: false,
         }
@@ -107,6 +173,8 @@ macro_rules! setters {
 setters! {
     /// Sets [`PpoConfig::hidden`].
     hidden: Vec<usize>,
+    /// Sets [`PpoConfig::activation`].
+    activation: Activation,
     /// Sets [`PpoConfig::gamma`].
     gamma: f32,
     /// Sets [`PpoConfig::gae_lambda`].
@@ -133,14 +201,14 @@ setters! {
     max_grad_norm: f32,
     /// Sets [`PpoConfig::target_kl`].
     target_kl: Option<f32>,
+    /// Sets [`PpoConfig::kl_stop`].
+    kl_stop: KlStop,
     /// Sets [`PpoConfig::norm_adv`].
     norm_adv: bool,
     /// Sets [`PpoConfig::normalize_obs`].
     normalize_obs: bool,
     /// Sets [`PpoConfig::obs_clip`].
     obs_clip: f32,
-    /// Sets [`PpoConfig::log_std_init`].
-    log_std_init: f32,
     /// Sets [`PpoConfig::seed`].
     seed: u64,
     /// Sets [`PpoConfig::candle_autograd`].
@@ -148,6 +216,12 @@ setters! {
 }
 
 impl PpoConfig {
+    /// Sets [`PpoConfig::log_std_init`]: one value (`-0.5`) or one per dimension (`vec![…]`).
+    pub fn log_std_init(mut self, v: impl Into<LogStdInit>) -> Self {
+        self.log_std_init = v.into();
+        self
+    }
+
     /// rl-zoo's tuned Pendulum-v1 settings (γ 0.9, λ 0.95, lr 1e-3, 10 epochs, minibatch 64, clip 0.2),
     /// with σ₀ = 1 N·m as in SB3 (log σ = ln ½ in the normalised action space of a ±2 N·m torque).
     pub fn pendulum() -> Self {
@@ -199,7 +273,7 @@ impl PpoConfig {
         if matches!(self.lr_schedule, LrSchedule::Linear { total_updates: 0 }) {
             return bad("LrSchedule::Linear needs total_updates > 0");
         }
-        if !self.log_std_init.is_finite() || !self.vf_coef.is_finite() || !self.ent_coef.is_finite() {
+        if !self.log_std_init.all_finite() || !self.vf_coef.is_finite() || !self.ent_coef.is_finite() {
             return bad("log_std_init, vf_coef and ent_coef must be finite");
         }
         Ok(())

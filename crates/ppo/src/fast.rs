@@ -4,7 +4,7 @@
 //! dominated by dispatch. These loops compute the same function (checked against the candle
 //! forward in the tests) with weights stored input-major so the inner loop is a vectorisable axpy.
 
-use crate::model::ModelDims;
+use crate::model::{Activation, ModelDims};
 
 #[derive(Clone, Debug)]
 struct Dense {
@@ -16,22 +16,22 @@ struct Dense {
 }
 
 impl Dense {
-    /// y = W x + b (optionally ReLU), for one sample.
+    /// y = W x + b, then the activation if any, for one sample.
     #[inline]
-    fn apply(&self, x: &[f32], y: &mut Vec<f32>, relu: bool) {
+    fn apply(&self, x: &[f32], y: &mut Vec<f32>, activation: Option<Activation>) {
         y.clear();
         y.extend_from_slice(&self.b);
         for (i, &xi) in x.iter().enumerate() {
             if xi == 0.0 {
-                continue; // ReLU zeros: half the work of a hidden layer
+                continue; // ReLU zeros: half the work of a hidden layer (any zero input adds nothing)
             }
             let row = &self.wt[i * self.out..(i + 1) * self.out];
             for (yj, &w) in y.iter_mut().zip(row) {
                 *yj += xi * w;
             }
         }
-        if relu {
-            y.iter_mut().for_each(|v| *v = v.max(0.0));
+        if let Some(a) = activation {
+            y.iter_mut().for_each(|v| *v = a.apply(*v));
         }
     }
 }
@@ -39,6 +39,7 @@ impl Dense {
 /// Plain-loop copy of the actor-critic weights.
 #[derive(Clone, Debug)]
 pub struct FastActorCritic {
+    activation: Activation,
     actor: Vec<Dense>,
     critic: Vec<Dense>,
     /// log σ, one per action dimension.
@@ -75,14 +76,15 @@ impl FastActorCritic {
         let log_std = take(dims.act_dim).to_vec();
         let critic = nets.pop().expect("two nets");
         let actor = nets.pop().expect("two nets");
-        Self { actor, critic, log_std }
+        Self { activation: dims.activation, actor, critic, log_std }
     }
 
-    fn run(net: &[Dense], x: &[f32], a: &mut Vec<f32>, b: &mut Vec<f32>) {
+    fn run(net: &[Dense], activation: Activation, x: &[f32], a: &mut Vec<f32>, b: &mut Vec<f32>) {
         let n = net.len();
-        net[0].apply(x, a, n > 1);
+        let hidden = |k: usize| (k + 1 < n).then_some(activation);
+        net[0].apply(x, a, hidden(0));
         for (k, l) in net.iter().enumerate().skip(1) {
-            l.apply(a, b, k + 1 < n);
+            l.apply(a, b, hidden(k));
             std::mem::swap(a, b);
         }
     }
@@ -98,7 +100,7 @@ impl FastActorCritic {
         let (mut a, mut b) = (Vec::new(), Vec::new());
         let mut out = Vec::with_capacity(obs.len() / d * self.log_std.len());
         for x in obs.chunks_exact(d) {
-            Self::run(&self.actor, x, &mut a, &mut b);
+            Self::run(&self.actor, self.activation, x, &mut a, &mut b);
             out.extend_from_slice(&a);
         }
         out
@@ -110,7 +112,7 @@ impl FastActorCritic {
         let (mut a, mut b) = (Vec::new(), Vec::new());
         obs.chunks_exact(d)
             .map(|x| {
-                Self::run(&self.critic, x, &mut a, &mut b);
+                Self::run(&self.critic, self.activation, x, &mut a, &mut b);
                 a[0]
             })
             .collect()

@@ -6,8 +6,8 @@
 //! `gemm` kernels candle itself uses (runtime-dispatched AVX2/FMA), the rest is simple loops. The tests check it against candle autograd on the same weights;
 //! [`crate::PpoConfig::candle_autograd`] switches the update back to candle.
 
-use crate::agent::Minibatch;
-use crate::model::ModelDims;
+use crate::buffer::Minibatch;
+use crate::model::{Activation, ModelDims};
 
 const HALF_LN_2PI: f32 = 0.918_938_5;
 
@@ -110,23 +110,24 @@ fn matmul(m: usize, n: usize, k: usize, c: &mut [f32], a: &[f32], a_rs: usize, a
     }
 }
 
-/// Forward of one MLP; `acts[0]` is the input, `acts[l + 1]` the output of layer l (ReLU except last).
-fn mlp_forward(layers: &[LayerOff], p: &[f32], b: usize, acts: &mut [Vec<f32>]) {
+/// Forward of one MLP; `acts[0]` is the input, `acts[l + 1]` the output of layer l (activated
+/// except the last).
+fn mlp_forward(layers: &[LayerOff], activation: Activation, p: &[f32], b: usize, acts: &mut [Vec<f32>]) {
     let n = layers.len();
     for (l, lay) in layers.iter().enumerate() {
         let (inp, out) = (lay.inp, lay.out);
         let (done, rest) = acts.split_at_mut(l + 1);
         let (x, y) = (&done[l], &mut rest[0]);
         y.resize(b * out, 0.0);
-        // Y = X Wᵀ (W is [out][inp]: Wᵀ has row stride 1, column stride inp), then + bias, ReLU.
+        // Y = X Wᵀ (W is [out][inp]: Wᵀ has row stride 1, column stride inp), then + bias, activation.
         matmul(b, out, inp, y, x, inp, 1, &p[lay.w..lay.w + out * inp], 1, inp);
         let bias = &p[lay.b..lay.b + out];
-        let relu = l + 1 < n;
+        let hidden = l + 1 < n;
         for yr in y.chunks_exact_mut(out) {
             for (v, &bb) in yr.iter_mut().zip(bias) {
                 *v += bb;
-                if relu {
-                    *v = v.max(0.0);
+                if hidden {
+                    *v = activation.apply(*v);
                 }
             }
         }
@@ -134,7 +135,17 @@ fn mlp_forward(layers: &[LayerOff], p: &[f32], b: usize, acts: &mut [Vec<f32>]) 
 }
 
 /// Backward of one MLP from d(output) in `dy`; writes the gradients into `g` (same layout as `p`).
-fn mlp_backward(layers: &[LayerOff], p: &[f32], b: usize, acts: &[Vec<f32>], dy: &mut Vec<f32>, dx: &mut Vec<f32>, g: &mut [f32]) {
+#[allow(clippy::too_many_arguments)]
+fn mlp_backward(
+    layers: &[LayerOff],
+    activation: Activation,
+    p: &[f32],
+    b: usize,
+    acts: &[Vec<f32>],
+    dy: &mut Vec<f32>,
+    dx: &mut Vec<f32>,
+    g: &mut [f32],
+) {
     for (l, lay) in layers.iter().enumerate().rev() {
         let (inp, out) = (lay.inp, lay.out);
         let x = &acts[l];
@@ -152,11 +163,11 @@ fn mlp_backward(layers: &[LayerOff], p: &[f32], b: usize, acts: &[Vec<f32>], dy:
         if l == 0 {
             break;
         }
-        // dX = dY W, masked by the ReLU that produced X.
+        // dX = dY W, times the derivative of the activation that produced X.
         dx.resize(b * inp, 0.0);
         matmul(b, inp, out, dx, dy, out, 1, &p[lay.w..lay.w + out * inp], inp, 1);
         for (d, &h) in dx.iter_mut().zip(&x[..b * inp]) {
-            *d = if h > 0.0 { *d } else { 0.0 };
+            *d *= activation.derivative_from_output(h);
         }
         std::mem::swap(dy, dx);
     }
@@ -173,8 +184,8 @@ fn loss_and_grad_impl(dims: &ModelDims, p: &[f32], mb: &Minibatch, c: Coefs, g: 
         acts[0].clear();
         acts[0].extend_from_slice(&mb.obs[..b * od]);
     }
-    mlp_forward(&actor, p, b, &mut s.actor_acts);
-    mlp_forward(&critic, p, b, &mut s.critic_acts);
+    mlp_forward(&actor, dims.activation, p, b, &mut s.actor_acts);
+    mlp_forward(&critic, dims.activation, p, b, &mut s.critic_acts);
     let mean = &s.actor_acts[actor.len()];
     let value = &s.critic_acts[critic.len()];
     let log_std = &p[ls_off..ls_off + ad];
@@ -248,10 +259,10 @@ fn loss_and_grad_impl(dims: &ModelDims, p: &[f32], mb: &Minibatch, c: Coefs, g: 
     }
     s.dy.clear();
     s.dy.extend_from_slice(&s.d_mean);
-    mlp_backward(&actor, p, b, &s.actor_acts, &mut s.dy, &mut s.dx, g);
+    mlp_backward(&actor, dims.activation, p, b, &s.actor_acts, &mut s.dy, &mut s.dx, g);
     s.dy.clear();
     s.dy.extend_from_slice(&s.d_value);
-    mlp_backward(&critic, p, b, &s.critic_acts, &mut s.dy, &mut s.dx, g);
+    mlp_backward(&critic, dims.activation, p, b, &s.critic_acts, &mut s.dy, &mut s.dx, g);
     MbOut {
         loss: policy_loss - c.ent_coef * entropy + c.vf_coef * value_loss,
         policy_loss,

@@ -18,8 +18,8 @@ pub mod space;
 
 pub use agent::{ActOutput, PpoAgent, UpdateStats};
 pub use buffer::{Batch, BufferStep, RolloutBuffer};
-pub use config::{LrSchedule, PpoConfig};
+pub use config::{KlStop, LogStdInit, LrSchedule, PpoConfig};
 pub use env::{train, BatchEnv, BatchStep, TrainConfig, TrainProgress, TrainSummary, WithPrevAction};
 pub use error::{Error, Result};
-pub use model::{ActorCritic, ModelDims};
+pub use model::{Activation, ActorCritic, ModelDims};
 pub use space::ActionSpace;

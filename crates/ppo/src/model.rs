@@ -13,6 +13,36 @@ use serde::{Deserialize, Serialize};
 use crate::limits::{MAX_LAYERS, MAX_PARAMETERS, MAX_WIDTH};
 use crate::{Error, Result};
 
+/// The hidden layers' nonlinearity.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Activation {
+    /// max(0, x): the paper's Fig. 7 and CleanRL's default.
+    #[default]
+    Relu,
+    /// tanh(x): Stable-Baselines3's default for PPO's `MlpPolicy`.
+    Tanh,
+}
+
+impl Activation {
+    /// The activation of a pre-activation value.
+    #[inline]
+    pub fn apply(self, x: f32) -> f32 {
+        match self {
+            Activation::Relu => x.max(0.0),
+            Activation::Tanh => x.tanh(),
+        }
+    }
+
+    /// Its derivative, written in terms of the activation's output `y`.
+    #[inline]
+    pub fn derivative_from_output(self, y: f32) -> f32 {
+        match self {
+            Activation::Relu => f32::from(y > 0.0),
+            Activation::Tanh => 1.0 - y * y,
+        }
+    }
+}
+
 /// Widths of the networks.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -23,6 +53,9 @@ pub struct ModelDims {
     pub act_dim: usize,
     /// Hidden widths, shared by actor and critic.
     pub hidden: Vec<usize>,
+    /// The hidden layers' nonlinearity (checkpoints written before it existed are ReLU).
+    #[serde(default)]
+    pub activation: Activation,
 }
 
 impl ModelDims {
@@ -113,14 +146,14 @@ pub fn orthogonal<R: Rng + ?Sized>(rows: usize, cols: usize, gain: f64, rng: &mu
 }
 
 /// Initial parameter values in canonical order, flattened: orthogonal weights (√2 hidden, 0.01 policy
-/// head, 1.0 value head), zero biases, log σ = `log_std_init`.
-pub fn init_params<R: Rng + ?Sized>(dims: &ModelDims, log_std_init: f32, rng: &mut R) -> Vec<f32> {
+/// head, 1.0 value head), zero biases, log σ = `log_std_init` (one per action dimension).
+pub fn init_params<R: Rng + ?Sized>(dims: &ModelDims, log_std_init: &[f32], rng: &mut R) -> Vec<f32> {
     let mut flat = Vec::with_capacity(dims.num_params());
     for (_, shape, gain) in dims.param_specs() {
         match (gain, shape.as_slice()) {
             (Some(g), [r, c]) => flat.extend(orthogonal(*r, *c, g, rng)),
             (Some(_), [n]) => flat.resize(flat.len() + n, 0.0),
-            (None, s) => flat.resize(flat.len() + s.iter().product::<usize>(), log_std_init),
+            (None, _) => flat.extend_from_slice(log_std_init),
             _ => unreachable!("param_specs yields rank-1/2 tensors"),
         }
     }
@@ -149,6 +182,7 @@ pub fn varmap_from_flat(dims: &ModelDims, flat: &[f32]) -> Result<(VarMap, Vec<V
 /// Actor-critic in candle-nn style: build it with [`ActorCritic::new`] from a [`VarBuilder`].
 #[derive(Clone, Debug)]
 pub struct ActorCritic {
+    activation: Activation,
     actor: Vec<Linear>,
     mean: Linear,
     log_std: Tensor,
@@ -179,6 +213,7 @@ impl ActorCritic {
         let va = vb.pp("actor");
         let vc = vb.pp("critic");
         Ok(Self {
+            activation: dims.activation,
             actor: mlp(va.clone())?,
             mean: linear(last, dims.act_dim, va.pp("mean"))?,
             log_std: va.get((1, dims.act_dim), "log_std")?,
@@ -189,14 +224,18 @@ impl ActorCritic {
 
     /// Gaussian means `(b, act_dim)` and values `(b,)` for observations `(b, obs_dim)`.
     pub fn forward(&self, obs: &Tensor) -> candle_core::Result<(Tensor, Tensor)> {
+        let act = |x: Tensor| match self.activation {
+            Activation::Relu => x.relu(),
+            Activation::Tanh => x.tanh(),
+        };
         let mut h = obs.clone();
         for l in &self.actor {
-            h = l.forward(&h)?.relu()?;
+            h = act(l.forward(&h)?)?;
         }
         let mean = self.mean.forward(&h)?;
         let mut h = obs.clone();
         for l in &self.critic {
-            h = l.forward(&h)?.relu()?;
+            h = act(l.forward(&h)?)?;
         }
         let value = self.value.forward(&h)?.squeeze(1)?;
         Ok((mean, value))

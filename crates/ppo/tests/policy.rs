@@ -175,3 +175,79 @@ fn diverging_update_is_an_error_and_changes_nothing() {
     assert!(matches!(a.update(&buf), Err(Error::Diverged(_))));
     assert_eq!((a.params().to_vec(), a.optimizer().clone(), a.num_updates()), before);
 }
+
+#[test]
+fn tanh_networks_forward_as_candle_does() {
+    let cfg = PpoConfig::default().hidden(vec![32, 16]).activation(ppo::Activation::Tanh).seed(5);
+    let a = PpoAgent::new(4, ActionSpace::diff_drive(), cfg).unwrap();
+    let relu = PpoAgent::new(4, ActionSpace::diff_drive(), PpoConfig::default().hidden(vec![32, 16]).seed(5)).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(6);
+    let obs: Vec<f32> = (0..4 * 33).map(|_| rng.random_range(-3.0..3.0)).collect();
+    let t = Tensor::from_slice(&obs, (33, 4), &Device::Cpu).unwrap();
+    let (_, value) = a.model().forward(&t).unwrap();
+    let value = value.to_vec1::<f32>().unwrap();
+    let fv = a.value(&obs).unwrap();
+    for (x, y) in value.iter().zip(&fv) {
+        assert!((x - y).abs() <= 1e-5 * (1.0 + x.abs()), "{x} vs {y}");
+    }
+    // Same weights, another nonlinearity: other values.
+    assert_eq!(a.params(), relu.params());
+    assert!(fv.iter().zip(relu.value(&obs).unwrap()).any(|(x, y)| (x - y).abs() > 1e-3));
+}
+
+#[test]
+fn the_initial_log_std_may_be_given_per_dimension() {
+    let cfg = PpoConfig::default().hidden(vec![8]).log_std_init(vec![0.916, 0.693]);
+    let a = PpoAgent::new(4, ActionSpace::diff_drive(), cfg).unwrap();
+    let n = a.params().len();
+    assert_eq!(&a.params()[n - 2..], &[0.916, 0.693]);
+    let h = 0.916 + 0.693 + (0.5 + 0.5 * (2.0 * std::f64::consts::PI).ln()) as f32 * 2.0;
+    assert!((a.entropy() - h).abs() < 1e-5, "{} vs {h}", a.entropy());
+    let err = PpoAgent::new(4, ActionSpace::diff_drive(), PpoConfig::default().log_std_init(vec![0.0; 3])).err().unwrap();
+    assert!(err.to_string().contains("log_std_init lists 3 values for 2 action dimensions"), "{err}");
+    // RON: a number or a list.
+    let per_dim: PpoConfig = ron::from_str("(log_std_init: [0.5, -0.5], activation: Tanh, kl_stop: Minibatch)").unwrap();
+    assert_eq!(per_dim.log_std_init, ppo::LogStdInit::PerDimension(vec![0.5, -0.5]));
+    let all: PpoConfig = ron::from_str("(log_std_init: -0.5)").unwrap();
+    assert_eq!(all.log_std_init, ppo::LogStdInit::All(-0.5));
+}
+
+/// One update on a fixed rollout with `target_kl` checked per epoch (CleanRL) or per minibatch
+/// (SB3: the first minibatch past 1.5 × target_kl is not applied and the update ends).
+fn update_with_kl_stop(kl_stop: ppo::KlStop, target_kl: Option<f32>) -> ppo::UpdateStats {
+    use ppo::{BufferStep, RolloutBuffer};
+    let cfg = PpoConfig::default().hidden(vec![16]).minibatch_size(16).epochs(4).learning_rate(3e-3).target_kl(target_kl).kl_stop(kl_stop);
+    let mut a = PpoAgent::new(4, ActionSpace::diff_drive(), cfg).unwrap();
+    let mut buf = RolloutBuffer::new(1, 4, 2).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    for t in 0..64 {
+        let obs: Vec<f32> = (0..4).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let out = a.act(&obs, &mut rng).unwrap();
+        let step = BufferStep {
+            obs: &obs,
+            raw_action: &out.raw_actions,
+            log_prob: out.log_probs[0],
+            value: out.values[0],
+            reward: out.raw_actions[0] * 10.0,
+            terminated: t % 16 == 15,
+            truncated: false,
+            final_value: None,
+        };
+        buf.push(0, step).unwrap();
+    }
+    a.update(&buf).unwrap()
+}
+
+#[test]
+fn target_kl_stops_per_epoch_or_per_minibatch() {
+    let free = update_with_kl_stop(ppo::KlStop::EpochMean, None);
+    assert_eq!((free.epochs, free.minibatches, free.stopped_early), (4, 16, false));
+    assert_eq!(free.log_std.len(), 2);
+    // A tiny target: CleanRL's check ends the update after the first epoch.
+    let epoch = update_with_kl_stop(ppo::KlStop::EpochMean, Some(1e-9));
+    assert_eq!((epoch.epochs, epoch.minibatches, epoch.stopped_early), (1, 4, true));
+    // SB3's: the first minibatch is the old policy (KL 0) and is applied; the second is past the
+    // limit, is not applied, and ends the update.
+    let minibatch = update_with_kl_stop(ppo::KlStop::Minibatch, Some(1e-9));
+    assert_eq!((minibatch.minibatches, minibatch.stopped_early), (1, true));
+}
