@@ -81,13 +81,22 @@ pub struct MnRewardConfig {
     pub checkpoint: PathBuf,
     /// Fine-tune every this many iterations (3 in Algorithm 2).
     pub update_every: usize,
-    /// Online scorer and fine-tuning settings.
+    /// Online scorer and fine-tuning settings (its `seed` is replaced, see `support_seed`).
     pub scorer: ScorerConfig,
+    /// Seed of the support-set draw and of fine-tuning: `None` (the default) is the run's seed,
+    /// so each run draws its own support set; a number gives every run the same one (as
+    /// `mapless.MnPotential` does with its `seed`).
+    pub support_seed: Option<u64>,
 }
 
 impl Default for MnRewardConfig {
     fn default() -> Self {
-        MnRewardConfig { checkpoint: PathBuf::from("results/pretrain/mn.safetensors"), update_every: 3, scorer: fine_tune_defaults() }
+        MnRewardConfig {
+            checkpoint: PathBuf::from("results/pretrain/mn.safetensors"),
+            update_every: 3,
+            scorer: fine_tune_defaults(),
+            support_seed: None,
+        }
     }
 }
 

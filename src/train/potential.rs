@@ -65,7 +65,7 @@ pub fn build_potential(spec: &RunSpec, settings: &TrainConfig, pre_data: Option<
         PotentialSource::MatchingNetwork => {
             let model = MatchingNetwork::load(&settings.mn.checkpoint)?;
             let mut cfg = settings.mn.scorer.clone();
-            cfg.seed = spec.seed;
+            cfg.seed = settings.mn.support_seed.unwrap_or(spec.seed);
             Ok(Some(Box::new(MnScorer::new(model, pre.clone(), n, cfg)?)))
         }
         PotentialSource::Caml => {
