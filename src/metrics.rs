@@ -125,6 +125,63 @@ impl RunsSummary {
     }
 }
 
+/// How a run ended, read from its last episodes (the stuck-run classes of the ceiling issue).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum EndState {
+    /// At least [`EndStateRule::solved`] of the window's episodes arrive.
+    Solved,
+    /// Most of the window's episodes collide, and the median collision comes within
+    /// [`EndStateRule::early_steps`] steps: the policy dashes into an obstacle.
+    CrashesEarly,
+    /// Most of the window's episodes time out: the policy survives without arriving (hovers).
+    SurvivesWithoutArriving,
+    /// None of the above (mixed outcomes, or late collisions).
+    Other,
+}
+
+/// The thresholds of [`classify_end_state`], fixed before any run was classified.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EndStateRule {
+    /// Episodes at the end of the run that are read (the last 100 by default).
+    pub window: usize,
+    /// Arrival fraction that counts as solved (0.9).
+    pub solved: f64,
+    /// Median steps of the colliding episodes below which they are early (30, 15 s).
+    pub early_steps: usize,
+}
+
+impl Default for EndStateRule {
+    fn default() -> Self {
+        EndStateRule { window: 100, solved: 0.9, early_steps: 30 }
+    }
+}
+
+/// Classifies a run's end state from its episodes' outcomes and lengths, in iteration order
+/// (`None` for a run without episodes). "Most" is more than half of the window.
+pub fn classify_end_state(episodes: &[(navsim::Outcome, usize)], rule: &EndStateRule) -> Option<EndState> {
+    use navsim::Outcome;
+    let window = &episodes[episodes.len().saturating_sub(rule.window.max(1))..];
+    if window.is_empty() {
+        return None;
+    }
+    let n = window.len() as f64;
+    let share = |o: Outcome| window.iter().filter(|(x, _)| *x == o).count() as f64 / n;
+    if share(Outcome::Arrived) >= rule.solved {
+        return Some(EndState::Solved);
+    }
+    if share(Outcome::TimedOut) > 0.5 {
+        return Some(EndState::SurvivesWithoutArriving);
+    }
+    if share(Outcome::Collided) > 0.5 {
+        let mut steps: Vec<usize> = window.iter().filter(|(o, _)| *o == Outcome::Collided).map(|(_, s)| *s).collect();
+        steps.sort_unstable();
+        if steps[(steps.len() - 1) / 2] < rule.early_steps {
+            return Some(EndState::CrashesEarly);
+        }
+    }
+    Some(EndState::Other)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -186,5 +243,32 @@ mod tests {
         assert_eq!(s.mean_max_success_rate, 0.5);
         assert_eq!(s.mean_training_iterations, Some(30.0));
         assert_eq!(s.solved_runs, 1);
+    }
+
+    #[test]
+    fn end_states_of_synthetic_logs() {
+        use navsim::Outcome::{Arrived, Collided, TimedOut};
+        let rule = EndStateRule::default();
+        let run = |head: Vec<(navsim::Outcome, usize)>, tail: Vec<(navsim::Outcome, usize)>| [head, tail].concat();
+        // Only the last 100 episodes count: a run that solved early and then crashes crashes.
+        let early_success = vec![(Arrived, 20); 500];
+        assert_eq!(classify_end_state(&run(early_success.clone(), vec![(Collided, 12); 100]), &rule), Some(EndState::CrashesEarly));
+        assert_eq!(
+            classify_end_state(&run(vec![(Collided, 12); 300], [vec![(Arrived, 20); 90], vec![(Collided, 9); 10]].concat()), &rule),
+            Some(EndState::Solved)
+        );
+        assert_eq!(
+            classify_end_state(&run(vec![], [vec![(Arrived, 20); 89], vec![(Collided, 9); 11]].concat()), &rule),
+            Some(EndState::Other)
+        );
+        // Hovering: 60 time-outs and 40 early crashes.
+        let hover = [vec![(TimedOut, 200); 60], vec![(Collided, 14); 40]].concat();
+        assert_eq!(classify_end_state(&hover, &rule), Some(EndState::SurvivesWithoutArriving));
+        // Late crashes (median 120 steps) are not early.
+        assert_eq!(classify_end_state(&[vec![(Collided, 120); 60], vec![(TimedOut, 200); 40]].concat(), &rule), Some(EndState::Other));
+        // The median of the colliding episodes decides: 29 steps is early, 30 is not.
+        assert_eq!(classify_end_state(&vec![(Collided, 29); 51], &rule), Some(EndState::CrashesEarly));
+        assert_eq!(classify_end_state(&vec![(Collided, 30); 51], &rule), Some(EndState::Other));
+        assert_eq!(classify_end_state(&[], &rule), None);
     }
 }

@@ -58,7 +58,7 @@ pub fn probability_of_improvement_ci(
     Ok(percentile_interval(point, replicates, confidence))
 }
 
-fn of_valid(x: &[f64], y: &[f64]) -> f64 {
+pub(crate) fn of_valid(x: &[f64], y: &[f64]) -> f64 {
     Ranks::of(x, y).u_x / (x.len() * y.len()) as f64
 }
 

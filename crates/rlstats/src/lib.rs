@@ -2,6 +2,7 @@
 #![warn(missing_docs)]
 
 mod aggregate;
+mod association;
 mod bootstrap;
 mod crossed;
 mod error;
@@ -18,6 +19,7 @@ mod test_support;
 mod validate;
 
 pub use aggregate::{iqm, mean, median, percentile, Aggregate};
+pub use association::{roc_auc, spearman};
 pub use bootstrap::{stratified_bootstrap_ci, Interval};
 pub use crossed::crossed_bootstrap_ci;
 pub use error::{Error, Result};
