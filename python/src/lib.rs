@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use mnreward::{MatchingNetwork, MnScorer, OnlinePotential, ScorerConfig};
 use navsim::rollout::{drive_agent, Agent};
-use navsim::{Action, Env, EnvConfig, Map, Outcome, Step, WorldConfig};
+use navsim::{Action, Env, EnvConfig, Map, Outcome, Step, WorldConfig, WorldPreset};
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -21,14 +21,21 @@ fn value_error(e: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(e.to_string())
 }
 
+/// The world preset a Python `world` argument names (`None`: the map's own).
+fn world_preset(world: Option<&str>) -> PyResult<Option<WorldPreset>> {
+    match world {
+        None => Ok(None),
+        Some("ideal") => Ok(Some(WorldPreset::Ideal)),
+        Some("gazebo") => Ok(Some(WorldPreset::Gazebo)),
+        Some(other) => Err(value_error(format!("world must be \"ideal\" or \"gazebo\", got {other:?}"))),
+    }
+}
+
 /// The env config of `map` in `world` (`None`: the map's own), with optional beams and step limit.
 fn env_config(map: &Map, world: Option<&str>, beams: Option<usize>, max_steps: Option<u32>) -> PyResult<EnvConfig> {
     let mut config = EnvConfig::for_map(map);
-    match world {
-        None => {}
-        Some("ideal") => config = config.with_world(WorldConfig::ideal()),
-        Some("gazebo") => config = config.with_world(WorldConfig::gazebo()),
-        Some(other) => return Err(value_error(format!("world must be \"ideal\" or \"gazebo\", got {other:?}"))),
+    if let Some(preset) = world_preset(world)? {
+        config = config.with_world(WorldConfig::preset(preset));
     }
     if let Some(b) = beams {
         config = config.with_beams(b);
@@ -488,18 +495,13 @@ fn trainer_rewards(
     num_envs: usize,
 ) -> PyResult<(f32, Vec<(u64, Vec<f32>, Vec<f32>)>)> {
     use mapless::config::{RunSpec, TrainConfig};
-    use navsim::world::{WorldPreset, WorldSection};
+    use navsim::world::WorldSection;
     if actions.shape()[1] != 2 {
         return Err(value_error(format!("actions must have shape (n, 2), got {:?}", actions.shape())));
     }
     let a = actions.as_slice().map_err(value_error)?;
     let script = a.chunks_exact(2).map(|p| check_action(p[0], p[1])).collect::<PyResult<Vec<Action>>>()?;
-    let preset = match world {
-        None => None,
-        Some("ideal") => Some(WorldPreset::Ideal),
-        Some("gazebo") => Some(WorldPreset::Gazebo),
-        Some(other) => return Err(value_error(format!("world must be \"ideal\" or \"gazebo\", got {other:?}"))),
-    };
+    let preset = world_preset(world)?;
     let mut settings = TrainConfig {
         episodes_per_update: num_envs,
         world: preset.map(|preset| WorldSection { preset, ..WorldSection::default() }),

@@ -39,6 +39,10 @@ pub(crate) struct CollectorParts<'a> {
     pub env_config: &'a EnvConfig,
     pub settings: &'a TrainConfig,
     pub timings: &'a mut Timings,
+    /// Actions every env takes instead of the policy's samples (`(0, 0)` once they run out), so a
+    /// test can drive the trainer's rewards along a trajectory it chose; the policy still samples
+    /// (the buffer needs its outputs), so a scripted batch must not be learnt from.
+    pub script: Option<&'a [Action]>,
 }
 
 /// The learning controller of one batch of episodes.
@@ -59,6 +63,9 @@ pub(crate) struct Collector<'a> {
     /// Version of the potential network that scores this batch.
     pub version: u64,
     pub extras: Vec<EpisodeExtras>,
+    /// See [`CollectorParts::script`]; `steps` counts the lockstep steps taken.
+    script: Option<&'a [Action]>,
+    steps: usize,
     /// The policy's inputs and outputs of the step in flight.
     batch: Vec<f32>,
     act: Option<ActOutput>,
@@ -68,8 +75,9 @@ pub(crate) struct Collector<'a> {
 impl<'a> Collector<'a> {
     /// Starts a batch on envs just reset: scores φ(s_0) of every env.
     pub fn start(envs: &[Env], parts: CollectorParts<'a>) -> Result<Collector<'a>> {
-        let CollectorParts { agent, rng, buffer, reward, mut potential, env_config, settings, timings } = parts;
-        let (reward_scale, record_steps) = (settings.reward_scale, settings.record_steps);
+        let CollectorParts { agent, rng, buffer, reward, mut potential, env_config, settings, timings, script } = parts;
+        // A scripted batch exists to be inspected: it always records its steps.
+        let (reward_scale, record_steps) = (settings.reward_scale, settings.record_steps || script.is_some());
         let clock = Instant::now();
         let flats: Vec<Vec<f32>> = envs.iter().map(|e| e.observation().to_flat()).collect();
         let phi = match potential.as_deref_mut() {
@@ -97,6 +105,8 @@ impl<'a> Collector<'a> {
             phi,
             version,
             extras,
+            script,
+            steps: 0,
             batch: Vec::new(),
             act: None,
             input: vec![0.0; width],
@@ -156,7 +166,11 @@ impl Controller for Collector<'_> {
         }
         debug_assert_eq!(self.batch.len(), running.len() * width);
         let act = self.agent.act(&self.batch, self.rng)?;
-        let actions = act.actions.chunks_exact(2).map(|a| Action::new(a[0], a[1])).collect();
+        let actions = match self.script {
+            Some(script) => vec![script.get(self.steps).copied().unwrap_or(Action::new(0.0, 0.0)); running.len()],
+            None => act.actions.chunks_exact(2).map(|a| Action::new(a[0], a[1])).collect(),
+        };
+        self.steps += 1;
         self.act = Some(act);
         self.timings.policy += clock.elapsed().as_secs_f64();
         Ok(actions)
@@ -195,30 +209,4 @@ fn add_terms(sum: &mut RewardTerms, t: &RewardTerms) {
     sum.euclidean += t.euclidean;
     sum.potential += t.potential;
     sum.total += t.total;
-}
-
-/// A [`Collector`] whose envs follow a fixed action sequence instead of the policy's samples
-/// (then `(0, 0)` once it runs out): the same potential stepping, reward terms and bookkeeping,
-/// so a test can drive the trainer's reward along a trajectory it chose. The policy still
-/// samples every step (the buffer needs its outputs), so the buffer of a scripted batch must not
-/// be learnt from.
-pub(crate) struct ScriptedCollector<'a, 's> {
-    pub inner: Collector<'a>,
-    pub script: &'s [Action],
-    pub t: usize,
-}
-
-impl Controller for ScriptedCollector<'_, '_> {
-    type Error = Error;
-
-    fn act(&mut self, envs: &[Env], running: &[usize]) -> Result<Vec<Action>> {
-        self.inner.act(envs, running)?;
-        let action = self.script.get(self.t).copied().unwrap_or(Action::new(0.0, 0.0));
-        self.t += 1;
-        Ok(vec![action; running.len()])
-    }
-
-    fn observe(&mut self, envs: &[Env], steps: &[(usize, &Step)]) -> Result<()> {
-        self.inner.observe(envs, steps)
-    }
 }

@@ -284,7 +284,7 @@ impl<'a> Trainer<'a> {
     pub fn run(mut self, observer: &mut dyn FnMut(&IterationLog), checkpoints: Option<&Checkpoints>) -> Result<TrainedRun> {
         while !self.finished() {
             // Collect one whole episode in each env (lockstep).
-            let episodes = self.collect_episodes()?;
+            let episodes = self.collect_episodes(None)?;
             // PPO update on the collected episodes.
             let clock = Instant::now();
             let stats = self.agent.update(&self.buffer)?;
@@ -318,33 +318,9 @@ impl<'a> Trainer<'a> {
     }
 
     /// Resets every env with the next episode seeds and drives them to the end of their episodes,
-    /// filling the rollout buffer.
-    fn collect_episodes(&mut self) -> Result<Vec<(EpisodeRecord, EpisodeExtras)>> {
+    /// filling the rollout buffer; the envs follow `script` when one is given.
+    fn collect_episodes(&mut self, script: Option<&[navsim::Action]>) -> Result<Vec<(EpisodeRecord, EpisodeExtras)>> {
         let clock = Instant::now();
-        self.reset_envs()?;
-        self.timings.sim += clock.elapsed().as_secs_f64();
-        let parts = CollectorParts {
-            agent: &self.agent,
-            rng: &mut self.action_rng,
-            buffer: &mut self.buffer,
-            reward: &self.reward,
-            potential: self.potential.as_mut(),
-            env_config: &self.env_config,
-            settings: self.settings,
-            timings: &mut self.timings,
-        };
-        let mut collector = Collector::start(&self.envs, parts)?;
-        let rollout = drive(&mut self.envs, &mut collector)?;
-        let extras = std::mem::take(&mut collector.extras);
-        drop(collector);
-        self.timings.sim += rollout.sim_seconds;
-        self.env_steps += rollout.episodes.iter().map(|e| e.steps() as u64).sum::<u64>();
-        Ok(rollout.episodes.into_iter().zip(extras).collect())
-    }
-
-    /// Resets every env with the next episode seeds; returns the first.
-    fn reset_envs(&mut self) -> Result<u64> {
-        let first = self.next_episode_seed;
         for env in self.envs.iter_mut() {
             let seed = self.next_episode_seed;
             // A map pool: a new map per episode, chosen by the episode seed (so a resume replays it).
@@ -355,17 +331,7 @@ impl<'a> Trainer<'a> {
             env.reset(Some(seed))?;
             self.next_episode_seed = seed.wrapping_add(1);
         }
-        Ok(first)
-    }
-
-    /// Drives the next batch of episodes along `actions` (every env the same; `(0, 0)` once they
-    /// run out) through the collection path of [`Trainer::run`]: the same resets, potential
-    /// snapshots and reward terms, recorded per step. Returns each env's episode seed and
-    /// records. Nothing is learnt (the buffer is cleared, L′ is not grown), but the episode seeds
-    /// and the action stream move on: this is for checking the trainer's rewards against another
-    /// implementation (`python/tests/test_reward_paths.py`), on a fresh trainer.
-    pub fn score_actions(&mut self, actions: &[navsim::Action]) -> Result<Vec<(u64, Vec<StepRecord>)>> {
-        let first_seed = self.reset_envs()?;
+        self.timings.sim += clock.elapsed().as_secs_f64();
         let parts = CollectorParts {
             agent: &self.agent,
             rng: &mut self.action_rng,
@@ -375,15 +341,28 @@ impl<'a> Trainer<'a> {
             env_config: &self.env_config,
             settings: self.settings,
             timings: &mut self.timings,
+            script,
         };
-        let mut inner = Collector::start(&self.envs, parts)?;
-        inner.record_steps = true;
-        let mut scripted = collect::ScriptedCollector { inner, script: actions, t: 0 };
-        drive(&mut self.envs, &mut scripted)?;
-        let extras = std::mem::take(&mut scripted.inner.extras);
-        drop(scripted);
+        let mut collector = Collector::start(&self.envs, parts)?;
+        let rollout = drive(&mut self.envs, &mut collector)?;
+        let extras = std::mem::take(&mut collector.extras);
+        drop(collector);
+        self.timings.sim += rollout.sim_seconds;
+        self.env_steps += rollout.episodes.iter().map(|e| e.steps() as u64).sum::<u64>();
+        Ok(rollout.episodes.into_iter().zip(extras).collect())
+    }
+
+    /// Drives the next batch of episodes along `actions` (every env the same; `(0, 0)` once they
+    /// run out) through the collection path of [`Trainer::run`]: the same resets, potential
+    /// snapshots and reward terms, recorded per step. Returns each env's episode seed and
+    /// records. Nothing is learnt (the buffer is cleared, L′ is not grown), but the episode seeds
+    /// and the action stream move on: this is for checking the trainer's rewards against another
+    /// implementation (`python/tests/test_reward_paths.py`), on a fresh trainer.
+    pub fn score_actions(&mut self, actions: &[navsim::Action]) -> Result<Vec<(u64, Vec<StepRecord>)>> {
+        let first_seed = self.next_episode_seed;
+        let episodes = self.collect_episodes(Some(actions))?;
         self.buffer.clear();
-        Ok(extras.into_iter().enumerate().map(|(i, e)| (first_seed.wrapping_add(i as u64), e.records)).collect())
+        Ok(episodes.into_iter().enumerate().map(|(i, (_, e))| (first_seed.wrapping_add(i as u64), e.records)).collect())
     }
 
     /// Counts each episode as an iteration, adds it to L′ and updates the potential network when

@@ -501,7 +501,8 @@ fn validate(spec: &MapSpec, origin: &str) -> Result<Vec<Vec2>> {
         }
     }
 
-    check_containment(spec, &boundary, &v)?;
+    let shapes: Vec<StaticShape> = spec.obstacles.iter().map(Obstacle::shape).collect();
+    check_containment(spec, &shapes, &boundary, &v)?;
     // Overrides.
     let robot_radius = RobotConfig::default().with_overrides(spec.robot.as_ref()).radius;
     if let Some(robot) = &spec.robot {
@@ -537,7 +538,7 @@ fn validate(spec: &MapSpec, origin: &str) -> Result<Vec<Vec2>> {
     }
 
     // Task: start and goal must be free with the required clearance.
-    let world = StaticGeometry::new(&boundary, spec.obstacles.iter().map(Obstacle::shape).collect());
+    let world = StaticGeometry::new(&boundary, shapes);
     let movers: Vec<Mover> = spec.moving_obstacles.iter().map(MovingObstacle::mover).collect();
     let clearance_at = |p: Vec2| {
         let mut d = world.distance(p);
@@ -590,11 +591,10 @@ fn validate(spec: &MapSpec, origin: &str) -> Result<Vec<Vec2>> {
 /// Every static obstacle and every moving obstacle's path inside the boundary (obstacles may
 /// touch it, within [`INSIDE_TOLERANCE`]): one exact sweep finds each point's side of the
 /// boundary, and an edge index answers the tolerance and crossing tests near it.
-fn check_containment(spec: &MapSpec, boundary: &[Vec2], v: &Validator) -> Result<()> {
+fn check_containment(spec: &MapSpec, shapes: &[StaticShape], boundary: &[Vec2], v: &Validator) -> Result<()> {
     use geometry::sweep::Side;
-    let shapes: Vec<StaticShape> = spec.obstacles.iter().map(Obstacle::shape).collect();
     let mut probes: Vec<Vec2> = Vec::new();
-    for shape in &shapes {
+    for shape in shapes {
         match shape {
             StaticShape::Polygon(pts) => probes.extend_from_slice(pts),
             StaticShape::Circle { center, .. } => probes.push(*center),

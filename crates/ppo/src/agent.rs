@@ -6,7 +6,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
-use crate::buffer::{Batch, Minibatch, RolloutBuffer};
+use crate::buffer::{Batch, RolloutBuffer};
 use crate::config::{KlStop, LrSchedule, PpoConfig};
 use crate::error::{check_finite, check_rows};
 use crate::fast::{gaussian_entropy, gaussian_log_prob, FastActorCritic};
@@ -299,7 +299,7 @@ impl PpoAgent {
     fn run_epochs(&mut self, batch: &Batch, lr: f64, acc: &mut UpdateStats) -> Result<()> {
         let n = batch.len();
         let mut idx: Vec<usize> = (0..n).collect();
-        let mut mb = Minibatch::default();
+        let mut mb = Batch::default();
         let mut grads = vec![0.0f32; self.params.len()];
         let mut scratch = Scratch::default();
         let coefs = Coefs {
@@ -319,7 +319,7 @@ impl PpoAgent {
             let mut epoch_kl = 0.0;
             let mut epoch_mbs = 0;
             for chunk in idx.chunks(self.cfg.minibatch_size) {
-                mb.gather(batch, chunk, self.dims.obs_dim, self.dims.act_dim, self.cfg.norm_adv);
+                mb.gather_from(batch, chunk, self.dims.obs_dim, self.dims.act_dim, self.cfg.norm_adv);
                 let step = if self.cfg.candle_autograd {
                     self.minibatch_step(&mb, lr, minibatch_kl_limit)?
                 } else {
@@ -356,7 +356,7 @@ impl PpoAgent {
     #[allow(clippy::too_many_arguments)]
     fn fused_minibatch_step(
         &mut self,
-        mb: &Minibatch,
+        mb: &Batch,
         lr: f64,
         coefs: Coefs,
         grads: &mut [f32],
@@ -376,7 +376,7 @@ impl PpoAgent {
 
     /// Loss, candle autograd backward, global grad-norm clip and Adam step on one minibatch
     /// (`None` past `kl_limit`, as [`PpoAgent::fused_minibatch_step`]).
-    fn minibatch_step(&mut self, mb: &Minibatch, lr: f64, kl_limit: Option<f32>) -> Result<Option<UpdateStats>> {
+    fn minibatch_step(&mut self, mb: &Batch, lr: f64, kl_limit: Option<f32>) -> Result<Option<UpdateStats>> {
         let (out, mut flat) = self.candle_loss_and_grad(mb)?;
         if !out.loss.is_finite() {
             return Err(Error::Diverged(format!("loss is {}", out.loss)));
@@ -390,7 +390,7 @@ impl PpoAgent {
     }
 
     /// The minibatch loss and its gradient (canonical flat order) through candle autograd.
-    pub(crate) fn candle_loss_and_grad(&self, mb: &Minibatch) -> Result<(MbOut, Vec<f32>)> {
+    pub(crate) fn candle_loss_and_grad(&self, mb: &Batch) -> Result<(MbOut, Vec<f32>)> {
         let dev = &Device::Cpu;
         let (b, ad) = (mb.log_probs.len(), self.dims.act_dim);
         let obs = Tensor::from_slice(&mb.obs, (b, self.dims.obs_dim), dev)?;
@@ -554,7 +554,7 @@ mod tests {
             let b = 40;
             let obs: Vec<f32> = (0..b * 5).map(|_| rng.random_range(-2.0..2.0)).collect();
             let out = agent.act(&obs, &mut rng).unwrap();
-            let mut mb = Minibatch {
+            let mut mb = Batch {
                 obs,
                 raw_actions: out.raw_actions,
                 // Spread the old log-probs so ratios fall on both sides of the clip range.

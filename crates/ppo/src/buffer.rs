@@ -88,6 +88,31 @@ impl Batch {
     pub fn is_empty(&self) -> bool {
         self.log_probs.is_empty()
     }
+
+    /// Refills `self` with the samples `idx` of `b` (a minibatch), advantages normalised when `norm_adv`.
+    pub(crate) fn gather_from(&mut self, b: &Batch, idx: &[usize], od: usize, ad: usize, norm_adv: bool) {
+        self.obs.clear();
+        self.raw_actions.clear();
+        self.log_probs.clear();
+        self.values.clear();
+        self.advantages.clear();
+        self.returns.clear();
+        for &i in idx {
+            self.obs.extend_from_slice(&b.obs[i * od..(i + 1) * od]);
+            self.raw_actions.extend_from_slice(&b.raw_actions[i * ad..(i + 1) * ad]);
+            self.log_probs.push(b.log_probs[i]);
+            self.values.push(b.values[i]);
+            self.advantages.push(b.advantages[i]);
+            self.returns.push(b.returns[i]);
+        }
+        // Per-minibatch advantage normalisation: scale-free policy step size (unbiased std, as torch).
+        if norm_adv && idx.len() > 1 {
+            let n = idx.len() as f32;
+            let m = self.advantages.iter().sum::<f32>() / n;
+            let sd = (self.advantages.iter().map(|a| (a - m).powi(2)).sum::<f32>() / (n - 1.0)).sqrt();
+            self.advantages.iter_mut().for_each(|a| *a = (*a - m) / (sd + 1e-8));
+        }
+    }
 }
 
 impl RolloutBuffer {
@@ -311,42 +336,5 @@ impl RolloutBuffer {
             b.values.extend_from_slice(&s.values);
         }
         Ok(b)
-    }
-}
-
-/// One minibatch gathered from a [`Batch`].
-#[derive(Default)]
-pub(crate) struct Minibatch {
-    pub obs: Vec<f32>,
-    pub raw_actions: Vec<f32>,
-    pub log_probs: Vec<f32>,
-    pub values: Vec<f32>,
-    pub advantages: Vec<f32>,
-    pub returns: Vec<f32>,
-}
-
-impl Minibatch {
-    pub fn gather(&mut self, b: &Batch, idx: &[usize], od: usize, ad: usize, norm_adv: bool) {
-        self.obs.clear();
-        self.raw_actions.clear();
-        self.log_probs.clear();
-        self.values.clear();
-        self.advantages.clear();
-        self.returns.clear();
-        for &i in idx {
-            self.obs.extend_from_slice(&b.obs[i * od..(i + 1) * od]);
-            self.raw_actions.extend_from_slice(&b.raw_actions[i * ad..(i + 1) * ad]);
-            self.log_probs.push(b.log_probs[i]);
-            self.values.push(b.values[i]);
-            self.advantages.push(b.advantages[i]);
-            self.returns.push(b.returns[i]);
-        }
-        // Per-minibatch advantage normalisation: scale-free policy step size (unbiased std, as torch).
-        if norm_adv && idx.len() > 1 {
-            let n = idx.len() as f32;
-            let m = self.advantages.iter().sum::<f32>() / n;
-            let sd = (self.advantages.iter().map(|a| (a - m).powi(2)).sum::<f32>() / (n - 1.0)).sqrt();
-            self.advantages.iter_mut().for_each(|a| *a = (*a - m) / (sd + 1e-8));
-        }
     }
 }

@@ -6,7 +6,7 @@
 //! `gemm` kernels candle itself uses (runtime-dispatched AVX2/FMA), the rest is simple loops. The tests check it against candle autograd on the same weights;
 //! [`crate::PpoConfig::candle_autograd`] switches the update back to candle.
 
-use crate::buffer::Minibatch;
+use crate::buffer::Batch;
 use crate::model::{Activation, ModelDims};
 
 const HALF_LN_2PI: f32 = 0.918_938_5;
@@ -173,7 +173,7 @@ fn mlp_backward(
     }
 }
 
-fn loss_and_grad_impl(dims: &ModelDims, p: &[f32], mb: &Minibatch, c: Coefs, g: &mut [f32], s: &mut Scratch) -> MbOut {
+fn loss_and_grad_impl(dims: &ModelDims, p: &[f32], mb: &Batch, c: Coefs, g: &mut [f32], s: &mut Scratch) -> MbOut {
     let (actor, critic, ls_off) = layout(dims);
     let (od, ad) = (dims.obs_dim, dims.act_dim);
     let b = mb.log_probs.len();
@@ -274,6 +274,6 @@ fn loss_and_grad_impl(dims: &ModelDims, p: &[f32], mb: &Minibatch, c: Coefs, g: 
 }
 
 /// PPO minibatch loss and its gradient w.r.t. the flat parameters `p`, written into `g`.
-pub(crate) fn loss_and_grad(dims: &ModelDims, p: &[f32], mb: &Minibatch, c: Coefs, g: &mut [f32], s: &mut Scratch) -> MbOut {
+pub(crate) fn loss_and_grad(dims: &ModelDims, p: &[f32], mb: &Batch, c: Coefs, g: &mut [f32], s: &mut Scratch) -> MbOut {
     loss_and_grad_impl(dims, p, mb, c, g, s)
 }

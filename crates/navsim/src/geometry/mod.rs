@@ -207,14 +207,6 @@ pub fn distance_to_polyline_closed(p: Vec2, poly: &[Vec2]) -> f32 {
     (0..n).map(|i| point_segment_distance(p, poly[i], poly[(i + 1) % n])).fold(f32::INFINITY, f32::min)
 }
 
-/// Whether segment `ab` properly crosses an edge of `poly` (crossings within `tol` of either
-/// segment's end are ignored, so shapes may touch the boundary). O(n): validation asks an
-/// [`edge_index::EdgeIndex`] instead.
-pub fn segment_crosses_polygon(a: Vec2, b: Vec2, poly: &[Vec2], tol: f32) -> bool {
-    let n = poly.len();
-    (0..n).any(|i| segment_crosses_segment(a, b, poly[i], poly[(i + 1) % n], tol))
-}
-
 /// Whether segment `ab` properly crosses segment `cd`: they cross at a point more than `tol`
 /// from either segment's ends (parallel segments never cross).
 pub fn segment_crosses_segment(a: Vec2, b: Vec2, c: Vec2, d: Vec2, tol: f32) -> bool {
