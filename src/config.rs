@@ -18,6 +18,8 @@ use crate::error::{io_err, Error, Result};
 pub const MAX_ITERATIONS: usize = 10_000_000;
 /// Most envs stepped in lockstep per PPO update.
 pub const MAX_ENVS: usize = 4096;
+/// Most transitions in one step-based rollout (`num_envs × n_steps`; SB3's default is 2048).
+pub const MAX_ROLLOUT_STEPS: usize = 1 << 20;
 /// Most evaluation episodes after training.
 pub const MAX_EVAL_EPISODES: usize = 1_000_000;
 /// Most expert demonstrations given to CAML.
@@ -149,6 +151,22 @@ impl Default for EvalConfig {
     }
 }
 
+/// How experience is collected for each PPO update.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Rollout {
+    /// `episodes_per_update` envs each run one whole episode in lockstep, then PPO updates.
+    Episodes,
+    /// `num_envs` envs step `n_steps` times each (SB3's `n_envs` × `n_steps`), resetting as their
+    /// episodes end, then PPO updates and bootstraps the unfinished episodes from V. Episodes run
+    /// across updates; each is scored by the potential snapshot it began with (Algorithm 2).
+    Steps {
+        /// Envs stepped in lockstep.
+        num_envs: usize,
+        /// Steps per env per update.
+        n_steps: usize,
+    },
+}
+
 /// Settings shared by every run of an experiment.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -157,9 +175,18 @@ pub struct TrainConfig {
     pub max_iterations: usize,
     /// Stop a run once it records a 100 % success rate, as the paper does.
     pub stop_when_solved: bool,
-    /// Episodes collected in parallel per PPO update. 1 is the paper's "update after every
-    /// episode"; with more, every episode still counts as one iteration.
+    /// Episodes collected in parallel per PPO update in [`Rollout::Episodes`] mode. 1 is the
+    /// paper's "update after every episode"; with more, every episode still counts as one iteration.
     pub episodes_per_update: usize,
+    /// How each PPO update's experience is collected: whole episodes (the paper's regime, the
+    /// default) or a fixed number of env steps per env with autoreset (SB3's and CleanRL's).
+    pub rollout: Rollout,
+    /// Env-step budget: the run stops at the first update that reaches it (a rollout is not cut
+    /// short). `None`: only `max_iterations`, the episode budget, applies. Runs report both counts.
+    pub max_env_steps: Option<u64>,
+    /// Save the policy when the run's env steps first reach each of these counts (the learner
+    /// benchmark's marks), as `policy_at/STEPS`; the update that crosses a mark is included.
+    pub policy_marks: Vec<u64>,
     /// The discount: PPO's γ *and* the shaping γ, so that they cannot disagree (0.96 in the paper).
     pub gamma: f32,
     /// Multiplies the reward PPO learns from (the logged terms stay in the paper's units). A positive
@@ -199,6 +226,9 @@ impl Default for TrainConfig {
             max_iterations: 1500,
             stop_when_solved: true,
             episodes_per_update: 1,
+            rollout: Rollout::Episodes,
+            max_env_steps: None,
+            policy_marks: Vec::new(),
             gamma: 0.96,
             reward_scale: 0.01,
             ppo: PpoConfig::default().hidden(vec![64, 64]).learning_rate(3e-4).epochs(10).minibatch_size(64).ent_coef(0.0),
@@ -420,6 +450,26 @@ impl TrainConfig {
                 return Err(format!("field `{field}` must be in 1..={max}, got {value}"));
             }
         }
+        if let Rollout::Steps { num_envs, n_steps } = self.rollout {
+            if num_envs == 0 || num_envs > MAX_ENVS {
+                return Err(format!("field `train.rollout.num_envs` must be in 1..={MAX_ENVS}, got {num_envs}"));
+            }
+            if n_steps == 0 || num_envs.saturating_mul(n_steps) > MAX_ROLLOUT_STEPS {
+                return Err(format!(
+                    "field `train.rollout.n_steps` must be at least 1, with num_envs × n_steps ≤ {MAX_ROLLOUT_STEPS}, got {num_envs} × {n_steps}"
+                ));
+            }
+            if self.checkpoint_every != 0 {
+                return Err(
+                    "field `train.checkpoint_every` must be 0 with `rollout: Steps(..)`: a resume would need the episodes in flight, \
+                     which checkpoints do not hold"
+                        .into(),
+                );
+            }
+        }
+        if self.max_env_steps == Some(0) {
+            return Err("field `train.max_env_steps` must be at least 1 (or absent)".into());
+        }
         if !(self.reward_scale.is_finite() && self.reward_scale > 0.0) {
             return Err(format!("field `train.reward_scale` must be > 0, got {}", self.reward_scale));
         }
@@ -433,6 +483,16 @@ impl TrainConfig {
         }
         self.caml.adapt.validate().map_err(|e| format!("field `train.caml.adapt`: {e}"))?;
         RewardTermsConfig::for_kind(&self.reward, RewardKind::ErMnr).validate().map_err(|e| format!("field `train.reward`: {e}"))
+    }
+
+    /// The envs the run's potential network scores at once: `episodes_per_update` in episode
+    /// mode; 1 with step-based rollouts, where every episode is scored by its own snapshot
+    /// ([`mnreward::EpisodePotential`]) and the network itself only learns.
+    pub fn potential_envs(&self) -> usize {
+        match self.rollout {
+            Rollout::Episodes => self.episodes_per_update,
+            Rollout::Steps { .. } => 1,
+        }
     }
 
     /// The PPO config of a run: the shared discount and the run's seed filled in.

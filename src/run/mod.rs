@@ -257,6 +257,40 @@ pub fn iterations_csv(logs: &[IterationLog]) -> String {
     crate::output::csv_rows(rows)
 }
 
+/// One row of `marks.csv`: a policy saved at an env-step mark, evaluated as the final policy is.
+#[derive(Serialize)]
+struct MarkRow {
+    mark: u64,
+    env_steps: u64,
+    episodes: usize,
+    success_rate: f64,
+    collision_rate: f64,
+    timeout_rate: f64,
+    eval_episodes: usize,
+    eval_seed: u64,
+}
+
+/// Evaluates every policy saved at a mark (`train.eval`'s episodes, seed and mode) on `maps`.
+fn marks_csv(marks: &[crate::train::PolicyMark], maps: &[String], settings: &TrainConfig) -> Result<String> {
+    let mut rows = Vec::with_capacity(marks.len());
+    for m in marks {
+        let agent = ppo::PpoAgent::load(&m.dir)?;
+        let e =
+            evaluate_on_maps(&agent, maps, settings.world.as_ref(), settings.eval.episodes, settings.eval.stochastic, settings.eval.seed)?;
+        rows.push(MarkRow {
+            mark: m.mark,
+            env_steps: m.env_steps,
+            episodes: m.episodes,
+            success_rate: e.success_rate,
+            collision_rate: e.collision_rate,
+            timeout_rate: e.timeout_rate,
+            eval_episodes: e.episodes,
+            eval_seed: e.seed,
+        });
+    }
+    Ok(crate::output::csv_rows(rows))
+}
+
 /// The summary of a finished run directory, if it has one.
 pub fn finished_run(dir: &Path) -> Result<Option<RunSummary>> {
     let path = dir.join("summary.ron");
@@ -315,6 +349,7 @@ pub fn run_one(
     let run = train_run_checkpointed(spec, settings, potential, observer, Some(&checkpoints))?;
     write_text(&spec.dir.join("metrics.csv"), &metrics_csv(&run))?;
     write_text(&spec.dir.join("iterations.csv"), &iterations_csv(&run.iterations))?;
+    write_text(&spec.dir.join("updates.csv"), &crate::output::csv_rows(&run.updates))?;
     run.agent.save(spec.dir.join("policy"))?;
     if let Some(p) = &run.potential {
         p.save(&spec.dir.join("potential.safetensors"))?;
@@ -328,6 +363,9 @@ pub fn run_one(
         evaluate_on_maps(&run.agent, eval_maps, settings.world.as_ref(), settings.eval.episodes, stochastic, settings.eval.seed)
     };
     let eval = evaluate_with(settings.eval.stochastic)?;
+    if !run.marks.is_empty() {
+        write_text(&spec.dir.join("marks.csv"), &marks_csv(&run.marks, eval_maps, settings)?)?;
+    }
     let eval_stochastic = if settings.eval.stochastic { eval.clone() } else { evaluate_with(true)? };
     write_text(&spec.dir.join("eval.ron"), &to_ron(&eval))?;
     write_text(&spec.dir.join("eval_stochastic.ron"), &to_ron(&eval_stochastic))?;

@@ -38,6 +38,12 @@ pub struct TrainerState {
     pub tracker: SuccessTracker,
     /// Every iteration so far (without poses and step records).
     pub logs: Vec<IterationLog>,
+    /// Every PPO update so far.
+    #[serde(default)]
+    pub updates: Vec<super::UpdateLog>,
+    /// The policies saved at `policy_marks` so far.
+    #[serde(default)]
+    pub marks: Vec<super::PolicyMark>,
     /// Wall-time split so far.
     pub timings: Timings,
     /// Wall time so far (s).

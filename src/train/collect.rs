@@ -115,39 +115,95 @@ impl<'a> Collector<'a> {
 
     /// The reward terms, the transition and the episode bookkeeping of one env's step.
     fn store(&mut self, k: usize, i: usize, step: &Step, phi_next: f32) -> Result<()> {
+        let act = self.act.as_ref().expect("observe follows act");
+        let width = self.input.len();
+        let sampled = Sampled {
+            obs: &self.batch[k * width..(k + 1) * width],
+            raw_action: &act.raw_actions[2 * k..2 * k + 2],
+            log_prob: act.log_probs[k],
+            value: act.values[k],
+        };
+        let phi = self.potential.is_some().then_some((self.phi[i], phi_next, self.version));
+        let learner = Learner {
+            agent: self.agent,
+            reward: self.reward,
+            env_config: self.env_config,
+            reward_scale: self.reward_scale,
+            record_steps: self.record_steps,
+        };
+        learner.store(self.buffer, i, step, &self.flats[i], sampled, phi, &mut self.extras[i])
+    }
+}
+
+/// The policy's sample of one env's step.
+pub(crate) struct Sampled<'s> {
+    /// The policy input the action was chosen from.
+    pub obs: &'s [f32],
+    /// The raw Gaussian sample.
+    pub raw_action: &'s [f32],
+    /// Its log-probability.
+    pub log_prob: f32,
+    /// V(s_t).
+    pub value: f32,
+}
+
+/// What turns a step into a stored transition: the reward, the scale PPO sees, and V(s_T) for
+/// truncated episodes. Shared by the episode and the step collectors.
+pub(crate) struct Learner<'a> {
+    pub agent: &'a PpoAgent,
+    pub reward: &'a RewardFunction,
+    pub env_config: &'a EnvConfig,
+    pub reward_scale: f32,
+    pub record_steps: bool,
+}
+
+impl Learner<'_> {
+    /// Computes the reward terms of env `i`'s `step` (`flat`: its new observation; `phi`: φ(s_{t−1}),
+    /// φ(s_t) and their network's version, with a potential), pushes the transition and adds the
+    /// step to the episode's extras.
+    #[allow(clippy::too_many_arguments)]
+    pub fn store(
+        &self,
+        buffer: &mut RolloutBuffer,
+        i: usize,
+        step: &Step,
+        flat: &[f32],
+        sampled: Sampled<'_>,
+        phi: Option<(f32, f32, u64)>,
+        ep: &mut EpisodeExtras,
+    ) -> Result<()> {
         let mut transition = Transition::new(step_outcome(step.outcome), step.info.prev_goal_distance, step.info.goal_distance);
-        if self.potential.is_some() {
-            transition = transition.with_potential(self.phi[i], phi_next);
+        if let Some((prev, next, _)) = phi {
+            transition = transition.with_potential(prev, next);
         }
         let terms = self.reward.reward(&transition)?;
         let learner_reward = terms.total * self.reward_scale;
         // Truncation is not termination: bootstrap from V of the real last state.
         let final_value = if step.truncated {
-            policy_input(&self.flats[i], self.env_config, &mut self.input);
-            Some(self.agent.value(&self.input)?[0])
+            let mut input = vec![0.0; policy_input_len(self.env_config)];
+            policy_input(flat, self.env_config, &mut input);
+            Some(self.agent.value(&input)?[0])
         } else {
             None
         };
-        let obs_len = self.input.len();
-        let act = self.act.as_ref().expect("observe follows act");
-        self.buffer.push(
+        buffer.push(
             i,
             BufferStep {
-                obs: &self.batch[k * obs_len..(k + 1) * obs_len],
-                raw_action: &act.raw_actions[2 * k..2 * k + 2],
-                log_prob: act.log_probs[k],
-                value: act.values[k],
+                obs: sampled.obs,
+                raw_action: sampled.raw_action,
+                log_prob: sampled.log_prob,
+                value: sampled.value,
                 reward: learner_reward,
                 terminated: step.terminated,
                 truncated: step.truncated,
                 final_value,
             },
         )?;
-        let ep = &mut self.extras[i];
+        let (phi_prev, phi_next, potential_version) = phi.unwrap_or((f32::NAN, f32::NAN, 0));
         ep.phis.push(phi_next);
         add_terms(&mut ep.terms, &terms);
         if self.record_steps {
-            ep.records.push(StepRecord { phi_prev: self.phi[i], phi_next, potential_version: self.version, terms, learner_reward });
+            ep.records.push(StepRecord { phi_prev, phi_next, potential_version, terms, learner_reward });
         }
         Ok(())
     }

@@ -1,8 +1,10 @@
 //! Algorithm 2: PPO on navsim with the ER, MNR, ER+CAML or ER+MNR reward, and online
 //! fine-tuning of the potential network on the agent's own labelled trajectories.
 //!
-//! One *iteration* is one episode. `episodes_per_update` envs each run one whole episode in
-//! lockstep, then PPO updates on all of them (1 = the paper's update after every episode). After
+//! One *iteration* is one episode. With [`Rollout::Episodes`], `episodes_per_update` envs each run
+//! one whole episode in lockstep, then PPO updates on all of them (1 = the paper's update after
+//! every episode); with [`Rollout::Steps`] ([`steps`](mod@steps)), envs run on and PPO updates every
+//! `n_steps` steps per env, while each episode keeps the potential snapshot it began with. After
 //! each episode its trajectory, labelled by its outcome, joins the new map's set L′; every
 //! `update_every` iterations the potential network learns from L′ (MN fine-tuning, CAML
 //! adaptation). All of a transition's φ values come from the network snapshot that collected it:
@@ -18,7 +20,9 @@ pub mod checkpoint;
 mod collect;
 pub mod evaluate;
 pub mod potential;
+pub mod steps;
 
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -34,7 +38,7 @@ pub use checkpoint::{Checkpoints, TrainerState, LATEST, TRAINER_STATE};
 pub use evaluate::{evaluate, evaluate_both, evaluate_in, evaluate_on_maps, Evaluation};
 pub use potential::{build_potential, demonstrations_map, BoxedPotential, SavablePotential};
 
-use crate::config::{env_config, load_map, RunSpec, TrainConfig};
+use crate::config::{env_config, load_map, Rollout, RunSpec, TrainConfig};
 use crate::error::{Error, Result};
 use crate::metrics::SuccessTracker;
 use crate::rollout::{check_policy_fits, mn_trajectory, policy_input_len};
@@ -110,6 +114,56 @@ pub struct IterationLog {
     pub step_records: Vec<StepRecord>,
 }
 
+/// One PPO update (a row of `updates.csv`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct UpdateLog {
+    /// 1-based update number.
+    pub update: usize,
+    /// Env steps taken when the update ran.
+    pub env_steps: u64,
+    /// Episodes finished when the update ran.
+    pub episodes: usize,
+    /// Transitions the update learnt from.
+    pub samples: usize,
+    /// Clipped-surrogate policy loss.
+    pub policy_loss: f32,
+    /// Value loss.
+    pub value_loss: f32,
+    /// Policy entropy after the update.
+    pub entropy: f32,
+    /// Approximate KL of the update.
+    pub approx_kl: f32,
+    /// Fraction of samples whose ratio was clipped.
+    pub clip_fraction: f32,
+    /// Mean gradient norm before clipping.
+    pub grad_norm: f32,
+    /// Explained variance of the values the update was computed from.
+    pub explained_variance: f32,
+    /// log σ of v after the update.
+    pub log_std_v: f32,
+    /// log σ of w after the update.
+    pub log_std_w: f32,
+    /// Epochs run.
+    pub epochs: usize,
+    /// Whether `target_kl` stopped the update early.
+    pub kl_stopped: bool,
+    /// Wall time of the run when the update finished (s).
+    pub wall_seconds: f64,
+}
+
+/// A policy saved when the run's env steps first reached a mark (`policy_marks`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PolicyMark {
+    /// The mark.
+    pub mark: u64,
+    /// Env steps when it was saved (the end of the update that crossed the mark).
+    pub env_steps: u64,
+    /// Episodes finished by then.
+    pub episodes: usize,
+    /// Where the policy is.
+    pub dir: PathBuf,
+}
+
 /// Where a run's wall time went (seconds).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct Timings {
@@ -136,6 +190,10 @@ pub struct TrainedRun {
     pub tracker: SuccessTracker,
     /// One log per iteration.
     pub iterations: Vec<IterationLog>,
+    /// One log per PPO update.
+    pub updates: Vec<UpdateLog>,
+    /// The policies saved at `policy_marks`.
+    pub marks: Vec<PolicyMark>,
     /// The trained policy.
     pub agent: PpoAgent,
     /// The potential network as fine-tuned by the run.
@@ -197,6 +255,10 @@ pub struct Trainer<'a> {
     next_episode_seed: u64,
     tracker: SuccessTracker,
     logs: Vec<IterationLog>,
+    updates: Vec<UpdateLog>,
+    marks: Vec<PolicyMark>,
+    /// The run's directory (policies at `policy_marks` go under `policy_at/`).
+    run_dir: PathBuf,
     env_steps: u64,
     timings: Timings,
     /// Wall time of the run before a resume (s).
@@ -219,14 +281,17 @@ impl<'a> Trainer<'a> {
                 map.origin()
             )));
         }
-        let num_envs = settings.episodes_per_update;
+        let num_envs = match settings.rollout {
+            Rollout::Episodes => settings.episodes_per_update,
+            Rollout::Steps { num_envs, .. } => num_envs,
+        };
         let needs_potential = spec.method.needs_potential();
         if needs_potential != potential.is_some() {
             let verb = if needs_potential { "needs" } else { "takes no" };
             return Err(bad(format!("method {} {verb} a potential network", spec.method)));
         }
-        if let Some(p) = potential.as_ref().filter(|p| p.num_envs() != num_envs) {
-            return Err(bad(format!("the potential scores {} envs, episodes_per_update is {num_envs}", p.num_envs())));
+        if let Some(p) = potential.as_ref().filter(|p| p.num_envs() != settings.potential_envs()) {
+            return Err(bad(format!("the potential scores {} envs, the run needs {}", p.num_envs(), settings.potential_envs())));
         }
         let envs = (0..num_envs).map(|_| Env::new(map.clone(), env_config.clone())).collect::<navsim::Result<_>>()?;
         let reward = RewardFunction::new(settings.reward.for_kind(spec.method), settings.gamma)?;
@@ -254,6 +319,9 @@ impl<'a> Trainer<'a> {
             next_episode_seed: spec.seed.wrapping_mul(1_000_003),
             tracker: SuccessTracker::new(),
             logs: Vec::new(),
+            updates: Vec::new(),
+            marks: Vec::new(),
+            run_dir: spec.dir.clone(),
             env_steps: 0,
             timings: Timings::default(),
             wall_before: 0.0,
@@ -273,34 +341,48 @@ impl<'a> Trainer<'a> {
         self.env_steps = state.env_steps;
         self.tracker = state.tracker;
         self.logs = state.logs;
+        self.updates = state.updates;
+        self.marks = state.marks;
         self.timings = state.timings;
         self.wall_before = state.wall_seconds;
         tracing::info!(dir = %saved.display(), iteration = self.tracker.iterations(), "resumed from checkpoint");
         Ok(())
     }
 
-    /// Algorithm 2, until the iteration budget is spent or (with `stop_when_solved`) the run
-    /// records 100 %.
+    /// Algorithm 2, until the episode or env-step budget is spent or (with `stop_when_solved`)
+    /// the run records 100 %.
     pub fn run(mut self, observer: &mut dyn FnMut(&IterationLog), checkpoints: Option<&Checkpoints>) -> Result<TrainedRun> {
-        while !self.finished() {
-            // Collect one whole episode in each env (lockstep).
-            let episodes = self.collect_episodes(None)?;
-            // PPO update on the collected episodes.
-            let clock = Instant::now();
-            let stats = self.agent.update(&self.buffer)?;
-            self.buffer.clear();
-            self.timings.ppo_update += clock.elapsed().as_secs_f64();
-            // Label the episodes, grow L′, update the potential network every `update_every`.
-            self.learn_from_episodes(episodes, &stats, observer)?;
-            // Save the whole state when due (between updates: nothing is in flight).
-            if let Some(c) = checkpoints {
-                self.checkpoint_if_due(c)?;
+        match self.settings.rollout {
+            Rollout::Episodes => {
+                while !self.finished() {
+                    // Collect one whole episode in each env (lockstep).
+                    let episodes = self.collect_episodes(None)?;
+                    // PPO update on the collected episodes.
+                    let stats = self.update_policy()?;
+                    // Label the episodes, grow L′, update the potential network every `update_every`.
+                    self.learn_from_episodes(episodes, &stats, observer)?;
+                    // Save the whole state when due (between updates: nothing is in flight).
+                    if let Some(c) = checkpoints {
+                        self.checkpoint_if_due(c)?;
+                    }
+                }
+            }
+            Rollout::Steps { n_steps, .. } => {
+                if checkpoints.is_some_and(|c| c.every != 0) {
+                    return Err(Error::Config {
+                        file: self.run_dir.display().to_string(),
+                        message: "step-based rollouts take no checkpoints (train.checkpoint_every must be 0)".into(),
+                    });
+                }
+                steps::run(&mut self, n_steps, observer)?;
             }
         }
         let wall_seconds = self.wall_seconds();
         Ok(TrainedRun {
             tracker: self.tracker,
             iterations: self.logs,
+            updates: self.updates,
+            marks: self.marks,
             agent: self.agent,
             potential: self.potential,
             env_steps: self.env_steps,
@@ -310,7 +392,60 @@ impl<'a> Trainer<'a> {
     }
 
     fn finished(&self) -> bool {
-        self.tracker.iterations() >= self.settings.max_iterations || (self.settings.stop_when_solved && self.tracker.solved())
+        self.tracker.iterations() >= self.settings.max_iterations
+            || self.settings.max_env_steps.is_some_and(|budget| self.env_steps >= budget)
+            || (self.settings.stop_when_solved && self.tracker.solved())
+    }
+
+    /// One PPO update on the buffer, which it then clears; logs it and saves the policy at any
+    /// `policy_marks` the run has now reached.
+    fn update_policy(&mut self) -> Result<UpdateStats> {
+        let clock = Instant::now();
+        let samples = self.buffer.len();
+        let stats = self.agent.update(&self.buffer)?;
+        self.buffer.clear();
+        self.timings.ppo_update += clock.elapsed().as_secs_f64();
+        let log_std = |k: usize| stats.log_std.get(k).copied().unwrap_or(f32::NAN);
+        self.updates.push(UpdateLog {
+            update: self.updates.len() + 1,
+            env_steps: self.env_steps,
+            episodes: self.tracker.iterations(),
+            samples,
+            policy_loss: stats.policy_loss,
+            value_loss: stats.value_loss,
+            entropy: stats.entropy,
+            approx_kl: stats.approx_kl,
+            clip_fraction: stats.clip_fraction,
+            grad_norm: stats.grad_norm,
+            explained_variance: stats.explained_variance,
+            log_std_v: log_std(0),
+            log_std_w: log_std(1),
+            epochs: stats.epochs,
+            kl_stopped: stats.stopped_early,
+            wall_seconds: self.wall_seconds(),
+        });
+        for &mark in &self.settings.policy_marks {
+            if self.env_steps >= mark && !self.marks.iter().any(|m| m.mark == mark) {
+                let dir = self.run_dir.join("policy_at").join(mark.to_string());
+                self.agent.save(&dir)?;
+                self.marks.push(PolicyMark { mark, env_steps: self.env_steps, episodes: self.tracker.iterations(), dir });
+            }
+        }
+        Ok(stats)
+    }
+
+    /// Resets `env` for the next episode with the next episode seed, on the pool map that seed
+    /// draws.
+    fn next_episode(&mut self, env: &mut Env) -> Result<()> {
+        let seed = self.next_episode_seed;
+        // A map pool: a new map per episode, chosen by the episode seed (so a resume replays it).
+        let map = &self.maps[pool_index(seed, self.maps.len())];
+        if !Arc::ptr_eq(env.map(), map) {
+            *env = Env::new(map.clone(), self.env_config.clone())?;
+        }
+        env.reset(Some(seed))?;
+        self.next_episode_seed = seed.wrapping_add(1);
+        Ok(())
     }
 
     fn wall_seconds(&self) -> f64 {
@@ -321,16 +456,10 @@ impl<'a> Trainer<'a> {
     /// filling the rollout buffer; the envs follow `script` when one is given.
     fn collect_episodes(&mut self, script: Option<&[navsim::Action]>) -> Result<Vec<(EpisodeRecord, EpisodeExtras)>> {
         let clock = Instant::now();
-        for env in self.envs.iter_mut() {
-            let seed = self.next_episode_seed;
-            // A map pool: a new map per episode, chosen by the episode seed (so a resume replays it).
-            let map = &self.maps[pool_index(seed, self.maps.len())];
-            if !Arc::ptr_eq(env.map(), map) {
-                *env = Env::new(map.clone(), self.env_config.clone())?;
-            }
-            env.reset(Some(seed))?;
-            self.next_episode_seed = seed.wrapping_add(1);
-        }
+        let mut envs = std::mem::take(&mut self.envs);
+        let reset = envs.iter_mut().try_for_each(|env| self.next_episode(env));
+        self.envs = envs;
+        reset?;
         self.timings.sim += clock.elapsed().as_secs_f64();
         let parts = CollectorParts {
             agent: &self.agent,
@@ -416,6 +545,8 @@ impl<'a> Trainer<'a> {
             env_steps: self.env_steps,
             tracker: self.tracker.clone(),
             logs: self.logs.clone(),
+            updates: self.updates.clone(),
+            marks: self.marks.clone(),
             timings: self.timings,
             wall_seconds: self.wall_seconds(),
         };

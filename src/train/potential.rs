@@ -51,7 +51,7 @@ pub fn demonstrations_map<'a>(spec: &'a RunSpec, settings: &'a TrainConfig) -> &
 }
 
 /// Builds the potential network a run's method needs (or `None` for ER): the pre-trained MN or
-/// CAML from the configured checkpoint, scoring `episodes_per_update` envs, seeded by the run.
+/// CAML from the configured checkpoint, scoring [`TrainConfig::potential_envs`] envs, seeded by the run.
 /// For ER+CAML the classifier is first adapted on `expert_positives` expert successes on the
 /// run's map, the paper's "artificially provided positive samples".
 pub fn build_potential(spec: &RunSpec, settings: &TrainConfig, pre_data: Option<&Dataset>) -> Result<Option<BoxedPotential>> {
@@ -60,7 +60,7 @@ pub fn build_potential(spec: &RunSpec, settings: &TrainConfig, pre_data: Option<
         file: spec.dir.display().to_string(),
         message: format!("method {} needs the Pre-data set", spec.method),
     })?;
-    let n = settings.episodes_per_update;
+    let n = settings.potential_envs();
     match source {
         PotentialSource::MatchingNetwork => {
             let model = MatchingNetwork::load(&settings.mn.checkpoint)?;

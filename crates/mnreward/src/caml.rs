@@ -16,6 +16,7 @@ use crate::checkpoint;
 use crate::config::{CamlConfig, CamlTrainConfig};
 use crate::data::{Dataset, Sample, Trajectory};
 use crate::encoder::{Encoder, OnlineEncoder};
+use crate::episode::{EpisodePotential, FrozenHead};
 use crate::error::{Error, Result};
 use crate::kernels::{grad_store, write_params, FlatCaml, Workspace};
 use crate::mn::copy_params;
@@ -32,6 +33,16 @@ pub struct Caml {
     head_w: Tensor,
     head_b: Tensor,
     params: Params,
+}
+
+/// Layer norm, then the linear head: logits `[n]` of embeddings `[n, H]`.
+pub(crate) fn head_logits(emb: &Tensor, ln_w: &Tensor, ln_b: &Tensor, head_w: &Tensor, head_b: &Tensor) -> Result<Tensor> {
+    let mean = emb.mean_keepdim(D::Minus1)?;
+    let xc = emb.broadcast_sub(&mean)?;
+    let var = xc.sqr()?.mean_keepdim(D::Minus1)?;
+    let xn = xc.broadcast_div(&(var + 1e-5)?.sqrt()?)?;
+    let y = xn.broadcast_mul(ln_w)?.broadcast_add(ln_b)?;
+    Ok(y.matmul(&head_w.t()?)?.broadcast_add(head_b)?.squeeze(1)?)
 }
 
 impl Caml {
@@ -70,12 +81,13 @@ impl Caml {
 
     /// Logits `[n]` from embeddings `[n, H]`.
     pub fn logits_from_embeddings(&self, emb: &Tensor) -> Result<Tensor> {
-        let mean = emb.mean_keepdim(D::Minus1)?;
-        let xc = emb.broadcast_sub(&mean)?;
-        let var = xc.sqr()?.mean_keepdim(D::Minus1)?;
-        let xn = xc.broadcast_div(&(var + 1e-5)?.sqrt()?)?;
-        let y = xn.broadcast_mul(&self.ln_w)?.broadcast_add(&self.ln_b)?;
-        Ok(y.matmul(&self.head_w.t()?)?.broadcast_add(&self.head_b)?.squeeze(1)?)
+        head_logits(emb, &self.ln_w, &self.ln_b, &self.head_w, &self.head_b)
+    }
+
+    /// Deep copies of the head's tensors (`ln.weight`, `ln.bias`, `head.weight`, `head.bias`):
+    /// adaptation updates the variables in place.
+    pub(crate) fn head_copy(&self) -> Result<[Tensor; 4]> {
+        Ok([self.ln_w.copy()?, self.ln_b.copy()?, self.head_w.copy()?, self.head_b.copy()?])
     }
 
     /// Logits `[n]` of samples of `trajs`.
@@ -493,5 +505,19 @@ impl OnlinePotential for CamlScorer {
 
     fn version(&self) -> u64 {
         self.version
+    }
+
+    fn begin_episode(&self) -> Result<EpisodePotential> {
+        let head = if self.workspace.is_some() {
+            FrozenHead::Caml { head: FlatCaml::head_params(&self.fast)? }
+        } else {
+            let [ln_w, ln_b, head_w, head_b] = self.fast.head_copy()?;
+            FrozenHead::CamlCandle { ln_w, ln_b, head_w, head_b }
+        };
+        Ok(EpisodePotential::new(self.online.for_one_episode(self.fast.encoder())?, head, self.version))
+    }
+
+    fn step_episode(&self, episode: &mut EpisodePotential, scan: &[f32], extra: &[f32]) -> Result<f32> {
+        episode.step(self.fast.encoder(), scan, extra)
     }
 }

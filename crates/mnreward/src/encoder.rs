@@ -491,6 +491,14 @@ impl OnlineEncoder {
         self.num_envs
     }
 
+    /// A fresh state for one env, computing the same way as `self`, with `enc`'s current weights
+    /// copied now (it never reloads them: a snapshot, see [`crate::episode`]).
+    pub fn for_one_episode(&self, enc: &Encoder) -> Result<OnlineEncoder> {
+        let mut one = Self { candle: self.candle, ..Self::new(1) };
+        one.load_weights(enc)?;
+        Ok(one)
+    }
+
     /// Steps seen by env `i` since its reset.
     pub fn steps(&self, i: usize) -> usize {
         self.steps[i]

@@ -11,6 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::config::ScorerConfig;
 use crate::data::{Dataset, Sample, Trajectory};
 use crate::encoder::OnlineEncoder;
+use crate::episode::{EpisodePotential, FrozenHead};
 use crate::error::{shape_err, Error, Result};
 use crate::kernels::{attend_phi, l2_normalize_rows, Workspace};
 use crate::mn::{check_classes, MatchingNetwork};
@@ -35,6 +36,12 @@ pub trait OnlinePotential {
     /// Counter bumped whenever weights or the support set change (φ values from different versions come
     /// from different networks: store φ with the transition, do not mix).
     fn version(&self) -> u64;
+    /// Starts one env's episode under the current weights and support set: the returned state keeps
+    /// copies of them, whatever updates follow, until the episode ends (see [`crate::episode`]).
+    fn begin_episode(&self) -> Result<EpisodePotential>;
+    /// Feeds the next state of `episode` (`scan`: n_beams, `extra`: n_extra) and returns φ of its
+    /// history so far, under the snapshot the episode began with.
+    fn step_episode(&self, episode: &mut EpisodePotential, scan: &[f32], extra: &[f32]) -> Result<f32>;
 }
 
 /// Matching-network online scorer.
@@ -192,12 +199,7 @@ impl MnScorer {
         if self.workspace.is_some() {
             return self.phi_from_rows(&emb.flatten_all()?.to_vec1::<f32>()?);
         }
-        let mut logits = l2_normalize(emb)?.matmul(&self.support_t)?;
-        if let Some(t) = self.model.config().temperature {
-            logits = logits.affine(t as f64, 0.0)?;
-        }
-        let att = candle_nn::ops::softmax_last_dim(&logits)?;
-        let phi: Vec<f32> = att.matmul(&self.y)?.flatten_all()?.to_vec1()?;
+        let phi = attend_candle(emb, &self.support_t, &self.y, self.model.config().temperature)?;
         // Finite but extreme weights (a tampered checkpoint, a diverged fine-tuning) overflow to
         // NaN: a NaN potential would silently poison every reward after it.
         crate::error::check_finite("φ (the network's weights overflow)", &phi)?;
@@ -293,4 +295,30 @@ impl OnlinePotential for MnScorer {
     fn version(&self) -> u64 {
         self.version
     }
+
+    fn begin_episode(&self) -> Result<EpisodePotential> {
+        let temperature = self.model.config().temperature;
+        let head = if self.workspace.is_some() {
+            FrozenHead::Attention { support_unit: self.support_unit.clone(), y: self.y_flat.clone(), temperature }
+        } else {
+            // The cached support tensors are replaced, never written in place: sharing them is a snapshot.
+            FrozenHead::AttentionCandle { support_t: self.support_t.clone(), y: self.y.clone(), temperature }
+        };
+        Ok(EpisodePotential::new(self.online.for_one_episode(self.model.encoder())?, head, self.version))
+    }
+
+    fn step_episode(&self, episode: &mut EpisodePotential, scan: &[f32], extra: &[f32]) -> Result<f32> {
+        episode.step(self.model.encoder(), scan, extra)
+    }
+}
+
+/// Cosine attention of embeddings `[n, H]` over unit support embeddings `[H, S]` with labels
+/// `[S, 1]`: φ per row (candle operations).
+pub(crate) fn attend_candle(emb: &Tensor, support_t: &Tensor, y: &Tensor, temperature: Option<f32>) -> Result<Vec<f32>> {
+    let mut logits = l2_normalize(emb)?.matmul(support_t)?;
+    if let Some(t) = temperature {
+        logits = logits.affine(t as f64, 0.0)?;
+    }
+    let att = candle_nn::ops::softmax_last_dim(&logits)?;
+    Ok(att.matmul(y)?.flatten_all()?.to_vec1()?)
 }

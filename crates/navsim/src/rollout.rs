@@ -207,6 +207,89 @@ pub fn drive<C: Controller>(envs: &mut [Env], controller: &mut C) -> Result<Roll
     Ok(Rollout { episodes, sim_seconds })
 }
 
+/// A [`Controller`] of envs that run on (step-based rollouts, as in SB3 and CleanRL): it is told
+/// when an episode ends and resets that env for the next one (autoreset).
+pub trait Continuing: Controller {
+    /// Env `index`'s episode ended with `record` (after [`Controller::observe`] saw its last step);
+    /// reset `env` for the next episode (replacing it for another map is allowed). The driver then
+    /// starts a new record and calls [`Controller::begin`].
+    fn episode_ended(&mut self, index: usize, record: EpisodeRecord, env: &mut Env) -> Result<(), Self::Error>;
+}
+
+/// Drives envs that never stop for a fixed number of lockstep steps at a time, keeping the
+/// records of the episodes in flight between calls (one PPO rollout per call).
+pub struct ContinuingDriver {
+    records: Vec<EpisodeRecord>,
+}
+
+impl ContinuingDriver {
+    /// Starts recording envs that were just reset, and calls [`Controller::begin`] for each.
+    pub fn start<C: Controller>(envs: &[Env], controller: &mut C) -> Result<ContinuingDriver, C::Error> {
+        for (i, env) in envs.iter().enumerate() {
+            controller.begin(i, env)?;
+        }
+        Ok(ContinuingDriver { records: envs.iter().map(EpisodeRecord::start).collect() })
+    }
+
+    /// The records of the episodes in flight, env by env.
+    pub fn in_flight(&self) -> &[EpisodeRecord] {
+        &self.records
+    }
+
+    /// Steps every env `steps` times: per lockstep step the controller acts for all envs, each
+    /// steps, the controller observes all steps, then every env whose episode ended is handed to
+    /// [`Continuing::episode_ended`] (ascending index) and begins again. Returns the wall time
+    /// spent inside [`Env::step`] (s).
+    pub fn run<C: Continuing>(&mut self, envs: &mut [Env], controller: &mut C, steps: usize) -> Result<f64, C::Error> {
+        if self.records.len() != envs.len() {
+            return Err(crate::Error::InvalidConfig {
+                field: "envs",
+                reason: format!("the driver records {} envs, {} were given", self.records.len(), envs.len()),
+            }
+            .into());
+        }
+        let all: Vec<usize> = (0..envs.len()).collect();
+        let mut sim_seconds = 0.0;
+        for _ in 0..steps {
+            let actions = controller.act(envs, &all)?;
+            if actions.len() != envs.len() {
+                return Err(crate::Error::InvalidConfig {
+                    field: "actions",
+                    reason: format!("the controller gave {} actions for {} envs", actions.len(), envs.len()),
+                }
+                .into());
+            }
+            let clock = Instant::now();
+            let mut stepped = Vec::with_capacity(envs.len());
+            for (i, &action) in actions.iter().enumerate() {
+                stepped.push((i, envs[i].step(action)?));
+            }
+            sim_seconds += clock.elapsed().as_secs_f64();
+            for (i, step) in &stepped {
+                self.records[*i].push(&envs[*i], step);
+            }
+            let views: Vec<(usize, &Step)> = stepped.iter().map(|(i, s)| (*i, s)).collect();
+            controller.observe(envs, &views)?;
+            for i in 0..envs.len() {
+                if envs[i].ended().is_some() {
+                    let record = std::mem::replace(&mut self.records[i], EpisodeRecord::start(&envs[i]));
+                    controller.episode_ended(i, record, &mut envs[i])?;
+                    if envs[i].ended().is_some() {
+                        return Err(crate::Error::InvalidConfig {
+                            field: "episode_ended",
+                            reason: format!("env {i} was not reset after its episode ended"),
+                        }
+                        .into());
+                    }
+                    self.records[i] = EpisodeRecord::start(&envs[i]);
+                    controller.begin(i, &envs[i])?;
+                }
+            }
+        }
+        Ok(sim_seconds)
+    }
+}
+
 /// Drives one env's episode (from its current state) with a one-env [`Agent`].
 pub fn drive_agent<A: Agent>(env: &mut Env, agent: &mut A) -> Result<EpisodeRecord, A::Error> {
     let rollout = drive(std::slice::from_mut(env), &mut PerEnv(std::slice::from_mut(agent)))?;
@@ -253,6 +336,63 @@ mod tests {
             assert_eq!(one.terminated, one.outcome.is_terminal());
             assert_eq!(one.truncated, one.outcome == Outcome::TimedOut);
         }
+    }
+
+    /// Resets each finished env with the next seed and keeps the finished records.
+    struct Resetting {
+        agents: Vec<Turn>,
+        next_seed: u64,
+        finished: Vec<(usize, EpisodeRecord)>,
+    }
+    impl Controller for Resetting {
+        type Error = crate::Error;
+        fn act(&mut self, envs: &[Env], running: &[usize]) -> crate::Result<Vec<Action>> {
+            running.iter().map(|&i| self.agents[i].act(&envs[i])).collect()
+        }
+    }
+    impl Continuing for Resetting {
+        fn episode_ended(&mut self, index: usize, record: EpisodeRecord, env: &mut Env) -> crate::Result<()> {
+            self.finished.push((index, record));
+            env.reset(Some(self.next_seed))?;
+            self.next_seed += 1;
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn continuing_episodes_equal_whole_episodes_and_split_anywhere() {
+        let map = Arc::new(builtin::map("t_map_2").unwrap());
+        let config = crate::EnvConfig::for_map(&map);
+        let fresh = |seed: u64| {
+            let mut env = Env::new(map.clone(), config.clone()).unwrap();
+            env.reset(Some(seed)).unwrap();
+            env
+        };
+        let turns = [0.0, 0.3, -0.4];
+        let run = |chunks: &[usize]| {
+            let mut envs: Vec<Env> = (0..3).map(|i| fresh(i as u64)).collect();
+            let mut c = Resetting { agents: turns.iter().map(|&w| Turn(w)).collect(), next_seed: 100, finished: vec![] };
+            let mut driver = ContinuingDriver::start(&envs, &mut c).unwrap();
+            for &n in chunks {
+                driver.run(&mut envs, &mut c, n).unwrap();
+            }
+            let in_flight: Vec<usize> = driver.in_flight().iter().map(EpisodeRecord::steps).collect();
+            (c.finished, in_flight)
+        };
+        let (one_call, flight) = run(&[300]);
+        assert_eq!(run(&[1, 7, 150, 142]), (one_call.clone(), flight.clone()), "rollout boundaries change nothing");
+        assert!(one_call.len() > 3, "episodes must end and restart within 300 steps");
+        // Every finished episode is the whole episode its env would drive on its own.
+        let mut seed_of = [0u64, 1, 2];
+        let mut next = 100;
+        for (i, record) in &one_call {
+            let mut env = fresh(seed_of[*i]);
+            let mut agent = Turn(turns[*i]);
+            assert_eq!(&drive_agent(&mut env, &mut agent).unwrap(), record, "env {i}, seed {}", seed_of[*i]);
+            seed_of[*i] = next;
+            next += 1;
+        }
+        assert_eq!(one_call.iter().map(|(_, r)| r.steps()).sum::<usize>() + flight.iter().sum::<usize>(), 900);
     }
 
     #[test]

@@ -97,6 +97,11 @@ pub(crate) struct FlatCaml {
     pub head: Vec<Vec<f32>>,
 }
 
+/// CAML logits of embeddings `[n, H]` under head parameters in [`FlatCaml::head_params`]'s order.
+pub(crate) fn caml_logits_from_rows(emb: &[f32], h: usize, head: &[Vec<f32>]) -> Vec<f32> {
+    caml_logits(emb, h, &heads::CamlHead { ln_w: &head[0], ln_b: &head[1], head_w: &head[2], head_b: head[3][0] })
+}
+
 impl FlatCaml {
     /// The classifier's current weights (a copy).
     pub fn from_caml(caml: &Caml) -> Result<Self> {
@@ -112,6 +117,11 @@ impl FlatCaml {
     /// Logits of embeddings `[n, H]`.
     pub fn logits(&self, emb: &[f32]) -> Vec<f32> {
         caml_logits(emb, self.encoder.dims().h, &self.head())
+    }
+
+    /// The head's parameters alone (`ln.weight`, `ln.bias`, `head.weight`, `head.bias`).
+    pub fn head_params(caml: &Caml) -> Result<Vec<Vec<f32>>> {
+        read_params(&caml.params()[caml.encoder().params().len()..])
     }
 
     /// Mean BCE with logits, accuracy and gradients (in [`Caml::params`] order) on `packed` states

@@ -1,0 +1,91 @@
+//! Episode snapshots (Algorithm 2 with envs that run on): an episode begun before an update is
+//! scored, to the last bit, by the network as it was when the episode began; one begun after, by the
+//! updated network; for the MN and CAML, on the kernels and on candle, in both history modes.
+
+mod common;
+use common::*;
+use mnreward::*;
+
+const NB: usize = 24;
+
+/// φ along `t` from the scorer's own (batched, one-env) online path, from a fresh reset.
+fn live_phis(scorer: &mut dyn OnlinePotential, t: &Trajectory) -> Vec<u32> {
+    scorer.reset_env(0).unwrap();
+    (0..t.len).flat_map(|k| scorer.step(&t.scans[k * NB..(k + 1) * NB], &t.extras[2 * k..2 * k + 2]).unwrap()).map(f32::to_bits).collect()
+}
+
+/// φ along `t` from `episode`, fed through `scorer` (whose weights may have changed meanwhile).
+fn episode_phis(scorer: &dyn OnlinePotential, episode: &mut EpisodePotential, t: &Trajectory, range: std::ops::Range<usize>) -> Vec<u32> {
+    range.map(|k| scorer.step_episode(episode, &t.scans[k * NB..(k + 1) * NB], &t.extras[2 * k..2 * k + 2]).unwrap().to_bits()).collect()
+}
+
+/// Begins an episode, feeds half of `t`, updates the scorer on `learn`, feeds the rest; checks
+/// that the whole episode matches the pre-update network, and that a new episode matches the
+/// post-update one (and that the update changed φ, so that the test can fail).
+fn check_snapshot(scorer: &mut dyn OnlinePotential, learn: &[Trajectory], t: &Trajectory) {
+    let before = live_phis(scorer, t);
+    let mut old = scorer.begin_episode().unwrap();
+    assert_eq!(old.version(), scorer.version());
+    let half = t.len / 2;
+    let mut got = episode_phis(scorer, &mut old, t, 0..half);
+    for l in learn {
+        scorer.add_trajectory(l.clone()).unwrap();
+    }
+    scorer.update().unwrap();
+    assert!(scorer.version() > old.version());
+    got.extend(episode_phis(scorer, &mut old, t, half..t.len));
+    assert_eq!(old.steps(), t.len);
+    assert_eq!(got, before, "an episode begun before the update keeps its snapshot");
+    let after = live_phis(scorer, t);
+    assert_ne!(after, before, "the update must change φ for this test to mean anything");
+    let mut new = scorer.begin_episode().unwrap();
+    assert_eq!(new.version(), scorer.version());
+    assert_eq!(episode_phis(scorer, &mut new, t, 0..t.len), after, "a new episode uses the updated network");
+}
+
+#[test]
+fn mn_episodes_keep_their_snapshot() {
+    let data = small_data();
+    let new_map = synthetic_dataset(1, 6, (8, 30), NB, 77).trajectories;
+    let probe = new_map.iter().max_by_key(|t| t.len).unwrap();
+    for history in [HistoryMode::Window, HistoryMode::Episode] {
+        for candle_autograd in [false, true] {
+            let model = MatchingNetwork::seeded(&small_pretrain(history).model).unwrap();
+            let cfg = ScorerConfig { epochs: 2, queries_per_class: 2, seed: 9, candle_autograd, ..ScorerConfig::default() };
+            let mut scorer = MnScorer::new(model, data.clone(), 1, cfg).unwrap();
+            check_snapshot(&mut scorer, &new_map[..4], probe);
+        }
+    }
+}
+
+#[test]
+fn caml_episodes_keep_their_snapshot() {
+    let data = small_data();
+    let new_map = synthetic_dataset(1, 6, (8, 30), NB, 78).trajectories;
+    let probe = new_map.iter().max_by_key(|t| t.len).unwrap();
+    for history in [HistoryMode::Window, HistoryMode::Episode] {
+        for candle_autograd in [false, true] {
+            let cfg = CamlTrainConfig {
+                model: CamlConfig { encoder: small_encoder(history), seed: 4 },
+                adapt_steps: 3,
+                seed: 5,
+                candle_autograd,
+                ..CamlTrainConfig::default()
+            };
+            let mut scorer = CamlScorer::new(Caml::seeded(&cfg.model).unwrap(), data.clone(), 1, cfg).unwrap();
+            check_snapshot(&mut scorer, &new_map[..4], probe);
+        }
+    }
+}
+
+#[test]
+fn an_episode_state_of_the_wrong_width_is_an_error() {
+    let data = small_data();
+    let model = MatchingNetwork::seeded(&small_pretrain(HistoryMode::Window).model).unwrap();
+    let scorer = MnScorer::new(model, data, 1, ScorerConfig::default()).unwrap();
+    let mut episode = scorer.begin_episode().unwrap();
+    let err = scorer.step_episode(&mut episode, &[1.0; NB - 1], &[1.0, 0.0]).unwrap_err().to_string();
+    assert!(err.contains("episode state"), "{err}");
+    let err = scorer.step_episode(&mut episode, &[f32::NAN; NB], &[1.0, 0.0]).unwrap_err().to_string();
+    assert!(!err.is_empty());
+}

@@ -1,0 +1,194 @@
+//! Step-based rollouts (SB3's and CleanRL's regime): `num_envs` envs step `n_steps` times each,
+//! resetting as their episodes end, then PPO updates once; the episodes still running are
+//! bootstrapped from V(s_t) and go on in the next rollout.
+//!
+//! Algorithm 2 still runs per episode: a finished episode is labelled, joins L′ and, every
+//! `update_every` episodes, the potential network learns from L′ at once, in the middle of a
+//! rollout. Each env's episode is scored by the snapshot the network had when that episode began
+//! ([`mnreward::EpisodePotential`]), so no episode's shaping mixes two networks.
+
+use std::time::Instant;
+
+use mnreward::EpisodePotential;
+use navsim::rollout::{Continuing, ContinuingDriver, Controller, EpisodeRecord};
+use navsim::{Action, Env, Step};
+use ppo::{ActOutput, UpdateStats};
+
+use super::collect::{EpisodeExtras, Learner, Sampled};
+use super::{IterationLog, Trainer};
+use crate::error::{Error, Result};
+use crate::rollout::inputs::{mn_inputs, policy_input};
+use crate::rollout::mn_trajectory;
+
+/// One env's episode in flight.
+#[derive(Default)]
+struct InFlight {
+    /// The potential snapshot scoring it (None without a potential).
+    potential: Option<EpisodePotential>,
+    /// φ of its latest state (NaN without a potential).
+    phi: f32,
+    extras: EpisodeExtras,
+}
+
+/// The learning controller of step-based rollouts: the trainer, with every env's episode in flight.
+struct StepLoop<'t, 'a> {
+    trainer: &'t mut Trainer<'a>,
+    observer: &'t mut dyn FnMut(&IterationLog),
+    in_flight: Vec<InFlight>,
+    /// Each env's latest flat observation.
+    flats: Vec<Vec<f32>>,
+    /// The statistics of the latest PPO update (logged with the episodes that end after it).
+    last_stats: UpdateStats,
+    /// The policy's inputs and outputs of the step in flight.
+    batch: Vec<f32>,
+    act: Option<ActOutput>,
+    input: Vec<f32>,
+}
+
+/// Runs step-based rollouts of `n_steps` per env until the trainer's budget is spent.
+pub(super) fn run(trainer: &mut Trainer<'_>, n_steps: usize, observer: &mut dyn FnMut(&IterationLog)) -> Result<()> {
+    // The envs leave the trainer for the loop (the driver steps them while the controller, which
+    // holds the trainer, resets them); they come back at the end.
+    let mut envs = std::mem::take(&mut trainer.envs);
+    for env in envs.iter_mut() {
+        trainer.next_episode(env)?;
+    }
+    let width = crate::rollout::policy_input_len(&trainer.env_config);
+    let mut lp = StepLoop {
+        in_flight: envs.iter().map(|_| InFlight::default()).collect(),
+        flats: envs.iter().map(|e| e.observation().to_flat()).collect(),
+        trainer,
+        observer,
+        last_stats: UpdateStats::default(),
+        batch: Vec::new(),
+        act: None,
+        input: vec![0.0; width],
+    };
+    let result = (|| {
+        let mut driver = ContinuingDriver::start(&envs, &mut lp)?;
+        while !lp.trainer.finished() {
+            // Collect n_steps per env; episodes that end are learnt from and restart on the spot.
+            let sim = driver.run(&mut envs, &mut lp, n_steps)?;
+            lp.trainer.timings.sim += sim;
+            lp.trainer.env_steps += (n_steps * envs.len()) as u64;
+            // The episodes still running continue after the rollout: bootstrap them from V(s_t).
+            let clock = Instant::now();
+            lp.batch.clear();
+            for flat in &lp.flats {
+                policy_input(flat, &lp.trainer.env_config, &mut lp.input);
+                lp.batch.extend_from_slice(&lp.input);
+            }
+            let values = lp.trainer.agent.value(&lp.batch)?;
+            lp.trainer.timings.policy += clock.elapsed().as_secs_f64();
+            lp.trainer.buffer.finish(&values)?;
+            lp.last_stats = lp.trainer.update_policy()?;
+        }
+        Ok(())
+    })();
+    trainer.envs = envs;
+    result
+}
+
+impl StepLoop<'_, '_> {
+    /// φ of env `i`'s latest state under its episode's snapshot.
+    fn score(&mut self, i: usize) -> Result<f32> {
+        let (Some(p), Some(episode)) = (self.trainer.potential.as_deref(), self.in_flight[i].potential.as_mut()) else {
+            return Ok(f32::NAN);
+        };
+        let (scan, extra) = mn_inputs(&self.flats[i], self.trainer.env_config.laser.beams);
+        Ok(p.step_episode(episode, scan, &extra)?)
+    }
+}
+
+impl Controller for StepLoop<'_, '_> {
+    type Error = Error;
+
+    /// A new episode in env `i`: it takes the potential's current snapshot and scores φ(s_0).
+    fn begin(&mut self, i: usize, env: &Env) -> Result<()> {
+        let clock = Instant::now();
+        self.flats[i] = env.observation().to_flat();
+        let potential = self.trainer.potential.as_deref().map(|p| p.begin_episode()).transpose()?;
+        self.in_flight[i] = InFlight { potential, ..InFlight::default() };
+        let phi = self.score(i)?;
+        self.in_flight[i].phi = phi;
+        self.in_flight[i].extras.phis.push(phi);
+        self.trainer.timings.potential += clock.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    fn act(&mut self, _envs: &[Env], running: &[usize]) -> Result<Vec<Action>> {
+        let clock = Instant::now();
+        self.batch.clear();
+        for &i in running {
+            policy_input(&self.flats[i], &self.trainer.env_config, &mut self.input);
+            self.batch.extend_from_slice(&self.input);
+        }
+        let act = self.trainer.agent.act(&self.batch, &mut self.trainer.action_rng)?;
+        let actions = act.actions.chunks_exact(2).map(|a| Action::new(a[0], a[1])).collect();
+        self.act = Some(act);
+        self.trainer.timings.policy += clock.elapsed().as_secs_f64();
+        Ok(actions)
+    }
+
+    fn observe(&mut self, _envs: &[Env], steps: &[(usize, &Step)]) -> Result<()> {
+        for (k, (i, step)) in steps.iter().enumerate() {
+            let clock = Instant::now();
+            self.flats[*i] = step.observation.to_flat();
+            // φ(s_t) from the snapshot that scored φ(s_{t−1}).
+            let phi_next = self.score(*i)?;
+            let scored = Instant::now();
+            self.trainer.timings.potential += (scored - clock).as_secs_f64();
+            let act = self.act.as_ref().expect("observe follows act");
+            let width = self.input.len();
+            let sampled = Sampled {
+                obs: &self.batch[k * width..(k + 1) * width],
+                raw_action: &act.raw_actions[2 * k..2 * k + 2],
+                log_prob: act.log_probs[k],
+                value: act.values[k],
+            };
+            let ep = &mut self.in_flight[*i];
+            let phi = ep.potential.as_ref().map(|p| (ep.phi, phi_next, p.version()));
+            let t = &mut *self.trainer;
+            let learner = Learner {
+                agent: &t.agent,
+                reward: &t.reward,
+                env_config: &t.env_config,
+                reward_scale: t.settings.reward_scale,
+                record_steps: t.settings.record_steps,
+            };
+            learner.store(&mut t.buffer, *i, step, &self.flats[*i], sampled, phi, &mut ep.extras)?;
+            ep.phi = phi_next;
+            t.timings.bookkeeping += scored.elapsed().as_secs_f64();
+        }
+        Ok(())
+    }
+}
+
+impl Continuing for StepLoop<'_, '_> {
+    /// Counts the episode as an iteration, adds it to L′, updates the potential when due (the
+    /// other envs keep their snapshots), logs it, and resets the env with the next episode seed.
+    fn episode_ended(&mut self, i: usize, record: EpisodeRecord, env: &mut Env) -> Result<()> {
+        let extras = std::mem::take(&mut self.in_flight[i].extras);
+        let t = &mut *self.trainer;
+        let success = record.arrived();
+        let point = t.tracker.push(success);
+        let iteration = t.tracker.iterations();
+        let mut potential_updated = false;
+        if let Some(p) = t.potential.as_mut() {
+            let clock = Instant::now();
+            p.add_trajectory(mn_trajectory(&record.observations, t.env_config.laser.beams, success, env.map().name()))?;
+            if iteration.is_multiple_of(t.update_every) {
+                p.update()?;
+                potential_updated = true;
+            }
+            t.timings.potential_update += clock.elapsed().as_secs_f64();
+        }
+        let log = IterationLog::new(iteration, &record, extras, point.map(|p| p.success_rate), &self.last_stats, potential_updated);
+        (self.observer)(&log);
+        t.logs.push(log);
+        let clock = Instant::now();
+        t.next_episode(env)?;
+        t.timings.sim += clock.elapsed().as_secs_f64();
+        Ok(())
+    }
+}
