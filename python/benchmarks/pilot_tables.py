@@ -3,6 +3,7 @@
 
     python3 python/benchmarks/pilot_tables.py hover pilot_hover_frozen_mn [er er_mnr]
     python3 python/benchmarks/pilot_tables.py collapse
+    python3 python/benchmarks/pilot_tables.py marks pilot_steps_sb3_settings [er er_mnr]
 """
 
 import csv
@@ -60,8 +61,34 @@ def collapse():
                   f"{float(rows[-1]['log_std_v']):.2f}, {float(rows[-1]['log_std_w']):.2f} | {steps // 1000}k |")
 
 
+def marks(name, methods):
+    """Step-based pilots: deterministic success at each env-step mark (marks.csv), per seed, with
+    the mean, the runs at 0 % at the last mark, the end state and the median wall time."""
+    seeds = list(range(100, 108))
+    for m in methods:
+        runs = [f"results/{name}/t_map_1_v2/{m}/seed_{s}" for s in seeds]
+        table = []
+        for run in runs:
+            with open(f"{run}/marks.csv", newline="") as f:
+                table.append({int(r["mark"]): r for r in csv.DictReader(f)})
+        walls = sorted(float(re.search(r"wall_seconds: ([0-9.]+)", open(f"{r}/summary.ron").read()).group(1)) for r in runs)
+        print(f"**{ARMS[m]}** (seeds {seeds[0]}–{seeds[-1]}; median wall {walls[len(walls) // 2]:.1f} s per run)\n")
+        print("| env steps | " + " | ".join(str(s) for s in seeds) + " | mean | at 0 % |")
+        print("|---" * (len(seeds) + 3) + "|")
+        for mark in sorted(table[0]):
+            vals = [float(t[mark]["success_rate"]) for t in table]
+            print(f"| {mark // 1000}k | " + " | ".join(f"{v:.0%}" for v in vals)
+                  + f" | {sum(vals) / len(vals):.1%} | {sum(v == 0 for v in vals)} / {len(vals)} |")
+        last = max(table[0])
+        ends = [("collides" if float(t[last]["collision_rate"]) > 0.5 else "times out") for t in table
+                if float(t[last]["success_rate"]) == 0]
+        print(f"\nruns at 0 % at {last // 1000}k: " + (", ".join(ends) or "none") + "\n")
+
+
 if __name__ == "__main__":
-    if sys.argv[1] == "hover":
+    if sys.argv[1] == "marks":
+        marks(sys.argv[2], sys.argv[3:] or ["er", "er_mnr"])
+    elif sys.argv[1] == "hover":
         hover(sys.argv[2], sys.argv[3:] or ["er", "er_mnr"])
     else:
         collapse()

@@ -270,19 +270,19 @@ impl ContinuingDriver {
             }
             let views: Vec<(usize, &Step)> = stepped.iter().map(|(i, s)| (*i, s)).collect();
             controller.observe(envs, &views)?;
-            for i in 0..envs.len() {
-                if envs[i].ended().is_some() {
-                    let record = std::mem::replace(&mut self.records[i], EpisodeRecord::start(&envs[i]));
-                    controller.episode_ended(i, record, &mut envs[i])?;
-                    if envs[i].ended().is_some() {
+            for (i, env) in envs.iter_mut().enumerate() {
+                if env.ended().is_some() {
+                    let record = std::mem::replace(&mut self.records[i], EpisodeRecord::start(env));
+                    controller.episode_ended(i, record, env)?;
+                    if env.ended().is_some() {
                         return Err(crate::Error::InvalidConfig {
                             field: "episode_ended",
                             reason: format!("env {i} was not reset after its episode ended"),
                         }
                         .into());
                     }
-                    self.records[i] = EpisodeRecord::start(&envs[i]);
-                    controller.begin(i, &envs[i])?;
+                    self.records[i] = EpisodeRecord::start(env);
+                    controller.begin(i, env)?;
                 }
             }
         }
@@ -384,13 +384,11 @@ mod tests {
         assert!(one_call.len() > 3, "episodes must end and restart within 300 steps");
         // Every finished episode is the whole episode its env would drive on its own.
         let mut seed_of = [0u64, 1, 2];
-        let mut next = 100;
-        for (i, record) in &one_call {
+        for (next, (i, record)) in (100..).zip(&one_call) {
             let mut env = fresh(seed_of[*i]);
             let mut agent = Turn(turns[*i]);
             assert_eq!(&drive_agent(&mut env, &mut agent).unwrap(), record, "env {i}, seed {}", seed_of[*i]);
             seed_of[*i] = next;
-            next += 1;
         }
         assert_eq!(one_call.iter().map(|(_, r)| r.steps()).sum::<usize>() + flight.iter().sum::<usize>(), 900);
     }
