@@ -4,9 +4,9 @@
 //! fine-tuned whenever enough episodes have finished, while the other envs are in the middle of
 //! theirs. Each of those keeps the weights and support set its episode began with, so that every
 //! shaping term γφ(s′) − φ(s) of an episode, and the telescoping sum over it, comes from one
-//! network. [`OnlinePotential::begin_episode`] takes the snapshot (copies of the encoder's inference
+//! network. [`OnlinePotential::begin_episode`](crate::OnlinePotential::begin_episode) takes the snapshot (copies of the encoder's inference
 //! weights and of the head: the support embeddings and labels, or CAML's classifier head);
-//! [`OnlinePotential::step_episode`] feeds one state.
+//! [`OnlinePotential::step_episode`](crate::OnlinePotential::step_episode) feeds one state.
 
 use candle_core::{Device, Tensor};
 
