@@ -67,9 +67,7 @@ pub(crate) struct Collector<'a> {
     script: Option<&'a [Action]>,
     steps: usize,
     /// The policy's inputs and outputs of the step in flight.
-    batch: Vec<f32>,
-    act: Option<ActOutput>,
-    input: Vec<f32>,
+    policy: PolicyStep,
 }
 
 impl<'a> Collector<'a> {
@@ -107,22 +105,13 @@ impl<'a> Collector<'a> {
             extras,
             script,
             steps: 0,
-            batch: Vec::new(),
-            act: None,
-            input: vec![0.0; width],
+            policy: PolicyStep::new(width),
         })
     }
 
     /// The reward terms, the transition and the episode bookkeeping of one env's step.
     fn store(&mut self, k: usize, i: usize, step: &Step, phi_next: f32) -> Result<()> {
-        let act = self.act.as_ref().expect("observe follows act");
-        let width = self.input.len();
-        let sampled = Sampled {
-            obs: &self.batch[k * width..(k + 1) * width],
-            raw_action: &act.raw_actions[2 * k..2 * k + 2],
-            log_prob: act.log_probs[k],
-            value: act.values[k],
-        };
+        let sampled = self.policy.sampled(k);
         let phi = self.potential.is_some().then_some((self.phi[i], phi_next, self.version));
         let learner = Learner {
             agent: self.agent,
@@ -132,6 +121,58 @@ impl<'a> Collector<'a> {
             record_steps: self.record_steps,
         };
         learner.store(self.buffer, i, step, &self.flats[i], sampled, phi, &mut self.extras[i])
+    }
+}
+
+/// The policy's inputs and samples of the lockstep step in flight (both collectors).
+pub(crate) struct PolicyStep {
+    batch: Vec<f32>,
+    act: Option<ActOutput>,
+    input: Vec<f32>,
+}
+
+impl PolicyStep {
+    /// Buffers for policy inputs `width` wide.
+    pub fn new(width: usize) -> Self {
+        Self { batch: Vec::new(), act: None, input: vec![0.0; width] }
+    }
+
+    /// The policy inputs of `flats` (flat observations), one row each.
+    pub fn inputs<'f>(&mut self, env_config: &EnvConfig, flats: impl Iterator<Item = &'f [f32]>) -> &[f32] {
+        self.batch.clear();
+        for flat in flats {
+            policy_input(flat, env_config, &mut self.input);
+            self.batch.extend_from_slice(&self.input);
+        }
+        &self.batch
+    }
+
+    /// Samples actions for the envs whose observations are `flats`, in one forward pass, and
+    /// keeps the inputs and outputs for [`PolicyStep::sampled`].
+    pub fn sample<'f>(
+        &mut self,
+        agent: &PpoAgent,
+        rng: &mut ChaCha8Rng,
+        env_config: &EnvConfig,
+        flats: impl Iterator<Item = &'f [f32]>,
+    ) -> Result<Vec<Action>> {
+        self.inputs(env_config, flats);
+        let act = agent.act(&self.batch, rng)?;
+        let actions = act.actions.chunks_exact(2).map(|a| Action::new(a[0], a[1])).collect();
+        self.act = Some(act);
+        Ok(actions)
+    }
+
+    /// Row `k` of the last [`PolicyStep::sample`].
+    pub fn sampled(&self, k: usize) -> Sampled<'_> {
+        let act = self.act.as_ref().expect("observe follows act");
+        let width = self.input.len();
+        Sampled {
+            obs: &self.batch[k * width..(k + 1) * width],
+            raw_action: &act.raw_actions[2 * k..2 * k + 2],
+            log_prob: act.log_probs[k],
+            value: act.values[k],
+        }
     }
 }
 
@@ -214,20 +255,12 @@ impl Controller for Collector<'_> {
 
     fn act(&mut self, _envs: &[Env], running: &[usize]) -> Result<Vec<Action>> {
         let clock = Instant::now();
-        let width = self.input.len();
-        self.batch.clear();
-        for &i in running {
-            policy_input(&self.flats[i], self.env_config, &mut self.input);
-            self.batch.extend_from_slice(&self.input);
-        }
-        debug_assert_eq!(self.batch.len(), running.len() * width);
-        let act = self.agent.act(&self.batch, self.rng)?;
+        let sampled = self.policy.sample(self.agent, self.rng, self.env_config, running.iter().map(|&i| &self.flats[i][..]))?;
         let actions = match self.script {
             Some(script) => vec![script.get(self.steps).copied().unwrap_or(Action::new(0.0, 0.0)); running.len()],
-            None => act.actions.chunks_exact(2).map(|a| Action::new(a[0], a[1])).collect(),
+            None => sampled,
         };
         self.steps += 1;
-        self.act = Some(act);
         self.timings.policy += clock.elapsed().as_secs_f64();
         Ok(actions)
     }

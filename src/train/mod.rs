@@ -405,7 +405,7 @@ impl<'a> Trainer<'a> {
         let stats = self.agent.update(&self.buffer)?;
         self.buffer.clear();
         self.timings.ppo_update += clock.elapsed().as_secs_f64();
-        let log_std = |k: usize| stats.log_std.get(k).copied().unwrap_or(f32::NAN);
+        let [log_std_v, log_std_w] = log_std_vw(&stats);
         self.updates.push(UpdateLog {
             update: self.updates.len() + 1,
             env_steps: self.env_steps,
@@ -418,8 +418,8 @@ impl<'a> Trainer<'a> {
             clip_fraction: stats.clip_fraction,
             grad_norm: stats.grad_norm,
             explained_variance: stats.explained_variance,
-            log_std_v: log_std(0),
-            log_std_w: log_std(1),
+            log_std_v,
+            log_std_w,
             epochs: stats.epochs,
             kl_stopped: stats.stopped_early,
             wall_seconds: self.wall_seconds(),
@@ -593,6 +593,11 @@ pub fn action_space(config: &EnvConfig) -> Result<ActionSpace> {
     Ok(ActionSpace::new(vec![0.0, -robot.max_angular], vec![robot.max_linear, robot.max_angular])?)
 }
 
+/// log σ of v and of w after an update (NaN before the first one).
+fn log_std_vw(stats: &UpdateStats) -> [f32; 2] {
+    [0, 1].map(|k| stats.log_std.get(k).copied().unwrap_or(f32::NAN))
+}
+
 impl IterationLog {
     fn new(
         iteration: usize,
@@ -620,7 +625,7 @@ impl IterationLog {
             clip_fraction: stats.clip_fraction,
             grad_norm: stats.grad_norm,
             explained_variance: stats.explained_variance,
-            log_std: [stats.log_std.first().copied().unwrap_or(f32::NAN), stats.log_std.get(1).copied().unwrap_or(f32::NAN)],
+            log_std: log_std_vw(stats),
             kl_stopped: stats.stopped_early,
             potential_updated,
             poses: episode.poses.clone(),

@@ -12,12 +12,12 @@ use std::time::Instant;
 use mnreward::EpisodePotential;
 use navsim::rollout::{Continuing, ContinuingDriver, Controller, EpisodeRecord};
 use navsim::{Action, Env, Step};
-use ppo::{ActOutput, UpdateStats};
+use ppo::UpdateStats;
 
-use super::collect::{EpisodeExtras, Learner, Sampled};
+use super::collect::{EpisodeExtras, Learner, PolicyStep};
 use super::{IterationLog, Trainer};
 use crate::error::{Error, Result};
-use crate::rollout::inputs::{mn_inputs, policy_input};
+use crate::rollout::inputs::mn_inputs;
 use crate::rollout::mn_trajectory;
 
 /// One env's episode in flight.
@@ -40,9 +40,7 @@ struct StepLoop<'t, 'a> {
     /// The statistics of the latest PPO update (logged with the episodes that end after it).
     last_stats: UpdateStats,
     /// The policy's inputs and outputs of the step in flight.
-    batch: Vec<f32>,
-    act: Option<ActOutput>,
-    input: Vec<f32>,
+    policy: PolicyStep,
 }
 
 /// Runs step-based rollouts of `n_steps` per env until the trainer's budget is spent.
@@ -60,9 +58,7 @@ pub(super) fn run(trainer: &mut Trainer<'_>, n_steps: usize, observer: &mut dyn 
         trainer,
         observer,
         last_stats: UpdateStats::default(),
-        batch: Vec::new(),
-        act: None,
-        input: vec![0.0; width],
+        policy: PolicyStep::new(width),
     };
     let result = (|| {
         let mut driver = ContinuingDriver::start(&envs, &mut lp)?;
@@ -73,12 +69,8 @@ pub(super) fn run(trainer: &mut Trainer<'_>, n_steps: usize, observer: &mut dyn 
             lp.trainer.env_steps += (n_steps * envs.len()) as u64;
             // The episodes still running continue after the rollout: bootstrap them from V(s_t).
             let clock = Instant::now();
-            lp.batch.clear();
-            for flat in &lp.flats {
-                policy_input(flat, &lp.trainer.env_config, &mut lp.input);
-                lp.batch.extend_from_slice(&lp.input);
-            }
-            let values = lp.trainer.agent.value(&lp.batch)?;
+            let inputs = lp.policy.inputs(&lp.trainer.env_config, lp.flats.iter().map(Vec::as_slice));
+            let values = lp.trainer.agent.value(inputs)?;
             lp.trainer.timings.policy += clock.elapsed().as_secs_f64();
             lp.trainer.buffer.finish(&values)?;
             lp.last_stats = lp.trainer.update_policy()?;
@@ -118,14 +110,8 @@ impl Controller for StepLoop<'_, '_> {
 
     fn act(&mut self, _envs: &[Env], running: &[usize]) -> Result<Vec<Action>> {
         let clock = Instant::now();
-        self.batch.clear();
-        for &i in running {
-            policy_input(&self.flats[i], &self.trainer.env_config, &mut self.input);
-            self.batch.extend_from_slice(&self.input);
-        }
-        let act = self.trainer.agent.act(&self.batch, &mut self.trainer.action_rng)?;
-        let actions = act.actions.chunks_exact(2).map(|a| Action::new(a[0], a[1])).collect();
-        self.act = Some(act);
+        let t = &mut *self.trainer;
+        let actions = self.policy.sample(&t.agent, &mut t.action_rng, &t.env_config, running.iter().map(|&i| &self.flats[i][..]))?;
         self.trainer.timings.policy += clock.elapsed().as_secs_f64();
         Ok(actions)
     }
@@ -138,14 +124,7 @@ impl Controller for StepLoop<'_, '_> {
             let phi_next = self.score(*i)?;
             let scored = Instant::now();
             self.trainer.timings.potential += (scored - clock).as_secs_f64();
-            let act = self.act.as_ref().expect("observe follows act");
-            let width = self.input.len();
-            let sampled = Sampled {
-                obs: &self.batch[k * width..(k + 1) * width],
-                raw_action: &act.raw_actions[2 * k..2 * k + 2],
-                log_prob: act.log_probs[k],
-                value: act.values[k],
-            };
+            let sampled = self.policy.sampled(k);
             let ep = &mut self.in_flight[*i];
             let phi = ep.potential.as_ref().map(|p| (ep.phi, phi_next, p.version()));
             let t = &mut *self.trainer;

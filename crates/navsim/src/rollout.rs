@@ -183,28 +183,41 @@ pub fn drive<C: Controller>(envs: &mut [Env], controller: &mut C) -> Result<Roll
     let mut sim_seconds = 0.0;
     let mut running: Vec<usize> = (0..envs.len()).filter(|&i| envs[i].ended().is_none()).collect();
     while !running.is_empty() {
-        let actions = controller.act(envs, &running)?;
-        if actions.len() != running.len() {
-            return Err(crate::Error::InvalidConfig {
-                field: "actions",
-                reason: format!("the controller gave {} actions for {} running envs", actions.len(), running.len()),
-            }
-            .into());
-        }
-        let clock = Instant::now();
-        let mut steps = Vec::with_capacity(running.len());
-        for (&i, &action) in running.iter().zip(&actions) {
-            steps.push((i, envs[i].step(action)?));
-        }
-        sim_seconds += clock.elapsed().as_secs_f64();
-        for (i, step) in &steps {
-            episodes[*i].push(&envs[*i], step);
-        }
-        let views: Vec<(usize, &Step)> = steps.iter().map(|(i, s)| (*i, s)).collect();
-        controller.observe(envs, &views)?;
+        sim_seconds += lockstep(envs, controller, &running, &mut episodes)?;
         running.retain(|&i| envs[i].ended().is_none());
     }
     Ok(Rollout { episodes, sim_seconds })
+}
+
+/// One lockstep step of the envs `running`: the controller acts for them, each steps and its
+/// record grows, then the controller observes all of those steps. Returns the time spent inside
+/// [`Env::step`] (s).
+fn lockstep<C: Controller>(
+    envs: &mut [Env],
+    controller: &mut C,
+    running: &[usize],
+    records: &mut [EpisodeRecord],
+) -> Result<f64, C::Error> {
+    let actions = controller.act(envs, running)?;
+    if actions.len() != running.len() {
+        return Err(crate::Error::InvalidConfig {
+            field: "actions",
+            reason: format!("the controller gave {} actions for {} running envs", actions.len(), running.len()),
+        }
+        .into());
+    }
+    let clock = Instant::now();
+    let mut steps = Vec::with_capacity(running.len());
+    for (&i, &action) in running.iter().zip(&actions) {
+        steps.push((i, envs[i].step(action)?));
+    }
+    let sim_seconds = clock.elapsed().as_secs_f64();
+    for (i, step) in &steps {
+        records[*i].push(&envs[*i], step);
+    }
+    let views: Vec<(usize, &Step)> = steps.iter().map(|(i, s)| (*i, s)).collect();
+    controller.observe(envs, &views)?;
+    Ok(sim_seconds)
 }
 
 /// A [`Controller`] of envs that run on (step-based rollouts, as in SB3 and CleanRL): it is told
@@ -251,25 +264,7 @@ impl ContinuingDriver {
         let all: Vec<usize> = (0..envs.len()).collect();
         let mut sim_seconds = 0.0;
         for _ in 0..steps {
-            let actions = controller.act(envs, &all)?;
-            if actions.len() != envs.len() {
-                return Err(crate::Error::InvalidConfig {
-                    field: "actions",
-                    reason: format!("the controller gave {} actions for {} envs", actions.len(), envs.len()),
-                }
-                .into());
-            }
-            let clock = Instant::now();
-            let mut stepped = Vec::with_capacity(envs.len());
-            for (i, &action) in actions.iter().enumerate() {
-                stepped.push((i, envs[i].step(action)?));
-            }
-            sim_seconds += clock.elapsed().as_secs_f64();
-            for (i, step) in &stepped {
-                self.records[*i].push(&envs[*i], step);
-            }
-            let views: Vec<(usize, &Step)> = stepped.iter().map(|(i, s)| (*i, s)).collect();
-            controller.observe(envs, &views)?;
+            sim_seconds += lockstep(envs, controller, &all, &mut self.records)?;
             for (i, env) in envs.iter_mut().enumerate() {
                 if env.ended().is_some() {
                     let record = std::mem::replace(&mut self.records[i], EpisodeRecord::start(env));
