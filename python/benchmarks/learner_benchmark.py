@@ -197,6 +197,7 @@ def plot(rows, map_names, marks, learners, out):
                 his.append(hi)
             ax.plot(marks, means, marker="o", label=learner)
             ax.fill_between(marks, los, his, alpha=0.2)
+        ax.set_xticks(marks, [f"{k // 1000}k" for k in marks])
         ax.set_title(m)
         ax.set_xlabel("env steps")
         ax.set_ylabel("success (mean action, 100 resets)")
@@ -215,8 +216,17 @@ def main():
     ap.add_argument("--learners", nargs="+", default=["mapless", "sb3"], choices=["mapless", "sb3"])
     ap.add_argument("--mapless-bin", default="target/release/mapless")
     ap.add_argument("--out", default="results/learner_benchmark")
+    ap.add_argument("--report-only", action="store_true", help="rewrite summary.md and success.png from OUT/runs.csv")
     args = ap.parse_args()
     out = Path(args.out)
+    if args.report_only:
+        with open(out / "runs.csv", newline="") as f:
+            rows = [{**r, "seed": int(r["seed"]), "mark": int(r["mark"]), "arrived": float(r["arrived"]),
+                     "wall_s": float(r["wall_s"])} for r in csv.DictReader(f)]
+        learners = [x for x in args.learners if any(r["learner"] == x for r in rows)]
+        summarise(rows, args.maps, sorted(args.marks), learners, out)
+        plot(rows, args.maps, sorted(args.marks), learners, out)
+        return
     out.mkdir(parents=True, exist_ok=True)
     seeds, marks = list(range(args.seeds)), sorted(args.marks)
     rows, phase_walls = [], {}
