@@ -24,9 +24,9 @@ pub(crate) const SHUFFLE_STREAM: u64 = 1;
 /// What [`PpoAgent::act`] returns for a batch of observations.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ActOutput {
-    /// Actions in the environment's box (clipped, affinely mapped), `rows × act_dim`.
+    /// Actions in the environment's box (clipped, and affinely mapped from the normalised box), `rows × act_dim`.
     pub actions: Vec<f32>,
-    /// Unclipped Gaussian samples in the normalised space: store these in the buffer.
+    /// Unclipped Gaussian samples in [`PpoConfig::action_units`]: store these in the buffer.
     pub raw_actions: Vec<f32>,
     /// log π(raw_action | obs), one per row.
     pub log_probs: Vec<f32>,
@@ -169,7 +169,7 @@ impl PpoAgent {
     pub fn optimizer(&self) -> &Adam {
         &self.adam
     }
-    /// Current log σ (normalised action space).
+    /// Current log σ (in [`PpoConfig::action_units`]).
     pub fn log_std(&self) -> &[f32] {
         &self.fast.log_std
     }
@@ -210,16 +210,16 @@ impl PpoAgent {
             raw.push(m + ls[k % d].exp() * eps);
         }
         let log_probs = raw.chunks_exact(d).zip(means.chunks_exact(d)).map(|(u, m)| gaussian_log_prob(u, m, ls)).collect();
-        Ok(ActOutput { actions: self.space.to_env(&raw), raw_actions: raw, log_probs, values })
+        Ok(ActOutput { actions: self.space.raw_to_env(&raw, self.cfg.action_units), raw_actions: raw, log_probs, values })
     }
 
     /// The mean action (clipped and mapped to the box) for each observation row: for evaluation.
     pub fn act_deterministic(&self, obs: &[f32]) -> Result<Vec<f32>> {
         let x = self.normalize_obs(obs)?;
-        Ok(self.space.to_env(&self.fast.means(&x)))
+        Ok(self.space.raw_to_env(&self.fast.means(&x), self.cfg.action_units))
     }
 
-    /// Gaussian means in the normalised action space (before clipping and mapping), `rows × act_dim`.
+    /// Gaussian means in [`PpoConfig::action_units`] (before clipping and mapping), `rows × act_dim`.
     pub fn policy_mean(&self, obs: &[f32]) -> Result<Vec<f32>> {
         let x = self.normalize_obs(obs)?;
         Ok(self.fast.means(&x))

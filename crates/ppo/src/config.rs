@@ -4,6 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::limits::{MAX_LAYERS, MAX_PARAMETERS, MAX_WIDTH};
 use crate::model::Activation;
+use crate::space::ActionUnits;
 use crate::{Error, Result};
 
 /// The initial log σ of the Gaussian policy: one value for every action dimension, or one per
@@ -123,6 +124,9 @@ pub struct PpoConfig {
     /// `log_std_init = c` is `c − ln(half-width)` here, per dimension (for v ∈ [0, 0.8] and
     /// w ∈ [−0.5, 0.5], SB3's default 0 is `[0.916, 0.693]`).
     pub log_std_init: LogStdInit,
+    /// The units the Gaussian lives in: the normalised box (the default) or the env's own units,
+    /// clipped (SB3's). With `Env`, `log_std_init` is in the env's units too (SB3's default is 0).
+    pub action_units: ActionUnits,
     /// Seed of the weight initialisation and of the minibatch shuffling.
     pub seed: u64,
     /// Compute minibatch gradients with candle autograd instead of the hand-written backward pass
@@ -153,6 +157,7 @@ impl Default for PpoConfig {
             normalize_obs: false,
             obs_clip: 10.0,
             log_std_init: LogStdInit::All(0.0),
+            action_units: ActionUnits::Normalised,
             seed: 0,
             candle_autograd: false,
         }
@@ -216,6 +221,11 @@ setters! {
 }
 
 impl PpoConfig {
+    /// Sets [`PpoConfig::action_units`].
+    pub fn action_units(mut self, units: ActionUnits) -> Self {
+        self.action_units = units;
+        self
+    }
     /// Sets [`PpoConfig::log_std_init`]: one value (`-0.5`) or one per dimension (`vec![…]`).
     pub fn log_std_init(mut self, v: impl Into<LogStdInit>) -> Self {
         self.log_std_init = v.into();

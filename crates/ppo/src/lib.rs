@@ -22,4 +22,4 @@ pub use config::{KlStop, LogStdInit, LrSchedule, PpoConfig};
 pub use env::{train, BatchEnv, BatchStep, TrainConfig, TrainProgress, TrainSummary, WithPrevAction};
 pub use error::{Error, Result};
 pub use model::{Activation, ActorCritic, ModelDims};
-pub use space::ActionSpace;
+pub use space::{ActionSpace, ActionUnits};

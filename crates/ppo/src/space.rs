@@ -11,6 +11,20 @@ use serde::{Deserialize, Serialize};
 
 use crate::{Error, Result};
 
+/// The units the policy's Gaussian lives in ([`crate::PpoConfig::action_units`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ActionUnits {
+    /// The box scaled to [-1, 1]^d: a zero mean is the box's centre (v = 0.4 m/s for the diff
+    /// drive), and a unit of the mean head is half the box's width.
+    #[default]
+    Normalised,
+    /// The environment's own units, clipped to the box (Stable-Baselines3's `MlpPolicy` on a `Box`
+    /// space): a zero mean is the zero action (v = 0 for the diff drive, half of the first samples
+    /// clipped to a standstill), and a unit of the mean head is a unit of the env. SB3's
+    /// `log_std_init = c` is `log_std_init: c` here.
+    Env,
+}
+
 /// A box `[low_i, high_i]` of continuous actions.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -67,6 +81,27 @@ impl ActionSpace {
                 self.low[i] + (c + 1.0) * 0.5 * (self.high[i] - self.low[i])
             })
             .collect()
+    }
+
+    /// Maps raw Gaussian samples in `units` to the environment's box: [`Self::to_env`] for
+    /// [`ActionUnits::Normalised`], a clip to `[low, high]` for [`ActionUnits::Env`].
+    pub fn raw_to_env(&self, raw: &[f32], units: ActionUnits) -> Vec<f32> {
+        match units {
+            ActionUnits::Normalised => self.to_env(raw),
+            ActionUnits::Env => {
+                let d = self.dim();
+                raw.iter().enumerate().map(|(k, &u)| u.clamp(self.low[k % d], self.high[k % d])).collect()
+            }
+        }
+    }
+
+    /// The raw action in `units` that [`Self::raw_to_env`] maps to the environment action `env`
+    /// (clipped to the box).
+    pub fn env_to_raw(&self, env: &[f32], units: ActionUnits) -> Vec<f32> {
+        match units {
+            ActionUnits::Normalised => self.to_normalized(env),
+            ActionUnits::Env => self.raw_to_env(env, ActionUnits::Env),
+        }
     }
 
     /// Maps environment actions back to the normalised [-1, 1] box (inverse of [`Self::to_env`] on the box).

@@ -3,7 +3,7 @@
 use candle_core::{Device, Tensor};
 use ppo::model::orthogonal;
 use ppo::optim::clip_grad_norm;
-use ppo::{ActionSpace, Error, PpoAgent, PpoConfig};
+use ppo::{ActionSpace, ActionUnits, Error, PpoAgent, PpoConfig};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -56,6 +56,30 @@ fn actions_are_clipped_then_mapped_to_the_box() {
     assert!(out.raw_actions.iter().any(|u| u.abs() > 1.0));
     assert_eq!(a.act_deterministic(&obs[..4]).unwrap(), s.to_env(&a.policy_mean(&obs[..4]).unwrap()));
     assert!(ActionSpace::new(vec![1.0], vec![0.0]).is_err());
+}
+
+#[test]
+fn env_units_clip_the_gaussian_in_the_envs_own_units() {
+    let s = ActionSpace::diff_drive();
+    assert_eq!(s.raw_to_env(&[-3.0, 3.0, 0.3, -0.2], ActionUnits::Env), vec![0.0, 0.5, 0.3, -0.2]);
+    assert_eq!(s.env_to_raw(&[0.3, -0.2], ActionUnits::Env), vec![0.3, -0.2]);
+    assert_eq!(s.raw_to_env(&[0.0, 0.0], ActionUnits::Normalised), s.to_env(&[0.0, 0.0]));
+    // SB3's start: a mean near zero in the env's units is a standstill, so about half of the first
+    // samples of v clip to 0 (the normalised box's zero mean is v = 0.4 instead).
+    let cfg = PpoConfig::default().hidden(vec![32, 16]).seed(7).action_units(ActionUnits::Env);
+    let a = PpoAgent::new(4, s.clone(), cfg).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let obs: Vec<f32> = (0..4 * 1000).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let out = a.act(&obs, &mut rng).unwrap();
+    let stopped = out.actions.chunks(2).filter(|r| r[0] == 0.0).count();
+    assert!((400..600).contains(&stopped), "{stopped} of 1000 samples at v = 0");
+    for (r, u) in out.actions.chunks(2).zip(out.raw_actions.chunks(2)) {
+        assert_eq!(r[0], u[0].clamp(0.0, 0.8));
+        assert_eq!(r[1], u[1].clamp(-0.5, 0.5));
+    }
+    let mean = a.policy_mean(&obs[..4]).unwrap();
+    assert_eq!(a.act_deterministic(&obs[..4]).unwrap(), s.raw_to_env(&mean, ActionUnits::Env));
+    assert!(mean[0].abs() < 0.1, "the mean head starts near 0: {mean:?}");
 }
 
 #[test]
