@@ -102,6 +102,23 @@ impl Default for MnRewardConfig {
     }
 }
 
+/// The privileged geodesic potential of ER+Oracle ([`crate::train::oracle`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OracleConfig {
+    /// Cell side of the grid the geodesic distance is computed on (m).
+    pub resolution: f32,
+    /// How near the robot's centre may come to a static surface on the grid's paths (m): navsim
+    /// ends an episode as a collision when a laser reading from the centre drops below 0.2 m.
+    pub clearance: f32,
+}
+
+impl Default for OracleConfig {
+    fn default() -> Self {
+        OracleConfig { resolution: 0.05, clearance: 0.2 }
+    }
+}
+
 /// The CAML classifier used by ER+CAML.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -200,6 +217,8 @@ pub struct TrainConfig {
     pub mn: MnRewardConfig,
     /// CAML (ER+CAML).
     pub caml: CamlRewardConfig,
+    /// The geodesic oracle (ER+Oracle, privileged).
+    pub oracle: OracleConfig,
     /// Evaluation after training.
     pub eval: EvalConfig,
     /// Record every step's φ and reward terms in memory (tests and figures; costs memory).
@@ -235,6 +254,7 @@ impl Default for TrainConfig {
             reward: RewardTermsConfig::default(),
             mn: MnRewardConfig::default(),
             caml: CamlRewardConfig::default(),
+            oracle: OracleConfig::default(),
             eval: EvalConfig::default(),
             record_steps: false,
             init_policy: None,
@@ -302,13 +322,14 @@ pub struct RunSpec {
     pub dir: PathBuf,
 }
 
-/// Directory-safe name of a method (`er`, `mnr`, `er_caml`, `er_mnr`).
+/// Directory-safe name of a method (`er`, `mnr`, `er_caml`, `er_mnr`, `er_oracle`).
 pub fn method_slug(kind: RewardKind) -> &'static str {
     match kind {
         RewardKind::Er => "er",
         RewardKind::Mnr => "mnr",
         RewardKind::ErCaml => "er_caml",
         RewardKind::ErMnr => "er_mnr",
+        RewardKind::ErOracle => "er_oracle",
     }
 }
 
@@ -472,6 +493,13 @@ impl TrainConfig {
         }
         if !(self.reward_scale.is_finite() && self.reward_scale > 0.0) {
             return Err(format!("field `train.reward_scale` must be > 0, got {}", self.reward_scale));
+        }
+        let oracle = &self.oracle;
+        if !(oracle.resolution.is_finite() && (0.005..=1.0).contains(&oracle.resolution)) {
+            return Err(format!("field `train.oracle.resolution` must be in [0.005, 1] m, got {}", oracle.resolution));
+        }
+        if !(oracle.clearance.is_finite() && (0.0..=5.0).contains(&oracle.clearance)) {
+            return Err(format!("field `train.oracle.clearance` must be in [0, 5] m, got {}", oracle.clearance));
         }
         if self.mn.update_every == 0 || self.caml.update_every == 0 {
             return Err("fields `train.mn.update_every` and `train.caml.update_every` must be at least 1".into());

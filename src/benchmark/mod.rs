@@ -258,7 +258,7 @@ pub fn run_benchmark(def: &BenchmarkDef, options: &BenchmarkOptions) -> Result<B
     let maps_s = lap();
 
     // 2. The Pre-data set and the pre-trained MN and CAML (shared with the paper's examples).
-    let needs_potential = def.methods.iter().any(|m| m.needs_potential());
+    let needs_potential = def.methods.iter().any(|m| m.needs_network());
     let data_prefix = PathBuf::from("data/pre_dataset");
     let mut train = def.train.clone();
     if needs_potential {

@@ -425,7 +425,7 @@ pub fn shard_runs(config: &ExperimentConfig, shard: Option<(usize, usize)>) -> V
 /// unfinished runs continue from their latest checkpoints (see [`run_one`]).
 pub fn run_experiment_shard(config: &ExperimentConfig, shard: Option<(usize, usize)>, resume: bool) -> Result<Vec<RunSummary>> {
     let runs = shard_runs(config, shard);
-    let needs_data = config.methods.iter().any(|m| m.needs_potential());
+    let needs_data = config.methods.iter().any(|m| m.needs_network());
     let pre_data = if needs_data { Some(Arc::new(cache::load_mn_data(&config.data.pre_dataset)?)) } else { None };
     let out = config.output_dir();
     std::fs::create_dir_all(&out).map_err(io_err(&out))?;

@@ -11,6 +11,7 @@ use ppo::{ActOutput, BufferStep, PpoAgent, RolloutBuffer};
 use rand_chacha::ChaCha8Rng;
 use shaping::{RewardFunction, RewardTerms, Transition};
 
+use super::oracle::{GeodesicOracle, OracleEpisode};
 use super::potential::BoxedPotential;
 use super::{StepRecord, Timings};
 use crate::config::TrainConfig;
@@ -36,6 +37,7 @@ pub(crate) struct CollectorParts<'a> {
     pub buffer: &'a mut RolloutBuffer,
     pub reward: &'a RewardFunction,
     pub potential: Option<&'a mut BoxedPotential>,
+    pub oracle: Option<&'a mut GeodesicOracle>,
     pub env_config: &'a EnvConfig,
     pub settings: &'a TrainConfig,
     pub timings: &'a mut Timings,
@@ -52,6 +54,8 @@ pub(crate) struct Collector<'a> {
     pub buffer: &'a mut RolloutBuffer,
     pub reward: &'a RewardFunction,
     pub potential: Option<&'a mut BoxedPotential>,
+    /// ER+Oracle: each env's episode potential (None otherwise).
+    pub oracle: Option<Vec<OracleEpisode>>,
     pub env_config: &'a EnvConfig,
     pub reward_scale: f32,
     pub record_steps: bool,
@@ -73,17 +77,19 @@ pub(crate) struct Collector<'a> {
 impl<'a> Collector<'a> {
     /// Starts a batch on envs just reset: scores φ(s_0) of every env.
     pub fn start(envs: &[Env], parts: CollectorParts<'a>) -> Result<Collector<'a>> {
-        let CollectorParts { agent, rng, buffer, reward, mut potential, env_config, settings, timings, script } = parts;
+        let CollectorParts { agent, rng, buffer, reward, mut potential, oracle, env_config, settings, timings, script } = parts;
         // A scripted batch exists to be inspected: it always records its steps.
         let (reward_scale, record_steps) = (settings.reward_scale, settings.record_steps || script.is_some());
         let clock = Instant::now();
         let flats: Vec<Vec<f32>> = envs.iter().map(|e| e.observation().to_flat()).collect();
-        let phi = match potential.as_deref_mut() {
-            Some(p) => {
+        let oracle = oracle.map(|o| envs.iter().map(|e| o.begin(e)).collect::<Result<Vec<_>>>()).transpose()?;
+        let phi = match (potential.as_deref_mut(), &oracle) {
+            (Some(p), _) => {
                 (0..envs.len()).try_for_each(|i| p.reset_env(i))?;
                 potential_step(p, &flats, env_config.laser.beams)?
             }
-            None => vec![f32::NAN; envs.len()],
+            (None, Some(episodes)) => oracle_step(episodes, envs)?,
+            (None, None) => vec![f32::NAN; envs.len()],
         };
         timings.potential += clock.elapsed().as_secs_f64();
         let version = potential.as_deref().map_or(0, |p| p.version());
@@ -95,6 +101,7 @@ impl<'a> Collector<'a> {
             buffer,
             reward,
             potential,
+            oracle,
             env_config,
             reward_scale,
             record_steps,
@@ -112,7 +119,8 @@ impl<'a> Collector<'a> {
     /// The reward terms, the transition and the episode bookkeeping of one env's step.
     fn store(&mut self, k: usize, i: usize, step: &Step, phi_next: f32) -> Result<()> {
         let sampled = self.policy.sampled(k);
-        let phi = self.potential.is_some().then_some((self.phi[i], phi_next, self.version));
+        let shaped = self.potential.is_some() || self.oracle.is_some();
+        let phi = shaped.then_some((self.phi[i], phi_next, self.version));
         let learner = Learner {
             agent: self.agent,
             reward: self.reward,
@@ -265,15 +273,16 @@ impl Controller for Collector<'_> {
         Ok(actions)
     }
 
-    fn observe(&mut self, _envs: &[Env], steps: &[(usize, &Step)]) -> Result<()> {
+    fn observe(&mut self, envs: &[Env], steps: &[(usize, &Step)]) -> Result<()> {
         let clock = Instant::now();
         for (i, step) in steps {
             self.flats[*i] = step.observation.to_flat();
         }
         // φ(s_t) from the same snapshot as φ(s_{t−1}); finished envs just repeat their last state.
-        let phi_next = match self.potential.as_deref_mut() {
-            Some(p) => potential_step(p, &self.flats, self.env_config.laser.beams)?,
-            None => vec![f32::NAN; self.flats.len()],
+        let phi_next = match (self.potential.as_deref_mut(), &self.oracle) {
+            (Some(p), _) => potential_step(p, &self.flats, self.env_config.laser.beams)?,
+            (None, Some(episodes)) => oracle_step(episodes, envs)?,
+            (None, None) => vec![f32::NAN; self.flats.len()],
         };
         let scored = Instant::now();
         self.timings.potential += (scored - clock).as_secs_f64();
@@ -290,6 +299,11 @@ impl Controller for Collector<'_> {
 fn potential_step(potential: &mut BoxedPotential, flats: &[Vec<f32>], beams: usize) -> Result<Vec<f32>> {
     let (scans, extras) = split_inputs(flats, beams);
     Ok(potential.step(&scans, &extras)?)
+}
+
+/// The oracle's φ at every env's current pose (finished envs keep their last one).
+fn oracle_step(episodes: &[OracleEpisode], envs: &[Env]) -> Result<Vec<f32>> {
+    episodes.iter().zip(envs).map(|(episode, env)| episode.phi(env.pose().position())).collect()
 }
 
 fn add_terms(sum: &mut RewardTerms, t: &RewardTerms) {

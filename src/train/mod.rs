@@ -19,6 +19,7 @@
 pub mod checkpoint;
 mod collect;
 pub mod evaluate;
+pub mod oracle;
 pub mod potential;
 pub mod steps;
 
@@ -36,6 +37,7 @@ use shaping::{RewardFunction, RewardKind, RewardTerms};
 
 pub use checkpoint::{Checkpoints, TrainerState, LATEST, TRAINER_STATE};
 pub use evaluate::{evaluate, evaluate_both, evaluate_in, evaluate_on_maps, Evaluation};
+pub use oracle::{GeodesicOracle, OracleEpisode};
 pub use potential::{build_potential, demonstrations_map, BoxedPotential, SavablePotential};
 
 use crate::config::{env_config, load_map, Rollout, RunSpec, TrainConfig};
@@ -248,6 +250,8 @@ pub struct Trainer<'a> {
     agent: PpoAgent,
     buffer: RolloutBuffer,
     potential: Option<BoxedPotential>,
+    /// ER+Oracle's privileged geodesic potential.
+    oracle: Option<GeodesicOracle>,
     /// Potential updates every this many iterations.
     update_every: usize,
     /// Action sampling; episode seeds come from their own counter, both from the run's seed.
@@ -285,10 +289,11 @@ impl<'a> Trainer<'a> {
             Rollout::Episodes => settings.episodes_per_update,
             Rollout::Steps { num_envs, .. } => num_envs,
         };
-        let needs_potential = spec.method.needs_potential();
+        // The oracle is built here; only a network (MN, CAML) comes from the caller.
+        let needs_potential = spec.method.needs_network();
         if needs_potential != potential.is_some() {
-            let verb = if needs_potential { "needs" } else { "takes no" };
-            return Err(bad(format!("method {} {verb} a potential network", spec.method)));
+            let what = if needs_potential { "needs a" } else { "takes no" };
+            return Err(bad(format!("method {} {what} potential network", spec.method)));
         }
         if let Some(p) = potential.as_ref().filter(|p| p.num_envs() != settings.potential_envs()) {
             return Err(bad(format!("the potential scores {} envs, the run needs {}", p.num_envs(), settings.potential_envs())));
@@ -314,6 +319,7 @@ impl<'a> Trainer<'a> {
             reward,
             agent,
             potential,
+            oracle: spec.method.is_privileged().then(|| GeodesicOracle::new(settings.oracle)),
             update_every,
             action_rng: action_rng(spec.seed),
             next_episode_seed: spec.seed.wrapping_mul(1_000_003),
@@ -467,6 +473,7 @@ impl<'a> Trainer<'a> {
             buffer: &mut self.buffer,
             reward: &self.reward,
             potential: self.potential.as_mut(),
+            oracle: self.oracle.as_mut(),
             env_config: &self.env_config,
             settings: self.settings,
             timings: &mut self.timings,

@@ -50,12 +50,13 @@ pub fn demonstrations_map<'a>(spec: &'a RunSpec, settings: &'a TrainConfig) -> &
     settings.caml.demonstrations_map.as_deref().or(settings.train_maps.first().map(String::as_str)).unwrap_or(&spec.map)
 }
 
-/// Builds the potential network a run's method needs (or `None` for ER): the pre-trained MN or
+/// Builds the potential network a run's method needs (or `None` for ER and ER+Oracle, whose
+/// potential the trainer builds from the map): the pre-trained MN or
 /// CAML from the configured checkpoint, scoring [`TrainConfig::potential_envs`] envs, seeded by the run.
 /// For ER+CAML the classifier is first adapted on `expert_positives` expert successes on the
 /// run's map, the paper's "artificially provided positive samples".
 pub fn build_potential(spec: &RunSpec, settings: &TrainConfig, pre_data: Option<&Dataset>) -> Result<Option<BoxedPotential>> {
-    let Some(source) = spec.method.potential_source() else { return Ok(None) };
+    let Some(source) = spec.method.potential_source().filter(|_| spec.method.needs_network()) else { return Ok(None) };
     let pre = pre_data.ok_or_else(|| Error::Config {
         file: spec.dir.display().to_string(),
         message: format!("method {} needs the Pre-data set", spec.method),
@@ -80,5 +81,7 @@ pub fn build_potential(spec: &RunSpec, settings: &TrainConfig, pre_data: Option<
             scorer.update()?;
             Ok(Some(Box::new(scorer)))
         }
+        // The trainer builds the oracle itself: it needs no network and no Pre-data set.
+        PotentialSource::Oracle => Ok(None),
     }
 }

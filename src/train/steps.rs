@@ -15,6 +15,7 @@ use navsim::{Action, Env, Step};
 use ppo::UpdateStats;
 
 use super::collect::{EpisodeExtras, Learner, PolicyStep};
+use super::oracle::OracleEpisode;
 use super::{IterationLog, Trainer};
 use crate::error::{Error, Result};
 use crate::rollout::inputs::mn_inputs;
@@ -25,6 +26,8 @@ use crate::rollout::mn_trajectory;
 struct InFlight {
     /// The potential snapshot scoring it (None without a potential).
     potential: Option<EpisodePotential>,
+    /// ER+Oracle's potential of this episode.
+    oracle: Option<OracleEpisode>,
     /// φ of its latest state (NaN without a potential).
     phi: f32,
     extras: EpisodeExtras,
@@ -82,8 +85,11 @@ pub(super) fn run(trainer: &mut Trainer<'_>, n_steps: usize, observer: &mut dyn 
 }
 
 impl StepLoop<'_, '_> {
-    /// φ of env `i`'s latest state under its episode's snapshot.
-    fn score(&mut self, i: usize) -> Result<f32> {
+    /// φ of env `i`'s latest state (at `env`'s pose) under its episode's snapshot.
+    fn score(&mut self, i: usize, env: &Env) -> Result<f32> {
+        if let Some(oracle) = &self.in_flight[i].oracle {
+            return oracle.phi(env.pose().position());
+        }
         let (Some(p), Some(episode)) = (self.trainer.potential.as_deref(), self.in_flight[i].potential.as_mut()) else {
             return Ok(f32::NAN);
         };
@@ -100,8 +106,9 @@ impl Controller for StepLoop<'_, '_> {
         let clock = Instant::now();
         self.flats[i] = env.observation().to_flat();
         let potential = self.trainer.potential.as_deref().map(|p| p.begin_episode()).transpose()?;
-        self.in_flight[i] = InFlight { potential, ..InFlight::default() };
-        let phi = self.score(i)?;
+        let oracle = self.trainer.oracle.as_mut().map(|o| o.begin(env)).transpose()?;
+        self.in_flight[i] = InFlight { potential, oracle, ..InFlight::default() };
+        let phi = self.score(i, env)?;
         self.in_flight[i].phi = phi;
         self.in_flight[i].extras.phis.push(phi);
         self.trainer.timings.potential += clock.elapsed().as_secs_f64();
@@ -116,17 +123,22 @@ impl Controller for StepLoop<'_, '_> {
         Ok(actions)
     }
 
-    fn observe(&mut self, _envs: &[Env], steps: &[(usize, &Step)]) -> Result<()> {
+    fn observe(&mut self, envs: &[Env], steps: &[(usize, &Step)]) -> Result<()> {
         for (k, (i, step)) in steps.iter().enumerate() {
             let clock = Instant::now();
             self.flats[*i] = step.observation.to_flat();
             // φ(s_t) from the snapshot that scored φ(s_{t−1}).
-            let phi_next = self.score(*i)?;
+            let phi_next = self.score(*i, &envs[*i])?;
             let scored = Instant::now();
             self.trainer.timings.potential += (scored - clock).as_secs_f64();
             let sampled = self.policy.sampled(k);
             let ep = &mut self.in_flight[*i];
-            let phi = ep.potential.as_ref().map(|p| (ep.phi, phi_next, p.version()));
+            let version = match (&ep.potential, &ep.oracle) {
+                (Some(p), _) => Some(p.version()),
+                (None, Some(_)) => Some(0),
+                (None, None) => None,
+            };
+            let phi = version.map(|v| (ep.phi, phi_next, v));
             let t = &mut *self.trainer;
             let learner = Learner {
                 agent: &t.agent,

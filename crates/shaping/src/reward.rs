@@ -32,10 +32,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::{Error, Result, Shaper, StepOutcome, StoredPotential};
 
-/// Which reward of §5.2 the trainer uses.
+/// Which reward of §5.2 the trainer uses, or the privileged oracle beside them.
 ///
-/// Serde (and so RON) names are the variant names: `Er`, `Mnr`, `ErCaml`, `ErMnr`. [`FromStr`] also accepts the
-/// paper's labels (`ER`, `MNR`, `ER+CAML`, `ER+MNR`), which [`fmt::Display`] writes.
+/// Serde (and so RON) names are the variant names: `Er`, `Mnr`, `ErCaml`, `ErMnr`, `ErOracle`. [`FromStr`] also
+/// accepts the labels (`ER`, `MNR`, `ER+CAML`, `ER+MNR`, `ER+Oracle`), which [`fmt::Display`] writes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 pub enum RewardKind {
     /// c_r = r_ER = 100·(d_{t−1} − d_t): the Euclidean baseline.
@@ -47,6 +47,10 @@ pub enum RewardKind {
     /// c_r = r_ER + 100·r_MN: Euclidean reward plus matching-network shaping (the paper's method).
     #[default]
     ErMnr,
+    /// c_r = r_ER + 100·r_oracle: Euclidean reward plus shaping by a **privileged** potential, the geodesic
+    /// progress φ = 1 − d_geo(s)/d_geo(s₀) computed from the map itself. Not the paper's: a ceiling that tells how
+    /// much a learned potential could give.
+    ErOracle,
 }
 
 /// Which network supplies the potential φ of a [`RewardKind`].
@@ -56,11 +60,16 @@ pub enum PotentialSource {
     MatchingNetwork,
     /// The CAML meta-classifier's success probability.
     Caml,
+    /// The geodesic progress toward the goal on the map's static geometry (privileged: it reads the map and the
+    /// robot's pose, which the policy and the networks never see).
+    Oracle,
 }
 
 impl RewardKind {
-    /// All four configurations, in the paper's order.
+    /// The paper's four configurations, in its order.
     pub const ALL: [RewardKind; 4] = [RewardKind::Er, RewardKind::Mnr, RewardKind::ErCaml, RewardKind::ErMnr];
+    /// The paper's four and the privileged oracle.
+    pub const WITH_ORACLE: [RewardKind; 5] = [RewardKind::Er, RewardKind::Mnr, RewardKind::ErCaml, RewardKind::ErMnr, RewardKind::ErOracle];
 
     /// The network whose φ this configuration shapes with, or `None` for ER.
     pub fn potential_source(self) -> Option<PotentialSource> {
@@ -68,7 +77,18 @@ impl RewardKind {
             Self::Er => None,
             Self::Mnr | Self::ErMnr => Some(PotentialSource::MatchingNetwork),
             Self::ErCaml => Some(PotentialSource::Caml),
+            Self::ErOracle => Some(PotentialSource::Oracle),
         }
+    }
+
+    /// Whether φ comes from privileged information (the map and the pose) rather than from what the robot sees.
+    pub fn is_privileged(self) -> bool {
+        self.potential_source() == Some(PotentialSource::Oracle)
+    }
+
+    /// Whether φ comes from a network trained on the Pre-data set (the MN or CAML).
+    pub fn needs_network(self) -> bool {
+        self.needs_potential() && !self.is_privileged()
     }
 
     /// Whether the trainer must supply stored φ values with every transition.
@@ -88,6 +108,7 @@ impl RewardKind {
             Self::Mnr => "MNR",
             Self::ErCaml => "ER+CAML",
             Self::ErMnr => "ER+MNR",
+            Self::ErOracle => "ER+Oracle",
         }
     }
 }
@@ -103,7 +124,7 @@ impl FromStr for RewardKind {
 
     /// Parses a paper label or a serde name, ignoring ASCII case (`ER+MNR`, `er+mnr`, `ErMnr`).
     fn from_str(name: &str) -> Result<Self> {
-        RewardKind::ALL
+        RewardKind::WITH_ORACLE
             .into_iter()
             .find(|kind| name.eq_ignore_ascii_case(kind.label()) || name.eq_ignore_ascii_case(&format!("{kind:?}")))
             .ok_or_else(|| Error::UnknownRewardKind(name.to_owned()))
@@ -130,7 +151,7 @@ pub struct RewardConfig {
     pub collision_reward: f32,
     /// α of r_ER = α·(d_{t−1} − d_t) (default 100); must be > 0 as in §3.1.
     pub euclidean_scale: f32,
-    /// Factor on r_MN / r_CAML in c_r (default 100); must be > 0.
+    /// Factor on r_MN / r_CAML / r_oracle in c_r (default 100); must be > 0.
     pub potential_scale: f32,
 }
 
@@ -331,6 +352,11 @@ mod tests {
         assert_eq!(RewardKind::Mnr.potential_source(), Some(MatchingNetwork));
         assert_eq!(RewardKind::ErCaml.potential_source(), Some(Caml));
         assert_eq!(RewardKind::ErMnr.potential_source(), Some(MatchingNetwork));
+        assert_eq!(RewardKind::ErOracle.potential_source(), Some(Oracle));
+        assert!(RewardKind::ErOracle.uses_euclidean() && RewardKind::ErOracle.is_privileged());
+        assert!(RewardKind::ALL.iter().all(|k| !k.is_privileged()));
+        assert_eq!("er+oracle".parse::<RewardKind>().unwrap(), RewardKind::ErOracle);
+        assert_eq!(RewardKind::ErOracle.to_string(), "ER+Oracle");
         let needs: Vec<bool> = RewardKind::ALL.iter().map(|k| k.needs_potential()).collect();
         assert_eq!(needs, [false, true, true, true]);
         let euclid: Vec<bool> = RewardKind::ALL.iter().map(|k| k.uses_euclidean()).collect();
