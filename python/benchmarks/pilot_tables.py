@@ -3,7 +3,7 @@
 
     python3 python/benchmarks/pilot_tables.py hover pilot_hover_frozen_mn [er er_mnr]
     python3 python/benchmarks/pilot_tables.py collapse
-    python3 python/benchmarks/pilot_tables.py marks pilot_steps_sb3_settings [er er_mnr]
+    python3 python/benchmarks/pilot_tables.py marks pilot_steps_sb3_settings [er er_mnr] [map=t_map_1_v2]
 """
 
 import csv
@@ -11,7 +11,7 @@ import re
 import sys
 
 SEEDS = [100, 101, 102, 103]
-ARMS = {"er": "ER", "er_mnr": "ER + frozen MN"}
+ARMS = {"er": "ER", "er_mnr": "ER + frozen MN", "er_oracle": "ER + oracle (privileged)"}
 
 
 def rows_of(run):
@@ -61,18 +61,18 @@ def collapse():
                   f"{float(rows[-1]['log_std_v']):.2f}, {float(rows[-1]['log_std_w']):.2f} | {steps // 1000}k |")
 
 
-def marks(name, methods):
+def marks(name, methods, map_name="t_map_1_v2"):
     """Step-based pilots: deterministic success at each env-step mark (marks.csv), per seed, with
     the mean, the runs at 0 % at the last mark, the end state and the median wall time."""
     seeds = list(range(100, 108))
     for m in methods:
-        runs = [f"results/{name}/t_map_1_v2/{m}/seed_{s}" for s in seeds]
+        runs = [f"results/{name}/{map_name}/{m}/seed_{s}" for s in seeds]
         table = []
         for run in runs:
             with open(f"{run}/marks.csv", newline="") as f:
                 table.append({int(r["mark"]): r for r in csv.DictReader(f)})
         walls = sorted(float(re.search(r"wall_seconds: ([0-9.]+)", open(f"{r}/summary.ron").read()).group(1)) for r in runs)
-        print(f"**{ARMS[m]}** (seeds {seeds[0]}–{seeds[-1]}; median wall {walls[len(walls) // 2]:.1f} s per run)\n")
+        print(f"**{ARMS[m]}, {map_name}** (seeds {seeds[0]}–{seeds[-1]}; median wall {walls[len(walls) // 2]:.1f} s per run)\n")
         print("| env steps | " + " | ".join(str(s) for s in seeds) + " | mean | at 0 % |")
         print("|---" * (len(seeds) + 3) + "|")
         for mark in sorted(table[0]):
@@ -87,7 +87,10 @@ def marks(name, methods):
 
 if __name__ == "__main__":
     if sys.argv[1] == "marks":
-        marks(sys.argv[2], sys.argv[3:] or ["er", "er_mnr"])
+        maps = [a[4:] for a in sys.argv[3:] if a.startswith("map=")] or ["t_map_1_v2"]
+        methods = [a for a in sys.argv[3:] if not a.startswith("map=")] or ["er", "er_mnr"]
+        for map_name in maps:
+            marks(sys.argv[2], methods, map_name)
     elif sys.argv[1] == "hover":
         hover(sys.argv[2], sys.argv[3:] or ["er", "er_mnr"])
     else:
