@@ -12,6 +12,15 @@ same world. Runs go two at a time, one thread each (torch too).
     cargo build --release --bin mapless
     .venv-bench/bin/python python/benchmarks/learner_benchmark.py --out results/learner_benchmark
 
+The second run (2026-12-22) changed one setting of the mapless arm after the one-factor pilots of
+python/benchmarks/learner_gap.py: our Gaussian in the env's units, as SB3's (`--action-units env`).
+Hypothesis, written before that run: with SB3's action units our learner is at or above SB3 at
+every mark on T-MAP 1 v2 (IQM within or above SB3's 95 % CI) with no more runs at 0 % at 200k
+than SB3, the issue's first two criteria; the speed criterion (20x) stays missed, the action units
+change no arithmetic. The first run's results stay in docs/RESULTS.md beside it.
+
+    .venv-bench/bin/python python/benchmarks/learner_benchmark.py --action-units env --out results/learner_benchmark_env_units
+
 It writes OUT/runs.csv (one row per learner, map, seed and mark), OUT/summary.md (mean, IQM with
 95 % bootstrap CIs, runs at 0 % at the last mark, wall time per run) and OUT/success.png (success
 against env steps, with 95 % bootstrap bands of the mean). SB3 is needed only here, never in CI.
@@ -93,8 +102,11 @@ def sb3_run(job):
     return [{"learner": "sb3", "map": map_name, "seed": seed, "wall_s": wall, **r} for r in rows]
 
 
-def mapless_config(map_names, world, seeds, marks, out):
-    """The experiment RON of the mapless arm (the pilot's settings, the benchmark's evaluation)."""
+def mapless_config(map_names, world, seeds, marks, out, action_units="normalised"):
+    """The experiment RON of the mapless arm (the pilot's settings, the benchmark's evaluation).
+    `action_units="env"` puts our Gaussian in the env's units, as SB3's is (`ppo.action_units: Env`,
+    SB3's initial sigma of 1 there: `log_std_init: 0.0`)."""
+    units = "action_units: Env, log_std_init: 0.0" if action_units == "env" else "log_std_init: [0.916, 0.693]"
     return f"""(
     name: "learner_benchmark_mapless",
     maps: [{", ".join(f'"{m}"' for m in map_names)}],
@@ -112,7 +124,7 @@ def mapless_config(map_names, world, seeds, marks, out):
         gamma: {GAMMA},
         reward_scale: 0.01,
         ppo: (hidden: [64, 64], learning_rate: 3e-4, epochs: 10, minibatch_size: {BATCH}, activation: Tanh,
-              log_std_init: [0.916, 0.693]),
+              {units}),
         eval: (episodes: {EVAL_EPISODES}, stochastic: false, seed: {EVAL_SEED}),
         world: (preset: {world.capitalize()}),
     ),
@@ -215,6 +227,8 @@ def main():
     ap.add_argument("--marks", type=int, nargs="+", default=[25_000, 50_000, 100_000, 200_000])
     ap.add_argument("--learners", nargs="+", default=["mapless", "sb3"], choices=["mapless", "sb3"])
     ap.add_argument("--mapless-bin", default="target/release/mapless")
+    ap.add_argument("--action-units", default="normalised", choices=["normalised", "env"],
+                    help="where mapless's Gaussian lives (env: SB3's units, ppo.action_units: Env)")
     ap.add_argument("--out", default="results/learner_benchmark")
     ap.add_argument("--report-only", action="store_true", help="rewrite summary.md and success.png from OUT/runs.csv")
     args = ap.parse_args()
@@ -232,7 +246,7 @@ def main():
     rows, phase_walls = [], {}
     if "mapless" in args.learners:
         config = out / "mapless.ron"
-        config.write_text(mapless_config(args.maps, args.world, seeds, marks, (out / "mapless").resolve()))
+        config.write_text(mapless_config(args.maps, args.world, seeds, marks, (out / "mapless").resolve(), args.action_units))
         clock = time.perf_counter()
         env = dict(os.environ, RAYON_NUM_THREADS="1")
         subprocess.run([args.mapless_bin, "train", "--config", str(config)], check=True, env=env)
