@@ -1,5 +1,5 @@
 //! The geodesic distance to a goal over the whole grid: Dijkstra from the goal with the moves and
-//! costs of [`crate::astar`] (8-connected, octile, no corner cutting).
+//! costs of [`crate::astar()`] (8-connected, octile, no corner cutting).
 //!
 //! It is what a privileged potential needs: the distance still to travel around the static
 //! obstacles from wherever the robot is, not the straight line. On a grid free of obstacles the
