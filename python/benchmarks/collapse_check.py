@@ -54,17 +54,18 @@ def main():
     runs = [Path(a) for a in sys.argv[1:]]
     print("| run | best window (episode) | last window | final eval (mean) | eval (sampled) | drop | KL best → end | log σ (v, w) best → end |")
     print("|---|---|---|---|---|---|---|---|")
-    flagged = 0
+    flagged = checked = 0
     for run in runs:
         r = check(run)
         if r is None:
             continue
+        checked += 1
         flagged += r["flag"]
         mark = " **> 20**" if r["flag"] else ""
         print(f"| {r['run']} | {r['best']:.0%} ({r['best_episode']}) | {r['last']:.0%} | {r['final']:.0%} | {r['stochastic']:.0%} | "
               f"{r['drop'] * 100:.0f}{mark} | {r['kl_best']:.3f} → {r['kl_end']:.3f} | "
               f"{r['lsv_best']:.2f}, {r['lsw_best']:.2f} → {r['lsv_end']:.2f}, {r['lsw_end']:.2f} |")
-    print(f"\n{flagged} of {len(runs)} runs end more than 20 points below their best training window")
+    print(f"\n{flagged} of {checked} finished runs end more than 20 points below their best training window")
 
 
 if __name__ == "__main__":
