@@ -219,6 +219,9 @@ pub struct TrainConfig {
     pub caml: CamlRewardConfig,
     /// The geodesic oracle (ER+Oracle, privileged).
     pub oracle: OracleConfig,
+    /// What a fresh policy sees: `Scaled` (the default) or `EnvUnits`, SB3's view of NavEnv. It
+    /// becomes the policy's `ppo.input_gain`, so it is saved with the policy.
+    pub policy_input: crate::rollout::PolicyInput,
     /// Evaluation after training.
     pub eval: EvalConfig,
     /// Record every step's φ and reward terms in memory (tests and figures; costs memory).
@@ -255,6 +258,7 @@ impl Default for TrainConfig {
             mn: MnRewardConfig::default(),
             caml: CamlRewardConfig::default(),
             oracle: OracleConfig::default(),
+            policy_input: crate::rollout::PolicyInput::Scaled,
             eval: EvalConfig::default(),
             record_steps: false,
             init_policy: None,
@@ -493,6 +497,9 @@ impl TrainConfig {
         }
         if !(self.reward_scale.is_finite() && self.reward_scale > 0.0) {
             return Err(format!("field `train.reward_scale` must be > 0, got {}", self.reward_scale));
+        }
+        if self.policy_input != crate::rollout::PolicyInput::Scaled && self.ppo.input_gain.is_some() {
+            return Err("fields `train.policy_input` and `train.ppo.input_gain` both rescale the policy's input: set one".into());
         }
         let oracle = &self.oracle;
         if !(oracle.resolution.is_finite() && (0.005..=1.0).contains(&oracle.resolution)) {

@@ -149,3 +149,33 @@ fn step_settings_are_checked() {
     assert_eq!(s.rollout, Rollout::Steps { num_envs: 8, n_steps: 256 });
     assert!(s.validate().is_ok());
 }
+
+/// `policy_input: EnvUnits` gives the policy the env's own units through a gain saved with it, so
+/// a reloaded policy (and so every evaluation) sees the same input as training.
+#[test]
+fn env_unit_inputs_travel_with_the_policy() {
+    use mapless::rollout::{env_units_gain, policy_input, PolicyInput};
+    let (dir, map) = room();
+    let mut settings = step_settings(2, 32, 64);
+    settings.policy_input = PolicyInput::EnvUnits;
+    settings.ppo = settings.ppo.hidden(vec![8]).epochs(1);
+    let run = train_run(&spec(&map, RewardKind::Er, dir.path()), &settings, None, &mut |_| {}).unwrap();
+    let env_config = navsim::EnvConfig::for_map(&navsim::load_map(&map).unwrap());
+    let gain = env_units_gain(&env_config);
+    assert_eq!(run.agent.config().input_gain.as_deref(), Some(&gain[..]));
+    let mut env = navsim::Env::for_map(navsim::load_map(&map).unwrap()).unwrap();
+    env.reset(Some(3)).unwrap();
+    let flat = env.observation().to_flat();
+    let mut scaled = vec![0.0; flat.len()];
+    policy_input(&flat, &env_config, &mut scaled);
+    let seen = run.agent.normalize_obs(&scaled).unwrap();
+    for (k, (s, f)) in seen.iter().zip(&flat).enumerate() {
+        assert!((s - f).abs() <= 1e-5 * f.abs().max(1.0), "feature {k}: the policy sees {s}, the env's unit value is {f}");
+    }
+    let saved = dir.path().join("saved_policy");
+    run.agent.save(&saved).unwrap();
+    assert_eq!(ppo::PpoAgent::load(&saved).unwrap().normalize_obs(&scaled).unwrap(), seen);
+    let mut both = settings.clone();
+    both.ppo.input_gain = Some(gain);
+    assert!(both.validate().unwrap_err().contains("train.policy_input"));
+}

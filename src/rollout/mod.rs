@@ -17,7 +17,7 @@ use ppo::PpoAgent;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-pub use inputs::{mn_trajectory, policy_input, policy_input_len, to_mn_dataset};
+pub use inputs::{env_units_gain, mn_trajectory, policy_input, policy_input_len, to_mn_dataset, PolicyInput};
 
 use crate::config::load_map;
 use crate::error::{Error, Result};

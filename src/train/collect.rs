@@ -281,7 +281,14 @@ impl Controller for Collector<'_> {
         // φ(s_t) from the same snapshot as φ(s_{t−1}); finished envs just repeat their last state.
         let phi_next = match (self.potential.as_deref_mut(), &self.oracle) {
             (Some(p), _) => potential_step(p, &self.flats, self.env_config.laser.beams)?,
-            (None, Some(episodes)) => oracle_step(episodes, envs)?,
+            (None, Some(episodes)) => {
+                // Only the envs that stepped move: the others keep their last φ.
+                let mut phi = self.phi.clone();
+                for (i, _) in steps {
+                    phi[*i] = episodes[*i].phi(envs[*i].pose().position())?;
+                }
+                phi
+            }
             (None, None) => vec![f32::NAN; self.flats.len()],
         };
         let scored = Instant::now();
@@ -301,7 +308,7 @@ fn potential_step(potential: &mut BoxedPotential, flats: &[Vec<f32>], beams: usi
     Ok(potential.step(&scans, &extras)?)
 }
 
-/// The oracle's φ at every env's current pose (finished envs keep their last one).
+/// The oracle's φ at every env's current pose.
 fn oracle_step(episodes: &[OracleEpisode], envs: &[Env]) -> Result<Vec<f32>> {
     episodes.iter().zip(envs).map(|(episode, env)| episode.phi(env.pose().position())).collect()
 }

@@ -43,7 +43,7 @@ pub use potential::{build_potential, demonstrations_map, BoxedPotential, Savable
 use crate::config::{env_config, load_map, Rollout, RunSpec, TrainConfig};
 use crate::error::{Error, Result};
 use crate::metrics::SuccessTracker;
-use crate::rollout::{check_policy_fits, mn_trajectory, policy_input_len};
+use crate::rollout::{check_policy_fits, env_units_gain, mn_trajectory, policy_input_len, PolicyInput};
 use collect::{Collector, CollectorParts, EpisodeExtras};
 
 /// One step as the trainer saw it (kept only with `record_steps`).
@@ -305,7 +305,13 @@ impl<'a> Trainer<'a> {
             // Transfer: the trained weights (and optimiser state) of another run.
             Some(dir) => PpoAgent::load(dir)?,
             // The action box is the map's robot's, not the default robot's.
-            None => PpoAgent::new(obs_len, action_space(&env_config)?, settings.ppo_for(spec.seed))?,
+            None => {
+                let mut ppo = settings.ppo_for(spec.seed);
+                if settings.policy_input == PolicyInput::EnvUnits {
+                    ppo.input_gain = Some(env_units_gain(&env_config));
+                }
+                PpoAgent::new(obs_len, action_space(&env_config)?, ppo)?
+            }
         };
         check_policy_fits(&agent, &env_config, &spec.dir.display().to_string())?;
         let update_every = if spec.method == RewardKind::ErCaml { settings.caml.update_every } else { settings.mn.update_every };

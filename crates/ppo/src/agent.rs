@@ -126,6 +126,9 @@ impl PpoAgent {
         updates: u64,
         env_steps: u64,
     ) -> Result<Self> {
+        if let Some(g) = cfg.input_gain.as_ref().filter(|g| g.len() != dims.obs_dim) {
+            return Err(Error::Config(format!("input_gain lists {} values for {} observation features", g.len(), dims.obs_dim)));
+        }
         let (varmap, vars) = varmap_from_flat(&dims, &params)?;
         let model = ActorCritic::new(var_builder(&varmap), &dims)?;
         let fast = FastActorCritic::from_flat(&dims, &params);
@@ -185,7 +188,8 @@ impl PpoAgent {
         }
     }
 
-    /// Checks a batch of raw observations and applies the (frozen) normalisation.
+    /// Checks a batch of raw observations and applies the (frozen) normalisation, then
+    /// [`PpoConfig::input_gain`].
     pub fn normalize_obs(&self, obs: &[f32]) -> Result<Vec<f32>> {
         check_rows("observations", obs, self.dims.obs_dim)?;
         check_finite("observations", obs)?;
@@ -193,6 +197,11 @@ impl PpoAgent {
         match &self.obs_rms {
             Some(rms) => rms.normalize_into(obs, self.cfg.obs_clip, &mut out),
             None => out.extend_from_slice(obs),
+        }
+        if let Some(gain) = &self.cfg.input_gain {
+            for row in out.chunks_exact_mut(self.dims.obs_dim) {
+                row.iter_mut().zip(gain).for_each(|(x, g)| *x *= g);
+            }
         }
         Ok(out)
     }

@@ -124,6 +124,10 @@ pub struct PpoConfig {
     /// `log_std_init = c` is `c − ln(half-width)` here, per dimension (for v ∈ [0, 0.8] and
     /// w ∈ [−0.5, 0.5], SB3's default 0 is `[0.916, 0.693]`).
     pub log_std_init: LogStdInit,
+    /// A fixed gain per observation feature, applied after `normalize_obs` and before the networks
+    /// (None: none). It is saved with the checkpoint, so a policy trained on rescaled inputs is
+    /// evaluated on the same ones. Its length must be the observation width.
+    pub input_gain: Option<Vec<f32>>,
     /// The units the Gaussian lives in: the normalised box (the default) or the env's own units,
     /// clipped (SB3's). With `Env`, `log_std_init` is in the env's units too (SB3's default is 0).
     pub action_units: ActionUnits,
@@ -157,6 +161,7 @@ impl Default for PpoConfig {
             normalize_obs: false,
             obs_clip: 10.0,
             log_std_init: LogStdInit::All(0.0),
+            input_gain: None,
             action_units: ActionUnits::Normalised,
             seed: 0,
             candle_autograd: false,
@@ -264,6 +269,9 @@ impl PpoConfig {
             return Err(Error::Config(format!(
                 "hidden: the hidden layers alone have {between} parameters, more than the limit of {MAX_PARAMETERS}"
             )));
+        }
+        if self.input_gain.as_ref().is_some_and(|g| g.iter().any(|x| !(x.is_finite() && *x != 0.0))) {
+            return bad("input_gain must be finite and non-zero");
         }
         if !(0.0..=1.0).contains(&self.gamma) || !(0.0..=1.0).contains(&self.gae_lambda) {
             return bad("gamma and gae_lambda must lie in [0, 1]");

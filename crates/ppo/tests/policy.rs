@@ -275,3 +275,26 @@ fn target_kl_stops_per_epoch_or_per_minibatch() {
     let minibatch = update_with_kl_stop(ppo::KlStop::Minibatch, Some(1e-9));
     assert_eq!((minibatch.minibatches, minibatch.stopped_early), (1, true));
 }
+
+#[test]
+fn the_input_gain_scales_every_feature_and_is_saved_with_the_policy() {
+    let gain = vec![2.0, -1.0, 0.5, 10.0];
+    let cfg = PpoConfig::default().hidden(vec![8]).seed(3);
+    let plain = PpoAgent::new(4, ActionSpace::diff_drive(), cfg.clone()).unwrap();
+    let gained = PpoAgent::new(4, ActionSpace::diff_drive(), PpoConfig { input_gain: Some(gain.clone()), ..cfg.clone() }).unwrap();
+    let obs = [0.3, 0.2, -0.4, 0.01, 1.0, 2.0, 3.0, 4.0];
+    let want: Vec<f32> = obs.iter().zip(gain.iter().cycle()).map(|(x, g)| x * g).collect();
+    assert_eq!(gained.normalize_obs(&obs).unwrap(), want);
+    // Same weights: the gained agent on x is the plain agent on gain·x.
+    assert_eq!(gained.value(&obs).unwrap(), plain.value(&want).unwrap());
+    let dir = tempfile::tempdir().unwrap();
+    gained.save(dir.path()).unwrap();
+    let loaded = PpoAgent::load(dir.path()).unwrap();
+    assert_eq!(loaded.config().input_gain.as_deref(), Some(&gain[..]));
+    assert_eq!(loaded.normalize_obs(&obs).unwrap(), want);
+    let short = PpoConfig { input_gain: Some(vec![1.0; 3]), ..cfg.clone() };
+    let err = PpoAgent::new(4, ActionSpace::diff_drive(), short).unwrap_err().to_string();
+    assert!(err.contains("input_gain lists 3 values for 4"), "{err}");
+    let zero = PpoConfig { input_gain: Some(vec![1.0, 0.0, 1.0, 1.0]), ..cfg };
+    assert!(PpoAgent::new(4, ActionSpace::diff_drive(), zero).unwrap_err().to_string().contains("input_gain"));
+}
