@@ -33,6 +33,7 @@ import subprocess
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -43,11 +44,17 @@ N_ENVS, N_STEPS, BATCH = 8, 256, 256
 GAMMA = 0.96
 
 
-def evaluate(model, map_name, world):
-    """Deterministic success, collision and time-out rates over the fixed resets."""
+def nav_env(map_name, world):
+    """The benchmark's env: `mapless.NavEnv` on the map, in the world (a picklable env factory with
+    functools.partial)."""
     import mapless
 
-    env = mapless.NavEnv(map_name, world=world)
+    return mapless.NavEnv(map_name, world=world)
+
+
+def evaluate(model, make_env):
+    """Deterministic success, collision and time-out rates over the fixed resets of `make_env()`."""
+    env = make_env()
     counts = {"arrived": 0, "collided": 0, "timed_out": 0}
     for k in range(EVAL_EPISODES):
         obs, _ = env.reset(seed=EVAL_SEED + k)
@@ -61,15 +68,14 @@ def evaluate(model, map_name, world):
     return {k: v / EVAL_EPISODES for k, v in counts.items()}
 
 
-def sb3_run(job):
-    """One SB3 run; evaluates at the first rollout start (after the update) at or past each mark."""
-    map_name, world, seed, marks = job
+def train_sb3(make_env, seed, marks, setup=None):
+    """One SB3 run on `make_env` (training and evaluation), with `setup(model)` applied before it
+    learns. Evaluates at the first rollout start (after the update) at or past each mark. Returns
+    the rows, one per mark, and the wall time without the evaluations."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.env_util import make_vec_env
-
-    import mapless
 
     torch.set_num_threads(1)
     rows, pending = [], sorted(marks)
@@ -78,7 +84,7 @@ def sb3_run(job):
     def record(model):
         while pending and model.num_timesteps >= pending[0]:
             clock = time.perf_counter()
-            rates = evaluate(model, map_name, world)
+            rates = evaluate(model, make_env)
             eval_seconds[0] += time.perf_counter() - clock
             rows.append({"mark": pending.pop(0), "env_steps": model.num_timesteps, **rates})
 
@@ -93,12 +99,20 @@ def sb3_run(job):
         def _on_step(self):
             return True
 
-    vec = make_vec_env(lambda: mapless.NavEnv(map_name, world=world), n_envs=N_ENVS, seed=seed)
+    vec = make_vec_env(make_env, n_envs=N_ENVS, seed=seed)
     model = PPO("MlpPolicy", vec, gamma=GAMMA, n_steps=N_STEPS, batch_size=BATCH, learning_rate=3e-4, seed=seed,
                 device="cpu", verbose=0)
+    if setup is not None:
+        setup(model)
     clock = time.perf_counter()
     model.learn(total_timesteps=max(marks), callback=Marks())
-    wall = time.perf_counter() - clock - eval_seconds[0]
+    return rows, time.perf_counter() - clock - eval_seconds[0]
+
+
+def sb3_run(job):
+    """One run of the benchmark's SB3 arm."""
+    map_name, world, seed, marks = job
+    rows, wall = train_sb3(partial(nav_env, map_name, world), seed, marks)
     return [{"learner": "sb3", "map": map_name, "seed": seed, "wall_s": wall, **r} for r in rows]
 
 

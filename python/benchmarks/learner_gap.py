@@ -39,8 +39,8 @@ import csv
 import os
 import subprocess
 import sys
-import time
 from concurrent.futures import ProcessPoolExecutor
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -93,61 +93,20 @@ def make_env(arm):
     return env
 
 
-def evaluate(model, arm):
-    """bench.evaluate on the arm's env (its observation and action wrappers; rewards do not count)."""
-    env = make_env(arm)
-    counts = {"arrived": 0, "collided": 0, "timed_out": 0}
-    for k in range(bench.EVAL_EPISODES):
-        obs, _ = env.reset(seed=bench.EVAL_SEED + k)
-        while True:
-            action, _ = model.predict(obs, deterministic=True)
-            obs, _, terminated, truncated, info = env.step(action)
-            if terminated or truncated:
-                outcome = info["outcome"]
-                counts[outcome if outcome in counts else "timed_out"] += 1
-                break
-    return {k: v / bench.EVAL_EPISODES for k, v in counts.items()}
+def box_action_sigma(model):
+    """SB3's sigma of 1 in the env's units, as log sigma in the [-1, 1] box: ln(1 / half-width)."""
+    import torch
+
+    with torch.no_grad():
+        model.policy.log_std.copy_(torch.tensor([np.log(1 / 0.4), np.log(1 / 0.5)]))
 
 
 def sb3_run(job):
-    """One SB3 run of `arm`, evaluated as bench.sb3_run does."""
+    """One SB3 run of `arm`: bench.train_sb3 on the arm's env (its observation, action and reward
+    wrappers; the evaluation sees the same wrappers, and rewards do not count there)."""
     arm, seed = job
-    import torch
-    from stable_baselines3 import PPO
-    from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.env_util import make_vec_env
-
-    torch.set_num_threads(1)
-    rows, pending = [], sorted(MARKS)
-    eval_seconds = [0.0]
-
-    def record(model):
-        while pending and model.num_timesteps >= pending[0]:
-            clock = time.perf_counter()
-            rates = evaluate(model, arm)
-            eval_seconds[0] += time.perf_counter() - clock
-            rows.append({"mark": pending.pop(0), "env_steps": model.num_timesteps, **rates})
-
-    class Marks(BaseCallback):
-        def _on_rollout_start(self):
-            record(self.model)
-
-        def _on_training_end(self):
-            record(self.model)
-
-        def _on_step(self):
-            return True
-
-    vec = make_vec_env(lambda: make_env(arm), n_envs=bench.N_ENVS, seed=seed)
-    model = PPO("MlpPolicy", vec, gamma=bench.GAMMA, n_steps=bench.N_STEPS, batch_size=bench.BATCH,
-                learning_rate=3e-4, seed=seed, device="cpu", verbose=0)
-    if arm == "sb3_box_actions":
-        # SB3's sigma of 1 in the env's units, as log sigma in the [-1, 1] box: ln(1 / half-width).
-        with torch.no_grad():
-            model.policy.log_std.copy_(torch.tensor([np.log(1 / 0.4), np.log(1 / 0.5)]))
-    clock = time.perf_counter()
-    model.learn(total_timesteps=max(MARKS), callback=Marks())
-    wall = time.perf_counter() - clock - eval_seconds[0]
+    setup = box_action_sigma if arm == "sb3_box_actions" else None
+    rows, wall = bench.train_sb3(partial(make_env, arm), seed, MARKS, setup)
     return [{"learner": arm, "map": MAP, "seed": seed, "wall_s": wall, **r} for r in rows]
 
 
