@@ -1,0 +1,2 @@
+//! Empty: it makes Cargo resolve `[build-dependencies]`, whose features are the point of this crate.
+fn main() {}
