@@ -1,10 +1,16 @@
-"""Fails when the Python package's build would resolve a shared dependency with other features
-than the main workspace's test build (`cargo test --workspace --release`).
+"""Fails when a build that the README or CI runs would resolve a shared dependency with other
+features than the README's test build (`cargo test --workspace --release`):
 
-When they agree, `pip install ./python` reuses the test build's artifacts and compiles only the
-extension crate and PyO3 (about a minute); when they differ in one low crate (syn, serde, rand),
-it rebuilds nearly the whole graph (7 minutes on the CI machine), and CI runs past its 30 minutes.
-crates/feature-pins holds the features that one side enables and the other does not.
+- `pip install ./python` (its own workspace). When the features agree, pip reuses the test build's
+  artifacts and compiles only the extension crate, PyO3 and the path crates (2 minutes); when they
+  differ in one low crate (syn, serde, rand), it rebuilds nearly the whole graph (7 minutes on the
+  CI machine), and CI runs past its 30 minutes;
+- `cargo run --release --example static_maps` and `--bin mapless` (the root package alone), and
+  `cargo build --workspace`: a newcomer who ran one of them should not compile the world again
+  for the next.
+
+crates/feature-pins, a dependency of the root package and of the Python package, holds the
+features that one build enables and another does not.
 
     python3 .ci/feature_pins_check.py
 """
@@ -16,11 +22,9 @@ import tomllib
 TARGET = "x86_64-unknown-linux-gnu"
 
 
-def features(manifest, edges, workspace):
+def features(manifest, edges, selection):
     cmd = ["cargo", "tree", "--manifest-path", manifest, "--target", TARGET, "-e", edges,
-           "-f", "{p}|{f}", "--prefix", "none"]
-    if workspace:
-        cmd.append("--workspace")
+           "-f", "{p}|{f}", "--prefix", "none", *selection]
     out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
     resolved = {}
     for line in out.splitlines():
@@ -49,17 +53,25 @@ def main():
     for package, extra in versions:
         print(f"python/Cargo.lock: {package}: versions {extra} are not in Cargo.lock; align the two lock files "
               "(cargo update --manifest-path python/Cargo.toml -p NAME --precise VERSION).", file=sys.stderr)
-    main_ws = features("Cargo.toml", "normal,build,dev", workspace=True)
-    python = features("python/Cargo.toml", "normal,build", workspace=False)
-    drift = [(p, sorted(main_ws[p] - python[p]), sorted(python[p] - main_ws[p]))
-             for p in sorted(python) if p in main_ws and main_ws[p] != python[p]]
-    for package, main_only, python_only in drift:
-        print(f"python/Cargo.toml: {package}: features main's test build has and the Python build lacks: "
-              f"{main_only}; the Python build has and main lacks: {python_only}. Add them to "
-              "crates/feature-pins/Cargo.toml.", file=sys.stderr)
+    test_build = features("Cargo.toml", "normal,build,dev", ["--workspace"])
+    others = {
+        "pip install ./python": features("python/Cargo.toml", "normal,build", []),
+        "cargo run --example (root package)": features("Cargo.toml", "normal,build,dev", ["-p", "mapless"]),
+        "cargo build --bin mapless": features("Cargo.toml", "normal,build", ["-p", "mapless"]),
+        "cargo build --workspace": features("Cargo.toml", "normal,build", ["--workspace"]),
+    }
+    drift = 0
+    for build, resolved in others.items():
+        for p in sorted(resolved):
+            if p in test_build and test_build[p] != resolved[p]:
+                drift += 1
+                print(f"{build}: {p}: features the test build has and this build lacks: "
+                      f"{sorted(test_build[p] - resolved[p])}; this build has and the test build lacks: "
+                      f"{sorted(resolved[p] - test_build[p])}. Add them to crates/feature-pins/Cargo.toml.",
+                      file=sys.stderr)
     if drift or versions:
         sys.exit(1)
-    print(f"feature pins: the {sum(p in main_ws for p in python)} shared packages resolve alike")
+    print(f"feature pins: {len(others)} builds resolve their shared packages as the test build does")
 
 
 if __name__ == "__main__":

@@ -1,5 +1,6 @@
-//! No code. This crate only depends on shared dependencies with fixed features, so that
-//! `cargo test --workspace --release` and `pip install ./python` (the Python package is its own
-//! workspace) resolve every shared crate with the same features, and the second build reuses the
-//! first one's artifacts. `python3 .ci/feature_pins_check.py` fails, naming the crate and the
-//! features, when the two drift apart.
+//! No code. This crate only depends on shared dependencies with fixed features. The root package
+//! and the Python package (its own workspace) depend on it, so that every build the README and CI
+//! run — `cargo test --workspace --release`, `cargo run --release --example …`, `cargo build
+//! --workspace`, `pip install ./python` — resolves each shared crate with the same features and
+//! reuses the artifacts of the one before. `python3 .ci/feature_pins_check.py` fails, naming the
+//! build, the crate and the features, when they drift apart.
