@@ -391,7 +391,9 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
             let (stats, km) = mapless::report::experiment_statistics(&experiment)?;
             mapless::output::write(out.join("report_statistics.md"), stats.as_bytes())?;
             mapless::report::figures::save_panels(out.join("report_time_to_solve.png"), &km, 620, 420)?;
-            print!("{md}\n{stats}");
+            let end_states = mapless::report::end_states::experiment_end_states(&experiment)?;
+            mapless::output::write(out.join("report_end_states.md"), end_states.as_bytes())?;
+            print!("{md}\n{stats}\n{end_states}");
             if missing > 0 {
                 println!("({missing} of {} runs not finished yet)", experiment.runs().len());
             }

@@ -2,6 +2,7 @@
 //! the [`figures`], and publishing them into `docs/`.
 
 pub mod claims;
+pub mod end_states;
 pub mod figures;
 pub mod stats;
 

@@ -13,6 +13,7 @@ mod mann_whitney;
 mod normal;
 mod permutation;
 mod power;
+mod proportion;
 mod survival;
 #[cfg(test)]
 mod test_support;
@@ -30,4 +31,5 @@ pub use mann_whitney::{mann_whitney, mann_whitney_u, EXACT_MAX_SAMPLE_SIZE};
 pub use normal::{erfc, normal_cdf, normal_quantile, normal_sf};
 pub use permutation::permutation_test;
 pub use power::runs_per_group;
+pub use proportion::wilson_interval;
 pub use survival::{kaplan_meier, logrank_test, KmPoint, Observation};
