@@ -111,3 +111,26 @@ fn dynamic_map_smoke_runs_the_original_setup() {
     assert!(config.contains("preset: Ideal"), "{config}");
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+#[test]
+fn potential_quality_smoke_scores_every_potential() {
+    let out = std::env::temp_dir().join(format!("mapless-quality-smoke-{}", std::process::id()));
+    let text = run("potential_quality", &out);
+    let csv = std::fs::read_to_string(out.join("quality.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 3, "the MN, CAML and the oracle on T-MAP 1 v2:\n{csv}\n{text}");
+    for row in &rows {
+        let auc: f64 = row[3].parse().unwrap();
+        assert!(auc.is_nan() || (0.0..=1.0).contains(&auc), "{row:?}");
+        let (p10, p90): (f64, f64) = (row[7].parse().unwrap(), row[8].parse().unwrap());
+        assert!(p10 <= p90, "{row:?}");
+    }
+    // The oracle's φ is 1 − d_geo/d_geo(s₀) per probe, so it follows −d_geo almost exactly:
+    // a wrong pose, goal or field would break this.
+    let oracle = rows.iter().find(|r| r[1].contains("oracle")).unwrap();
+    let rho: f64 = oracle[4].parse().unwrap();
+    assert!(rho > 0.95, "oracle ρ = {rho}\n{csv}");
+    assert_eq!(&std::fs::read(out.join("phi_along.png")).unwrap()[1..4], b"PNG");
+    assert!(std::fs::read_to_string(out.join("quality.md")).unwrap().contains("| t_map_1_v2 | oracle (privileged) |"));
+    std::fs::remove_dir_all(&out).unwrap();
+}
