@@ -11,7 +11,7 @@ import re
 import sys
 
 SEEDS = [100, 101, 102, 103]
-ARMS = {"er": "ER", "er_mnr": "ER + MN", "er_oracle": "ER + oracle (privileged)"}
+ARMS = {"er": "ER", "er_mnr": "ER + frozen MN", "er_oracle": "ER + oracle (privileged)"}
 
 
 def rows_of(run):

@@ -46,19 +46,19 @@ N_GRID = (8, 10, 12, 16, 20, 24, 32)
 HOLM_TESTS = 8  # v3's Holm family (docs/PROTOCOL.md): its strictest step is α / 8
 
 
-def run_statistic(run_dir):
-    """The mean success over MARKS, from one run's marks.csv."""
+def run_statistic(run_dir, marks=MARKS):
+    """The mean success over `marks` (v3's: MARKS), from one run's marks.csv."""
     with open(os.path.join(run_dir, "marks.csv"), newline="") as f:
         by_mark = {int(r["mark"]): float(r["success_rate"]) for r in csv.DictReader(f)}
-    missing = [m for m in MARKS if m not in by_mark]
+    missing = [m for m in marks if m not in by_mark]
     if missing:
         raise SystemExit(f"{run_dir}/marks.csv: field mark: no row for {missing}")
-    return sum(by_mark[m] for m in MARKS) / len(MARKS)
+    return sum(by_mark[m] for m in marks) / len(marks)
 
 
-def arm_values(results, arm):
+def arm_values(results, arm, marks=MARKS):
     experiment, map_name, method = arm
-    return [run_statistic(os.path.join(results, experiment, map_name, method, f"seed_{s}")) for s in PILOT_SEEDS]
+    return [run_statistic(os.path.join(results, experiment, map_name, method, f"seed_{s}"), marks) for s in PILOT_SEEDS]
 
 
 def mann_whitney_greater_p(a, b):
@@ -101,16 +101,19 @@ def main():
     ap.add_argument("--results", default="results")
     ap.add_argument("--sims", type=int, default=4000)
     ap.add_argument("--seed", type=int, default=3)
+    ap.add_argument("--marks", type=int, nargs="+", default=list(MARKS),
+                    help="the marks the statistic averages (v3's: 50000 100000 200000; others are exploratory)")
     args = ap.parse_args()
+    marks = tuple(args.marks)
     rng = random.Random(args.seed)
     print(f"pilot seeds {PILOT_SEEDS.start}–{PILOT_SEEDS.stop - 1}; statistic: mean success at "
-          f"{', '.join(f'{m // 1000}k' for m in MARKS)}; {args.sims} simulations per cell, seed {args.seed}\n")
+          f"{', '.join(f'{m // 1000}k' for m in marks)}; {args.sims} simulations per cell, seed {args.seed}\n")
     print("| comparison | pilot mean A / B | power at n = " + " / ".join(map(str, N_GRID))
           + f" (α 0.05) | the same at α/{HOLM_TESTS} |")
     print("|---|---|---|---|")
     for label, arm_a, arm_b in COMPARISONS:
         try:
-            a, b = arm_values(args.results, arm_a), arm_values(args.results, arm_b)
+            a, b = arm_values(args.results, arm_a, marks), arm_values(args.results, arm_b, marks)
         except FileNotFoundError as e:
             print(f"| {label} | not run ({e.filename}) | | |")
             continue
