@@ -141,7 +141,7 @@ fn probes(
     }
     for run in runs {
         let agent = ppo::PpoAgent::load(run.join("policy"))?;
-        let label = format!("policy {}", run.display());
+        let label = format!("policy ({})", run_label(run));
         for k in 0..episodes {
             env.reset(Some(70_000 + k))?;
             let mut policy = PolicyController::mean(&agent, &config)?;
@@ -149,6 +149,11 @@ fn probes(
         }
     }
     Ok((out, beams))
+}
+
+/// A run's short name in titles and legends: its directory's last component (`seed_100`).
+fn run_label(run: &Path) -> String {
+    run.file_name().map_or_else(|| run.display().to_string(), |n| n.to_string_lossy().into_owned())
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -171,18 +176,24 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Ok(Box::new(MnScorer::new(MatchingNetwork::load(path)?, data.clone(), 1, cfg.clone())?))
     };
     let mut scorers = vec![
-        Scorer::Network(format!("pre-trained MN ({})", pretrained.mn.display()), mn(&pretrained.mn)?),
+        Scorer::Network("pre-trained MN".into(), mn(&pretrained.mn)?),
         Scorer::Network(
-            format!("pre-trained CAML ({})", pretrained.caml.display()),
+            "pre-trained CAML".into(),
             Box::new(CamlScorer::new(Caml::load(&pretrained.caml)?, data.clone(), 1, mnreward::CamlTrainConfig::default())?),
         ),
     ];
+    // The weights behind each name, listed under the table.
+    let mut sources =
+        vec![format!("pre-trained MN: {}", pretrained.mn.display()), format!("pre-trained CAML: {}", pretrained.caml.display())];
     if let Some(path) = &args.random_mn {
-        scorers.push(Scorer::Network(format!("random MN ({})", path.display()), mn(path)?));
+        scorers.push(Scorer::Network("random MN".into(), mn(path)?));
+        sources.push(format!("random MN: {}", path.display()));
     }
     for run in &args.runs {
         let weights = run.join("potential.safetensors");
-        scorers.push(Scorer::Network(format!("fine-tuned MN ({})", weights.display()), mn(&weights)?));
+        let name = format!("fine-tuned MN ({})", run_label(run));
+        scorers.push(Scorer::Network(name.clone(), mn(&weights)?));
+        sources.push(format!("{name}: {}; its policy's probes are \"policy ({})\"", weights.display(), run_label(run)));
     }
     scorers.push(Scorer::Oracle);
 
@@ -237,12 +248,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     md.push_str(&format!(
         "\nProbes per map and kind: {} (expert from reset seeds 50000+k, random agent from 60000+k, each run's policy mean from 70000+k), \
-         world {}; networks scored from a fresh episode with support-set seed 0. An AUC of NaN: every probe arrived, or none did.\n",
+         world {}; networks scored from a fresh episode with support-set seed 0. An AUC of NaN: every probe arrived, or none did.\n\n",
         args.episodes, args.world
     ));
+    for source in &sources {
+        md.push_str(&format!("- {source}\n"));
+    }
     mapless::output::write(args.out.join("quality.md"), md.as_bytes())?;
     mapless::output::write(args.out.join("quality.csv"), csv.as_bytes())?;
-    save_panels(args.out.join("phi_along.png"), &panels, 420, 300)?;
+    save_panels(args.out.join("phi_along.png"), &panels, 480, 440)?;
     print!("{md}");
     Ok(())
 }
