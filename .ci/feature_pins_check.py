@@ -9,7 +9,7 @@ features than the README's test build (`cargo test --workspace --release`):
   `cargo build --workspace`: a newcomer who ran one of them should not compile the world again
   for the next.
 
-crates/feature-pins, a dependency of the root package and of the Python package, holds the
+crates/feature-pins, a dependency of the root package (and through it of the Python package), holds the
 features that one build enables and another does not.
 
     python3 .ci/feature_pins_check.py

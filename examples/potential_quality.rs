@@ -214,12 +214,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             count(Outcome::TimedOut)
         );
         for scorer in &mut scorers {
-            let (mut phis, mut labels, mut neg_d) = (Vec::new(), Vec::new(), Vec::new());
+            // φ of every probe once; the figure shows the first probe of each outcome.
+            let per_probe = probes.iter().map(|p| scorer.phi(p, beams, map)).collect::<mapless::Result<Vec<_>>>()?;
             let mut panel = LineChart::new(format!("{map}: {}", scorer.name()), "step", "φ");
             panel.y_range = Some((-0.05, 1.05));
             for outcome in [Outcome::Arrived, Outcome::Collided, Outcome::TimedOut] {
-                if let Some(p) = probes.iter().find(|p| p.episode.outcome == outcome) {
-                    let phi = scorer.phi(p, beams, map)?;
+                if let Some((p, phi)) = probes.iter().zip(&per_probe).find(|(p, _)| p.episode.outcome == outcome) {
                     panel.series.push(Series::new(
                         format!("{} ({outcome:?})", p.kind),
                         phi.iter().enumerate().map(|(t, &v)| (t as f64, v as f64)).collect(),
@@ -227,8 +227,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 }
             }
             panels.push(panel);
-            for p in &probes {
-                let phi = scorer.phi(p, beams, map)?;
+            let (mut phis, mut labels, mut neg_d) = (Vec::new(), Vec::new(), Vec::new());
+            for (p, phi) in probes.iter().zip(&per_probe) {
                 phis.extend(phi.iter().map(|&v| v as f64));
                 labels.extend(std::iter::repeat_n(p.episode.arrived(), phi.len()));
                 neg_d.extend(p.d_geo.iter().map(|&d| -(d as f64)));
