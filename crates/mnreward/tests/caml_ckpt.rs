@@ -1,5 +1,4 @@
-mod common;
-use common::*;
+use crate::common::*;
 use mnreward::*;
 
 fn caml_cfg() -> CamlTrainConfig {

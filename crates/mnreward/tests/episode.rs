@@ -2,8 +2,7 @@
 //! scored, to the last bit, by the network as it was when the episode began; one begun after, by the
 //! updated network; for the MN and CAML, on the kernels and on candle, in both history modes.
 
-mod common;
-use common::*;
+use crate::common::*;
 use mnreward::*;
 
 const NB: usize = 24;

@@ -1,8 +1,7 @@
 //! Absurd sizes in a fresh config are a `Config` error naming the field, raised before anything is
 //! allocated (each of these used to abort on a failed allocation, or to overflow).
 
-mod common;
-use common::*;
+use crate::common::*;
 use mnreward::limits::{MAX_EPISODES, MAX_NUM_ENVS, MAX_SAMPLES_PER_CLASS};
 use mnreward::*;
 

@@ -1,10 +1,8 @@
-mod common;
-use common::*;
+use crate::common::*;
 use mnreward::*;
 
 #[test]
 fn mn_learns_separable_task_and_is_deterministic() {
-    std::env::set_var("RAYON_NUM_THREADS", "1");
     let data = small_data();
     let cfg = small_pretrain(HistoryMode::Window);
     let (model, hist) = pretrain(&data, &cfg, |_| {}).unwrap();

@@ -1,8 +1,7 @@
 //! Scorer state save/restore: a restored scorer continues bit-identically to the one that saved,
 //! and a damaged state is an error naming the file, never a panic.
 
-mod common;
-use common::*;
+use crate::common::*;
 use mnreward::*;
 
 fn phis(scorer: &mut dyn OnlinePotential, t: &Trajectory, nb: usize) -> Vec<u32> {

@@ -15,8 +15,7 @@ fn digest(values: &[f32]) -> u64 {
     h.finish()
 }
 
-#[path = "support/reactive.rs"]
-mod reactive;
+use crate::support::reactive;
 use reactive::Reactive;
 
 /// Start pose, goal, final pose, steps and outcome of one episode with a reactive controller,

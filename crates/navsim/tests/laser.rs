@@ -1,8 +1,7 @@
 //! The angular-sweep scan kernel against rapier's `cast_ray` (the reference) and brute force.
 
+use crate::support::reference;
 use navsim::geometry::{Mover, Primitives, StaticGeometry, Vec2};
-#[path = "support/reference.rs"]
-mod reference;
 use navsim::{builtin, Laser, LaserConfig, Map, Pose};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -151,8 +151,7 @@ fn point_location_agrees_with_the_even_odd_test_away_from_the_boundary() {
     }
 }
 
-#[path = "support/adversarial.rs"]
-mod adversarial;
+use crate::support::adversarial;
 
 /// The hostile maps at the caps get their verdicts (their time is measured by
 /// `benches/validate.rs`, not asserted here).

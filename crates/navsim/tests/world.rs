@@ -10,8 +10,7 @@ use navsim::{builtin, Action, CollisionKind, Env, EnvConfig, Error, Map, Outcome
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-#[path = "support/reference.rs"]
-mod reference;
+use crate::support::reference;
 
 fn map(ron: &str) -> Map {
     Map::from_ron_str(ron, "test").unwrap()
@@ -452,8 +451,7 @@ fn at_the_largest_jitter_a_fast_mover_never_passes_through_the_robot() {
     }
 }
 
-#[path = "support/reactive.rs"]
-mod reactive;
+use crate::support::reactive;
 use reactive::Reactive;
 
 #[test]

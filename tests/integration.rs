@@ -1,0 +1,12 @@
+//! The integration tests of `mapless`, one module per file, in one binary (linking the
+//! dependency graph once instead of once per file).
+
+mod audit;
+mod benchmark;
+mod cli;
+mod examples_smoke;
+mod maps_v2;
+mod oracle;
+mod resume;
+mod trainer;
+mod trainer_steps;
