@@ -10,6 +10,7 @@
 //! * [`config`] — the experiment schema: RON experiment files, the training settings, and the
 //!   runs (map × method × seed) an experiment expands to.
 //! * [`output`] — atomic file writes (temporary file, fsync, rename).
+//! * [`provenance`] — the commit and the sha256 of the files behind a published result.
 //! * [`metrics`] — the paper's success rate and training iterations (§6.1.2).
 //! * [`rollout`] — controllers (the policy, the expert), what each learner sees of an
 //!   observation, and single episodes for figures and replays, all on navsim's one episode
@@ -28,6 +29,7 @@ pub mod config;
 mod error;
 pub mod metrics;
 pub mod output;
+pub mod provenance;
 pub mod report;
 pub mod rollout;
 pub mod run;

@@ -134,3 +134,36 @@ fn potential_quality_smoke_scores_every_potential() {
     assert!(std::fs::read_to_string(out.join("quality.md")).unwrap().contains("| t_map_1_v2 | oracle (privileged) |"));
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+#[test]
+fn shaping_ceiling_smoke_trains_the_primary_arms_and_decides_every_claim() {
+    let out = std::env::temp_dir().join(format!("mapless-ceiling-smoke-{}", std::process::id()));
+    let text = run("shaping_ceiling", &out);
+    let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = runs.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    // Six primary arms × 2 seeds on T-MAP 1 v2; S is the mean of the two marks.
+    assert_eq!(rows.len(), 12, "{runs}\n{text}");
+    for row in &rows {
+        let (s, a, b): (f64, f64, f64) = (row[3].parse().unwrap(), row[5].parse().unwrap(), row[6].parse().unwrap());
+        assert!((s - (a + b) / 2.0).abs() < 1e-4, "{row:?}");
+        assert_eq!(row[row.len() - 1].len(), 64, "a policy sha256: {row:?}");
+    }
+    let verdicts = std::fs::read_to_string(out.join("verdicts.md")).unwrap();
+    assert!(verdicts.starts_with("**A reduced run"), "{verdicts}");
+    for id in ["V1a", "V2a", "V3a", "V6a", "V4a", "V5a", "V1b"] {
+        assert!(verdicts.contains(&format!("| {id} |")), "{id} missing:\n{verdicts}");
+    }
+    // The random-MN arm is not in the smoke: V4a has one empty arm, so p = 1.
+    let v4a = verdicts.lines().find(|l| l.starts_with("| V4a |")).unwrap();
+    assert!(v4a.contains("| 2 + 0 |") && v4a.contains("| 1.000 | 1.000 | **not supported**"), "{v4a}");
+    let arms = std::fs::read_to_string(out.join("arms.md")).unwrap();
+    assert!(arms.contains("| t_map_1_v2 | E: fine-tuned MN | 2 |"), "{arms}");
+    let provenance = std::fs::read_to_string(out.join("provenance.md")).unwrap();
+    assert_eq!(provenance.matches("sha256 `").count(), 5 + 4, "five configs, the data set's two files, two MNs:\n{provenance}");
+    assert_eq!(&std::fs::read(out.join("curves.png")).unwrap()[1..4], b"PNG");
+    // A second call trains nothing: every run is finished, and the analysis is the same.
+    let again = run_with("shaping_ceiling", &out, &["--analyse"]);
+    assert!(again.contains("S: ER: 2 runs finished, 0 to go"), "{again}");
+    assert_eq!(std::fs::read_to_string(out.join("runs.csv")).unwrap(), runs);
+    std::fs::remove_dir_all(&out).unwrap();
+}

@@ -1,6 +1,7 @@
 //! Reports: the paper's tables of finished runs (Table 2 and the like, in Markdown and CSV),
 //! the [`figures`], and publishing them into `docs/`.
 
+pub mod ceiling;
 pub mod claims;
 pub mod end_states;
 pub mod figures;

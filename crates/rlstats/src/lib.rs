@@ -14,6 +14,7 @@ mod normal;
 mod permutation;
 mod power;
 mod proportion;
+mod recovery;
 mod survival;
 #[cfg(test)]
 mod test_support;
@@ -32,4 +33,5 @@ pub use normal::{erfc, normal_cdf, normal_quantile, normal_sf};
 pub use permutation::permutation_test;
 pub use power::runs_per_group;
 pub use proportion::wilson_interval;
+pub use recovery::{recovery_ratio_ci, Recovery};
 pub use survival::{kaplan_meier, logrank_test, KmPoint, Observation};

@@ -1,0 +1,202 @@
+//! Protocol v3 end to end (docs/PROTOCOL.md, "Protocol v3"; the ceiling issue): train its arms,
+//! then decide its claims V1–V6, estimate the recovery ratio R, and tabulate every arm.
+//!
+//! ```text
+//! cargo run --release --example shaping_ceiling               # the protocol: 7 arms × 2 maps × 20 seeds, 200k env steps each
+//! cargo run --release --example shaping_ceiling -- --analyse  # only the analysis of the runs already in
+//! cargo run --release --example shaping_ceiling -- --quick    # a demonstration: the primary arms, 3 seeds, 50k env steps
+//! cargo run --release --example shaping_ceiling -- --smoke --out /tmp/c   # seconds: tiny networks (the tests)
+//! ```
+//!
+//! The protocol's arms are its committed experiment configs, `assets/experiments/protocol_v3_*.ron`,
+//! trained as `mapless train --config` trains them: finished runs are skipped, so the example
+//! resumes where it stopped, and `--shard i/n` splits the runs across machines or sessions (run
+//! `--analyse` once every shard is in). The networks are made on demand as the configs expect:
+//! the Pre-data set (`data/pre_dataset`, seed 2020), the pre-trained MN (`results/pretrain`) and
+//! the random-weight MN (`results/pretrain_random`: the same with 0 iterations).
+//!
+//! `--quick` runs the six arms of the primary family with seeds 1000–1002 for 50k env steps
+//! (marks 25k and 50k; S is their mean, the committed statistic the 50k mark) into
+//! `results/shaping_ceiling_quick/`. Its verdicts are a demonstration, never the protocol's.
+//!
+//! It writes, in `OUT` (default `results/shaping_ceiling`):
+//! - `verdicts.md`: each claim's test under S and under the committed statistic, Holm within each
+//!   family, the verdicts, and R with its bootstrap CI;
+//! - `arms.md`: each arm's success per mark (mean, CI, IQM), S, the runs stuck at 0 %, the end
+//!   states, the Kaplan–Meier median of the first mark at ≥ 90 %, and the median wall time;
+//! - `runs.csv`: one row per run (S, every mark, end state, wall time, the policy's sha256);
+//! - `curves.png`: success against env steps with 95 % bootstrap bands, and the Kaplan–Meier curves;
+//! - `provenance.md`: the commit, and the sha256 of the configs, the Pre-data set and the networks.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::Parser;
+use mapless::config::ExperimentConfig;
+use mapless::report::ceiling::{self, Arm, MarkedRun, Settings, ARMS, PRIMARY_ARMS};
+use mapless::report::figures::save_panels;
+use mapless::run::cache::{ensure_mn_data, ensure_pretrained, PretrainPlan};
+use mapless::run::{parse_shard, run_experiment_shard};
+
+/// Protocol v3: train its arms, decide its claims, estimate R.
+#[derive(Parser)]
+struct Args {
+    /// Where the committed configs are.
+    #[arg(long, default_value = "assets/experiments")]
+    configs: PathBuf,
+    /// Where the analysis goes (default `results/shaping_ceiling`, `_quick` with `--quick`).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Only analyse the finished runs; train nothing.
+    #[arg(long)]
+    analyse: bool,
+    /// The primary arms with 3 seeds for 50k env steps: a demonstration, not the protocol.
+    #[arg(long, conflicts_with = "smoke")]
+    quick: bool,
+    /// Tiny networks, 2 seeds, one map, 4096 env steps, 10 evaluation episodes: for the tests.
+    #[arg(long)]
+    smoke: bool,
+    /// Only shard i of n of each config's runs (run k belongs to shard k mod n).
+    #[arg(long, value_name = "i/n")]
+    shard: Option<String>,
+    /// Runs in parallel (overrides the configs' `jobs`).
+    #[arg(long)]
+    jobs: Option<usize>,
+}
+
+/// The six configs behind the arms, each loaded once, in the order of [`ARMS`].
+fn config_names(arms: &[Arm]) -> Vec<&'static str> {
+    let mut names: Vec<&'static str> = Vec::new();
+    for arm in arms {
+        if !names.contains(&arm.config) {
+            names.push(arm.config);
+        }
+    }
+    names
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    mapless::init_runtime();
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()))
+        .init();
+    let args = Args::parse();
+    let started = Instant::now();
+    let reduced = args.quick || args.smoke;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(if args.quick { "results/shaping_ceiling_quick" } else { "results/shaping_ceiling" }));
+    let arms: Vec<Arm> = if reduced { ARMS.iter().copied().filter(|a| PRIMARY_ARMS.contains(&a.label)).collect() } else { ARMS.to_vec() };
+    let settings = if args.smoke {
+        Settings {
+            statistic_marks: vec![2048, 4096],
+            committed_marks: vec![4096],
+            marks: vec![2048, 4096],
+            budget: 4096,
+            ..Settings::protocol()
+        }
+    } else if args.quick {
+        Settings {
+            statistic_marks: vec![25_000, 50_000],
+            committed_marks: vec![50_000],
+            marks: vec![25_000, 50_000],
+            budget: 50_000,
+            ..Settings::protocol()
+        }
+    } else {
+        Settings::protocol()
+    };
+
+    // 1. The networks the configs name, made if missing (deterministic: the protocol's files).
+    let data_prefix = PathBuf::from("data/pre_dataset");
+    let data = ensure_mn_data(&data_prefix)?;
+    let (mn_plan, mn_dir, random_dir) = if args.smoke {
+        (PretrainPlan { mn_iterations: 20, caml_iterations: 10, ..Default::default() }, out.join("pretrain"), out.join("pretrain_random"))
+    } else {
+        (PretrainPlan::default(), PathBuf::from("results/pretrain"), PathBuf::from("results/pretrain_random"))
+    };
+    let pretrained = ensure_pretrained(&mn_dir, &data, mn_plan)?;
+    let random = ensure_pretrained(&random_dir, &data, PretrainPlan { mn_iterations: 0, caml_iterations: 0, ..Default::default() })?;
+    println!("networks: pre-trained MN {}, random MN {}", pretrained.mn.display(), random.mn.display());
+
+    // 2. The arms' configs: the committed ones, or the reduced budget of --quick / --smoke.
+    let mut configs: Vec<(PathBuf, ExperimentConfig)> = Vec::new();
+    for name in config_names(&arms) {
+        let path = args.configs.join(format!("{name}.ron"));
+        let mut config = ExperimentConfig::load(&path)?;
+        if reduced {
+            config.output = Some(out.join(&config.name));
+            config.seeds = if args.smoke { vec![1000, 1001] } else { vec![1000, 1001, 1002] };
+            config.train.max_env_steps = Some(settings.budget);
+            config.train.policy_marks = settings.marks.clone();
+        }
+        if args.smoke {
+            config.maps.truncate(1);
+            config.train.eval.episodes = 10;
+            // The smoke's tiny networks, in place of the protocol's.
+            if config.train.mn.checkpoint == Path::new("results/pretrain/mn.safetensors") {
+                config.train.mn.checkpoint = pretrained.mn.clone();
+            } else if config.train.mn.checkpoint == Path::new("results/pretrain_random/mn.safetensors") {
+                config.train.mn.checkpoint = random.mn.clone();
+            }
+        }
+        if let Some(jobs) = args.jobs {
+            config.jobs = jobs.max(1);
+        }
+        configs.push((path, config));
+    }
+
+    // 3. Train (finished runs are skipped).
+    if !args.analyse {
+        let shard = args.shard.as_deref().map(parse_shard).transpose()?;
+        for (path, config) in &configs {
+            let t0 = Instant::now();
+            let done = run_experiment_shard(config, shard, false)?;
+            println!(
+                "{}: {} runs in {:.0} s (into {})",
+                path.display(),
+                done.len(),
+                t0.elapsed().as_secs_f64(),
+                config.output_dir().display()
+            );
+        }
+    }
+
+    // 4. The analysis of every finished run.
+    let mut runs: Vec<MarkedRun> = Vec::new();
+    let mut missing = 0;
+    for arm in &arms {
+        let (_, config) = configs.iter().find(|(_, c)| c.name == arm.config).expect("every arm's config is loaded");
+        let (these, left) = ceiling::arm_runs(arm, config)?;
+        println!("{}: {} runs finished, {left} to go", arm.label, these.len());
+        runs.extend(these);
+        missing += left;
+    }
+    let outcomes = ceiling::decide_claims(&runs, &settings)?;
+    let recovery = ceiling::recovery_ratios(&runs, &outcomes, &settings)?;
+    let mut verdicts = ceiling::verdicts_markdown(&outcomes, &recovery, &settings, missing);
+    if reduced {
+        verdicts.insert_str(0, "**A reduced run (`--quick` or `--smoke`), not protocol v3: these verdicts decide nothing.**\n\n");
+    }
+    let write = |name: &str, text: &str| {
+        mapless::output::write(out.join(name), text.as_bytes()).map_err(|e| format!("{}: {e}", out.join(name).display()))
+    };
+    write("verdicts.md", &verdicts)?;
+    write("arms.md", &ceiling::arms_markdown(&runs, &arms, &settings)?)?;
+    write("runs.csv", &ceiling::runs_csv(&runs, &settings)?)?;
+    save_panels(out.join("curves.png"), &ceiling::panels(&runs, &arms, &settings)?, 620, 420)?;
+    let mut inputs: Vec<(String, PathBuf)> = configs.iter().map(|(p, _)| ("config".to_string(), p.clone())).collect();
+    inputs.push(("Pre-data set".into(), data_prefix.with_extension("ron")));
+    inputs.push(("Pre-data set".into(), data_prefix.with_extension("safetensors")));
+    inputs.push(("pre-trained MN".into(), pretrained.mn.clone()));
+    inputs.push(("random MN".into(), random.mn.clone()));
+    write("provenance.md", &mapless::provenance::provenance_markdown(&inputs)?)?;
+    println!("\n{verdicts}");
+    println!(
+        "wrote {}/{{verdicts.md, arms.md, runs.csv, curves.png, provenance.md}} in {:.0} s",
+        out.display(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}

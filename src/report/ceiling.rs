@@ -1,0 +1,746 @@
+//! Protocol v3 (docs/PROTOCOL.md, "Protocol v3"): its arms, the per-run statistic S, the claims
+//! V1–V6 with Holm's correction within each family, the recovery ratio R with its bootstrap CI, and
+//! what every arm reports without a verdict (success per mark, stuck runs, end states, the
+//! Kaplan–Meier curve of the first mark at ≥ 90 %, wall time).
+//!
+//! The runs are read from the experiment configs' output directories (`marks.csv`, `summary.ron`,
+//! `iterations.csv` of each finished run), so the analysis can be re-done from the files alone.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use rlstats::{Aggregate, Alternative, Interval, Observation};
+use serde::Deserialize;
+use shaping::RewardKind;
+
+use crate::config::{map_label, ExperimentConfig};
+use crate::error::{Error, Result};
+use crate::metrics::{EndState, EndStateRule};
+use crate::report::claims::Verdict;
+use crate::report::end_states::{end_state_label, run_end_state, END_STATES};
+use crate::report::figures::{self, LineChart, Points, Series};
+use crate::report::stats::RESAMPLES;
+use crate::run::collect_finished;
+
+/// One arm: the runs of `method` in the experiment config `config` (a file stem under
+/// `assets/experiments/`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Arm {
+    /// How the tables name it: the learner (S or E), then the potential.
+    pub label: &'static str,
+    /// The experiment config's file stem.
+    pub config: &'static str,
+    /// The method of that config the arm takes.
+    pub method: RewardKind,
+}
+
+/// The arms protocol v3 runs: every potential under learner S, ER and the fine-tuned MN under E.
+pub const ARMS: [Arm; 7] = [
+    Arm { label: "S: ER", config: "protocol_v3_s_er_oracle", method: RewardKind::Er },
+    Arm { label: "S: oracle", config: "protocol_v3_s_er_oracle", method: RewardKind::ErOracle },
+    Arm { label: "S: frozen MN", config: "protocol_v3_s_frozen_mn", method: RewardKind::ErMnr },
+    Arm { label: "S: fine-tuned MN", config: "protocol_v3_s_fine_tuned_mn", method: RewardKind::ErMnr },
+    Arm { label: "S: random MN", config: "protocol_v3_s_random_mn", method: RewardKind::ErMnr },
+    Arm { label: "E: ER", config: "protocol_v3_e_er", method: RewardKind::Er },
+    Arm { label: "E: fine-tuned MN", config: "protocol_v3_e_fine_tuned_mn", method: RewardKind::ErMnr },
+];
+
+/// The arms the primary family compares (the `--quick` set of `examples/shaping_ceiling.rs`).
+pub const PRIMARY_ARMS: [&str; 6] = ["S: ER", "S: oracle", "S: frozen MN", "S: fine-tuned MN", "E: ER", "E: fine-tuned MN"];
+
+/// Holm's families.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Family {
+    /// Does a potential help the learner? (V1, V2, V3, V6; 8 tests.)
+    Primary,
+    /// Pre-training and the learner (V4, V5; 4 tests).
+    Secondary,
+}
+
+/// One claim: the arm `better` has a larger S than the arm `worse` on `map` (one-sided Mann–Whitney).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Claim {
+    /// `V1a` … `V6b`.
+    pub id: &'static str,
+    /// Its Holm family.
+    pub family: Family,
+    /// The map.
+    pub map: &'static str,
+    /// The arm claimed better.
+    pub better: &'static str,
+    /// The arm it is compared with.
+    pub worse: &'static str,
+    /// What a supported verdict says.
+    pub statement: &'static str,
+}
+
+const fn claim(
+    id: &'static str,
+    family: Family,
+    map: &'static str,
+    better: &'static str,
+    worse: &'static str,
+    statement: &'static str,
+) -> Claim {
+    Claim { id, family, map, better, worse, statement }
+}
+
+const T1: &str = "t_map_1_v2";
+const T2: &str = "t_map_2_v2";
+
+/// The claims of docs/PROTOCOL.md, "Protocol v3", in its order.
+pub const CLAIMS: [Claim; 12] = [
+    claim("V1a", Family::Primary, T1, "S: fine-tuned MN", "S: ER", "ER+MNR > ER (learner S): C1 at equal env steps"),
+    claim("V1b", Family::Primary, T2, "S: fine-tuned MN", "S: ER", "ER+MNR > ER (learner S): C1 at equal env steps"),
+    claim("V2a", Family::Primary, T1, "S: oracle", "S: ER", "ER+Oracle > ER (learner S): there is a ceiling"),
+    claim("V2b", Family::Primary, T2, "S: oracle", "S: ER", "ER+Oracle > ER (learner S): there is a ceiling"),
+    claim("V3a", Family::Primary, T1, "S: fine-tuned MN", "S: frozen MN", "fine-tuning helps (learner S)"),
+    claim("V3b", Family::Primary, T2, "S: fine-tuned MN", "S: frozen MN", "fine-tuning helps (learner S)"),
+    claim("V6a", Family::Primary, T1, "E: fine-tuned MN", "E: ER", "ER+MNR > ER (learner E, the paper's regime)"),
+    claim("V6b", Family::Primary, T2, "E: fine-tuned MN", "E: ER", "ER+MNR > ER (learner E, the paper's regime)"),
+    claim("V4a", Family::Secondary, T1, "S: frozen MN", "S: random MN", "pre-training matters (frozen MNs, learner S)"),
+    claim("V4b", Family::Secondary, T2, "S: frozen MN", "S: random MN", "pre-training matters (frozen MNs, learner S)"),
+    claim("V5a", Family::Secondary, T1, "S: ER", "E: ER", "learner S > learner E (ER)"),
+    claim("V5b", Family::Secondary, T2, "S: ER", "E: ER", "learner S > learner E (ER)"),
+];
+
+/// The family-wise error rate of each family.
+pub const ALPHA: f64 = 0.05;
+
+/// The settings the analysis applies: the protocol's, or a shorter budget's (`--quick`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    /// The marks whose mean success is S, the verdicts' statistic.
+    pub statistic_marks: Vec<u64>,
+    /// The marks of the statistic committed with the power pilots, reported beside S.
+    pub committed_marks: Vec<u64>,
+    /// Every mark a run is evaluated at (the tables' columns).
+    pub marks: Vec<u64>,
+    /// The env-step budget: a run that never reaches `solve_threshold` is censored here.
+    pub budget: u64,
+    /// The deterministic success that counts as solved in the Kaplan–Meier curve.
+    pub solve_threshold: f64,
+    /// Seed of every bootstrap.
+    pub bootstrap_seed: u64,
+}
+
+impl Settings {
+    /// Protocol v3's settings.
+    pub fn protocol() -> Settings {
+        Settings {
+            statistic_marks: vec![25_000, 50_000, 100_000, 200_000],
+            committed_marks: vec![50_000, 100_000, 200_000],
+            marks: vec![25_000, 50_000, 75_000, 100_000, 150_000, 200_000],
+            budget: 200_000,
+            solve_threshold: 0.9,
+            bootstrap_seed: 0,
+        }
+    }
+}
+
+/// One finished run of an arm, as v3 reads it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MarkedRun {
+    /// The arm's label.
+    pub arm: String,
+    /// The map's label.
+    pub map: String,
+    /// The training seed.
+    pub seed: u64,
+    /// The deterministic success rate of the policy at each mark (`marks.csv`).
+    pub success: BTreeMap<u64, f64>,
+    /// Training wall time (s).
+    pub wall_seconds: f64,
+    /// Env steps run.
+    pub env_steps: u64,
+    /// How its training ended (`None`: no episodes logged).
+    pub end_state: Option<EndState>,
+    /// Its directory.
+    pub dir: PathBuf,
+}
+
+impl MarkedRun {
+    /// The mean success over `marks`: an error naming the run's `marks.csv` when one is missing.
+    pub fn statistic(&self, marks: &[u64]) -> Result<f64> {
+        let mut sum = 0.0;
+        for mark in marks {
+            sum += self.success.get(mark).ok_or_else(|| Error::Config {
+                file: self.dir.join("marks.csv").display().to_string(),
+                message: format!("no row for mark {mark} (the statistic needs marks {marks:?})"),
+            })?;
+        }
+        Ok(sum / marks.len().max(1) as f64)
+    }
+
+    /// The first mark at which the success is ≥ `threshold`.
+    pub fn first_mark_at(&self, threshold: f64) -> Option<u64> {
+        self.success.iter().find(|(_, &s)| s >= threshold).map(|(&m, _)| m)
+    }
+}
+
+#[derive(Deserialize)]
+struct MarkRow {
+    mark: u64,
+    success_rate: f64,
+}
+
+/// A run's `marks.csv`: the success rate at each mark, checked to lie in [0, 1].
+pub fn read_marks(dir: &Path) -> Result<BTreeMap<u64, f64>> {
+    let path = dir.join("marks.csv");
+    let bad = |message: String| Error::Config { file: path.display().to_string(), message };
+    let mut reader = csv::Reader::from_path(&path).map_err(|e| bad(e.to_string()))?;
+    let mut out = BTreeMap::new();
+    for (i, row) in reader.deserialize::<MarkRow>().enumerate() {
+        let row = row.map_err(|e| bad(format!("row {}: {e}", i + 1)))?;
+        if !(0.0..=1.0).contains(&row.success_rate) {
+            return Err(bad(format!("row {}: field `success_rate` is {}, not in [0, 1]", i + 1, row.success_rate)));
+        }
+        out.insert(row.mark, row.success_rate);
+    }
+    Ok(out)
+}
+
+/// The finished runs of `arm` in `config`, and how many of its runs are not finished.
+pub fn arm_runs(arm: &Arm, config: &ExperimentConfig) -> Result<(Vec<MarkedRun>, usize)> {
+    let (done, _) = collect_finished(config)?;
+    let expected = config.runs().iter().filter(|r| r.method == arm.method).count();
+    let rule = EndStateRule::default();
+    let mut runs = Vec::new();
+    for s in done.iter().filter(|s| s.spec.method == arm.method) {
+        runs.push(MarkedRun {
+            arm: arm.label.to_string(),
+            map: map_label(&s.spec.map).to_string(),
+            seed: s.spec.seed,
+            success: read_marks(&s.spec.dir)?,
+            wall_seconds: s.wall_seconds,
+            env_steps: s.env_steps,
+            end_state: run_end_state(&s.spec.dir, &rule)?,
+            dir: s.spec.dir.clone(),
+        });
+    }
+    let missing = expected - runs.len();
+    Ok((runs, missing))
+}
+
+fn arm_of<'a>(runs: &'a [MarkedRun], arm: &str, map: &str) -> Vec<&'a MarkedRun> {
+    runs.iter().filter(|r| r.arm == arm && r.map == map).collect()
+}
+
+fn statistics(runs: &[&MarkedRun], marks: &[u64]) -> Result<Vec<f64>> {
+    runs.iter().map(|r| r.statistic(marks)).collect()
+}
+
+fn stats_err(what: &str, e: rlstats::Error) -> Error {
+    Error::Config { file: "protocol v3".into(), message: format!("{what}: {e}") }
+}
+
+/// One statistic's test of a claim.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Test {
+    /// Mean statistic of the better and the worse arm (NaN without runs).
+    pub means: (f64, f64),
+    /// One-sided p in the claim's direction (1 while an arm has no runs).
+    pub p: f64,
+    /// One-sided p of the opposite direction.
+    pub p_opposite: f64,
+    /// Holm-adjusted p within the claim's family.
+    pub p_holm: f64,
+    /// The verdict.
+    pub verdict: Verdict,
+}
+
+/// A claim with its tests under S and under the committed statistic.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClaimOutcome {
+    /// The claim.
+    pub claim: Claim,
+    /// Runs of the better and of the worse arm.
+    pub n: (usize, usize),
+    /// Under S (the verdict's statistic).
+    pub s: Test,
+    /// Under the statistic committed with the pilots.
+    pub committed: Test,
+}
+
+impl ClaimOutcome {
+    /// Whether the two statistics disagree on the verdict (the protocol flags such claims).
+    pub fn flagged(&self) -> bool {
+        self.s.verdict != self.committed.verdict
+    }
+}
+
+fn mean(x: &[f64]) -> f64 {
+    if x.is_empty() {
+        f64::NAN
+    } else {
+        x.iter().sum::<f64>() / x.len() as f64
+    }
+}
+
+/// The one-sided tests of `claim` on `marks`' statistic, before Holm.
+fn test(claim: &Claim, runs: &[MarkedRun], marks: &[u64]) -> Result<Test> {
+    let better = statistics(&arm_of(runs, claim.better, claim.map), marks)?;
+    let worse = statistics(&arm_of(runs, claim.worse, claim.map), marks)?;
+    let (p, p_opposite) = if better.is_empty() || worse.is_empty() {
+        // A claim without runs counts with p = 1, which can only make the others harder to reject.
+        (1.0, 1.0)
+    } else {
+        let mw = |alt| rlstats::mann_whitney(&better, &worse, alt).map(|t| t.p_value).map_err(|e| stats_err(claim.id, e));
+        (mw(Alternative::Greater)?, mw(Alternative::Less)?)
+    };
+    Ok(Test { means: (mean(&better), mean(&worse)), p, p_opposite, p_holm: 1.0, verdict: Verdict::NotSupported })
+}
+
+/// Holm within each family, then the verdict rule: supported if Holm rejects; contradicted if the
+/// opposite one-sided test rejects at α without correction; else not supported.
+fn decide_family(tests: &mut [&mut Test]) -> Result<()> {
+    let p: Vec<f64> = tests.iter().map(|t| t.p).collect();
+    let decisions = rlstats::holm(&p, ALPHA).map_err(|e| stats_err("Holm", e))?;
+    for (t, d) in tests.iter_mut().zip(decisions) {
+        t.p_holm = d.adjusted_p;
+        t.verdict = if d.reject {
+            Verdict::Supported
+        } else if t.p_opposite <= ALPHA {
+            Verdict::Contradicted
+        } else {
+            Verdict::NotSupported
+        };
+    }
+    Ok(())
+}
+
+/// Every claim of [`CLAIMS`], tested and decided under both statistics.
+pub fn decide_claims(runs: &[MarkedRun], settings: &Settings) -> Result<Vec<ClaimOutcome>> {
+    let mut out = Vec::new();
+    for c in &CLAIMS {
+        let n = (arm_of(runs, c.better, c.map).len(), arm_of(runs, c.worse, c.map).len());
+        out.push(ClaimOutcome {
+            claim: *c,
+            n,
+            s: test(c, runs, &settings.statistic_marks)?,
+            committed: test(c, runs, &settings.committed_marks)?,
+        });
+    }
+    for family in [Family::Primary, Family::Secondary] {
+        let mut s: Vec<&mut Test> = Vec::new();
+        let mut committed: Vec<&mut Test> = Vec::new();
+        for o in out.iter_mut().filter(|o| o.claim.family == family) {
+            s.push(&mut o.s);
+            committed.push(&mut o.committed);
+        }
+        decide_family(&mut s)?;
+        decide_family(&mut committed)?;
+    }
+    Ok(out)
+}
+
+/// The recovery ratio of one MN on one map.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RecoveryRow {
+    /// The map.
+    pub map: String,
+    /// The MN's arm.
+    pub arm: &'static str,
+    /// R with its CI, when the protocol reports it (V2 supported on the map).
+    pub recovery: Option<rlstats::Recovery>,
+    /// Why R is not reported, when it is not.
+    pub note: Option<String>,
+}
+
+/// R = (S_MN − S_ER) / (S_oracle − S_ER) under learner S for the frozen and the fine-tuned MN, on
+/// each map where V2 is supported (docs/PROTOCOL.md); each arm's runs resampled on their own.
+pub fn recovery_ratios(runs: &[MarkedRun], outcomes: &[ClaimOutcome], settings: &Settings) -> Result<Vec<RecoveryRow>> {
+    let mut rows = Vec::new();
+    for map in [T1, T2] {
+        let v2 = outcomes.iter().find(|o| o.claim.map == map && o.claim.better == "S: oracle" && o.claim.worse == "S: ER");
+        for arm in ["S: frozen MN", "S: fine-tuned MN"] {
+            let shaped = statistics(&arm_of(runs, arm, map), &settings.statistic_marks)?;
+            let row = |recovery, note: Option<String>| RecoveryRow { map: map.to_string(), arm, recovery, note };
+            match v2 {
+                Some(v2) if v2.s.verdict == Verdict::Supported && !shaped.is_empty() => {
+                    let er = statistics(&arm_of(runs, "S: ER", map), &settings.statistic_marks)?;
+                    let oracle = statistics(&arm_of(runs, "S: oracle", map), &settings.statistic_marks)?;
+                    let r = rlstats::recovery_ratio_ci(&shaped, &er, &oracle, RESAMPLES, 0.95, settings.bootstrap_seed)
+                        .map_err(|e| stats_err("recovery ratio", e))?;
+                    rows.push(row(Some(r), None));
+                }
+                Some(v2) if v2.s.verdict != Verdict::Supported => {
+                    rows.push(row(None, Some(format!("not reported: {} is {}", v2.claim.id, v2.s.verdict.label()))))
+                }
+                _ => rows.push(row(None, Some("not reported: no runs".into()))),
+            }
+        }
+    }
+    Ok(rows)
+}
+
+fn pct(x: f64) -> String {
+    if x.is_nan() {
+        "–".into()
+    } else {
+        format!("{:.1} %", 100.0 * x)
+    }
+}
+
+fn pct_ci(i: &Interval) -> String {
+    format!("{:.1} % [{:.1}, {:.1}]", 100.0 * i.point, 100.0 * i.lo, 100.0 * i.hi)
+}
+
+fn p_text(p: f64) -> String {
+    if p < 0.001 {
+        format!("{p:.1e}")
+    } else {
+        format!("{p:.3}")
+    }
+}
+
+fn bound(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.2}")
+    } else if x > 0.0 {
+        "+∞".into()
+    } else {
+        "−∞".into()
+    }
+}
+
+/// The verdicts table, both statistics, and R (Markdown).
+pub fn verdicts_markdown(outcomes: &[ClaimOutcome], recovery: &[RecoveryRow], settings: &Settings, missing: usize) -> String {
+    let k = |m: &[u64]| m.iter().map(|x| format!("{}k", x / 1000)).collect::<Vec<_>>().join(", ");
+    let mut md = String::new();
+    if missing > 0 {
+        md.push_str(&format!(
+            "**Not final: {missing} runs of the protocol are not finished.** A claim whose arms have no runs counts with \
+             p = 1; the verdicts below are computed on the runs in.\n\n"
+        ));
+    }
+    md.push_str(&format!(
+        "S is each run's mean deterministic success at {}; the committed statistic averages {}. One-sided \
+         Mann–Whitney, Holm within each family (α = {ALPHA}); contradicted: the opposite test rejects at α without correction.\n\n",
+        k(&settings.statistic_marks),
+        k(&settings.committed_marks)
+    ));
+    md.push_str(
+        "| claim | family | map | statement | n | mean S (better / worse) | p | Holm p | verdict | committed statistic: means, p, Holm p, verdict |\n\
+         |---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for o in outcomes {
+        let c = &o.claim;
+        let flag = if o.flagged() { " ⚑" } else { "" };
+        md.push_str(&format!(
+            "| {} | {} | {} | {}: {} vs {} | {} + {} | {} / {} | {} | {} | **{}**{flag} | {} / {}, {}, {}, {} |\n",
+            c.id,
+            if c.family == Family::Primary { "primary" } else { "secondary" },
+            c.map,
+            c.statement,
+            c.better,
+            c.worse,
+            o.n.0,
+            o.n.1,
+            pct(o.s.means.0),
+            pct(o.s.means.1),
+            p_text(o.s.p),
+            p_text(o.s.p_holm),
+            o.s.verdict.label(),
+            pct(o.committed.means.0),
+            pct(o.committed.means.1),
+            p_text(o.committed.p),
+            p_text(o.committed.p_holm),
+            o.committed.verdict.label()
+        ));
+    }
+    if outcomes.iter().any(ClaimOutcome::flagged) {
+        md.push_str("\n⚑: the two statistics give different verdicts.\n");
+    }
+    md.push_str(
+        "\n**Recovery ratio** R = (S_MN − S_ER) / (S_oracle − S_ER), learner S, 95 % percentile bootstrap \
+         (10 000 resamples of each arm on its own, seed 0); reported only where V2 is supported. A resample where the \
+         oracle gains nothing counts as ±∞; with more than 2.5 % of them a bound is infinite.\n\n\
+         | map | MN | R | 95 % CI | resamples without an oracle gain |\n|---|---|---|---|---|\n",
+    );
+    for r in recovery {
+        match (&r.recovery, &r.note) {
+            (Some(x), _) => md.push_str(&format!(
+                "| {} | {} | {:.2} | [{}, {}] | {:.1} % |\n",
+                r.map,
+                r.arm,
+                x.interval.point,
+                bound(x.interval.lo),
+                bound(x.interval.hi),
+                100.0 * x.degenerate_fraction
+            )),
+            (None, note) => md.push_str(&format!("| {} | {} | – | – | {} |\n", r.map, r.arm, note.as_deref().unwrap_or(""))),
+        }
+    }
+    md
+}
+
+fn bootstrap_mean(x: &[f64], seed: u64) -> Result<Interval> {
+    rlstats::stratified_bootstrap_ci(&[x.to_vec()], Aggregate::Mean.statistic(), RESAMPLES, 0.95, seed)
+        .map_err(|e| stats_err("bootstrap", e))
+}
+
+/// Every arm's success at each mark (mean with its CI, and IQM), S, and how its runs end: the runs
+/// stuck at 0 % at the budget, each end state with a Wilson CI, the median first mark at ≥ the solve
+/// threshold, and the median wall time (Markdown).
+pub fn arms_markdown(runs: &[MarkedRun], arms: &[Arm], settings: &Settings) -> Result<String> {
+    let mut md =
+        String::from("**Success per mark** (mean over runs with a 95 % bootstrap CI; IQM after the slash)\n\n| map | arm | runs | S |");
+    for m in &settings.marks {
+        md.push_str(&format!(" {}k |", m / 1000));
+    }
+    md.push_str(&format!("\n|---|---|---|---|{}\n", "---|".repeat(settings.marks.len())));
+    let mut ends = String::from("**How runs end**\n\n| map | arm | runs | at 0 % at the budget |");
+    for s in END_STATES {
+        ends.push_str(&format!(" {} |", end_state_label(s)));
+    }
+    ends.push_str(&format!(
+        " median first mark ≥ {:.0} % (KM) | median wall time |\n|---|---|---|---|{}---|---|\n",
+        100.0 * settings.solve_threshold,
+        "---|".repeat(END_STATES.len())
+    ));
+    let wilson = |k: usize, n: usize| -> Result<String> {
+        let ci = rlstats::wilson_interval(k, n, 0.95).map_err(|e| stats_err("Wilson", e))?;
+        Ok(format!("{k} / {n} ({:.0} %, {:.0}–{:.0})", 100.0 * ci.point, 100.0 * ci.lo, 100.0 * ci.hi))
+    };
+    for map in [T1, T2] {
+        for arm in arms {
+            let these = arm_of(runs, arm.label, map);
+            if these.is_empty() {
+                continue;
+            }
+            let n = these.len();
+            let s = statistics(&these, &settings.statistic_marks)?;
+            md.push_str(&format!("| {map} | {} | {n} | {} |", arm.label, pct_ci(&bootstrap_mean(&s, settings.bootstrap_seed)?)));
+            for m in &settings.marks {
+                let at: Vec<f64> = these.iter().filter_map(|r| r.success.get(m).copied()).collect();
+                if at.len() < n {
+                    md.push_str(" – |");
+                    continue;
+                }
+                let iqm = rlstats::iqm(&at).map_err(|e| stats_err("IQM", e))?;
+                md.push_str(&format!(" {} / {:.0} % |", pct_ci(&bootstrap_mean(&at, settings.bootstrap_seed)?), 100.0 * iqm));
+            }
+            md.push('\n');
+            let last = settings.marks.last().copied().unwrap_or(settings.budget);
+            let stuck = these.iter().filter(|r| r.success.get(&last).is_some_and(|&s| s == 0.0)).count();
+            ends.push_str(&format!("| {map} | {} | {n} | {} |", arm.label, wilson(stuck, n)?));
+            for state in END_STATES {
+                let k = these.iter().filter(|r| r.end_state == Some(state)).count();
+                ends.push_str(&format!(" {} |", wilson(k, n)?));
+            }
+            let km = kaplan_meier(&these, settings)?;
+            let median = km.iter().find(|p| p.1 >= 0.5).map_or("not reached".to_string(), |p| format!("{}k", p.0 as u64 / 1000));
+            let walls: Vec<f64> = these.iter().map(|r| r.wall_seconds).collect();
+            let wall = rlstats::median(&walls).map_err(|e| stats_err("wall time", e))?;
+            ends.push_str(&format!(" {median} | {wall:.0} s |\n"));
+        }
+    }
+    md.push('\n');
+    md.push_str(&ends);
+    md.push_str(&format!(
+        "\nAt 0 %: deterministic success 0 at the last mark. End states from each run's last {} training episodes \
+         (`EndStateRule::default()`); Wilson 95 % CIs. Kaplan–Meier: the first mark at which a run's success is ≥ {:.0} %, \
+         censored at {}k env steps.\n",
+        EndStateRule::default().window,
+        100.0 * settings.solve_threshold,
+        settings.budget / 1000
+    ));
+    Ok(md)
+}
+
+/// The Kaplan–Meier fraction of `runs` at ≥ the solve threshold by each mark: (mark, fraction).
+fn kaplan_meier(runs: &[&MarkedRun], settings: &Settings) -> Result<Vec<(f64, f64)>> {
+    let obs: Vec<Observation> = runs
+        .iter()
+        .map(|r| match r.first_mark_at(settings.solve_threshold) {
+            Some(m) => Observation::solved_at(m as f64),
+            None => Observation::censored_at(settings.budget as f64),
+        })
+        .collect();
+    Ok(rlstats::kaplan_meier(&obs).map_err(|e| stats_err("Kaplan–Meier", e))?.iter().map(|p| (p.time, p.fraction_solved)).collect())
+}
+
+/// Two rows of panels, one per map: the mean success against env steps with its 95 % bootstrap
+/// band, and the Kaplan–Meier fraction of runs at ≥ the solve threshold.
+pub fn panels(runs: &[MarkedRun], arms: &[Arm], settings: &Settings) -> Result<Vec<LineChart>> {
+    let mut curves = Vec::new();
+    let mut km = Vec::new();
+    for map in [T1, T2] {
+        let mut chart =
+            LineChart::new(format!("{map}: deterministic success"), "env steps", "success (100 fixed resets)").y_range(0.0, 1.05);
+        let mut km_chart = LineChart::new(
+            format!("{map}: runs at ≥ {:.0} %", 100.0 * settings.solve_threshold),
+            "env steps",
+            "fraction of runs (Kaplan–Meier)",
+        )
+        .y_range(0.0, 1.05);
+        let mut any = false;
+        for arm in arms {
+            let these = arm_of(runs, arm.label, map);
+            if these.is_empty() {
+                continue;
+            }
+            any = true;
+            let points: Vec<Points> = these.iter().map(|r| r.success.iter().map(|(&m, &s)| (m as f64, s)).collect()).collect();
+            let (mean, band) = figures::mean_and_ci_band(&points, settings.bootstrap_seed);
+            chart = chart.series(Series { label: format!("{} ({} runs)", arm.label, these.len()), points: mean, band: Some(band) });
+            let mut steps = vec![(0.0, 0.0)];
+            let mut last = 0.0;
+            for (t, f) in kaplan_meier(&these, settings)? {
+                steps.push((t, last));
+                steps.push((t, f));
+                last = f;
+            }
+            steps.push((settings.budget as f64, last));
+            km_chart = km_chart.series(Series::new(arm.label.to_string(), steps));
+        }
+        if any {
+            curves.push(chart);
+            km.push(km_chart);
+        }
+    }
+    curves.extend(km);
+    Ok(curves)
+}
+
+/// One row per run: arm, map, seed, S, the committed statistic, the success at every mark, the end
+/// state, wall time, env steps, and the sha256 of its final policy weights (CSV).
+pub fn runs_csv(runs: &[MarkedRun], settings: &Settings) -> Result<String> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let mut header: Vec<String> = ["arm", "map", "seed", "s", "s_committed"].iter().map(|s| s.to_string()).collect();
+    header.extend(settings.marks.iter().map(|m| format!("success_{m}")));
+    header.extend(["end_state", "wall_seconds", "env_steps", "policy_sha256"].iter().map(|s| s.to_string()));
+    let csv_err = |e: csv::Error| Error::Config { file: "runs.csv".into(), message: e.to_string() };
+    w.write_record(&header).map_err(csv_err)?;
+    for r in runs {
+        let mut row = vec![
+            r.arm.clone(),
+            r.map.clone(),
+            r.seed.to_string(),
+            format!("{:.4}", r.statistic(&settings.statistic_marks)?),
+            format!("{:.4}", r.statistic(&settings.committed_marks)?),
+        ];
+        row.extend(settings.marks.iter().map(|m| r.success.get(m).map_or(String::new(), |s| format!("{s}"))));
+        row.push(r.end_state.map_or("none", end_state_label).to_string());
+        row.push(format!("{:.1}", r.wall_seconds));
+        row.push(r.env_steps.to_string());
+        row.push(crate::provenance::sha256_file(&r.dir.join("policy").join("weights.safetensors"))?);
+        w.write_record(&row).map_err(csv_err)?;
+    }
+    let bytes = w.into_inner().map_err(|e| Error::Config { file: "runs.csv".into(), message: e.to_string() })?;
+    Ok(String::from_utf8(bytes).expect("CSV of UTF-8 fields"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(arm: &str, map: &str, seed: u64, success: &[(u64, f64)]) -> MarkedRun {
+        MarkedRun {
+            arm: arm.into(),
+            map: map.into(),
+            seed,
+            success: success.iter().copied().collect(),
+            wall_seconds: 10.0 + seed as f64,
+            env_steps: 200_000,
+            end_state: Some(EndState::Solved),
+            dir: PathBuf::from(format!("/runs/{arm}/{seed}")),
+        }
+    }
+
+    fn flat(arm: &str, map: &str, seed: u64, s: f64) -> MarkedRun {
+        run(arm, map, seed, &Settings::protocol().marks.iter().map(|&m| (m, s)).collect::<Vec<_>>())
+    }
+
+    #[test]
+    fn the_statistic_averages_its_marks_and_names_a_missing_one() {
+        let r = run("S: ER", T1, 1, &[(25_000, 0.2), (50_000, 0.4), (100_000, 0.6), (200_000, 1.0)]);
+        assert!((r.statistic(&[25_000, 50_000, 100_000, 200_000]).unwrap() - 0.55).abs() < 1e-12);
+        assert!((r.statistic(&[50_000, 100_000, 200_000]).unwrap() - 2.0 / 3.0).abs() < 1e-12);
+        let err = r.statistic(&[75_000]).unwrap_err().to_string();
+        assert!(err.contains("/runs/S: ER/1/marks.csv") && err.contains("75000"), "{err}");
+        assert_eq!(r.first_mark_at(0.5), Some(100_000));
+        assert_eq!(r.first_mark_at(1.1), None);
+    }
+
+    #[test]
+    fn claims_are_decided_with_holm_within_each_family() {
+        let mut runs = Vec::new();
+        for seed in 0..8 {
+            // The oracle beats ER on both maps by a wide margin; every other arm equals ER.
+            for map in [T1, T2] {
+                runs.push(flat("S: ER", map, seed, 0.1 + 0.01 * seed as f64));
+                runs.push(flat("S: oracle", map, seed, 0.9 + 0.01 * seed as f64));
+                runs.push(flat("S: frozen MN", map, seed, 0.1 + 0.01 * seed as f64 + 0.005));
+                runs.push(flat("S: fine-tuned MN", map, seed, 0.02 + 0.001 * seed as f64));
+            }
+        }
+        let out = decide_claims(&runs, &Settings::protocol()).unwrap();
+        assert_eq!(out.len(), 12);
+        let get = |id: &str| out.iter().find(|o| o.claim.id == id).unwrap();
+        // Complete separation of 8 against 8: exact one-sided p = 1 / C(16, 8) = 1/12870; Holm over 8 tests.
+        let v2a = get("V2a");
+        assert!((v2a.s.p - 1.0 / 12870.0).abs() < 1e-12, "{v2a:?}");
+        assert_eq!(v2a.s.verdict, Verdict::Supported);
+        assert!((v2a.s.p_holm - 8.0 / 12870.0).abs() < 1e-12, "{v2a:?}");
+        assert_eq!(get("V2b").s.verdict, Verdict::Supported);
+        // The E arms have no runs: p = 1, not supported, and counted in Holm.
+        let v6a = get("V6a");
+        assert_eq!((v6a.n, v6a.s.p, v6a.s.verdict), ((0, 0), 1.0, Verdict::NotSupported));
+        // The fine-tuned MN sits below every frozen-MN run: V3 is contradicted.
+        assert_eq!(get("V3a").s.verdict, Verdict::Contradicted);
+        assert!(!get("V1a").flagged());
+        // R needs V2: the frozen MN recovers 0.005 of the oracle's 0.8.
+        let rec = recovery_ratios(&runs, &out, &Settings::protocol()).unwrap();
+        assert_eq!(rec.len(), 4);
+        let r = rec[0].recovery.as_ref().unwrap();
+        assert_eq!(rec[0].arm, "S: frozen MN");
+        assert!((r.interval.point - 0.005 / 0.8).abs() < 1e-9, "{r:?}");
+        let md = verdicts_markdown(&out, &rec, &Settings::protocol(), 3);
+        assert!(md.contains("Not final: 3 runs") && md.contains("| V2a | primary | t_map_1_v2 |"), "{md}");
+    }
+
+    #[test]
+    fn recovery_is_not_reported_where_the_oracle_is_not_supported() {
+        let runs: Vec<MarkedRun> = (0..6)
+            .flat_map(|seed| {
+                let s = 0.5 + 0.01 * seed as f64;
+                [flat("S: ER", T1, seed, s), flat("S: oracle", T1, seed, s), flat("S: frozen MN", T1, seed, s)]
+            })
+            .collect();
+        let out = decide_claims(&runs, &Settings::protocol()).unwrap();
+        let rec = recovery_ratios(&runs, &out, &Settings::protocol()).unwrap();
+        assert!(rec[0].recovery.is_none() && rec[0].note.as_deref().unwrap().contains("V2a is not supported"), "{rec:?}");
+        assert!(rec[2].note.as_deref().unwrap().contains("no runs") || rec[2].note.as_deref().unwrap().contains("V2b"), "{rec:?}");
+    }
+
+    #[test]
+    fn the_arm_table_counts_stuck_runs_and_the_km_median() {
+        let settings = Settings::protocol();
+        let mut runs = vec![
+            run("S: ER", T1, 1, &settings.marks.iter().map(|&m| (m, 0.0)).collect::<Vec<_>>()),
+            run("S: ER", T1, 2, &settings.marks.iter().map(|&m| (m, if m >= 50_000 { 0.95 } else { 0.3 })).collect::<Vec<_>>()),
+            run("S: ER", T1, 3, &settings.marks.iter().map(|&m| (m, if m >= 100_000 { 0.92 } else { 0.0 })).collect::<Vec<_>>()),
+        ];
+        runs[0].end_state = Some(EndState::SurvivesWithoutArriving);
+        let md = arms_markdown(&runs, &ARMS, &settings).unwrap();
+        // 1 of 3 stuck: Wilson [0.0615, 0.7923]; the KM curve reaches 2/3 at 100k, so its median is 100k.
+        assert!(md.contains("| t_map_1_v2 | S: ER | 3 | 1 / 3 (33 %, 6–79) |"), "{md}");
+        assert!(md.contains("| 100k | 12 s |"), "{md}");
+        let panels = panels(&runs, &ARMS, &settings).unwrap();
+        assert_eq!(panels.len(), 2);
+    }
+
+    #[test]
+    fn a_bad_marks_csv_names_the_file_and_the_field() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("marks.csv"), "mark,env_steps,episodes,success_rate\n25000,26624,10,1.5\n").unwrap();
+        let err = read_marks(dir.path()).unwrap_err().to_string();
+        assert!(err.contains("marks.csv") && err.contains("success_rate"), "{err}");
+        std::fs::write(dir.path().join("marks.csv"), "mark,success_rate\nx,0.5\n").unwrap();
+        assert!(read_marks(dir.path()).unwrap_err().to_string().contains("row 1"));
+        std::fs::write(dir.path().join("marks.csv"), "mark,env_steps,success_rate\n25000,26624,0.5\n50000,51200,1\n").unwrap();
+        assert_eq!(read_marks(dir.path()).unwrap(), [(25_000, 0.5), (50_000, 1.0)].into_iter().collect());
+    }
+}
