@@ -177,6 +177,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     ];
     let csv = mapless::output::csv_text(&header, csv_rows);
     std::fs::create_dir_all(&tables)?;
+    let inputs = mapless::provenance::dataset_and_networks(&data_prefix, &[("pre-trained MN", &pre.mn), ("meta-trained CAML", &pre.caml)]);
+    mapless::output::write(tables.join("provenance.md"), mapless::provenance::provenance_markdown(&inputs)?.as_bytes())?;
+    // C6's per-run table (the dynamic-map runs; C7's is table4_transfer_runs.csv).
+    mapless::output::write(tables.join("runs.csv"), mapless::report::runs_csv(&summaries, &[], |_| Vec::new()).as_bytes())?;
     mapless::output::write(tables.join("table4.md"), md.as_bytes())?;
     mapless::output::write(tables.join("table4.csv"), csv.as_bytes())?;
     println!("\nTable 4:\n{md}");

@@ -6,7 +6,14 @@
 //! cargo run --release --example shaping_ceiling -- --analyse  # only the analysis of the runs already in
 //! cargo run --release --example shaping_ceiling -- --quick    # a demonstration: the primary arms, 3 seeds, 50k env steps
 //! cargo run --release --example shaping_ceiling -- --smoke --out /tmp/c   # seconds: tiny networks (the tests)
+//! cargo run --release --example shaping_ceiling -- --ledger docs/results/protocol_v3/runs.csv  # with the committed runs
 //! ```
+//!
+//! A run directory holds megabytes (logs, checkpoints, the policy at every mark), so the protocol's
+//! finished runs are committed as one row each in a ledger, `docs/results/protocol_v3/runs.csv`.
+//! With `--ledger` its runs are not trained again and count in the analysis; a run finished here
+//! that the ledger also holds must reproduce its row (the same policy sha256 and marks), and the
+//! merged table is written back, so a later session or machine goes on where the last one stopped.
 //!
 //! The protocol's arms are its committed experiment configs, `assets/experiments/protocol_v3_*.ron`,
 //! trained as `mapless train --config` trains them: finished runs are skipped, so the example
@@ -32,11 +39,11 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::Parser;
-use mapless::config::ExperimentConfig;
+use mapless::config::{map_label, ExperimentConfig, RunSpec};
 use mapless::report::ceiling::{self, Arm, MarkedRun, Settings, ARMS, PRIMARY_ARMS};
 use mapless::report::figures::save_panels;
 use mapless::run::cache::{ensure_mn_data, ensure_pretrained, PretrainPlan};
-use mapless::run::{parse_shard, run_experiment_shard};
+use mapless::run::{parse_shard, run_experiment_specs, shard_runs};
 
 /// Protocol v3: train its arms, decide its claims, estimate R.
 #[derive(Parser)]
@@ -62,6 +69,12 @@ struct Args {
     /// Runs in parallel (overrides the configs' `jobs`).
     #[arg(long)]
     jobs: Option<usize>,
+    /// A ledger of finished runs (a `runs.csv` this example wrote, e.g. the committed
+    /// `docs/results/protocol_v3/runs.csv`): its runs are not trained again and count in the
+    /// analysis, a local run of the same seed must reproduce its row, and the merged table is
+    /// written back to it.
+    #[arg(long)]
+    ledger: Option<PathBuf>,
 }
 
 /// The six configs behind the arms, each loaded once, in the order of [`ARMS`].
@@ -147,12 +160,24 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         configs.push((path, config));
     }
 
-    // 3. Train (finished runs are skipped).
+    // 3. Train (finished runs, and the ledger's, are skipped).
+    let ledger = match &args.ledger {
+        Some(path) if path.exists() => ceiling::read_ledger(path, &settings)?,
+        _ => Vec::new(),
+    };
     if !args.analyse {
         let shard = args.shard.as_deref().map(parse_shard).transpose()?;
         for (path, config) in &configs {
+            let in_ledger = |spec: &RunSpec| {
+                ledger.iter().any(|r| {
+                    r.map == map_label(&spec.map)
+                        && r.seed == spec.seed
+                        && arms.iter().any(|a| a.label == r.arm && a.config == config.name && a.method == spec.method)
+                })
+            };
+            let specs: Vec<RunSpec> = shard_runs(config, shard).into_iter().filter(|spec| !in_ledger(spec)).collect();
             let t0 = Instant::now();
-            let done = run_experiment_shard(config, shard, false)?;
+            let done = run_experiment_specs(config, &specs, false)?;
             println!(
                 "{}: {} runs in {:.0} s (into {})",
                 path.display(),
@@ -163,13 +188,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
 
-    // 4. The analysis of every finished run.
+    // 4. The analysis of every finished run, here or in the ledger.
     let mut runs: Vec<MarkedRun> = Vec::new();
     let mut missing = 0;
     for arm in &arms {
         let (_, config) = configs.iter().find(|(_, c)| c.name == arm.config).expect("every arm's config is loaded");
-        let (these, left) = ceiling::arm_runs(arm, config)?;
-        println!("{}: {} runs finished, {left} to go", arm.label, these.len());
+        let (local, _) = ceiling::arm_runs(arm, config)?;
+        let here = local.len();
+        let ours: Vec<MarkedRun> = ledger.iter().filter(|r| r.arm == arm.label).cloned().collect();
+        let these = ceiling::merge_ledger(local, &ours)?;
+        let expected = config.runs().iter().filter(|r| r.method == arm.method).count();
+        let left = expected.saturating_sub(these.len());
+        println!("{}: {} runs finished ({here} here, {} from the ledger), {left} to go", arm.label, these.len(), these.len() - here);
         runs.extend(these);
         missing += left;
     }
@@ -184,13 +214,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     write("verdicts.md", &verdicts)?;
     write("arms.md", &ceiling::arms_markdown(&runs, &arms, &settings)?)?;
-    write("runs.csv", &ceiling::runs_csv(&runs, &settings)?)?;
+    let table = ceiling::runs_csv(&runs, &settings)?;
+    write("runs.csv", &table)?;
+    if let Some(path) = &args.ledger {
+        mapless::output::write(path, table.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
     save_panels(out.join("curves.png"), &ceiling::panels(&runs, &arms, &settings)?, 620, 420)?;
     let mut inputs: Vec<(String, PathBuf)> = configs.iter().map(|(p, _)| ("config".to_string(), p.clone())).collect();
-    inputs.push(("Pre-data set".into(), data_prefix.with_extension("ron")));
-    inputs.push(("Pre-data set".into(), data_prefix.with_extension("safetensors")));
-    inputs.push(("pre-trained MN".into(), pretrained.mn.clone()));
-    inputs.push(("random MN".into(), random.mn.clone()));
+    inputs
+        .extend(mapless::provenance::dataset_and_networks(&data_prefix, &[("pre-trained MN", &pretrained.mn), ("random MN", &random.mn)]));
     write("provenance.md", &mapless::provenance::provenance_markdown(&inputs)?)?;
     println!("\n{verdicts}");
     println!(

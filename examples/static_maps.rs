@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::Parser;
-use mapless::config::{map_label, method_slug, DataConfig, ExperimentConfig, RunSpec, TrainConfig};
+use mapless::config::{method_slug, DataConfig, ExperimentConfig, RunSpec, TrainConfig};
 use mapless::report::claims::{self, ClaimResult};
 use mapless::report::figures::{mean_and_ci_band, save_panels, LineChart, Series};
 use mapless::report::stats::{fmt_rate_ci, km_panels, km_series, rate_ci, select, statistics_markdown, RunOutcome};
@@ -128,6 +128,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let figures = o.out.join("figures");
     std::fs::create_dir_all(&tables)?;
     write_table2(&summaries, &o.maps, &tables)?;
+    // What every figure below depends on: the commit, the Pre-data set and the networks, by sha256.
+    let inputs = mapless::provenance::dataset_and_networks(&data_prefix, &[("pre-trained MN", &pre.mn), ("meta-trained CAML", &pre.caml)]);
+    mapless::output::write(tables.join("provenance.md"), mapless::provenance::provenance_markdown(&inputs)?.as_bytes())?;
     // The statistics of docs/PROTOCOL.md beside the paper's metrics, and the time-to-solve curves.
     let outcomes: Vec<RunOutcome> = summaries.iter().map(RunOutcome::from).collect();
     let maps = o.maps.to_vec();
@@ -245,33 +248,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 fn write_table2(summaries: &[RunSummary], maps: &[String], tables: &Path) -> Result<(), Box<dyn std::error::Error>> {
     let rows = table_rows(summaries, maps, &METHODS);
     let (md, csv) = mapless::report::format_table(&rows);
-    let per_run_rows = summaries.iter().map(|s| {
-        vec![
-            map_label(&s.spec.map),
-            s.spec.method.label().to_string(),
-            s.spec.seed.to_string(),
-            s.max_success_rate.to_string(),
-            s.training_iterations.map(|v| v.to_string()).unwrap_or_default(),
-            s.iterations.to_string(),
-            s.eval.success_rate.to_string(),
-            s.eval_stochastic.as_ref().map(|e| e.success_rate.to_string()).unwrap_or_default(),
-            format!("{:.1}", s.wall_seconds),
-            s.env_steps.to_string(),
-        ]
-    });
-    let header = [
-        "map",
-        "method",
-        "seed",
-        "max_success_rate",
-        "training_iterations",
-        "iterations",
-        "eval_success_rate",
-        "eval_stochastic_success_rate",
-        "wall_seconds",
-        "env_steps",
-    ];
-    let per_run = mapless::output::csv_text(&header, per_run_rows);
+    let per_run = mapless::report::runs_csv(summaries, &[], |_| Vec::new());
     mapless::output::write(tables.join("table2.csv"), csv.as_bytes())?;
     mapless::output::write(tables.join("table2.md"), md.as_bytes())?;
     mapless::output::write(tables.join("runs.csv"), per_run.as_bytes())?;
@@ -449,6 +426,11 @@ fn fig13(
         fmt_iterations(si)
     );
     mapless::output::write(tables.join("fig13.md"), md.as_bytes())?;
+    // C5's per-run table: which start each gt_map_2 run had, then the runs.csv columns.
+    let both: Vec<RunSummary> = transfer.iter().chain(scratch).cloned().collect();
+    let start =
+        |s: &RunSummary| vec![if transfer.iter().any(|t| t.spec.dir == s.spec.dir) { "from_t_map_1" } else { "from_scratch" }.to_string()];
+    mapless::output::write(tables.join("fig13_runs.csv"), mapless::report::runs_csv(&both, &["start"], start).as_bytes())?;
     println!("\nFig. 13 (gt_map_2):\n{md}");
     Ok(())
 }

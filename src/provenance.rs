@@ -36,6 +36,17 @@ pub fn provenance_markdown(files: &[(String, PathBuf)]) -> Result<String> {
     Ok(md)
 }
 
+/// The inputs every MN result depends on, labelled for [`provenance_markdown`]: the Pre-data
+/// set's two files (`prefix.ron`, `prefix.safetensors`), then each of `networks`.
+pub fn dataset_and_networks(prefix: &Path, networks: &[(&str, &Path)]) -> Vec<(String, PathBuf)> {
+    let mut inputs = vec![
+        ("Pre-data set".to_string(), prefix.with_extension("ron")),
+        ("Pre-data set".to_string(), prefix.with_extension("safetensors")),
+    ];
+    inputs.extend(networks.iter().map(|(label, path)| (label.to_string(), path.to_path_buf())));
+    inputs
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -161,9 +161,21 @@ fn shaping_ceiling_smoke_trains_the_primary_arms_and_decides_every_claim() {
     let provenance = std::fs::read_to_string(out.join("provenance.md")).unwrap();
     assert_eq!(provenance.matches("sha256 `").count(), 5 + 4, "five configs, the data set's two files, two MNs:\n{provenance}");
     assert_eq!(&std::fs::read(out.join("curves.png")).unwrap()[1..4], b"PNG");
-    // A second call trains nothing: every run is finished, and the analysis is the same.
-    let again = run_with("shaping_ceiling", &out, &["--analyse"]);
-    assert!(again.contains("S: ER: 2 runs finished, 0 to go"), "{again}");
+    // A second call trains nothing: every run is finished, and the analysis is the same; with
+    // `--ledger` it writes the ledger.
+    let ledger = out.join("ledger.csv");
+    let ledger_arg = ledger.to_str().unwrap();
+    let again = run_with("shaping_ceiling", &out, &["--analyse", "--ledger", ledger_arg]);
+    assert!(again.contains("S: ER: 2 runs finished (2 here, 0 from the ledger), 0 to go"), "{again}");
+    assert_eq!(std::fs::read_to_string(out.join("runs.csv")).unwrap(), runs);
+    assert_eq!(std::fs::read_to_string(&ledger).unwrap(), runs);
+    // A run whose directory is gone (another session's machine) still counts from the ledger, and
+    // is not trained again.
+    std::fs::remove_dir_all(out.join("protocol_v3_s_er_oracle/t_map_1_v2/er/seed_1001")).unwrap();
+    let resumed = run_with("shaping_ceiling", &out, &["--ledger", ledger_arg]);
+    assert!(resumed.contains("S: ER: 2 runs finished (1 here, 1 from the ledger), 0 to go"), "{resumed}");
+    assert!(resumed.contains("protocol_v3_s_er_oracle.ron: 0 runs in"), "{resumed}");
+    assert!(!out.join("protocol_v3_s_er_oracle/t_map_1_v2/er/seed_1001").exists());
     assert_eq!(std::fs::read_to_string(out.join("runs.csv")).unwrap(), runs);
     std::fs::remove_dir_all(&out).unwrap();
 }

@@ -155,8 +155,10 @@ pub struct MarkedRun {
     pub env_steps: u64,
     /// How its training ended (`None`: no episodes logged).
     pub end_state: Option<EndState>,
-    /// Its directory.
-    pub dir: PathBuf,
+    /// The sha256 of its final policy weights (`policy/weights.safetensors`).
+    pub policy_sha256: String,
+    /// Where it was read from: its `marks.csv`, or the ledger that holds its row.
+    pub source: PathBuf,
 }
 
 impl MarkedRun {
@@ -165,7 +167,7 @@ impl MarkedRun {
         let mut sum = 0.0;
         for mark in marks {
             sum += self.success.get(mark).ok_or_else(|| Error::Config {
-                file: self.dir.join("marks.csv").display().to_string(),
+                file: self.source.display().to_string(),
                 message: format!("no row for mark {mark} (the statistic needs marks {marks:?})"),
             })?;
         }
@@ -215,11 +217,125 @@ pub fn arm_runs(arm: &Arm, config: &ExperimentConfig) -> Result<(Vec<MarkedRun>,
             wall_seconds: s.wall_seconds,
             env_steps: s.env_steps,
             end_state: run_end_state(&s.spec.dir, &rule)?,
-            dir: s.spec.dir.clone(),
+            policy_sha256: crate::provenance::sha256_file(&s.spec.dir.join("policy").join("weights.safetensors"))?,
+            source: s.spec.dir.join("marks.csv"),
         });
     }
     let missing = expected - runs.len();
     Ok((runs, missing))
+}
+
+/// Reads a ledger: a `runs.csv` that [`runs_csv`] wrote, one row per finished run, so that runs
+/// finished on another machine or in an earlier session count without their directories (which
+/// hold megabytes of logs and checkpoints each). Every field is checked; an error names the file,
+/// the row and the field.
+pub fn read_ledger(path: &Path, settings: &Settings) -> Result<Vec<MarkedRun>> {
+    let bad = |message: String| Error::Config { file: path.display().to_string(), message };
+    let mut reader = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
+    let headers = reader.headers().map_err(|e| bad(e.to_string()))?.clone();
+    let column = |name: &str| headers.iter().position(|h| h == name).ok_or_else(|| bad(format!("no column `{name}`")));
+    let (arm, map, seed, end, wall, steps, sha) = (
+        column("arm")?,
+        column("map")?,
+        column("seed")?,
+        column("end_state")?,
+        column("wall_seconds")?,
+        column("env_steps")?,
+        column("policy_sha256")?,
+    );
+    let mark_columns: Vec<(u64, usize)> =
+        settings.marks.iter().map(|&m| Ok((m, column(&format!("success_{m}"))?))).collect::<Result<_>>()?;
+    let mut runs = Vec::new();
+    for (i, record) in reader.records().enumerate() {
+        let record = record.map_err(|e| bad(format!("row {}: {e}", i + 1)))?;
+        let field =
+            |k: usize, name: &str| -> Result<&str> { record.get(k).ok_or_else(|| bad(format!("row {}: no field `{name}`", i + 1))) };
+        let number = |k: usize, name: &str| -> Result<f64> {
+            let text = field(k, name)?;
+            text.parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| bad(format!("row {}: field `{name}` is `{text}`, not a finite number", i + 1)))
+        };
+        let label = field(arm, "arm")?;
+        let arm_label = ARMS
+            .iter()
+            .find(|a| a.label == label)
+            .ok_or_else(|| bad(format!("row {}: field `arm` is `{label}`, not an arm of protocol v3", i + 1)))?
+            .label;
+        let mut success = BTreeMap::new();
+        for &(mark, k) in &mark_columns {
+            let name = format!("success_{mark}");
+            if field(k, &name)?.is_empty() {
+                continue;
+            }
+            let s = number(k, &name)?;
+            if !(0.0..=1.0).contains(&s) {
+                return Err(bad(format!("row {}: field `{name}` is {s}, not in [0, 1]", i + 1)));
+            }
+            success.insert(mark, s);
+        }
+        let end_text = field(end, "end_state")?;
+        let end_state = match end_text {
+            "none" => None,
+            text => Some(
+                *END_STATES
+                    .iter()
+                    .find(|s| end_state_label(**s) == text)
+                    .ok_or_else(|| bad(format!("row {}: field `end_state` is `{text}`, not an end state", i + 1)))?,
+            ),
+        };
+        let seed_text = field(seed, "seed")?;
+        let seed = seed_text.parse::<u64>().map_err(|_| bad(format!("row {}: field `seed` is `{seed_text}`, not a seed", i + 1)))?;
+        let steps_text = field(steps, "env_steps")?;
+        let env_steps = steps_text.parse::<u64>().map_err(|_| bad(format!("row {}: field `env_steps` is `{steps_text}`", i + 1)))?;
+        let policy_sha256 = field(sha, "policy_sha256")?.to_string();
+        if policy_sha256.len() != 64 || !policy_sha256.bytes().all(|b| b.is_ascii_hexdigit()) {
+            return Err(bad(format!("row {}: field `policy_sha256` is `{policy_sha256}`, not a sha256", i + 1)));
+        }
+        runs.push(MarkedRun {
+            arm: arm_label.to_string(),
+            map: field(map, "map")?.to_string(),
+            seed,
+            success,
+            wall_seconds: number(wall, "wall_seconds")?,
+            env_steps,
+            end_state,
+            policy_sha256,
+            source: path.to_path_buf(),
+        });
+    }
+    Ok(runs)
+}
+
+/// The runs of `local` (read from their directories) and of `ledger`, each (arm, map, seed) once.
+/// A run in both must agree: its policy sha256 and every mark (a re-run of the same seed on the
+/// same code reproduces it), else an error names the ledger and the run.
+pub fn merge_ledger(local: Vec<MarkedRun>, ledger: &[MarkedRun]) -> Result<Vec<MarkedRun>> {
+    let mut runs = local;
+    for row in ledger {
+        match runs.iter().find(|r| r.arm == row.arm && r.map == row.map && r.seed == row.seed) {
+            Some(r) if r.policy_sha256 != row.policy_sha256 || r.success != row.success => {
+                return Err(Error::Config {
+                    file: row.source.display().to_string(),
+                    message: format!(
+                        "{} on {} seed {}: the run in {} does not reproduce the ledger's row (policy sha256 {} against {}, marks {:?} against {:?})",
+                        row.arm,
+                        row.map,
+                        row.seed,
+                        r.source.display(),
+                        r.policy_sha256,
+                        row.policy_sha256,
+                        r.success,
+                        row.success
+                    ),
+                })
+            }
+            Some(_) => {}
+            None => runs.push(row.clone()),
+        }
+    }
+    Ok(runs)
 }
 
 fn arm_of<'a>(runs: &'a [MarkedRun], arm: &str, map: &str) -> Vec<&'a MarkedRun> {
@@ -625,7 +741,7 @@ pub fn runs_csv(runs: &[MarkedRun], settings: &Settings) -> Result<String> {
         row.push(r.end_state.map_or("none", end_state_label).to_string());
         row.push(format!("{:.1}", r.wall_seconds));
         row.push(r.env_steps.to_string());
-        row.push(crate::provenance::sha256_file(&r.dir.join("policy").join("weights.safetensors"))?);
+        row.push(r.policy_sha256.clone());
         w.write_record(&row).map_err(csv_err)?;
     }
     let bytes = w.into_inner().map_err(|e| Error::Config { file: "runs.csv".into(), message: e.to_string() })?;
@@ -645,7 +761,8 @@ mod tests {
             wall_seconds: 10.0 + seed as f64,
             env_steps: 200_000,
             end_state: Some(EndState::Solved),
-            dir: PathBuf::from(format!("/runs/{arm}/{seed}")),
+            policy_sha256: format!("{seed:064}"),
+            source: PathBuf::from(format!("/runs/{arm}/{seed}/marks.csv")),
         }
     }
 
@@ -730,6 +847,44 @@ mod tests {
         assert!(md.contains("| 100k | 12 s |"), "{md}");
         let panels = panels(&runs, &ARMS, &settings).unwrap();
         assert_eq!(panels.len(), 2);
+    }
+
+    #[test]
+    fn a_ledger_round_trips_merges_without_duplicates_and_rejects_a_run_that_does_not_reproduce() {
+        let settings = Settings::protocol();
+        let mut runs = vec![flat("S: ER", T1, 1, 0.5), flat("S: oracle", T2, 2, 1.0)];
+        runs[1].end_state = None;
+        runs[1].success.remove(&200_000);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("runs.csv");
+        // A run without its 200k mark has no S: only complete rows go into a ledger.
+        assert!(runs_csv(&runs, &settings).is_err());
+        runs[1].success.insert(200_000, 1.0);
+        std::fs::write(&path, runs_csv(&runs, &settings).unwrap()).unwrap();
+        let back = read_ledger(&path, &settings).unwrap();
+        assert_eq!(back.len(), 2);
+        for (a, b) in runs.iter().zip(&back) {
+            assert_eq!(
+                (&a.arm, &a.map, a.seed, &a.success, a.wall_seconds, a.env_steps, a.end_state),
+                (&b.arm, &b.map, b.seed, &b.success, b.wall_seconds, b.env_steps, b.end_state)
+            );
+            assert_eq!((&a.policy_sha256, &b.source), (&b.policy_sha256, &path));
+        }
+        // A local run that equals its ledger row counts once; a ledger-only row is added.
+        let merged = merge_ledger(vec![runs[0].clone()], &back).unwrap();
+        assert_eq!(merged.len(), 2);
+        // A local run that does not reproduce its row is an error naming the ledger and the run.
+        let mut other = runs[0].clone();
+        other.policy_sha256 = format!("{:064}", 7);
+        let err = merge_ledger(vec![other], &back).unwrap_err().to_string();
+        assert!(err.contains("runs.csv") && err.contains("S: ER on t_map_1_v2 seed 1") && err.contains("does not reproduce"), "{err}");
+        // A corrupt field names the file, the row and the field.
+        let text = std::fs::read_to_string(&path).unwrap().replace("S: oracle", "S: best");
+        std::fs::write(&path, text).unwrap();
+        let err = read_ledger(&path, &settings).unwrap_err().to_string();
+        assert!(err.contains("runs.csv") && err.contains("row 2") && err.contains("`arm`"), "{err}");
+        std::fs::write(&path, "arm,map\n").unwrap();
+        assert!(read_ledger(&path, &settings).unwrap_err().to_string().contains("no column `seed`"));
     }
 
     #[test]

@@ -12,7 +12,7 @@ use rlstats::{Alternative, Interval};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::report::stats::{fmt_rate_ci, rate_ci, RunOutcome};
+use crate::report::stats::{fmt_rate_ci, ranked_times, rate_ci, RunOutcome, CENSORED_RANK};
 
 /// The claims in Holm's family (docs/PROTOCOL.md, marked (H)).
 pub const FAMILY: [&str; 9] = ["C1a", "C1b", "C2a", "C2b", "C4b", "C5", "C6a", "C6b", "C7"];
@@ -24,9 +24,6 @@ pub const C2_MARGIN: f64 = 1.25;
 pub const C3_CEILING: f64 = 0.10;
 /// See [`C3_CEILING`].
 pub const C4A_FLOOR: f64 = 0.5;
-/// Where a censored run ranks in C2's scaled comparison: behind every solved run, scaled or not,
-/// and tied with the other censored runs.
-const CENSORED_RANK: f64 = 1e12;
 
 /// A claim's verdict (docs/PROTOCOL.md, "Verdicts").
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -116,8 +113,8 @@ pub fn fewer_iterations_claim(
     (b_label, b): (&str, &[&RunOutcome]),
 ) -> Result<ClaimResult> {
     let (x, y) = (times(a), times(b));
-    let (p, q) = both_ways(claim, &x, &y, true)?;
-    let p_later = rlstats::probability_of_improvement(&x, &y).map_err(|e| stats_err(claim, e))?;
+    let (p, q) = both_ways(claim, &ranked_times(a), &ranked_times(b), true)?;
+    let p_later = rlstats::probability_of_improvement(&ranked_times(a), &ranked_times(b)).map_err(|e| stats_err(claim, e))?;
     Ok(ClaimResult {
         claim: claim.into(),
         statement,
@@ -146,7 +143,7 @@ pub fn non_inferior_claim(claim: &str, map: &str, mnr: &[&RunOutcome], caml: &[&
         runs.iter().map(|r| if r.solved { r.time_to_solve * factor } else { CENSORED_RANK }).collect()
     };
     let p = rlstats::mann_whitney(&scaled(mnr, 1.0), &scaled(caml, C2_MARGIN), Alternative::Less).map_err(|e| stats_err(claim, e))?;
-    let q = rlstats::mann_whitney(&times(mnr), &times(caml), Alternative::Greater).map_err(|e| stats_err(claim, e))?;
+    let q = rlstats::mann_whitney(&ranked_times(mnr), &ranked_times(caml), Alternative::Greater).map_err(|e| stats_err(claim, e))?;
     Ok(ClaimResult {
         claim: claim.into(),
         statement: format!("ER+MNR needs no more iterations than ER+CAML on {map} (margin {C2_MARGIN}×)"),
@@ -440,6 +437,24 @@ mod tests {
         // Swapping the samples makes the opposite test reject: contradicted.
         let swapped = fewer_iterations_claim("C1a", "s".into(), ("ER", &b), ("ER+MNR", &a)).unwrap();
         assert_eq!(decide(&[swapped]).unwrap()[0].verdict, Verdict::Contradicted);
+    }
+
+    #[test]
+    fn a_run_that_solves_at_the_budget_ranks_ahead_of_censored_runs_in_every_test() {
+        // Three runs solve exactly at the budget, three never solve (censored there): the same time.
+        let at_budget: Vec<RunOutcome> = (0..3).map(|_| run(RewardKind::ErMnr, 1500.0, true)).collect();
+        let censored: Vec<RunOutcome> = (0..3).map(|_| run(RewardKind::ErCaml, 1500.0, false)).collect();
+        let (a, b): (Vec<&RunOutcome>, Vec<&RunOutcome>) = (at_budget.iter().collect(), censored.iter().collect());
+        // Ranked apart, 3 against 3 separate completely: U = 9, and with the ties inside each sample the
+        // normal approximation gives p = 0.023 (tied with each other, as before, p would be 0.5 or more).
+        let c1 = fewer_iterations_claim("C1a", "s".into(), ("ER+MNR", &a), ("ER+CAML", &b)).unwrap();
+        let p = c1.p_value.unwrap();
+        assert!((p - 0.0234).abs() < 1e-3, "{c1:?}");
+        // C2 and its opposite test rank them the same way, so they give the same p.
+        let c2 = non_inferior_claim("C2a", "m", &a, &b).unwrap();
+        assert_eq!(c2.p_value.unwrap(), p, "{c2:?}");
+        let c2_swapped = non_inferior_claim("C2a", "m", &b, &a).unwrap();
+        assert_eq!(c2_swapped.p_opposite.unwrap(), p, "{c2_swapped:?}");
     }
 
     #[test]

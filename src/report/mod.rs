@@ -117,6 +117,44 @@ pub fn table_rows(summaries: &[RunSummary], maps: &[String], methods: &[RewardKi
     rows
 }
 
+/// The columns of [`runs_csv`], after any the caller puts first.
+pub const RUNS_CSV_HEADER: [&str; 10] = [
+    "map",
+    "method",
+    "seed",
+    "max_success_rate",
+    "training_iterations",
+    "iterations",
+    "eval_success_rate",
+    "eval_stochastic_success_rate",
+    "wall_seconds",
+    "env_steps",
+];
+
+/// One row per run (the per-run table behind every claim, which `stats::read_runs_csv` reads
+/// back): `lead` gives each run's leading cells under `lead_header` (e.g. which start a transfer
+/// run had), then the columns of [`RUNS_CSV_HEADER`].
+pub fn runs_csv(summaries: &[RunSummary], lead_header: &[&str], lead: impl Fn(&RunSummary) -> Vec<String>) -> String {
+    let rows = summaries.iter().map(|s| {
+        let mut row = lead(s);
+        row.extend([
+            map_label(&s.spec.map).to_string(),
+            s.spec.method.label().to_string(),
+            s.spec.seed.to_string(),
+            s.max_success_rate.to_string(),
+            s.training_iterations.map(|v| v.to_string()).unwrap_or_default(),
+            s.iterations.to_string(),
+            s.eval.success_rate.to_string(),
+            s.eval_stochastic.as_ref().map(|e| e.success_rate.to_string()).unwrap_or_default(),
+            format!("{:.1}", s.wall_seconds),
+            s.env_steps.to_string(),
+        ]);
+        row
+    });
+    let header: Vec<&str> = lead_header.iter().copied().chain(RUNS_CSV_HEADER).collect();
+    crate::output::csv_text(&header, rows)
+}
+
 /// Table-2 rows as Markdown and CSV (one row per map and method).
 pub fn format_table(rows: &[(String, RewardKind, RunsSummary)]) -> (String, String) {
     let mut md = String::from(

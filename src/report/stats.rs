@@ -143,12 +143,22 @@ pub fn method_stats(runs: &[&RunOutcome], seed: u64) -> Result<MethodStats> {
     })
 }
 
+/// Where a censored run ranks in every time-to-solve test: behind every solved run (scaled by a
+/// margin or not), tied with the other censored runs.
+pub const CENSORED_RANK: f64 = 1e12;
+
+/// Times to solve as every test ranks them: a solved run at its time, a censored run at
+/// [`CENSORED_RANK`]. So a run that solves at the budget itself ranks ahead of the runs that never
+/// solve, in every test alike (at its censoring time it would tie with them).
+pub fn ranked_times(runs: &[&RunOutcome]) -> Vec<f64> {
+    runs.iter().map(|r| if r.solved { r.time_to_solve } else { CENSORED_RANK }).collect()
+}
+
 /// `a` needs fewer iterations than `b`: a one-sided Mann–Whitney test on the time to solve, censored
-/// runs at their censoring time (a censored run ranks behind every solved one, as it should when
-/// both methods share the budget), and the probability that a random run of `a` solves later than
-/// one of `b` (rliable's P(X > Y) with X = a: small is good for `a`).
+/// runs behind every solved one ([`ranked_times`]), and the probability that a random run of `a`
+/// solves later than one of `b` (rliable's P(X > Y) with X = a: small is good for `a`).
 pub fn fewer_iterations(a: &[&RunOutcome], b: &[&RunOutcome]) -> Result<(TestResult, f64)> {
-    let (x, y): (Vec<f64>, Vec<f64>) = (a.iter().map(|r| r.time_to_solve).collect(), b.iter().map(|r| r.time_to_solve).collect());
+    let (x, y) = (ranked_times(a), ranked_times(b));
     let test = rlstats::mann_whitney(&x, &y, Alternative::Less).map_err(|e| stats_err("Mann–Whitney", e))?;
     let p_later = rlstats::probability_of_improvement(&x, &y).map_err(|e| stats_err("probability of improvement", e))?;
     Ok((test, p_later))
@@ -232,8 +242,9 @@ pub fn ablation_markdown(changed: &[RunOutcome], baseline: &[RunOutcome], maps: 
                 continue;
             }
             let (x, y): (Vec<f64>, Vec<f64>) = (a.iter().map(|r| r.time_to_solve).collect(), b.iter().map(|r| r.time_to_solve).collect());
-            let test = rlstats::mann_whitney(&x, &y, Alternative::TwoSided).map_err(|e| stats_err("Mann–Whitney", e))?;
-            let p_later = rlstats::probability_of_improvement(&x, &y).map_err(|e| stats_err("probability of improvement", e))?;
+            let (rx, ry) = (ranked_times(&a), ranked_times(&b));
+            let test = rlstats::mann_whitney(&rx, &ry, Alternative::TwoSided).map_err(|e| stats_err("Mann–Whitney", e))?;
+            let p_later = rlstats::probability_of_improvement(&rx, &ry).map_err(|e| stats_err("probability of improvement", e))?;
             let arm = |runs: &[&RunOutcome], t: &[f64]| -> Result<String> {
                 let s = method_stats(runs, 0)?;
                 let median = rlstats::median(t).map_err(|e| stats_err("median", e))?;

@@ -424,7 +424,13 @@ pub fn shard_runs(config: &ExperimentConfig, shard: Option<(usize, usize)>) -> V
 /// GNU parallel) can share an experiment; `mapless report` merges what they wrote. With `resume`,
 /// unfinished runs continue from their latest checkpoints (see [`run_one`]).
 pub fn run_experiment_shard(config: &ExperimentConfig, shard: Option<(usize, usize)>, resume: bool) -> Result<Vec<RunSummary>> {
-    let runs = shard_runs(config, shard);
+    run_experiment_specs(config, &shard_runs(config, shard), resume)
+}
+
+/// Trains the runs `runs` of `config` (a subset of [`ExperimentConfig::runs`], e.g. those a
+/// ledger of finished runs does not hold), `config.jobs` at a time, as
+/// [`run_experiment_shard`] does.
+pub fn run_experiment_specs(config: &ExperimentConfig, runs: &[RunSpec], resume: bool) -> Result<Vec<RunSummary>> {
     let needs_data = config.methods.iter().any(|m| m.needs_network());
     let pre_data = if needs_data { Some(Arc::new(cache::load_mn_data(&config.data.pre_dataset)?)) } else { None };
     let out = config.output_dir();
