@@ -184,6 +184,19 @@ pub enum Rollout {
     },
 }
 
+/// What the policy network sees ([`TrainConfig::policy_input`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum PolicyInput {
+    /// [`crate::rollout::policy_input`]: every feature scaled to about [−1, 1] by the robot's and
+    /// laser's constants.
+    #[default]
+    Scaled,
+    /// The env's own units (m, rad, m/s, rad/s), as Stable-Baselines3 sees `mapless.NavEnv`: the
+    /// scaled input times [`crate::rollout::env_units_gain`], a gain the policy's checkpoint keeps
+    /// (`ppo.input_gain`), so evaluation sees what training saw.
+    EnvUnits,
+}
+
 /// Settings shared by every run of an experiment.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -221,7 +234,7 @@ pub struct TrainConfig {
     pub oracle: OracleConfig,
     /// What a fresh policy sees: `Scaled` (the default) or `EnvUnits`, SB3's view of NavEnv. It
     /// becomes the policy's `ppo.input_gain`, so it is saved with the policy.
-    pub policy_input: crate::rollout::PolicyInput,
+    pub policy_input: PolicyInput,
     /// Evaluation after training.
     pub eval: EvalConfig,
     /// Record every step's φ and reward terms in memory (tests and figures; costs memory).
@@ -258,7 +271,7 @@ impl Default for TrainConfig {
             mn: MnRewardConfig::default(),
             caml: CamlRewardConfig::default(),
             oracle: OracleConfig::default(),
-            policy_input: crate::rollout::PolicyInput::Scaled,
+            policy_input: PolicyInput::Scaled,
             eval: EvalConfig::default(),
             record_steps: false,
             init_policy: None,
@@ -498,7 +511,7 @@ impl TrainConfig {
         if !(self.reward_scale.is_finite() && self.reward_scale > 0.0) {
             return Err(format!("field `train.reward_scale` must be > 0, got {}", self.reward_scale));
         }
-        if self.policy_input != crate::rollout::PolicyInput::Scaled && self.ppo.input_gain.is_some() {
+        if self.policy_input != PolicyInput::Scaled && self.ppo.input_gain.is_some() {
             return Err("fields `train.policy_input` and `train.ppo.input_gain` both rescale the policy's input: set one".into());
         }
         let oracle = &self.oracle;

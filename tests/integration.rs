@@ -6,6 +6,7 @@ mod benchmark;
 mod cli;
 mod examples_smoke;
 mod maps_v2;
+mod module_graph;
 mod oracle;
 mod resume;
 mod trainer;

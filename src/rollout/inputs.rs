@@ -26,18 +26,6 @@ pub fn policy_input(flat: &[f32], env: &EnvConfig, out: &mut [f32]) {
     out[b + 3] = flat[b + 3] / env.robot.max_angular;
 }
 
-/// What the policy network sees ([`crate::config::TrainConfig::policy_input`]).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub enum PolicyInput {
-    /// [`policy_input`]: every feature scaled to about [−1, 1] by the robot's and laser's constants.
-    #[default]
-    Scaled,
-    /// The env's own units (m, rad, m/s, rad/s), as Stable-Baselines3 sees `mapless.NavEnv`: the
-    /// scaled input times [`env_units_gain`], a gain the policy's checkpoint keeps
-    /// (`ppo.input_gain`), so evaluation sees what training saw.
-    EnvUnits,
-}
-
 /// The per-feature gain that turns [`policy_input`] back into the env's units (up to rounding).
 pub fn env_units_gain(env: &EnvConfig) -> Vec<f32> {
     let mut gain = vec![env.laser.range_max; env.laser.beams];

@@ -17,7 +17,8 @@ use ppo::PpoAgent;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-pub use inputs::{env_units_gain, mn_trajectory, policy_input, policy_input_len, to_mn_dataset, PolicyInput};
+pub use crate::config::PolicyInput;
+pub use inputs::{env_units_gain, mn_trajectory, policy_input, policy_input_len, to_mn_dataset};
 
 use crate::config::load_map;
 use crate::error::{Error, Result};

@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use std::path::Path;
 use std::time::Instant;
 
-use candle_core::{backprop::GradStore, Device, Tensor, Var, D};
+use candle_core::{backprop::GradStore, Device, Tensor, Var};
 use candle_nn::{Init, VarBuilder};
 use rand::seq::{IndexedRandom, SliceRandom};
 use rand::{Rng, SeedableRng};
@@ -18,9 +18,11 @@ use crate::data::{Dataset, Sample, Trajectory};
 use crate::encoder::{Encoder, OnlineEncoder};
 use crate::episode::{EpisodePotential, FrozenHead};
 use crate::error::{Error, Result};
-use crate::kernels::{grad_store, write_params, FlatCaml, Workspace};
+use crate::kernels::{sigmoid_f32, FlatCaml, Workspace};
 use crate::mn::copy_params;
-use crate::nn::{adam, clip_grads, param, seeded_var_builder, sigmoid_f32, uniform_fan_in, vars_of, Params};
+use crate::nn::{
+    adam, caml_head_logits, clip_grads, grad_store, param, read_params, seeded_var_builder, uniform_fan_in, vars_of, write_params, Params,
+};
 use crate::scorer::OnlinePotential;
 use crate::train::{random_sample, History, LogEntry};
 
@@ -33,16 +35,6 @@ pub struct Caml {
     head_w: Tensor,
     head_b: Tensor,
     params: Params,
-}
-
-/// Layer norm, then the linear head: logits `[n]` of embeddings `[n, H]`.
-pub(crate) fn head_logits(emb: &Tensor, ln_w: &Tensor, ln_b: &Tensor, head_w: &Tensor, head_b: &Tensor) -> Result<Tensor> {
-    let mean = emb.mean_keepdim(D::Minus1)?;
-    let xc = emb.broadcast_sub(&mean)?;
-    let var = xc.sqr()?.mean_keepdim(D::Minus1)?;
-    let xn = xc.broadcast_div(&(var + 1e-5)?.sqrt()?)?;
-    let y = xn.broadcast_mul(ln_w)?.broadcast_add(ln_b)?;
-    Ok(y.matmul(&head_w.t()?)?.broadcast_add(head_b)?.squeeze(1)?)
 }
 
 impl Caml {
@@ -79,9 +71,19 @@ impl Caml {
         &self.params
     }
 
+    /// The current weights as the kernels' flat classifier (a copy).
+    pub(crate) fn flat(&self) -> Result<FlatCaml> {
+        Ok(FlatCaml::new(self.encoder.flat()?, self.head_values()?))
+    }
+
+    /// The head's values alone (`ln.weight`, `ln.bias`, `head.weight`, `head.bias`).
+    pub(crate) fn head_values(&self) -> Result<Vec<Vec<f32>>> {
+        read_params(&self.params[self.encoder.params().len()..])
+    }
+
     /// Logits `[n]` from embeddings `[n, H]`.
     pub fn logits_from_embeddings(&self, emb: &Tensor) -> Result<Tensor> {
-        head_logits(emb, &self.ln_w, &self.ln_b, &self.head_w, &self.head_b)
+        caml_head_logits(emb, &self.ln_w, &self.ln_b, &self.head_w, &self.head_b)
     }
 
     /// Deep copies of the head's tensors (`ln.weight`, `ln.bias`, `head.weight`, `head.bias`):
@@ -223,7 +225,7 @@ fn caml_eval(meta: &Caml, fast: &Caml, fvars: &[Var], trajs: &[Trajectory], task
 }
 
 fn caml_eval_kernels(meta: &Caml, trajs: &[Trajectory], tasks: &[Task], steps: usize, lr: f64, ws: &mut Workspace) -> Result<(f32, f32)> {
-    let meta_flat = FlatCaml::from_caml(meta)?;
+    let meta_flat = meta.flat()?;
     let (mut l, mut a) = (0f32, 0f32);
     for t in tasks {
         let mut fast = meta_flat.clone();
@@ -287,7 +289,7 @@ pub fn meta_train(dataset: &Dataset, cfg: &CamlTrainConfig, mut progress: impl F
         let mut gs = GradStore::default();
         if let Some(ws) = workspace.as_mut() {
             // The same task draws as the candle branch below, with the kernels' gradients.
-            let meta_flat = FlatCaml::from_caml(&meta)?;
+            let meta_flat = meta.flat()?;
             let mut acc: Vec<Vec<f32>> = meta_flat.values().iter().map(|p| vec![0.0; p.len()]).collect();
             for _ in 0..cfg.meta_batch {
                 let (_, (p, n)) = &maps[rng.random_range(0..maps.len())];
@@ -395,7 +397,7 @@ impl CamlScorer {
         let fast = meta.duplicate()?;
         let fvars = vars_of(&fast.params)?;
         let candle = cfg.candle_autograd;
-        let meta_flat = if candle { None } else { Some(FlatCaml::from_caml(&meta)?) };
+        let meta_flat = if candle { None } else { Some(meta.flat()?) };
         Ok(Self {
             online: if candle { OnlineEncoder::with_candle(num_envs) } else { OnlineEncoder::new(num_envs) },
             workspace: (!candle).then(Workspace::default),
@@ -480,7 +482,7 @@ impl OnlinePotential for CamlScorer {
         let emb = self.online.step(self.fast.encoder(), scans, extras)?;
         let phi: Vec<f32> = if self.workspace.is_some() {
             if self.fast_flat.is_none() {
-                self.fast_flat = Some(FlatCaml::from_caml(&self.fast)?);
+                self.fast_flat = Some(self.fast.flat()?);
             }
             self.fast_flat.as_ref().expect("set above").logits(&emb).into_iter().map(sigmoid_f32).collect()
         } else {
@@ -509,7 +511,7 @@ impl OnlinePotential for CamlScorer {
 
     fn begin_episode(&self) -> Result<EpisodePotential> {
         let head = if self.workspace.is_some() {
-            FrozenHead::Caml { head: FlatCaml::head_params(&self.fast)? }
+            FrozenHead::Caml { head: self.fast.head_values()? }
         } else {
             let [ln_w, ln_b, head_w, head_b] = self.fast.head_copy()?;
             FrozenHead::CamlCandle { ln_w, ln_b, head_w, head_b }

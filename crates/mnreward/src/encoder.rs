@@ -21,51 +21,9 @@ use candle_nn::VarBuilder;
 
 use crate::config::{EncoderConfig, HistoryMode};
 use crate::data::{Sample, Trajectory};
-use crate::error::{check_finite, shape_err, Error, Result};
-use crate::kernels::{FlatEncoder, Workspace};
-use crate::nn::{fast_tanh, param, uniform_fan_in, Params};
-
-/// See [`Encoder::normalise`].
-pub(crate) fn normalise(c: &EncoderConfig, scans: &[f32], extras: &[f32], n: usize) -> Result<(Vec<f32>, Vec<f32>)> {
-    if scans.len() != n * c.n_beams {
-        return Err(shape_err("scans (n × n_beams)", format!("{n} × {}", c.n_beams), scans.len()));
-    }
-    if extras.len() != n * c.n_extra {
-        return Err(shape_err("extras (n × n_extra)", format!("{n} × {}", c.n_extra), extras.len()));
-    }
-    check_finite("scans", scans)?;
-    check_finite("extras", extras)?;
-    let mut s = Vec::with_capacity(scans.len());
-    let (lo, hi) = (c.min_range, c.max_range);
-    let inv = 2.0 / (hi / lo).ln();
-    for &r in scans {
-        s.push((r.clamp(lo, hi) / lo).ln() * inv - 1.0);
-    }
-    let mut g = Vec::with_capacity(n * c.goal_inputs());
-    for e in extras.chunks(c.n_extra.max(1)).take(n) {
-        if c.n_extra >= 2 {
-            g.push(e[0] / c.goal_scale);
-            g.push(e[1].sin());
-            g.push(e[1].cos());
-            g.extend_from_slice(&e[2..]);
-        } else {
-            g.extend(e.iter().map(|x| x / c.goal_scale));
-        }
-    }
-    Ok((s, g))
-}
-
-/// Samples' states laid out time-major for one batched LSTM pass (like PyTorch's PackedSequence):
-/// step `k` owns rows `off[k]..off[k + 1]`, and the sequences still running at step `k + 1` are the
-/// first rows of step `k`. Sample `i`'s embedding is the hidden state of row `out_rows[i]`.
-pub(crate) struct Packed {
-    pub scans: Vec<f32>,
-    pub extras: Vec<f32>,
-    pub off: Vec<usize>,
-    pub out_rows: Vec<usize>,
-    /// Every sample ends at the last step, in order (window mode).
-    pub last_step: bool,
-}
+use crate::error::{Error, Result};
+use crate::kernels::{normalise, FlatEncoder, Packed, Workspace};
+use crate::nn::{fast_tanh, param, read_params, uniform_fan_in, Params};
 
 struct Conv {
     /// `[C_out, C_in, K]` (PyTorch layout).
@@ -154,6 +112,11 @@ impl Encoder {
     /// Named parameters (relative to the builder's prefix).
     pub fn params(&self) -> &Params {
         &self.params
+    }
+
+    /// The current weights as the kernels' flat encoder (a copy).
+    pub(crate) fn flat(&self) -> Result<FlatEncoder> {
+        FlatEncoder::new(self.cfg.clone(), read_params(&self.params)?)
     }
 
     /// Embedding width (LSTM units).
@@ -433,7 +396,7 @@ impl Encoder {
         if samples.is_empty() {
             return Ok(vec![]);
         }
-        FlatEncoder::from_encoder(self)?.forward(&packed, &mut Workspace::default())
+        self.flat()?.forward(&packed, &mut Workspace::default())
     }
 }
 
@@ -520,7 +483,7 @@ impl OnlineEncoder {
         self.weights = Some(if self.candle {
             OnlineWeights::Candle(enc.weights_detached()?)
         } else {
-            OnlineWeights::Kernels(Box::new(FlatEncoder::from_encoder(enc)?), Box::default())
+            OnlineWeights::Kernels(Box::new(enc.flat()?), Box::default())
         });
         Ok(())
     }

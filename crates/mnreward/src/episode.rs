@@ -12,8 +12,8 @@ use candle_core::{Device, Tensor};
 
 use crate::encoder::{Encoder, OnlineEncoder};
 use crate::error::{check_finite, shape_err, Result};
-use crate::kernels::{attend_phi, caml_logits_from_rows};
-use crate::nn::sigmoid_f32;
+use crate::kernels::{attend_phi, caml_logits_from_rows, sigmoid_f32};
+use crate::nn::{attend_candle, caml_head_logits};
 
 /// What turns an embedding into φ, frozen at the episode's start.
 pub(crate) enum FrozenHead {
@@ -67,12 +67,12 @@ impl EpisodePotential {
             FrozenHead::Attention { support_unit, y, temperature } => attend_phi(&emb, enc.hidden(), support_unit, y, *temperature)[0],
             FrozenHead::AttentionCandle { support_t, y, temperature } => {
                 let emb = Tensor::from_vec(emb, (1, enc.hidden()), &Device::Cpu)?;
-                crate::scorer::attend_candle(&emb, support_t, y, *temperature)?[0]
+                attend_candle(&emb, support_t, y, *temperature)?[0]
             }
             FrozenHead::Caml { head } => sigmoid_f32(caml_logits_from_rows(&emb, enc.hidden(), head)[0]),
             FrozenHead::CamlCandle { ln_w, ln_b, head_w, head_b } => {
                 let emb = Tensor::from_vec(emb, (1, enc.hidden()), &Device::Cpu)?;
-                let logits = crate::caml::head_logits(&emb, ln_w, ln_b, head_w, head_b)?;
+                let logits = caml_head_logits(&emb, ln_w, ln_b, head_w, head_b)?;
                 candle_nn::ops::sigmoid(&logits)?.to_vec1::<f32>()?[0]
             }
         };

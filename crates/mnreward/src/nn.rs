@@ -2,12 +2,14 @@
 
 use std::sync::Mutex;
 
-use candle_core::{DType, Device, Shape, Tensor, Var};
+use candle_core::backprop::GradStore;
+use candle_core::{DType, Device, Shape, Tensor, Var, D};
 use candle_nn::{Init, VarBuilder, VarMap};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::{Error, Result};
+use crate::kernels::sigmoid_f32;
 
 /// A named list of a model's parameters, in construction order.
 pub type Params = Vec<(String, Tensor)>;
@@ -215,32 +217,55 @@ pub(crate) fn l2_normalize(x: &Tensor) -> Result<Tensor> {
     Ok(x.broadcast_div(&n)?)
 }
 
+/// The MN's cosine attention in candle operations: embeddings `[n, H]` over unit support
+/// embeddings `[H, S]` with labels `[S, 1]`, φ per row (the reference for
+/// [`crate::kernels::attend_phi`]).
+pub(crate) fn attend_candle(emb: &Tensor, support_t: &Tensor, y: &Tensor, temperature: Option<f32>) -> Result<Vec<f32>> {
+    let mut logits = l2_normalize(emb)?.matmul(support_t)?;
+    if let Some(t) = temperature {
+        logits = logits.affine(t as f64, 0.0)?;
+    }
+    let att = candle_nn::ops::softmax_last_dim(&logits)?;
+    Ok(att.matmul(y)?.flatten_all()?.to_vec1()?)
+}
+
+/// CAML's head in candle operations: layer norm, then the linear head; logits `[n]` of embeddings
+/// `[n, H]` (the reference for [`crate::kernels::caml_logits`]).
+pub(crate) fn caml_head_logits(emb: &Tensor, ln_w: &Tensor, ln_b: &Tensor, head_w: &Tensor, head_b: &Tensor) -> Result<Tensor> {
+    let mean = emb.mean_keepdim(D::Minus1)?;
+    let xc = emb.broadcast_sub(&mean)?;
+    let var = xc.sqr()?.mean_keepdim(D::Minus1)?;
+    let xn = xc.broadcast_div(&(var + 1e-5)?.sqrt()?)?;
+    let y = xn.broadcast_mul(ln_w)?.broadcast_add(ln_b)?;
+    Ok(y.matmul(&head_w.t()?)?.broadcast_add(head_b)?.squeeze(1)?)
+}
+
+/// The values of `params`, one flat vector each: what the kernels take.
+pub(crate) fn read_params(params: &[(String, Tensor)]) -> Result<Vec<Vec<f32>>> {
+    params.iter().map(|(_, t)| Ok(t.flatten_all()?.to_vec1::<f32>()?)).collect()
+}
+
+/// The kernels' flat gradients as a candle [`GradStore`] keyed by `params` (for [`VarAdam`] and
+/// clipping).
+pub(crate) fn grad_store(params: &Params, grads: &[Vec<f32>]) -> Result<GradStore> {
+    let mut store = GradStore::default();
+    for ((_, t), g) in params.iter().zip(grads) {
+        store.insert(t, Tensor::from_slice(g, t.shape(), &Device::Cpu)?);
+    }
+    Ok(store)
+}
+
+/// Writes the kernels' flat values into the variables behind `params`.
+pub(crate) fn write_params(params: &Params, values: &[Vec<f32>]) -> Result<()> {
+    for ((_, t), v) in params.iter().zip(values) {
+        Var::from_tensor(t)?.set(&Tensor::from_slice(v, t.shape(), &Device::Cpu)?)?;
+    }
+    Ok(())
+}
+
 /// Fast `tanh(x) = 2σ(2x) − 1` (candle's CPU tanh is scalar).
 pub(crate) fn fast_tanh(x: &Tensor) -> Result<Tensor> {
     Ok(sigmoid(&x.affine(2.0, 0.0)?)?.affine(2.0, -1.0)?)
-}
-
-/// `eˣ` for f32: Cody–Waite range reduction `x = n·ln2 + r`, `|r| ≤ ln2/2`, a degree-7 Taylor polynomial for
-/// `eʳ` (relative error < 3e-7) and `2ⁿ` built from the exponent bits. Branch-free so that loops over it
-/// vectorise (libm's `expf`, which candle's sigmoid calls, is scalar).
-#[inline(always)]
-fn exp_f32(x: f32) -> f32 {
-    const LN2_HI: f32 = 0.693_145_75;
-    const LN2_LO: f32 = 1.428_606_8e-6;
-    let x = x.clamp(-87.0, 88.0);
-    let n = (x * std::f32::consts::LOG2_E + 12_582_912.0) - 12_582_912.0; // round to nearest
-    let r = (x - n * LN2_HI) - n * LN2_LO;
-    let p = 1.0 + r * (1.0 + r * (0.5 + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
-    // SAFETY: after the clamp n is an integer in [-126, 127] (never NaN/∞), so the conversion is exact and
-    // the biased exponent is in 1..=254.
-    let bits = ((unsafe { n.to_int_unchecked::<i32>() } + 127) as u32) << 23;
-    f32::from_bits(bits) * p
-}
-
-/// Scalar logistic sigmoid used by every sigmoid in this crate (tensor op and fused inference cell).
-#[inline(always)]
-pub(crate) fn sigmoid_f32(x: f32) -> f32 {
-    1.0 / (1.0 + exp_f32(-x))
 }
 
 struct Sigmoid;
@@ -353,21 +378,6 @@ impl candle_core::CustomOp3 for LstmGates {
             }
         }
         Ok((F32(out), Shape::from((2, n, h))))
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn exp_f32_is_accurate() {
-        let mut worst = 0f64;
-        let mut x = -86.0f32;
-        while x < 87.0 {
-            let (a, b) = (super::exp_f32(x) as f64, (x as f64).exp());
-            worst = worst.max(((a - b) / b).abs());
-            x += 0.00731;
-        }
-        assert!(worst < 1e-6, "relative error {worst}");
     }
 }
 

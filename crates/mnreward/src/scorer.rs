@@ -15,7 +15,7 @@ use crate::episode::{EpisodePotential, FrozenHead};
 use crate::error::{shape_err, Error, Result};
 use crate::kernels::{attend_phi, l2_normalize_rows, Workspace};
 use crate::mn::{check_classes, MatchingNetwork};
-use crate::nn::{adam, l2_normalize, vars_of};
+use crate::nn::{adam, attend_candle, l2_normalize, vars_of};
 use crate::train::{random_sample, train_step, Episode};
 
 /// A potential φ ∈ (0, 1) evaluated online over a vector of environments, with a hook that learns from
@@ -310,15 +310,4 @@ impl OnlinePotential for MnScorer {
     fn step_episode(&self, episode: &mut EpisodePotential, scan: &[f32], extra: &[f32]) -> Result<f32> {
         episode.step(self.model.encoder(), scan, extra)
     }
-}
-
-/// Cosine attention of embeddings `[n, H]` over unit support embeddings `[H, S]` with labels
-/// `[S, 1]`: φ per row (candle operations).
-pub(crate) fn attend_candle(emb: &Tensor, support_t: &Tensor, y: &Tensor, temperature: Option<f32>) -> Result<Vec<f32>> {
-    let mut logits = l2_normalize(emb)?.matmul(support_t)?;
-    if let Some(t) = temperature {
-        logits = logits.affine(t as f64, 0.0)?;
-    }
-    let att = candle_nn::ops::softmax_last_dim(&logits)?;
-    Ok(att.matmul(y)?.flatten_all()?.to_vec1()?)
 }

@@ -12,9 +12,9 @@ use serde::{Deserialize, Serialize};
 use crate::config::PretrainConfig;
 use crate::data::{Dataset, Sample, Trajectory};
 use crate::error::{Error, Result};
-use crate::kernels::Workspace;
+use crate::kernels::{attention_loss_and_grads, EpisodeRows, Workspace};
 use crate::mn::{nll, MatchingNetwork};
-use crate::nn::{adam, clip_grads, vars_of};
+use crate::nn::{adam, clip_grads, grad_store, vars_of};
 
 /// One logged point of a training run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -242,8 +242,8 @@ pub(crate) fn train_step(
 ) -> Result<(f32, f32, f32)> {
     let (l, acc, mut grads) = match workspace {
         Some(ws) => {
-            let (l, acc, grads) = crate::kernels::mn_loss_and_grads(model, trajs, eps, ws)?;
-            (l, acc, crate::kernels::grad_store(model.params(), &grads)?)
+            let (l, acc, grads) = mn_loss_and_grads(model, trajs, eps, ws)?;
+            (l, acc, grad_store(model.params(), &grads)?)
         }
         None => {
             let (loss, acc) = episodes_loss(model, trajs, eps)?;
@@ -381,4 +381,31 @@ pub fn evaluate(model: &MatchingNetwork, trajs: &[Trajectory], eps: &[Episode]) 
 /// Shuffles with the crate's RNG (helper for callers building their own episodes).
 pub fn shuffle<T>(xs: &mut [T], rng: &mut ChaCha8Rng) {
     xs.shuffle(rng);
+}
+
+/// Loss, accuracy and gradients (in [`MatchingNetwork::params`] order) of the mean query NLL over
+/// `eps` on the kernels: what [`episodes_loss`] and candle's backward compute.
+pub(crate) fn mn_loss_and_grads(
+    model: &MatchingNetwork,
+    trajs: &[Trajectory],
+    eps: &[Episode],
+    ws: &mut Workspace,
+) -> Result<(f32, f32, Vec<Vec<f32>>)> {
+    if eps.is_empty() {
+        return Err(Error::Invalid("no episodes".into()));
+    }
+    let (windows, rows) = dedup_windows(eps)?;
+    let enc = model.encoder();
+    let packed = enc.pack(trajs, &windows)?;
+    let episodes: Vec<EpisodeRows> = eps
+        .iter()
+        .zip(rows)
+        .map(|(e, (s, q))| EpisodeRows {
+            support: s,
+            support_y: e.support_success.iter().map(|&b| f32::from(u8::from(b))).collect(),
+            queries: q,
+            query_y: e.query_success.iter().map(|&b| f32::from(u8::from(b))).collect(),
+        })
+        .collect();
+    attention_loss_and_grads(&enc.flat()?, &packed, &episodes, model.config().temperature, ws)
 }

@@ -1,7 +1,5 @@
 //! The crate's single error type.
 
-use crate::reward::RewardKind;
-
 /// Everything that can go wrong when building a shaper or computing a reward.
 ///
 /// Bad numbers (NaN or infinite potentials and distances, a discount outside (0, 1]) are reported here instead of
@@ -42,8 +40,9 @@ pub enum Error {
     /// The reward configuration needs a potential (MN or CAML), but the transition carries none.
     #[error("reward kind {kind} needs a potential, but the transition carries no stored φ values")]
     MissingPotential {
-        /// The configured reward kind.
-        kind: RewardKind,
+        /// The configured reward kind's label (`ER+MNR`, `ER+CAML`, …): a label, not the enum, so
+        /// that this module depends on no other.
+        kind: &'static str,
     },
 
     /// A configuration value is not usable.
@@ -70,8 +69,8 @@ pub enum Error {
         potential: f32,
     },
 
-    /// A reward kind name that is neither a paper label (`ER`, `MNR`, `ER+CAML`, `ER+MNR`) nor a serde name.
-    #[error("unknown reward kind `{0}`; expected one of ER, MNR, ER+CAML, ER+MNR")]
+    /// A reward kind name that is neither a label (`ER`, `MNR`, `ER+CAML`, `ER+MNR`, `ER+Oracle`) nor a serde name.
+    #[error("unknown reward kind `{0}`; expected one of ER, MNR, ER+CAML, ER+MNR, ER+Oracle")]
     UnknownRewardKind(String),
 }
 

@@ -303,7 +303,7 @@ impl RewardFunction {
         // Checked on every step, even where unused, because a bad distance means a broken simulator.
         let progress = step.progress()?;
         let potential = if config.kind.needs_potential() {
-            let term = step.shaping_term(&self.shaper)?.ok_or(Error::MissingPotential { kind: config.kind })?;
+            let term = step.shaping_term(&self.shaper)?.ok_or(Error::MissingPotential { kind: config.kind.label() })?;
             config.potential_scale * term
         } else {
             0.0
@@ -471,7 +471,7 @@ mod tests {
     fn bad_inputs_are_errors_not_panics() {
         let mnr = reward_fn(RewardKind::ErMnr);
         let missing = Transition::new(StepOutcome::Running, 1.0, 0.9);
-        assert_eq!(mnr.reward(&missing), Err(Error::MissingPotential { kind: RewardKind::ErMnr }));
+        assert_eq!(mnr.reward(&missing), Err(Error::MissingPotential { kind: "ER+MNR" }));
         assert!(reward_fn(RewardKind::Er).reward(&missing).is_ok());
 
         let nan_phi = missing.with_potential(f32::NAN, 0.5);

@@ -1,16 +1,58 @@
 //! The encoder's forward pass and its backward pass (backpropagation through time over the packed
 //! history) on plain slices, in the layout [`crate::Encoder`] defines.
 //!
-//! Rows are time-major and packed like [`crate::encoder::Packed`]: step `k` owns rows
+//! Rows are time-major and packed like [`Packed`]: step `k` owns rows
 //! `off[k]..off[k + 1]`, and the sequences still running at step `k + 1` are the first rows of step
 //! `k`. Window mode is the special case of equal steps.
 
 use crate::config::EncoderConfig;
-use crate::encoder::{normalise, Encoder, Packed};
-use crate::error::Result;
-use crate::nn::sigmoid_f32;
+use crate::error::{check_finite, shape_err, Result};
+
+use super::math::sigmoid_f32;
 
 use super::gemm::{add_bias, add_column_sums, matmul, small_rows_matmul_acc, AlignedVec, Mat, SMALL_COLS};
+
+/// The encoder's input normalisation (see [`crate::Encoder::normalise`]).
+pub(crate) fn normalise(c: &EncoderConfig, scans: &[f32], extras: &[f32], n: usize) -> Result<(Vec<f32>, Vec<f32>)> {
+    if scans.len() != n * c.n_beams {
+        return Err(shape_err("scans (n × n_beams)", format!("{n} × {}", c.n_beams), scans.len()));
+    }
+    if extras.len() != n * c.n_extra {
+        return Err(shape_err("extras (n × n_extra)", format!("{n} × {}", c.n_extra), extras.len()));
+    }
+    check_finite("scans", scans)?;
+    check_finite("extras", extras)?;
+    let mut s = Vec::with_capacity(scans.len());
+    let (lo, hi) = (c.min_range, c.max_range);
+    let inv = 2.0 / (hi / lo).ln();
+    for &r in scans {
+        s.push((r.clamp(lo, hi) / lo).ln() * inv - 1.0);
+    }
+    let mut g = Vec::with_capacity(n * c.goal_inputs());
+    for e in extras.chunks(c.n_extra.max(1)).take(n) {
+        if c.n_extra >= 2 {
+            g.push(e[0] / c.goal_scale);
+            g.push(e[1].sin());
+            g.push(e[1].cos());
+            g.extend_from_slice(&e[2..]);
+        } else {
+            g.extend(e.iter().map(|x| x / c.goal_scale));
+        }
+    }
+    Ok((s, g))
+}
+
+/// Samples' states laid out time-major for one batched LSTM pass (like PyTorch's PackedSequence):
+/// step `k` owns rows `off[k]..off[k + 1]`, and the sequences still running at step `k + 1` are the
+/// first rows of step `k`. Sample `i`'s embedding is the hidden state of row `out_rows[i]`.
+pub(crate) struct Packed {
+    pub scans: Vec<f32>,
+    pub extras: Vec<f32>,
+    pub off: Vec<usize>,
+    pub out_rows: Vec<usize>,
+    /// Every sample ends at the last step, in order (window mode).
+    pub last_step: bool,
+}
 
 /// One convolution's sizes (channels-last, no padding).
 #[derive(Clone, Debug)]
@@ -30,7 +72,7 @@ impl ConvDims {
     }
 }
 
-/// Layer sizes, and where each parameter sits in [`Encoder::params`] order.
+/// Layer sizes, and where each parameter sits in [`crate::Encoder::params`] order.
 #[derive(Clone, Debug)]
 pub(crate) struct Dims {
     convs: Vec<ConvDims>,
@@ -111,7 +153,7 @@ pub(crate) struct Workspace {
     d_kernel: Vec<f32>,
 }
 
-/// The encoder's parameters as flat `f32` vectors in [`Encoder::params`] order and PyTorch layouts,
+/// The encoder's parameters as flat `f32` vectors in [`crate::Encoder::params`] order and PyTorch layouts,
 /// plus each convolution kernel as an im2col matrix `[K·C_in, C_out]`.
 #[derive(Clone)]
 pub(crate) struct FlatEncoder {
@@ -126,11 +168,14 @@ pub(crate) struct FlatEncoder {
 }
 
 impl FlatEncoder {
-    /// The encoder's current weights (a copy).
-    pub fn from_encoder(enc: &Encoder) -> Result<Self> {
-        let dims = Dims::new(enc.config())?;
-        let params = super::read_params(&enc.params()[..dims.n_params()])?;
-        Ok(Self::from_parts(enc.config().clone(), dims, params))
+    /// An encoder of `cfg` with parameter values `params` (flat, in [`crate::Encoder::params`] order
+    /// and PyTorch layouts).
+    pub fn new(cfg: EncoderConfig, params: Vec<Vec<f32>>) -> Result<Self> {
+        let dims = Dims::new(&cfg)?;
+        if params.len() != dims.n_params() {
+            return Err(shape_err("encoder parameters (tensors)", dims.n_params(), params.len()));
+        }
+        Ok(Self::from_parts(cfg, dims, params))
     }
 
     fn from_parts(cfg: EncoderConfig, dims: Dims, params: Vec<Vec<f32>>) -> Self {

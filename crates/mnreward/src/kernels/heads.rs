@@ -2,7 +2,7 @@
 //! with its NLL (eqs. 1–3), and CAML's layer norm, linear head and binary cross-entropy. The same
 //! operations, in the same order, as the candle definitions in [`crate::mn`] and [`crate::caml`].
 
-use crate::nn::sigmoid_f32;
+use super::math::sigmoid_f32;
 
 /// One 2-way episode as rows of an embedding matrix, with labels (1 = success).
 pub(crate) struct EpisodeRows {

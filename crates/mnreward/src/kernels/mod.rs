@@ -14,100 +14,57 @@
 //! autograd within 1e-4 (relative to each tensor's largest entry), and
 //! `candle_autograd: true` in [`crate::PretrainConfig`], [`crate::ScorerConfig`] or
 //! [`crate::CamlTrainConfig`] switches back to it.
+//!
+//! The kernels know the configs and plain slices only, never the model types: the encoder, the
+//! matching network and CAML turn themselves into the flat types here (`FlatEncoder`,
+//! `FlatCaml`), so the imports run one way, from the models to the kernels.
 
 mod encoder;
 mod gemm;
 mod heads;
+mod math;
 #[cfg(test)]
 mod tests;
 
-use candle_core::backprop::GradStore;
-use candle_core::{Device, Tensor};
-
-pub(crate) use encoder::{FlatEncoder, Workspace};
+pub(crate) use encoder::{normalise, FlatEncoder, Packed, Workspace};
 pub(crate) use heads::{attend_phi, caml_logits, l2_normalize_rows, EpisodeRows};
+pub(crate) use math::sigmoid_f32;
 
-use crate::caml::Caml;
-use crate::data::Trajectory;
-use crate::error::{Error, Result};
-use crate::mn::MatchingNetwork;
-use crate::nn::Params;
-use crate::train::{dedup_windows, Episode};
-
-/// The values of `params`, one flat vector each.
-pub(crate) fn read_params(params: &[(String, Tensor)]) -> Result<Vec<Vec<f32>>> {
-    params.iter().map(|(_, t)| Ok(t.flatten_all()?.to_vec1::<f32>()?)).collect()
-}
-
-/// Flat gradients as a candle [`GradStore`] keyed by `params` (for [`crate::VarAdam`] and clipping).
-pub(crate) fn grad_store(params: &Params, grads: &[Vec<f32>]) -> Result<GradStore> {
-    let mut store = GradStore::default();
-    for ((_, t), g) in params.iter().zip(grads) {
-        store.insert(t, Tensor::from_slice(g, t.shape(), &Device::Cpu)?);
-    }
-    Ok(store)
-}
-
-/// Writes flat values into the variables behind `params`.
-pub(crate) fn write_params(params: &Params, values: &[Vec<f32>]) -> Result<()> {
-    for ((_, t), v) in params.iter().zip(values) {
-        candle_core::Var::from_tensor(t)?.set(&Tensor::from_slice(v, t.shape(), &Device::Cpu)?)?;
-    }
-    Ok(())
-}
-
-/// Loss, accuracy and gradients (in [`MatchingNetwork::params`] order) of the mean query NLL over
-/// `eps`: what [`crate::episodes_loss`] and candle's backward compute.
-pub(crate) fn mn_loss_and_grads(
-    model: &MatchingNetwork,
-    trajs: &[Trajectory],
-    eps: &[Episode],
+/// Loss, accuracy and gradients (in the encoder's parameter order) of the mean query NLL of the
+/// MN's cosine attention over `episodes`, whose rows index the embeddings of the `packed` windows.
+pub(crate) fn attention_loss_and_grads(
+    flat: &FlatEncoder,
+    packed: &Packed,
+    episodes: &[EpisodeRows],
+    temperature: Option<f32>,
     ws: &mut Workspace,
-) -> Result<(f32, f32, Vec<Vec<f32>>)> {
-    if eps.is_empty() {
-        return Err(Error::Invalid("no episodes".into()));
-    }
-    let (windows, rows) = dedup_windows(eps)?;
-    let enc = model.encoder();
-    let packed = enc.pack(trajs, &windows)?;
-    let flat = FlatEncoder::from_encoder(enc)?;
-    let emb = flat.forward(&packed, ws)?;
-    let episodes: Vec<EpisodeRows> = eps
-        .iter()
-        .zip(rows)
-        .map(|(e, (s, q))| EpisodeRows {
-            support: s,
-            support_y: e.support_success.iter().map(|&b| f32::from(u8::from(b))).collect(),
-            queries: q,
-            query_y: e.query_success.iter().map(|&b| f32::from(u8::from(b))).collect(),
-        })
-        .collect();
+) -> crate::error::Result<(f32, f32, Vec<Vec<f32>>)> {
+    let emb = flat.forward(packed, ws)?;
     let mut d_emb = vec![0f32; emb.len()];
-    let (loss, acc) = heads::attention_nll(&emb, flat.dims().h, &episodes, model.config().temperature, &mut d_emb);
+    let (loss, acc) = heads::attention_nll(&emb, flat.dims().h, episodes, temperature, &mut d_emb);
     let mut grads = flat.zero_grads();
-    flat.backward(&packed, ws, &d_emb, &mut grads);
+    flat.backward(packed, ws, &d_emb, &mut grads);
     Ok((loss, acc, grads))
 }
 
 /// CAML's classifier as flat vectors: the encoder, then `ln.weight`, `ln.bias`, `head.weight`,
-/// `head.bias` (the order of [`Caml::params`]).
+/// `head.bias` (the order of [`crate::Caml::params`]).
 #[derive(Clone)]
 pub(crate) struct FlatCaml {
     pub encoder: FlatEncoder,
     pub head: Vec<Vec<f32>>,
 }
 
-/// CAML logits of embeddings `[n, H]` under head parameters in [`FlatCaml::head_params`]'s order.
+/// CAML logits of embeddings `[n, H]` under head parameters in [`FlatCaml::new`]'s order.
 pub(crate) fn caml_logits_from_rows(emb: &[f32], h: usize, head: &[Vec<f32>]) -> Vec<f32> {
     caml_logits(emb, h, &heads::CamlHead { ln_w: &head[0], ln_b: &head[1], head_w: &head[2], head_b: head[3][0] })
 }
 
 impl FlatCaml {
-    /// The classifier's current weights (a copy).
-    pub fn from_caml(caml: &Caml) -> Result<Self> {
-        let encoder = FlatEncoder::from_encoder(caml.encoder())?;
-        let head = read_params(&caml.params()[encoder.dims().n_params()..])?;
-        Ok(Self { encoder, head })
+    /// A classifier from its encoder and its head's values (`ln.weight`, `ln.bias`, `head.weight`,
+    /// `head.bias`).
+    pub fn new(encoder: FlatEncoder, head: Vec<Vec<f32>>) -> Self {
+        Self { encoder, head }
     }
 
     fn head(&self) -> heads::CamlHead<'_> {
@@ -119,14 +76,9 @@ impl FlatCaml {
         caml_logits(emb, self.encoder.dims().h, &self.head())
     }
 
-    /// The head's parameters alone (`ln.weight`, `ln.bias`, `head.weight`, `head.bias`).
-    pub fn head_params(caml: &Caml) -> Result<Vec<Vec<f32>>> {
-        read_params(&caml.params()[caml.encoder().params().len()..])
-    }
-
-    /// Mean BCE with logits, accuracy and gradients (in [`Caml::params`] order) on `packed` states
+    /// Mean BCE with logits, accuracy and gradients (in [`crate::Caml::params`] order) on `packed` states
     /// labelled `y`.
-    pub fn loss_and_grads(&self, packed: &crate::encoder::Packed, y: &[f32], ws: &mut Workspace) -> Result<(f32, f32, Vec<Vec<f32>>)> {
+    pub fn loss_and_grads(&self, packed: &Packed, y: &[f32], ws: &mut Workspace) -> crate::error::Result<(f32, f32, Vec<Vec<f32>>)> {
         let emb = self.encoder.forward(packed, ws)?;
         let mut d_emb = vec![0f32; emb.len()];
         let mut head_grads: Vec<Vec<f32>> = self.head.iter().map(|p| vec![0.0; p.len()]).collect();
@@ -152,7 +104,7 @@ impl FlatCaml {
         }
     }
 
-    /// All parameters in [`Caml::params`] order.
+    /// All parameters in [`crate::Caml::params`] order.
     pub fn values(&self) -> Vec<Vec<f32>> {
         self.encoder.params().iter().chain(&self.head).cloned().collect()
     }

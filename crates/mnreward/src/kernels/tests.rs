@@ -6,10 +6,12 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use super::*;
+use crate::caml::Caml;
 use crate::config::{CamlConfig, EncoderConfig, HistoryMode, MnConfig};
 use crate::data::{synthetic_dataset, Sample};
 use crate::encoder::OnlineEncoder;
-use crate::train::{episodes_loss, sample_episode, sample_pooled_episodes};
+use crate::mn::MatchingNetwork;
+use crate::train::{episodes_loss, mn_loss_and_grads, sample_episode, sample_pooled_episodes};
 
 /// `max |a − b| / max |b|`, the error of `a` relative to the reference `b`'s scale.
 fn rel_err(a: &[f32], b: &[f32]) -> f32 {
@@ -87,7 +89,7 @@ fn caml_gradients_match_candle() {
         let y: Vec<f32> = data.trajectories.iter().map(|t| f32::from(u8::from(t.success))).collect();
         let (loss, acc) = crate::caml::bce(&caml.logits(&data.trajectories, &samples).unwrap(), &y).unwrap();
         let want = candle_grads(caml.params(), &loss);
-        let flat = FlatCaml::from_caml(&caml).unwrap();
+        let flat = caml.flat().unwrap();
         let packed = caml.encoder().pack(&data.trajectories, &samples).unwrap();
         let (l, a, got) = flat.loss_and_grads(&packed, &y, &mut Workspace::default()).unwrap();
         let lc = loss.to_scalar::<f32>().unwrap();
