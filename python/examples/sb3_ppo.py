@@ -1,26 +1,37 @@
-"""SB3 PPO on NavEnv("t_map_1"), once with the paper's ER reward and once with the MN shaping
-wrapper (ER+MNR), then the success rate of each trained policy over 100 episodes.
+"""SB3 PPO on a navsim map from Python: ER, and ER+MNR with the matching network fine-tuned online
+(Algorithm 2), each over several seeds; then each policy's deterministic success over 100 fixed
+resets and each run's wall time.
 
-    pip install ./python stable-baselines3      # SB3 pulls in PyTorch
-    cargo run --release --bin mapless -- collect  # the Pre-data set (data/pre_dataset)
-    cargo run --release --example pretrain_mn     # results/pretrain/mn.safetensors
-    python python/examples/sb3_ppo.py --steps 200000
+    pip install "./python[sb3]"                         # SB3 pulls in PyTorch
+    cargo run --release --bin mapless -- collect         # the Pre-data set (data/pre_dataset)
+    cargo run --release --bin mapless -- pretrain        # results/pretrain/mn.safetensors
+    python python/examples/sb3_ppo.py --map t_map_1_v2 --world gazebo --steps 100000 --seeds 0 1 2
 
-The MN run needs the pre-trained network; without it (--er-only) only ER is trained.
+The rollouts step in Rust through :class:`mapless.sb3.NavSb3VecEnv` (8 envs), which also computes
+the reward and fine-tunes the MN; ``--python-envs`` steps SB3's ``DummyVecEnv`` of
+:class:`mapless.NavEnv` s instead (ER, or ER+MNR through :class:`mapless.MnShaping`, frozen).
+``--speed`` measures SB3's ER rollouts on both paths in one run: PPO for ``--speed-steps`` env
+steps each, ``--repeats`` times, and prints the median env steps per second of each and their
+ratio. The README quotes these figures with the command that made them.
 """
 
+from __future__ import annotations
+
 import argparse
+import statistics
+import time
 
 import numpy as np
-from stable_baselines3 import PPO
-from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.env_util import make_vec_env
 
 import mapless
 
+# The learner of the project's SB3 comparisons (docs/RESULTS.md): 8 envs × 256 steps, batch 256.
+PPO_SETTINGS = dict(gamma=0.96, n_steps=256, batch_size=256, learning_rate=3e-4)
 
-def success_rate(model, make_env, episodes=100):
-    env = make_env()
+
+def success_rate(model, map_name, world, episodes=100):
+    """Deterministic success of `model` on the plain env, resets 10 000 + k."""
+    env = mapless.NavEnv(map_name, world=world)
     arrived = 0
     for k in range(episodes):
         obs, _ = env.reset(seed=10_000 + k)
@@ -33,53 +44,89 @@ def success_rate(model, make_env, episodes=100):
     return arrived / episodes
 
 
-class SuccessEvery(BaseCallback):
-    """Prints the success rate of the deterministic policy every `every` environment steps."""
+def make_env(args, reward, seed, python_envs=False):
+    """SB3's vector env of 8 envs with `reward` ("ER" or "ER+MNR")."""
+    if python_envs:
+        from stable_baselines3.common.env_util import make_vec_env
 
-    def __init__(self, label, make_env, every):
-        super().__init__()
-        self.label, self.make_env, self.every, self.next = label, make_env, every, every
+        def one():
+            env = mapless.NavEnv(args.map, world=args.world)
+            if reward == "ER":
+                return env
+            potential = mapless.MnPotential.load(args.mn, args.pre_dataset, seed=seed)
+            return mapless.MnShaping(env, potential, gamma=PPO_SETTINGS["gamma"])
 
-    def _on_step(self):
-        if self.num_timesteps >= self.next:
-            self.next += self.every
-            rate = success_rate(self.model, self.make_env)
-            print(f"{self.label}: {self.num_timesteps} steps, success rate {100 * rate:.0f} %", flush=True)
-        return True
+        return make_vec_env(one, n_envs=8, seed=seed)
+    from mapless.sb3 import NavSb3VecEnv
+
+    network = {} if reward == "ER" else dict(mn_checkpoint=args.mn, pre_dataset=args.pre_dataset, support_seed=seed, fine_tune=not args.frozen)
+    env = NavSb3VecEnv(8, map=args.map, world=args.world, reward=reward, threads=1, gamma=PPO_SETTINGS["gamma"], **network)
+    env.seed(seed)
+    return env
+
+
+def train(args, reward, seed, steps, python_envs=False):
+    from stable_baselines3 import PPO
+
+    env = make_env(args, reward, seed, python_envs)
+    model = PPO("MlpPolicy", env, seed=seed, verbose=0, **PPO_SETTINGS)
+    clock = time.perf_counter()
+    model.learn(total_timesteps=steps)
+    return model, time.perf_counter() - clock, env
+
+
+def speed(args):
+    """Median env steps per second of SB3 PPO's ER runs on both paths, measured in one run."""
+    rates = {"NavEnv in DummyVecEnv (Python)": [], "NavSb3VecEnv (Rust)": []}
+    for _ in range(args.repeats):
+        for label, python_envs in (("NavEnv in DummyVecEnv (Python)", True), ("NavSb3VecEnv (Rust)", False)):
+            _, wall, _ = train(args, "ER", 0, args.speed_steps, python_envs)
+            rates[label].append(args.speed_steps / wall)
+    medians = {k: statistics.median(v) for k, v in rates.items()}
+    print(f"| SB3 PPO, ER, {args.map}, {args.speed_steps} steps, median of {args.repeats} | env steps / s |")
+    print("|---|---|")
+    for label, rate in medians.items():
+        print(f"| {label} | {rate:,.0f} |")
+    python_rate, native_rate = medians.values()
+    print(f"\nratio (Rust / Python): {native_rate / python_rate:.2f}×")
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=200_000, help="environment steps per run")
-    ap.add_argument("--map", default="t_map_1")
-    ap.add_argument("--world", default=None, choices=["ideal", "gazebo"])
+    ap.add_argument("--steps", type=int, default=100_000, help="environment steps per run")
+    ap.add_argument("--map", default="t_map_1_v2")
+    ap.add_argument("--world", default="gazebo", choices=["ideal", "gazebo"])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--mn", default="results/pretrain/mn.safetensors", help="the pre-trained MN")
     ap.add_argument("--pre-dataset", default="data/pre_dataset")
-    ap.add_argument("--er-only", action="store_true")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--eval-every", type=int, default=25_000, help="steps between success-rate evaluations (0: only at the end)")
+    ap.add_argument("--er-only", action="store_true", help="train ER only (no MN needed)")
+    ap.add_argument("--frozen", action="store_true", help="ER+MNR with the pre-trained MN frozen (no Algorithm 2)")
+    ap.add_argument("--python-envs", action="store_true", help="step Python NavEnvs in SB3's DummyVecEnv (MN frozen)")
+    ap.add_argument("--speed", action="store_true", help="only measure SB3's env steps per second on both paths")
+    ap.add_argument("--speed-steps", type=int, default=20_000)
+    ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
-
-    def er_env():
-        return mapless.NavEnv(args.map, world=args.world)
-
-    # Success is always judged on the plain env: the MN changes the reward, not the task.
-
-    def mn_env():
-        potential = mapless.MnPotential.load(args.mn, args.pre_dataset, seed=args.seed)
-        return mapless.MnShaping(mapless.NavEnv(args.map, world=args.world), potential, gamma=0.96)
-
-    runs = [("ER", er_env)] + ([] if args.er_only else [("ER+MNR", mn_env)])
-    for label, make in runs:
-        # The paper's discount; 8 envs per rollout.
-        vec = make_vec_env(make, n_envs=8, seed=args.seed)
-        model = PPO("MlpPolicy", vec, gamma=0.96, n_steps=256, batch_size=256, learning_rate=3e-4, seed=args.seed, verbose=0)
-        callback = SuccessEvery(label, er_env, args.eval_every) if args.eval_every > 0 else None
-        model.learn(total_timesteps=args.steps, callback=callback)
-        rate = success_rate(model, er_env)
-        print(f"{label}: success rate {100 * rate:.0f} % over 100 episodes after {args.steps} steps (seed {args.seed})")
+    if args.speed:
+        speed(args)
+        return
+    rewards = ["ER"] + ([] if args.er_only else ["ER+MNR"])
+    mn_label = "frozen" if args.frozen or args.python_envs else "fine-tuned"
+    print("| reward | seed | success (100 resets, deterministic) | wall time (s) | MN updates |")
+    print("|---|---|---|---|---|")
+    results = {}
+    for reward in rewards:
+        for seed in args.seeds:
+            model, wall, env = train(args, reward, seed, args.steps, args.python_envs)
+            rate = success_rate(model, args.map, args.world)
+            updates = getattr(env, "potential_updates", 0)
+            label = reward if reward == "ER" else f"ER+MNR ({mn_label})"
+            results.setdefault(label, []).append((rate, wall))
+            print(f"| {label} | {seed} | {100 * rate:.0f} % | {wall:.0f} | {updates} |", flush=True)
+    print(f"\n{args.steps} env steps per run on {args.map} ({args.world}); mean over seeds {args.seeds}:")
+    for label, runs in results.items():
+        rates, walls = zip(*runs)
+        print(f"- {label}: success {100 * np.mean(rates):.0f} %, median wall time {statistics.median(walls):.0f} s")
 
 
 if __name__ == "__main__":
-    np.set_printoptions(precision=3)
     main()

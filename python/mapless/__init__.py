@@ -26,18 +26,23 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _native
-from ._native import builtin_maps, rust_rollout, shaping_term
+from ._native import builtin_maps, pool_index, rust_rollout, shaping_term
 
 __all__ = [
     "OUTCOMES",
+    "REWARDS",
     "NavEnv",
     "NavVectorEnv",
     "MnPotential",
     "MnShaping",
     "builtin_maps",
+    "pool_index",
     "rust_rollout",
     "shaping_term",
 ]
+
+#: The rewards :class:`NavVectorEnv` computes in Rust.
+REWARDS = ("ER", "ER+Oracle", "ER+MNR")
 
 #: What an episode step can end in; ``info["outcome"]`` is one of these.
 OUTCOMES = ("running", "arrived", "collided", "timed_out")
@@ -147,22 +152,47 @@ gym.register(id="mapless/Nav-v0", entry_point="mapless:NavEnv")
 
 
 class NavVectorEnv(VectorEnv):
-    """``num_envs`` copies of a navsim map stepped in Rust, as a Gymnasium vector env.
+    """``num_envs`` navsim envs stepped in Rust, as a Gymnasium vector env, on one map or a pool,
+    with the reward computed in Rust.
 
     Autoreset is Gymnasium's default, next-step: the step after an episode ends resets that env
     and returns its first observation with reward 0 (its action is ignored). ``reset(seed=s)``
-    seeds env ``i`` with ``s + i``, as ``gymnasium.vector.SyncVectorEnv`` does, and gives exactly
-    the numbers of a ``SyncVectorEnv`` of :class:`NavEnv` s.
+    seeds env ``i`` with ``s + i``, as ``gymnasium.vector.SyncVectorEnv`` does; on one map, ER
+    gives exactly the numbers of a ``SyncVectorEnv`` of :class:`NavEnv` s.
+
+    **Map pools.** With a list of maps, episode ``e`` of the vector (env ``i``'s ``k``-th episode
+    since the last seeded reset is ``e = i + k · num_envs``) is reset with seed ``s + e`` on the
+    map that the Rust trainer's map pools draw for that seed (:func:`pool_index`), so every
+    episode draws its map afresh. ``info["map"]`` holds each env's index into :attr:`map_names`.
+
+    **Rewards,** in the paper's units: ``"ER"`` (as :class:`NavEnv`), ``"ER+Oracle"`` (the
+    privileged geodesic potential of the Rust trainer: it reads the map and the pose) or
+    ``"ER+MNR"`` (the matching network of ``mn_checkpoint``, its support set drawn with
+    ``support_seed`` from ``pre_dataset``). Shaped rewards add ``100 · (γ·φ(s′) − φ(s))`` with
+    φ = 0 at arrival and collision, through the Rust trainer's own ``shaping::RewardFunction``;
+    ``info["phi"]`` is φ(s′). With ``fine_tune=True`` this is Algorithm 2 as the trainer's
+    step-based rollouts run it: every finished episode joins L′ (labelled by its arrival), the
+    network is fine-tuned every ``update_every`` finished episodes (in env order within a step),
+    and each env's episode is scored by the network as it was when that env's previous episode
+    ended, so no episode mixes two networks.
 
     The arrays returned by :meth:`step` and :meth:`reset` are buffers that the env overwrites on
     its next call (no copy per step); copy them to keep them. ``info`` holds ``"outcome"`` (codes
-    into :data:`OUTCOMES`) and ``"goal_distance"``.
+    into :data:`OUTCOMES`), ``"goal_distance"``, ``"map"`` and, when shaped, ``"phi"``.
 
     Args:
         num_envs: how many envs.
-        map, world, beams, max_steps: as for :class:`NavEnv`.
+        map: a map as for :class:`NavEnv`, or a list of them (a pool; one robot, laser and world,
+            the first map's, for all).
+        world, beams, max_steps: as for :class:`NavEnv`.
         threads: Rust threads that step the envs, 1 to :data:`MAX_THREADS` (default: the
             machine's cores).
+        reward: ``"ER"``, ``"ER+Oracle"`` or ``"ER+MNR"``.
+        mn_checkpoint, pre_dataset, support_seed: ER+MNR's network (``mn.safetensors``), the
+            Pre-data set its support set is drawn from, and the draw's seed.
+        fine_tune, update_every: ER+MNR's online fine-tuning (default off; ``update_every``
+            defaults to the trainer's, 3).
+        gamma: the learner's discount γ of the shaping term (default 0.96, the trainer's).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
@@ -170,36 +200,83 @@ class NavVectorEnv(VectorEnv):
     def __init__(
         self,
         num_envs: int,
-        map: str = "t_map_1",
+        map: str | list[str] = "t_map_1",
         world: str | None = None,
         beams: int | None = None,
         max_steps: int | None = None,
         threads: int | None = None,
+        reward: str = "ER",
+        mn_checkpoint: str | None = None,
+        pre_dataset: str = "data/pre_dataset",
+        support_seed: int = 0,
+        fine_tune: bool = False,
+        update_every: int | None = None,
+        gamma: float = 0.96,
+        _same_step: bool = False,
     ):
         num_envs = _check_int("num_envs", num_envs, 1, optional=False)
         beams, max_steps = _check_int("beams", beams, 1), _check_int("max_steps", max_steps, 1, 2**32 - 1)
         threads = _check_int("threads", threads, 1, MAX_THREADS)
-        self._native = _native.NativeVecEnv(map, num_envs, world, beams, max_steps, threads)
+        support_seed = _check_int("support_seed", support_seed, 0, 2**64 - 1, optional=False)
+        update_every = _check_int("update_every", update_every, 1, 2**32 - 1)
+        maps = [map] if isinstance(map, str) else list(map)
+        if not maps or not all(isinstance(m, str) for m in maps):
+            raise ValueError(f"map must be a map name or path, or a non-empty list of them, got {map!r}")
+        if not isinstance(fine_tune, (bool, np.bool_)):
+            raise ValueError(f"fine_tune must be a bool, got {fine_tune!r}")
+        if not (isinstance(gamma, (int, float, np.floating)) and 0.0 < float(gamma) <= 1.0):
+            raise ValueError(f"gamma must be in (0, 1], got {gamma!r}")
+        self._native = _native.NativeVecEnv(
+            maps, num_envs, world, beams, max_steps, threads, reward, mn_checkpoint, pre_dataset,
+            support_seed, bool(fine_tune), update_every, float(gamma), _same_step,
+        )
         self._needs_reset = True
-        single = _native.NativeEnv(map, world, beams, max_steps)
+        single = _native.NativeEnv(maps[0], world, beams, max_steps)
         self.num_envs = num_envs
+        self.reward = reward
+        self.map_names = tuple(self._native.map_names)
         self.single_observation_space, self.single_action_space = _spaces(single)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._mask = np.ones(num_envs, dtype=bool)
+        self._shaped = reward != "ER"
+
+    @property
+    def potential_updates(self) -> int:
+        """How often ER+MNR's network has been fine-tuned (0 without fine-tuning)."""
+        return self._native.potential_updates
+
+    @property
+    def potential_episodes(self) -> int:
+        """How many finished episodes have joined L′ (0 without fine-tuning)."""
+        return self._native.potential_episodes
+
+    def save_potential(self, path: str) -> None:
+        """Writes ER+MNR's network as it is now (``path`` = ``….safetensors``, its RON beside)."""
+        self._native.save_potential(path)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         seed = _check_seed(seed)
         super().reset(seed=seed)
         self._needs_reset = False
-        return self._native.reset(_first_seed(self, seed)), {}
+        obs = self._native.reset(_first_seed(self, seed))
+        return obs, self._reset_info()
+
+    def _reset_info(self) -> dict:
+        info = {"map": self._native.map_index, "_map": self._mask}
+        if self._shaped:
+            info["phi"], info["_phi"] = self._native.phi, self._mask
+        return info
 
     def step(self, actions):
         if self._needs_reset:
             raise ResetNeeded("Cannot call env.step() before calling env.reset()")
         actions = np.ascontiguousarray(actions, dtype=np.float32)
-        obs, rewards, terminated, truncated, outcomes, distance = self._native.step(actions)
-        info = {"outcome": outcomes, "_outcome": self._mask, "goal_distance": distance, "_goal_distance": self._mask}
+        obs, rewards, terminated, truncated, outcomes, distance, map_index, phi, _ = self._native.step(actions)
+        m = self._mask
+        info = {"outcome": outcomes, "_outcome": m, "goal_distance": distance, "_goal_distance": m, "map": map_index, "_map": m}
+        if self._shaped:
+            info["phi"], info["_phi"] = phi, m
         return obs, rewards, terminated, truncated, info
 
 

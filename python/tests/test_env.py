@@ -206,4 +206,4 @@ def test_step_before_reset_raises_as_gymnasiums_envs_do(make):
 
 def test_the_native_vector_env_refuses_zero_threads():
     with pytest.raises(ValueError, match="threads must be at least 1"):
-        mapless._native.NativeVecEnv("t_map_1", 2, None, None, None, 0)
+        mapless._native.NativeVecEnv(["t_map_1"], 2, None, None, None, 0)

@@ -507,6 +507,19 @@ impl<'a> Trainer<'a> {
         Ok(episodes.into_iter().enumerate().map(|(i, (_, e))| (first_seed.wrapping_add(i as u64), e.records)).collect())
     }
 
+    /// [`Trainer::score_actions`], then Algorithm 2's step on the potential: the episodes join L′
+    /// and the potential network is fine-tuned when due, exactly as in [`Trainer::run`] (the policy
+    /// learns nothing). Called again, the next batch is scored by the fine-tuned network: this is
+    /// for checking another implementation's fine-tuning (`python/tests/test_vector_rewards.py`).
+    pub fn score_actions_and_learn(&mut self, actions: &[navsim::Action]) -> Result<Vec<(u64, Vec<StepRecord>)>> {
+        let first_seed = self.next_episode_seed;
+        let episodes = self.collect_episodes(Some(actions))?;
+        self.buffer.clear();
+        let scored = episodes.iter().enumerate().map(|(i, (_, e))| (first_seed.wrapping_add(i as u64), e.records.clone())).collect();
+        self.learn_from_episodes(episodes, &UpdateStats::default(), &mut |_| {})?;
+        Ok(scored)
+    }
+
     /// Counts each episode as an iteration, adds it to L′ and updates the potential network when
     /// due; logs it.
     fn learn_from_episodes(
