@@ -11,8 +11,13 @@ The rollouts step in Rust through :class:`mapless.sb3.NavSb3VecEnv` (8 envs), wh
 the reward and fine-tunes the MN; ``--python-envs`` steps SB3's ``DummyVecEnv`` of
 :class:`mapless.NavEnv` s instead (ER, or ER+MNR through :class:`mapless.MnShaping`, frozen).
 ``--speed`` measures SB3's ER rollouts on both paths in one run: PPO for ``--speed-steps`` env
-steps each, ``--repeats`` times, and prints the median env steps per second of each and their
-ratio. The README quotes these figures with the command that made them.
+steps each, ``--repeats`` times, and the VecEnv alone under random actions, and prints the median
+env steps per second of each and their ratio.
+
+Measured on 2026-12-22 (2-core VM, SB3 2.9.2, PyTorch 2.16 on the CPU; ``--speed``, t_map_1_v2,
+gazebo, 8 envs, 20 000 steps, median of 3): SB3 PPO learning ran at 3,632 env steps/s on the
+Python envs and 3,853 on the adapter (1.06×), because PPO's own work takes 95–98 % of a step. The
+VecEnv alone ran at 78,235 and 208,718 steps/s (2.67×). python/README.md has the training results.
 """
 
 from __future__ import annotations
@@ -75,20 +80,36 @@ def train(args, reward, seed, steps, python_envs=False):
     return model, time.perf_counter() - clock, env
 
 
+def env_only_rate(args, python_envs):
+    """Env steps per second through SB3's VecEnv API alone: random actions, no policy, no learning."""
+    env = make_env(args, "ER", 0, python_envs)
+    env.reset()
+    rng = np.random.default_rng(0)
+    low, high = env.action_space.low, env.action_space.high
+    actions = rng.uniform(low, high, size=(256, env.num_envs, 2)).astype(np.float32)
+    clock = time.perf_counter()
+    for k in range(args.speed_steps // env.num_envs):
+        env.step(actions[k % 256])
+    return (args.speed_steps // env.num_envs) * env.num_envs / (time.perf_counter() - clock)
+
+
 def speed(args):
-    """Median env steps per second of SB3 PPO's ER runs on both paths, measured in one run."""
-    rates = {"NavEnv in DummyVecEnv (Python)": [], "NavSb3VecEnv (Rust)": []}
+    """Median env steps per second on both paths, measured in one run: SB3 PPO learning with ER,
+    and the VecEnv alone under random actions."""
+    paths = (("NavEnv in DummyVecEnv (Python)", True), ("NavSb3VecEnv (Rust)", False))
+    rates = {(loop, label): [] for loop in ("PPO", "env") for label, _ in paths}
     for _ in range(args.repeats):
-        for label, python_envs in (("NavEnv in DummyVecEnv (Python)", True), ("NavSb3VecEnv (Rust)", False)):
+        for label, python_envs in paths:
             _, wall, _ = train(args, "ER", 0, args.speed_steps, python_envs)
-            rates[label].append(args.speed_steps / wall)
+            rates[("PPO", label)].append(args.speed_steps / wall)
+            rates[("env", label)].append(env_only_rate(args, python_envs))
     medians = {k: statistics.median(v) for k, v in rates.items()}
-    print(f"| SB3 PPO, ER, {args.map}, {args.speed_steps} steps, median of {args.repeats} | env steps / s |")
-    print("|---|---|")
-    for label, rate in medians.items():
-        print(f"| {label} | {rate:,.0f} |")
-    python_rate, native_rate = medians.values()
-    print(f"\nratio (Rust / Python): {native_rate / python_rate:.2f}×")
+    print(f"{args.map} ({args.world}), 8 envs, {args.speed_steps} env steps per measurement, median of {args.repeats}:\n")
+    print("| loop | NavEnv in DummyVecEnv (Python) | NavSb3VecEnv (Rust) | ratio |")
+    print("|---|---|---|---|")
+    for loop, name in (("PPO", "SB3 PPO learning (ER)"), ("env", "the VecEnv alone, random actions")):
+        python_rate, native_rate = (medians[(loop, label)] for label, _ in paths)
+        print(f"| {name} | {python_rate:,.0f} steps/s | {native_rate:,.0f} steps/s | {native_rate / python_rate:.2f}× |")
 
 
 def main():
