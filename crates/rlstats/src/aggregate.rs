@@ -82,7 +82,9 @@ fn iqm_of_sorted(sorted: &[f64]) -> f64 {
     mean_of_valid(&sorted[cut..sorted.len() - cut])
 }
 
-/// numpy's linear percentile of a non-empty ascending slice, `q` in [0, 100].
+/// numpy's linear percentile of a non-empty ascending slice, `q` in [0, 100]. An infinite
+/// neighbour is taken as it is, not interpolated (∞ − ∞ would be NaN); finite values are
+/// numpy's to the bit.
 pub(crate) fn percentile_of_sorted(sorted: &[f64], q: f64) -> f64 {
     let last = sorted.len() - 1;
     let position = q / 100.0 * last as f64;
@@ -90,8 +92,12 @@ pub(crate) fn percentile_of_sorted(sorted: &[f64], q: f64) -> f64 {
     let above = (below + 1).min(last);
     let fraction = position - below as f64;
     let (a, b) = (sorted[below], sorted[above]);
+    if fraction == 0.0 || a == b || !a.is_finite() {
+        a
+    } else if !b.is_finite() {
+        b
     // numpy's `_lerp`: interpolating from the nearer end keeps the result exact at fraction 0 and 1.
-    if fraction < 0.5 {
+    } else if fraction < 0.5 {
         a + (b - a) * fraction
     } else {
         b - (b - a) * (1.0 - fraction)

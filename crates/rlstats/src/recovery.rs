@@ -5,6 +5,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::aggregate::percentile_of_sorted;
 use crate::bootstrap::resample_into;
 use crate::{validate, Error, Interval, Result};
 
@@ -86,33 +87,9 @@ pub fn recovery_ratio_ci(shaped: &[f64], base: &[f64], ceiling: &[f64], resample
     replicates.sort_unstable_by(f64::total_cmp);
     let tail = 50.0 * (1.0 - confidence);
     Ok(Recovery {
-        interval: Interval {
-            point,
-            lo: percentile_with_infinities(&replicates, tail),
-            hi: percentile_with_infinities(&replicates, 100.0 - tail),
-        },
+        interval: Interval { point, lo: percentile_of_sorted(&replicates, tail), hi: percentile_of_sorted(&replicates, 100.0 - tail) },
         degenerate_fraction: degenerate as f64 / resamples as f64,
     })
-}
-
-/// numpy's linear-interpolation percentile of ascending `sorted`, where entries may be ±∞: a position that
-/// touches an infinite entry gives that entry (plain interpolation would give NaN at fraction 0).
-fn percentile_with_infinities(sorted: &[f64], q: f64) -> f64 {
-    let last = sorted.len() - 1;
-    let position = q / 100.0 * last as f64;
-    let below = (position.floor() as usize).min(last);
-    let above = (below + 1).min(last);
-    let fraction = position - below as f64;
-    let (a, b) = (sorted[below], sorted[above]);
-    if fraction == 0.0 || a == b || !a.is_finite() {
-        a
-    } else if !b.is_finite() {
-        b
-    } else if fraction < 0.5 {
-        a + (b - a) * fraction
-    } else {
-        b - (b - a) * (1.0 - fraction)
-    }
 }
 
 #[cfg(test)]
@@ -164,10 +141,10 @@ mod tests {
     #[test]
     fn percentiles_next_to_infinities_are_infinite_not_nan() {
         let v = [1.0, 2.0, f64::INFINITY];
-        assert_eq!(percentile_with_infinities(&v, 0.0), 1.0);
-        assert_eq!(percentile_with_infinities(&v, 25.0), 1.5);
-        assert_eq!(percentile_with_infinities(&v, 50.0), 2.0);
-        assert_eq!(percentile_with_infinities(&v, 75.0), f64::INFINITY);
-        assert_eq!(percentile_with_infinities(&[f64::NEG_INFINITY, 0.0], 50.0), f64::NEG_INFINITY);
+        assert_eq!(percentile_of_sorted(&v, 0.0), 1.0);
+        assert_eq!(percentile_of_sorted(&v, 25.0), 1.5);
+        assert_eq!(percentile_of_sorted(&v, 50.0), 2.0);
+        assert_eq!(percentile_of_sorted(&v, 75.0), f64::INFINITY);
+        assert_eq!(percentile_of_sorted(&[f64::NEG_INFINITY, 0.0], 50.0), f64::NEG_INFINITY);
     }
 }
