@@ -5,6 +5,7 @@
 //! cargo run --release --example potential_quality                      # T-MAP 1 v2 and T-MAP 2 v2, gazebo, 20 probes per kind
 //! cargo run --release --example potential_quality -- --random-mn results/pretrain_random/mn.safetensors \
 //!     --run results/pilot_controls_fine_tuned_mn/t_map_1_v2/er_mnr/seed_100
+//! cargo run --release --example potential_quality -- --cost-to-go results/cost_to_go/cost_to_go.safetensors
 //! cargo run --release --example potential_quality -- --smoke --out /tmp/q   # seconds: tiny networks, 2 probes per kind
 //! ```
 //!
@@ -14,7 +15,7 @@
 //!
 //! **Potentials:** the pre-trained MN and CAML (`results/pretrain`, made on demand as the
 //! examples do), a random-weight MN (`--random-mn`), each `--run`'s fine-tuned MN
-//! (`RUN/potential.safetensors`), and the privileged geodesic oracle φ = 1 − d_geo/d_geo(s₀). The
+//! (`RUN/potential.safetensors`), a learned cost-to-go (`--cost-to-go`), and the privileged geodesic oracle φ = 1 − d_geo/d_geo(s₀). The
 //! networks score each probe from a fresh episode (support-set seed 0).
 //!
 //! **Metrics** over every state s_t of every probe:
@@ -55,6 +56,9 @@ struct Args {
     /// A random-weight MN (`mapless pretrain --mn-iterations 0 --caml-iterations 0`).
     #[arg(long, value_name = "WEIGHTS")]
     random_mn: Option<PathBuf>,
+    /// A learned cost-to-go (`mapless cost-to-go`), scored as ER+CostToGo's φ = 1 − d̂(s)/d̂(s₀).
+    #[arg(long, value_name = "WEIGHTS")]
+    cost_to_go: Option<PathBuf>,
     /// A finished ER+MNR run: its fine-tuned MN is scored, and its policy adds probes.
     #[arg(long = "run", value_name = "DIR")]
     runs: Vec<PathBuf>,
@@ -82,6 +86,7 @@ struct Probe {
 /// A named potential that scores a probe.
 enum Scorer {
     Network(String, Box<dyn OnlinePotential>),
+    CostToGo(mapless::train::CostToGoPotential),
     Oracle,
 }
 
@@ -89,6 +94,7 @@ impl Scorer {
     fn name(&self) -> &str {
         match self {
             Scorer::Network(name, _) => name,
+            Scorer::CostToGo(_) => "learned cost-to-go",
             Scorer::Oracle => "oracle (privileged)",
         }
     }
@@ -98,6 +104,11 @@ impl Scorer {
             Scorer::Network(_, potential) => {
                 let trajectory = mn_trajectory(&probe.episode.observations, beams, probe.episode.arrived(), map);
                 phi_along(potential.as_mut(), &trajectory)
+            }
+            Scorer::CostToGo(potential) => {
+                let observations = &probe.episode.observations;
+                let episode = potential.begin_flat(&observations[0])?;
+                observations.iter().map(|flat| episode.phi_from_flat(flat)).collect()
             }
             Scorer::Oracle => Ok(probe.oracle_phi.clone()),
         }
@@ -194,6 +205,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let name = format!("fine-tuned MN ({})", run_label(run));
         scorers.push(Scorer::Network(name.clone(), mn(&weights)?));
         sources.push(format!("{name}: {}; its policy's probes are \"policy ({})\"", weights.display(), run_label(run)));
+    }
+    if let Some(path) = &args.cost_to_go {
+        let laser = mapless::config::env_config(&load_map(&args.maps[0])?, None).laser;
+        let env = navsim::EnvConfig { laser, ..navsim::EnvConfig::default() };
+        scorers.push(Scorer::CostToGo(mapless::train::CostToGoPotential::load(path, &env)?));
+        sources.push(format!("learned cost-to-go: {}", path.display()));
     }
     scorers.push(Scorer::Oracle);
 

@@ -40,7 +40,7 @@ use std::time::Instant;
 
 use clap::Parser;
 use mapless::config::{map_label, ExperimentConfig, RunSpec};
-use mapless::report::ceiling::{self, Arm, MarkedRun, Settings, ARMS, PRIMARY_ARMS};
+use mapless::report::ceiling::{self, Arm, MarkedRun, Settings, ARMS, ARMS_WITH_EXTENSIONS, PRIMARY_ARMS};
 use mapless::report::figures::save_panels;
 use mapless::run::cache::{ensure_mn_data, ensure_pretrained, PretrainPlan};
 use mapless::run::{parse_shard, run_experiment_specs, shard_runs};
@@ -100,7 +100,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(if args.quick { "results/shaping_ceiling_quick" } else { "results/shaping_ceiling" }));
-    let arms: Vec<Arm> = if reduced { ARMS.iter().copied().filter(|a| PRIMARY_ARMS.contains(&a.label)).collect() } else { ARMS.to_vec() };
+    // The full run adds issue 27's arm (its own family; it never counts as one of v3's missing runs).
+    let arms: Vec<Arm> =
+        if reduced { ARMS.iter().copied().filter(|a| PRIMARY_ARMS.contains(&a.label)).collect() } else { ARMS_WITH_EXTENSIONS.to_vec() };
     let settings = if args.smoke {
         Settings {
             statistic_marks: vec![2048, 4096],
@@ -132,6 +134,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let pretrained = ensure_pretrained(&mn_dir, &data, mn_plan)?;
     let random = ensure_pretrained(&random_dir, &data, PretrainPlan { mn_iterations: 0, caml_iterations: 0, ..Default::default() })?;
     println!("networks: pre-trained MN {}, random MN {}", pretrained.mn.display(), random.mn.display());
+    // Issue 27's learned cost-to-go (the full run only; `mapless cost-to-go`'s defaults).
+    let cost_to_go = if reduced {
+        None
+    } else {
+        let summary =
+            mapless::train::cost_to_go::train_cost_to_go(&mapless::train::CostToGoPlan::default(), Path::new("results/cost_to_go"), false)?;
+        println!("cost-to-go: {}", summary.checkpoint.display());
+        Some(summary.checkpoint)
+    };
 
     // 2. The arms' configs: the committed ones, or the reduced budget of --quick / --smoke.
     let mut configs: Vec<(PathBuf, ExperimentConfig)> = Vec::new();
@@ -190,7 +201,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     // 4. The analysis of every finished run, here or in the ledger.
     let mut runs: Vec<MarkedRun> = Vec::new();
-    let mut missing = 0;
+    let (mut missing, mut missing_extensions) = (0, 0);
     for arm in &arms {
         let (_, config) = configs.iter().find(|(_, c)| c.name == arm.config).expect("every arm's config is loaded");
         let (local, _) = ceiling::arm_runs(arm, config)?;
@@ -201,11 +212,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let left = expected.saturating_sub(these.len());
         println!("{}: {} runs finished ({here} here, {} from the ledger), {left} to go", arm.label, these.len(), these.len() - here);
         runs.extend(these);
-        missing += left;
+        if ARMS.contains(arm) {
+            missing += left;
+        } else {
+            missing_extensions += left;
+        }
     }
     let outcomes = ceiling::decide_claims(&runs, &settings)?;
     let recovery = ceiling::recovery_ratios(&runs, &outcomes, &settings)?;
     let mut verdicts = ceiling::verdicts_markdown(&outcomes, &recovery, &settings, missing);
+    if !reduced {
+        if missing_extensions > 0 {
+            verdicts.push_str(&format!(
+                "\n**Issue 27's arm: {missing_extensions} runs are not finished;** its W claims and R are computed on the runs in.\n"
+            ));
+        }
+        verdicts.push_str(&ceiling::exploratory_recovery_markdown(&ceiling::exploratory_recovery_ratios(&runs, &settings)?));
+    }
     if reduced {
         verdicts.insert_str(0, "**A reduced run (`--quick` or `--smoke`), not protocol v3: these verdicts decide nothing.**\n\n");
     }
@@ -221,8 +244,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     save_panels(out.join("curves.png"), &ceiling::panels(&runs, &arms, &settings)?, 620, 420)?;
     let mut inputs: Vec<(String, PathBuf)> = configs.iter().map(|(p, _)| ("config".to_string(), p.clone())).collect();
-    inputs
-        .extend(mapless::provenance::dataset_and_networks(&data_prefix, &[("pre-trained MN", &pretrained.mn), ("random MN", &random.mn)]));
+    let mut networks: Vec<(&str, &Path)> = vec![("pre-trained MN", &pretrained.mn), ("random MN", &random.mn)];
+    if let Some(path) = &cost_to_go {
+        networks.push(("cost-to-go", path));
+    }
+    inputs.extend(mapless::provenance::dataset_and_networks(&data_prefix, &networks));
     write("provenance.md", &mapless::provenance::provenance_markdown(&inputs)?)?;
     println!("\n{verdicts}");
     println!(

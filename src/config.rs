@@ -119,6 +119,20 @@ impl Default for OracleConfig {
     }
 }
 
+/// The learned cost-to-go of ER+CostToGo ([`crate::train::cost_to_go`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CostToGoRewardConfig {
+    /// Trained weights (safetensors; the RON config beside them), from `mapless cost-to-go`.
+    pub checkpoint: PathBuf,
+}
+
+impl Default for CostToGoRewardConfig {
+    fn default() -> Self {
+        CostToGoRewardConfig { checkpoint: PathBuf::from("results/cost_to_go/cost_to_go.safetensors") }
+    }
+}
+
 /// The CAML classifier used by ER+CAML.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -232,6 +246,8 @@ pub struct TrainConfig {
     pub caml: CamlRewardConfig,
     /// The geodesic oracle (ER+Oracle, privileged).
     pub oracle: OracleConfig,
+    /// The learned cost-to-go (ER+CostToGo).
+    pub cost_to_go: CostToGoRewardConfig,
     /// What a fresh policy sees: `Scaled` (the default) or `EnvUnits`, SB3's view of NavEnv. It
     /// becomes the policy's `ppo.input_gain`, so it is saved with the policy.
     pub policy_input: PolicyInput,
@@ -271,6 +287,7 @@ impl Default for TrainConfig {
             mn: MnRewardConfig::default(),
             caml: CamlRewardConfig::default(),
             oracle: OracleConfig::default(),
+            cost_to_go: CostToGoRewardConfig::default(),
             policy_input: PolicyInput::Scaled,
             eval: EvalConfig::default(),
             record_steps: false,
@@ -339,7 +356,7 @@ pub struct RunSpec {
     pub dir: PathBuf,
 }
 
-/// Directory-safe name of a method (`er`, `mnr`, `er_caml`, `er_mnr`, `er_oracle`).
+/// Directory-safe name of a method (`er`, `mnr`, `er_caml`, `er_mnr`, `er_oracle`, `er_cost_to_go`).
 pub fn method_slug(kind: RewardKind) -> &'static str {
     match kind {
         RewardKind::Er => "er",
@@ -347,6 +364,7 @@ pub fn method_slug(kind: RewardKind) -> &'static str {
         RewardKind::ErCaml => "er_caml",
         RewardKind::ErMnr => "er_mnr",
         RewardKind::ErOracle => "er_oracle",
+        RewardKind::ErCostToGo => "er_cost_to_go",
     }
 }
 

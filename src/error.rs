@@ -31,6 +31,9 @@ pub enum Error {
     /// The matching network or CAML failed.
     #[error(transparent)]
     Reward(#[from] mnreward::Error),
+    /// The learned cost-to-go failed (fitting, scoring, its checkpoint).
+    #[error(transparent)]
+    CostToGo(#[from] costtogo::Error),
     /// The reward terms failed.
     #[error(transparent)]
     Shaping(#[from] shaping::Error),

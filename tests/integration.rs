@@ -4,6 +4,7 @@
 mod audit;
 mod benchmark;
 mod cli;
+mod cost_to_go;
 mod examples_smoke;
 mod maps_v2;
 mod module_graph;

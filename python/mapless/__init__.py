@@ -42,7 +42,7 @@ __all__ = [
 ]
 
 #: The rewards :class:`NavVectorEnv` computes in Rust.
-REWARDS = ("ER", "ER+Oracle", "ER+MNR")
+REWARDS = ("ER", "ER+Oracle", "ER+CostToGo", "ER+MNR")
 
 #: What an episode step can end in; ``info["outcome"]`` is one of these.
 OUTCOMES = ("running", "arrived", "collided", "timed_out")
@@ -166,8 +166,9 @@ class NavVectorEnv(VectorEnv):
     episode draws its map afresh. ``info["map"]`` holds each env's index into :attr:`map_names`.
 
     **Rewards,** in the paper's units: ``"ER"`` (as :class:`NavEnv`), ``"ER+Oracle"`` (the
-    privileged geodesic potential of the Rust trainer: it reads the map and the pose) or
-    ``"ER+MNR"`` (the matching network of ``mn_checkpoint``, its support set drawn with
+    privileged geodesic potential of the Rust trainer: it reads the map and the pose),
+    ``"ER+CostToGo"`` (the learned cost-to-go of ``cost_to_go_checkpoint``, from
+    ``mapless cost-to-go``: the oracle's form from the robot's own observation) or ``"ER+MNR"`` (the matching network of ``mn_checkpoint``, its support set drawn with
     ``support_seed`` from ``pre_dataset``). Shaped rewards add ``100 · (γ·φ(s′) − φ(s))`` with
     φ = 0 at arrival and collision, through the Rust trainer's own ``shaping::RewardFunction``;
     ``info["phi"]`` is φ(s′). With ``fine_tune=True`` this is Algorithm 2 as the trainer's
@@ -187,12 +188,13 @@ class NavVectorEnv(VectorEnv):
         world, beams, max_steps: as for :class:`NavEnv`.
         threads: Rust threads that step the envs, 1 to :data:`MAX_THREADS` (default: the
             machine's cores).
-        reward: ``"ER"``, ``"ER+Oracle"`` or ``"ER+MNR"``.
+        reward: ``"ER"``, ``"ER+Oracle"``, ``"ER+CostToGo"`` or ``"ER+MNR"``.
         mn_checkpoint, pre_dataset, support_seed: ER+MNR's network (``mn.safetensors``), the
             Pre-data set its support set is drawn from, and the draw's seed.
         fine_tune, update_every: ER+MNR's online fine-tuning (default off; ``update_every``
             defaults to the trainer's, 3).
         gamma: the learner's discount γ of the shaping term (default 0.96, the trainer's).
+        cost_to_go_checkpoint: ER+CostToGo's network (``cost_to_go.safetensors``).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
@@ -212,6 +214,7 @@ class NavVectorEnv(VectorEnv):
         fine_tune: bool = False,
         update_every: int | None = None,
         gamma: float = 0.96,
+        cost_to_go_checkpoint: str | None = None,
         _same_step: bool = False,
     ):
         num_envs = _check_int("num_envs", num_envs, 1, optional=False)
@@ -228,7 +231,7 @@ class NavVectorEnv(VectorEnv):
             raise ValueError(f"gamma must be in (0, 1], got {gamma!r}")
         self._native = _native.NativeVecEnv(
             maps, num_envs, world, beams, max_steps, threads, reward, mn_checkpoint, pre_dataset,
-            support_seed, bool(fine_tune), update_every, float(gamma), _same_step,
+            support_seed, bool(fine_tune), update_every, float(gamma), _same_step, cost_to_go_checkpoint,
         )
         self._needs_reset = True
         single = _native.NativeEnv(maps[0], world, beams, max_steps)

@@ -5,7 +5,7 @@
 >>> env = NavSb3VecEnv(8, map="t_map_1_v2", world="gazebo")          # doctest: +SKIP
 >>> PPO("MlpPolicy", env, gamma=0.96, n_steps=256, batch_size=256).learn(100_000)  # doctest: +SKIP
 
-Everything :class:`mapless.NavVectorEnv` offers is here (map pools, the rewards ER, ER+Oracle and
+Everything :class:`mapless.NavVectorEnv` offers is here (map pools, the rewards ER, ER+Oracle, ER+CostToGo and
 ER+MNR computed in Rust, Algorithm 2's fine-tuning), with SB3's conventions instead of
 Gymnasium's:
 
@@ -45,7 +45,7 @@ class NavSb3VecEnv(_Sb3VecEnv):
     Args:
         num_envs: how many envs.
         map, world, beams, max_steps, threads, reward, mn_checkpoint, pre_dataset, support_seed,
-            fine_tune, update_every, gamma: as for :class:`mapless.NavVectorEnv`.
+            fine_tune, update_every, gamma, cost_to_go_checkpoint: as for :class:`mapless.NavVectorEnv`.
     """
 
     def __init__(self, num_envs: int, map: str | list[str] = "t_map_1", **kwargs: Any):

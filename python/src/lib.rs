@@ -5,7 +5,7 @@
 
 use std::sync::Arc;
 
-use mapless::train::{BoxedPotential, GeodesicOracle, OracleEpisode};
+use mapless::train::{BoxedPotential, CostToGoPotential, GeodesicOracle, StateEpisode, StatePotential};
 use mnreward::{EpisodePotential, MatchingNetwork, MnScorer, OnlinePotential, ScorerConfig};
 use navsim::rollout::{drive_agent, Agent};
 use navsim::{Action, Env, EnvConfig, Map, Outcome, Step, WorldConfig, WorldPreset};
@@ -223,8 +223,9 @@ impl NativeEnv {
 enum VecPotential {
     /// ER: no potential.
     None,
-    /// ER+Oracle: the privileged geodesic potential (`mapless::train::oracle`).
-    Oracle { oracle: GeodesicOracle, episodes: Vec<Option<OracleEpisode>> },
+    /// ER+Oracle (the privileged geodesic potential) or ER+CostToGo (the learned one): the
+    /// trainer's own state potentials (`mapless::train::state_potential`).
+    State { potential: StatePotential, episodes: Vec<Option<StateEpisode>> },
     /// ER+MNR: the matching network, each env's episode scored by the snapshot it began with.
     Network(Box<NetworkPotential>),
 }
@@ -264,9 +265,9 @@ impl VecPotential {
         let err = |e: &dyn std::fmt::Display| e.to_string();
         match self {
             VecPotential::None => Ok(f32::NAN),
-            VecPotential::Oracle { oracle, episodes } => {
-                let episode = oracle.begin(env).map_err(|e| err(&e))?;
-                let phi = episode.phi(env.pose().position()).map_err(|e| err(&e))?;
+            VecPotential::State { potential, episodes } => {
+                let episode = potential.begin(env).map_err(|e| err(&e))?;
+                let phi = episode.phi(env).map_err(|e| err(&e))?;
                 episodes[i] = Some(episode);
                 Ok(phi)
             }
@@ -302,9 +303,9 @@ impl VecPotential {
         let err = |e: &dyn std::fmt::Display| e.to_string();
         match self {
             VecPotential::None => Ok(f32::NAN),
-            VecPotential::Oracle { episodes, .. } => {
-                let episode = episodes[i].as_ref().ok_or("the oracle scored a step before its episode began")?;
-                episode.phi(position).map_err(|e| err(&e))
+            VecPotential::State { episodes, .. } => {
+                let episode = episodes[i].as_ref().ok_or("the state potential scored a step before its episode began")?;
+                episode.phi_at(position, flat).map_err(|e| err(&e))
             }
             VecPotential::Network(net) => {
                 let potential = net.potential.get_mut().map_err(|e| err(&e))?;
@@ -477,14 +478,21 @@ impl Slot<'_> {
 }
 
 /// The potential of reward kind `kind` for a vector env, from the trainer's own builders.
-fn vec_potential(kind: RewardKind, num_envs: usize, network: &NetworkArgs) -> PyResult<VecPotential> {
+fn vec_potential(kind: RewardKind, num_envs: usize, network: &NetworkArgs, env: &navsim::EnvConfig) -> PyResult<VecPotential> {
     use mapless::config::{Rollout, RunSpec, TrainConfig};
     match kind {
         RewardKind::Er => Ok(VecPotential::None),
-        RewardKind::ErOracle => Ok(VecPotential::Oracle {
-            oracle: GeodesicOracle::new(TrainConfig::default().oracle),
+        RewardKind::ErOracle => Ok(VecPotential::State {
+            potential: StatePotential::Oracle(GeodesicOracle::new(TrainConfig::default().oracle)),
             episodes: (0..num_envs).map(|_| None).collect(),
         }),
+        RewardKind::ErCostToGo => {
+            let checkpoint = network.cost_to_go.ok_or_else(|| value_error("reward \"ER+CostToGo\" needs cost_to_go_checkpoint"))?;
+            Ok(VecPotential::State {
+                potential: StatePotential::CostToGo(CostToGoPotential::load(std::path::Path::new(checkpoint), env).map_err(value_error)?),
+                episodes: (0..num_envs).map(|_| None).collect(),
+            })
+        }
         RewardKind::ErMnr => {
             let checkpoint = network.checkpoint.ok_or_else(|| value_error("reward \"ER+MNR\" needs mn_checkpoint"))?;
             // The trainer's step-based settings: one scorer slot, every episode on a snapshot.
@@ -511,13 +519,17 @@ fn vec_potential(kind: RewardKind, num_envs: usize, network: &NetworkArgs) -> Py
                 updates: 0,
             })))
         }
-        other => Err(value_error(format!("reward must be \"ER\", \"ER+Oracle\" or \"ER+MNR\" in a vector env, got {other}"))),
+        other => {
+            Err(value_error(format!("reward must be \"ER\", \"ER+Oracle\", \"ER+CostToGo\" or \"ER+MNR\" in a vector env, got {other}")))
+        }
     }
 }
 
 /// ER+MNR's network arguments of a vector env.
 struct NetworkArgs<'a> {
     checkpoint: Option<&'a str>,
+    /// ER+CostToGo's network.
+    cost_to_go: Option<&'a str>,
     pre_dataset: &'a str,
     support_seed: u64,
     fine_tune: bool,
@@ -528,7 +540,8 @@ struct NetworkArgs<'a> {
 impl NativeVecEnv {
     #[new]
     #[pyo3(signature = (maps, num_envs, world=None, beams=None, max_steps=None, threads=None, reward="ER", mn_checkpoint=None,
-                        pre_dataset="data/pre_dataset", support_seed=0, fine_tune=false, update_every=None, gamma=0.96, same_step=false))]
+                        pre_dataset="data/pre_dataset", support_seed=0, fine_tune=false, update_every=None, gamma=0.96, same_step=false,
+                        cost_to_go_checkpoint=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -546,6 +559,7 @@ impl NativeVecEnv {
         update_every: Option<usize>,
         gamma: f32,
         same_step: bool,
+        cost_to_go_checkpoint: Option<&str>,
     ) -> PyResult<Self> {
         if num_envs == 0 || num_envs > MAX_ENVS {
             return Err(value_error(format!("num_envs must be in 1..={MAX_ENVS}, got {num_envs}")));
@@ -571,8 +585,15 @@ impl NativeVecEnv {
         if update_every == Some(0) {
             return Err(value_error("update_every must be at least 1, got 0"));
         }
-        let network = NetworkArgs { checkpoint: mn_checkpoint, pre_dataset, support_seed, fine_tune, update_every };
-        let potential = vec_potential(kind, num_envs, &network)?;
+        let network = NetworkArgs {
+            checkpoint: mn_checkpoint,
+            cost_to_go: cost_to_go_checkpoint,
+            pre_dataset,
+            support_seed,
+            fine_tune,
+            update_every,
+        };
+        let potential = vec_potential(kind, num_envs, &network, &config)?;
         let reward = RewardFunction::new(mapless::config::TrainConfig::default().reward.for_kind(kind), gamma).map_err(value_error)?;
         let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
         let pool =

@@ -71,6 +71,22 @@ enum Command {
         #[arg(long)]
         force: bool,
     },
+    /// Train the learned cost-to-go of ER+CostToGo: labelled states on the Pre-MAPs (random free
+    /// poses and goals, the geodesic distance from the oracle's grid as the label), then the
+    /// network. A directory already trained with the same plan is reused unless --force.
+    ///
+    /// Example: mapless cost-to-go --out results/cost_to_go
+    CostToGo {
+        /// Output directory (cost_to_go.safetensors and its config, history.csv, plan.ron).
+        #[arg(long, default_value = "results/cost_to_go")]
+        out: PathBuf,
+        /// A plan (RON, `mapless::train::CostToGoPlan`) instead of the defaults.
+        #[arg(long)]
+        plan: Option<PathBuf>,
+        /// Retrain even if --out already holds a network trained with this plan.
+        #[arg(long)]
+        force: bool,
+    },
     /// Train every run of an experiment config (finished runs are skipped).
     ///
     /// Example: mapless train --config assets/experiments/t_map_1.ron --jobs 2
@@ -334,6 +350,35 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
                 manifest.display(),
                 tensors.display()
             );
+        }
+        Command::CostToGo { out, plan, force } => {
+            let plan: mapless::train::CostToGoPlan = match plan {
+                Some(path) => {
+                    let text = std::fs::read_to_string(&path).map_err(|e| mapless::Error::Io { file: path.clone(), source: e })?;
+                    ron::from_str(&text).map_err(|e| mapless::Error::Config { file: path.display().to_string(), message: e.to_string() })?
+                }
+                None => mapless::train::CostToGoPlan::default(),
+            };
+            let t0 = std::time::Instant::now();
+            let s = mapless::train::cost_to_go::train_cost_to_go(&plan, &out, force)?;
+            if s.reused {
+                println!("{} already trained with this plan (--force retrains)", s.checkpoint.display());
+            } else {
+                println!(
+                    "{} labelled states (mean detour {:.3}, {:.1} % detoured ≥ 10 %), seed {}, fit seed {}: epoch {} train loss {:.5}, validation loss {:.5} (R² {:.3}), {:.1} s -> {}",
+                    s.samples,
+                    s.mean_detour,
+                    100.0 * s.detoured_share,
+                    plan.seed,
+                    plan.fit.seed,
+                    s.last_epoch.epoch,
+                    s.last_epoch.train_loss,
+                    s.last_epoch.validation_loss,
+                    s.last_epoch.validation_r2,
+                    t0.elapsed().as_secs_f64(),
+                    s.checkpoint.display()
+                );
+            }
         }
         Command::Pretrain { data, out, seed, mn_iterations, caml_iterations, history, force } => {
             let pre = planners::dataset::PreDataset::load(&data)?;

@@ -35,6 +35,7 @@ pub struct Arm {
 }
 
 /// The arms protocol v3 runs: every potential under learner S, ER and the fine-tuned MN under E.
+/// (Issue 27's arm, [`COST_TO_GO_ARM`], is in [`ARMS_WITH_EXTENSIONS`].)
 pub const ARMS: [Arm; 7] = [
     Arm { label: "S: ER", config: "protocol_v3_s_er_oracle", method: RewardKind::Er },
     Arm { label: "S: oracle", config: "protocol_v3_s_er_oracle", method: RewardKind::ErOracle },
@@ -44,6 +45,13 @@ pub const ARMS: [Arm; 7] = [
     Arm { label: "E: ER", config: "protocol_v3_e_er", method: RewardKind::Er },
     Arm { label: "E: fine-tuned MN", config: "protocol_v3_e_fine_tuned_mn", method: RewardKind::ErMnr },
 ];
+
+/// Issue 27's arm (docs/PROTOCOL.md, "Issue 27"): the learned cost-to-go under learner S. Its runs
+/// join v3's ledger; they are outside v3's families and do not count as v3's missing runs.
+pub const COST_TO_GO_ARM: Arm = Arm { label: "S: cost-to-go", config: "protocol_v3_s_cost_to_go", method: RewardKind::ErCostToGo };
+
+/// v3's arms and the arms added after it, in ledger order.
+pub const ARMS_WITH_EXTENSIONS: [Arm; 8] = [ARMS[0], ARMS[1], ARMS[2], ARMS[3], ARMS[4], ARMS[5], ARMS[6], COST_TO_GO_ARM];
 
 /// The arms the primary family compares (the `--quick` set of `examples/shaping_ceiling.rs`).
 pub const PRIMARY_ARMS: [&str; 6] = ["S: ER", "S: oracle", "S: frozen MN", "S: fine-tuned MN", "E: ER", "E: fine-tuned MN"];
@@ -55,6 +63,22 @@ pub enum Family {
     Primary,
     /// Pre-training and the learner (V4, V5; 4 tests).
     Secondary,
+    /// Issue 27: does the learned cost-to-go help, and more than the MN? (W1, W2; 4 tests.)
+    CostToGo,
+}
+
+impl Family {
+    /// Every family, in the tables' order.
+    pub const ALL: [Family; 3] = [Family::Primary, Family::Secondary, Family::CostToGo];
+
+    /// How the tables name it.
+    pub fn label(self) -> &'static str {
+        match self {
+            Family::Primary => "primary",
+            Family::Secondary => "secondary",
+            Family::CostToGo => "issue 27",
+        }
+    }
 }
 
 /// One claim: the arm `better` has a larger S than the arm `worse` on `map` (one-sided Mann–Whitney).
@@ -88,8 +112,8 @@ const fn claim(
 const T1: &str = "t_map_1_v2";
 const T2: &str = "t_map_2_v2";
 
-/// The claims of docs/PROTOCOL.md, "Protocol v3", in its order.
-pub const CLAIMS: [Claim; 12] = [
+/// The claims of docs/PROTOCOL.md, "Protocol v3", in its order, then those of "Issue 27".
+pub const CLAIMS: [Claim; 16] = [
     claim("V1a", Family::Primary, T1, "S: fine-tuned MN", "S: ER", "ER+MNR > ER (learner S): C1 at equal env steps"),
     claim("V1b", Family::Primary, T2, "S: fine-tuned MN", "S: ER", "ER+MNR > ER (learner S): C1 at equal env steps"),
     claim("V2a", Family::Primary, T1, "S: oracle", "S: ER", "ER+Oracle > ER (learner S): there is a ceiling"),
@@ -102,6 +126,10 @@ pub const CLAIMS: [Claim; 12] = [
     claim("V4b", Family::Secondary, T2, "S: frozen MN", "S: random MN", "pre-training matters (frozen MNs, learner S)"),
     claim("V5a", Family::Secondary, T1, "S: ER", "E: ER", "learner S > learner E (ER)"),
     claim("V5b", Family::Secondary, T2, "S: ER", "E: ER", "learner S > learner E (ER)"),
+    claim("W1a", Family::CostToGo, T1, "S: cost-to-go", "S: ER", "ER+CostToGo > ER (learner S)"),
+    claim("W1b", Family::CostToGo, T2, "S: cost-to-go", "S: ER", "ER+CostToGo > ER (learner S)"),
+    claim("W2a", Family::CostToGo, T1, "S: cost-to-go", "S: frozen MN", "the cost-to-go beats the frozen MN (learner S)"),
+    claim("W2b", Family::CostToGo, T2, "S: cost-to-go", "S: frozen MN", "the cost-to-go beats the frozen MN (learner S)"),
 ];
 
 /// The family-wise error rate of each family.
@@ -258,10 +286,10 @@ pub fn read_ledger(path: &Path, settings: &Settings) -> Result<Vec<MarkedRun>> {
                 .ok_or_else(|| bad(format!("row {}: field `{name}` is `{text}`, not a finite number", i + 1)))
         };
         let label = field(arm, "arm")?;
-        let arm_label = ARMS
+        let arm_label = ARMS_WITH_EXTENSIONS
             .iter()
             .find(|a| a.label == label)
-            .ok_or_else(|| bad(format!("row {}: field `arm` is `{label}`, not an arm of protocol v3", i + 1)))?
+            .ok_or_else(|| bad(format!("row {}: field `arm` is `{label}`, not an arm of protocol v3 or its extensions", i + 1)))?
             .label;
         let mut success = BTreeMap::new();
         for &(mark, k) in &mark_columns {
@@ -437,7 +465,7 @@ pub fn decide_claims(runs: &[MarkedRun], settings: &Settings) -> Result<Vec<Clai
             committed: test(c, runs, &settings.committed_marks)?,
         });
     }
-    for family in [Family::Primary, Family::Secondary] {
+    for family in Family::ALL {
         let mut s: Vec<&mut Test> = Vec::new();
         let mut committed: Vec<&mut Test> = Vec::new();
         for o in out.iter_mut().filter(|o| o.claim.family == family) {
@@ -488,6 +516,57 @@ pub fn recovery_ratios(runs: &[MarkedRun], outcomes: &[ClaimOutcome], settings: 
         }
     }
     Ok(rows)
+}
+
+/// The arms whose R issue 27 reports whether or not V2 is supported.
+pub const EXPLORATORY_RECOVERY_ARMS: [&str; 4] = ["S: frozen MN", "S: fine-tuned MN", "S: random MN", "S: cost-to-go"];
+
+/// R with its CI for every arm of [`EXPLORATORY_RECOVERY_ARMS`] on each map, whatever V2's verdict
+/// (docs/PROTOCOL.md, "Issue 27"): exploratory where the oracle's gain is not established, which
+/// the CI and the share of resamples without an oracle gain show.
+pub fn exploratory_recovery_ratios(runs: &[MarkedRun], settings: &Settings) -> Result<Vec<RecoveryRow>> {
+    let mut rows = Vec::new();
+    for map in [T1, T2] {
+        let er = statistics(&arm_of(runs, "S: ER", map), &settings.statistic_marks)?;
+        let oracle = statistics(&arm_of(runs, "S: oracle", map), &settings.statistic_marks)?;
+        for arm in EXPLORATORY_RECOVERY_ARMS {
+            let shaped = statistics(&arm_of(runs, arm, map), &settings.statistic_marks)?;
+            let row = if shaped.is_empty() || er.is_empty() || oracle.is_empty() {
+                RecoveryRow { map: map.to_string(), arm, recovery: None, note: Some("no runs".into()) }
+            } else {
+                let r = rlstats::recovery_ratio_ci(&shaped, &er, &oracle, RESAMPLES, 0.95, settings.bootstrap_seed)
+                    .map_err(|e| stats_err("recovery ratio", e))?;
+                RecoveryRow { map: map.to_string(), arm, recovery: Some(r), note: None }
+            };
+            rows.push(row);
+        }
+    }
+    Ok(rows)
+}
+
+/// The exploratory R table of issue 27 (Markdown).
+pub fn exploratory_recovery_markdown(rows: &[RecoveryRow]) -> String {
+    let mut md = String::from(
+        "\n**Recovery ratio, exploratory** (docs/PROTOCOL.md, \"Issue 27\"): the same R and CI for every potential, \
+         reported whether or not V2 is supported. Where the oracle's gain over ER is not established, the ratio's \
+         denominator is uncertain: read the CI and the share of resamples without an oracle gain.\n\n\
+         | map | potential | R | 95 % CI | resamples without an oracle gain |\n|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        match &r.recovery {
+            Some(x) => md.push_str(&format!(
+                "| {} | {} | {:.2} | [{}, {}] | {:.1} % |\n",
+                r.map,
+                r.arm,
+                x.interval.point,
+                bound(x.interval.lo),
+                bound(x.interval.hi),
+                100.0 * x.degenerate_fraction
+            )),
+            None => md.push_str(&format!("| {} | {} | – | – | {} |\n", r.map, r.arm, r.note.as_deref().unwrap_or(""))),
+        }
+    }
+    md
 }
 
 fn pct(x: f64) -> String {
@@ -546,7 +625,7 @@ pub fn verdicts_markdown(outcomes: &[ClaimOutcome], recovery: &[RecoveryRow], se
         md.push_str(&format!(
             "| {} | {} | {} | {}: {} vs {} | {} + {} | {} / {} | {} | {} | **{}**{flag} | {} / {}, {}, {}, {} |\n",
             c.id,
-            if c.family == Family::Primary { "primary" } else { "secondary" },
+            c.family.label(),
             c.map,
             c.statement,
             c.better,
@@ -791,10 +870,12 @@ mod tests {
                 runs.push(flat("S: oracle", map, seed, 0.9 + 0.01 * seed as f64));
                 runs.push(flat("S: frozen MN", map, seed, 0.1 + 0.01 * seed as f64 + 0.005));
                 runs.push(flat("S: fine-tuned MN", map, seed, 0.02 + 0.001 * seed as f64));
+                // Issue 27's arm matches the oracle.
+                runs.push(flat("S: cost-to-go", map, seed, 0.9 + 0.01 * seed as f64));
             }
         }
         let out = decide_claims(&runs, &Settings::protocol()).unwrap();
-        assert_eq!(out.len(), 12);
+        assert_eq!(out.len(), 16);
         let get = |id: &str| out.iter().find(|o| o.claim.id == id).unwrap();
         // Complete separation of 8 against 8: exact one-sided p = 1 / C(16, 8) = 1/12870; Holm over 8 tests.
         let v2a = get("V2a");
@@ -816,6 +897,20 @@ mod tests {
         assert!((r.interval.point - 0.005 / 0.8).abs() < 1e-9, "{r:?}");
         let md = verdicts_markdown(&out, &rec, &Settings::protocol(), 3);
         assert!(md.contains("Not final: 3 runs") && md.contains("| V2a | primary | t_map_1_v2 |"), "{md}");
+        // Issue 27's family of 4 is corrected on its own: it leaves V2a's Holm p as it was.
+        let w1a = get("W1a");
+        assert_eq!(w1a.s.verdict, Verdict::Supported);
+        assert!((w1a.s.p_holm - 4.0 / 12870.0).abs() < 1e-12, "{w1a:?}");
+        assert_eq!(get("W2b").s.verdict, Verdict::Supported);
+        assert!(md.contains("| W1a | issue 27 |"), "{md}");
+        // The exploratory R is reported for every potential; the cost-to-go recovers all of the gain.
+        let exploratory = exploratory_recovery_ratios(&runs, &Settings::protocol()).unwrap();
+        assert_eq!(exploratory.len(), 8);
+        let ctg = exploratory.iter().find(|r| r.arm == "S: cost-to-go" && r.map == T2).unwrap();
+        assert!((ctg.recovery.as_ref().unwrap().interval.point - 1.0).abs() < 1e-9, "{ctg:?}");
+        let random = exploratory.iter().find(|r| r.arm == "S: random MN").unwrap();
+        assert!(random.recovery.is_none() && random.note.as_deref() == Some("no runs"));
+        assert!(exploratory_recovery_markdown(&exploratory).contains("| t_map_2_v2 | S: cost-to-go | 1.00 |"));
     }
 
     #[test]

@@ -11,8 +11,8 @@ use ppo::{ActOutput, BufferStep, PpoAgent, RolloutBuffer};
 use rand_chacha::ChaCha8Rng;
 use shaping::{RewardFunction, RewardTerms, Transition};
 
-use super::oracle::{GeodesicOracle, OracleEpisode};
 use super::potential::BoxedPotential;
+use super::state_potential::{StateEpisode, StatePotential};
 use super::{StepRecord, Timings};
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
@@ -37,7 +37,7 @@ pub(crate) struct CollectorParts<'a> {
     pub buffer: &'a mut RolloutBuffer,
     pub reward: &'a RewardFunction,
     pub potential: Option<&'a mut BoxedPotential>,
-    pub oracle: Option<&'a mut GeodesicOracle>,
+    pub state_potential: Option<&'a mut StatePotential>,
     pub env_config: &'a EnvConfig,
     pub settings: &'a TrainConfig,
     pub timings: &'a mut Timings,
@@ -54,8 +54,8 @@ pub(crate) struct Collector<'a> {
     pub buffer: &'a mut RolloutBuffer,
     pub reward: &'a RewardFunction,
     pub potential: Option<&'a mut BoxedPotential>,
-    /// ER+Oracle: each env's episode potential (None otherwise).
-    pub oracle: Option<Vec<OracleEpisode>>,
+    /// ER+Oracle, ER+CostToGo: each env's episode potential (None otherwise).
+    pub state_episodes: Option<Vec<StateEpisode>>,
     pub env_config: &'a EnvConfig,
     pub reward_scale: f32,
     pub record_steps: bool,
@@ -77,18 +77,18 @@ pub(crate) struct Collector<'a> {
 impl<'a> Collector<'a> {
     /// Starts a batch on envs just reset: scores φ(s_0) of every env.
     pub fn start(envs: &[Env], parts: CollectorParts<'a>) -> Result<Collector<'a>> {
-        let CollectorParts { agent, rng, buffer, reward, mut potential, oracle, env_config, settings, timings, script } = parts;
+        let CollectorParts { agent, rng, buffer, reward, mut potential, state_potential, env_config, settings, timings, script } = parts;
         // A scripted batch exists to be inspected: it always records its steps.
         let (reward_scale, record_steps) = (settings.reward_scale, settings.record_steps || script.is_some());
         let clock = Instant::now();
         let flats: Vec<Vec<f32>> = envs.iter().map(|e| e.observation().to_flat()).collect();
-        let oracle = oracle.map(|o| envs.iter().map(|e| o.begin(e)).collect::<Result<Vec<_>>>()).transpose()?;
-        let phi = match (potential.as_deref_mut(), &oracle) {
+        let state_episodes = state_potential.map(|o| envs.iter().map(|e| o.begin(e)).collect::<Result<Vec<_>>>()).transpose()?;
+        let phi = match (potential.as_deref_mut(), &state_episodes) {
             (Some(p), _) => {
                 (0..envs.len()).try_for_each(|i| p.reset_env(i))?;
                 potential_step(p, &flats, env_config.laser.beams)?
             }
-            (None, Some(episodes)) => oracle_step(episodes, envs)?,
+            (None, Some(episodes)) => state_step(episodes, envs)?,
             (None, None) => vec![f32::NAN; envs.len()],
         };
         timings.potential += clock.elapsed().as_secs_f64();
@@ -101,7 +101,7 @@ impl<'a> Collector<'a> {
             buffer,
             reward,
             potential,
-            oracle,
+            state_episodes,
             env_config,
             reward_scale,
             record_steps,
@@ -119,7 +119,7 @@ impl<'a> Collector<'a> {
     /// The reward terms, the transition and the episode bookkeeping of one env's step.
     fn store(&mut self, k: usize, i: usize, step: &Step, phi_next: f32) -> Result<()> {
         let sampled = self.policy.sampled(k);
-        let shaped = self.potential.is_some() || self.oracle.is_some();
+        let shaped = self.potential.is_some() || self.state_episodes.is_some();
         let phi = shaped.then_some((self.phi[i], phi_next, self.version));
         let learner = Learner {
             agent: self.agent,
@@ -279,13 +279,13 @@ impl Controller for Collector<'_> {
             self.flats[*i] = step.observation.to_flat();
         }
         // φ(s_t) from the same snapshot as φ(s_{t−1}); finished envs just repeat their last state.
-        let phi_next = match (self.potential.as_deref_mut(), &self.oracle) {
+        let phi_next = match (self.potential.as_deref_mut(), &self.state_episodes) {
             (Some(p), _) => potential_step(p, &self.flats, self.env_config.laser.beams)?,
             (None, Some(episodes)) => {
                 // Only the envs that stepped move: the others keep their last φ.
                 let mut phi = self.phi.clone();
                 for (i, _) in steps {
-                    phi[*i] = episodes[*i].phi(envs[*i].pose().position())?;
+                    phi[*i] = episodes[*i].phi(&envs[*i])?;
                 }
                 phi
             }
@@ -308,9 +308,9 @@ fn potential_step(potential: &mut BoxedPotential, flats: &[Vec<f32>], beams: usi
     Ok(potential.step(&scans, &extras)?)
 }
 
-/// The oracle's φ at every env's current pose.
-fn oracle_step(episodes: &[OracleEpisode], envs: &[Env]) -> Result<Vec<f32>> {
-    episodes.iter().zip(envs).map(|(episode, env)| episode.phi(env.pose().position())).collect()
+/// The state potential's φ at every env's current state.
+fn state_step(episodes: &[StateEpisode], envs: &[Env]) -> Result<Vec<f32>> {
+    episodes.iter().zip(envs).map(|(episode, env)| episode.phi(env)).collect()
 }
 
 fn add_terms(sum: &mut RewardTerms, t: &RewardTerms) {

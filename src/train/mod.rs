@@ -18,9 +18,11 @@
 
 pub mod checkpoint;
 mod collect;
+pub mod cost_to_go;
 pub mod evaluate;
 pub mod oracle;
 pub mod potential;
+pub mod state_potential;
 pub mod steps;
 
 use std::path::PathBuf;
@@ -36,9 +38,11 @@ use serde::{Deserialize, Serialize};
 use shaping::{RewardFunction, RewardKind, RewardTerms};
 
 pub use checkpoint::{Checkpoints, TrainerState, LATEST, TRAINER_STATE};
+pub use cost_to_go::{labelled_states, CostToGoEpisode, CostToGoPlan, CostToGoPotential};
 pub use evaluate::{evaluate, evaluate_both, evaluate_in, evaluate_on_maps, Evaluation};
 pub use oracle::{GeodesicOracle, OracleEpisode};
 pub use potential::{build_potential, demonstrations_map, BoxedPotential, SavablePotential};
+pub use state_potential::{StateEpisode, StatePotential};
 
 use crate::config::{env_config, load_map, Rollout, RunSpec, TrainConfig};
 use crate::error::{Error, Result};
@@ -250,8 +254,8 @@ pub struct Trainer<'a> {
     agent: PpoAgent,
     buffer: RolloutBuffer,
     potential: Option<BoxedPotential>,
-    /// ER+Oracle's privileged geodesic potential.
-    oracle: Option<GeodesicOracle>,
+    /// ER+Oracle's privileged geodesic potential or ER+CostToGo's learned one.
+    state_potential: Option<StatePotential>,
     /// Potential updates every this many iterations.
     update_every: usize,
     /// Action sampling; episode seeds come from their own counter, both from the run's seed.
@@ -289,7 +293,7 @@ impl<'a> Trainer<'a> {
             Rollout::Episodes => settings.episodes_per_update,
             Rollout::Steps { num_envs, .. } => num_envs,
         };
-        // The oracle is built here; only a network (MN, CAML) comes from the caller.
+        // The oracle and the cost-to-go are built here; only a network (MN, CAML) comes from the caller.
         let needs_potential = spec.method.needs_network();
         if needs_potential != potential.is_some() {
             let what = if needs_potential { "needs a" } else { "takes no" };
@@ -314,6 +318,7 @@ impl<'a> Trainer<'a> {
             }
         };
         check_policy_fits(&agent, &env_config, &spec.dir.display().to_string())?;
+        let state_potential = StatePotential::for_method(spec.method, settings, &env_config)?;
         let update_every = if spec.method == RewardKind::ErCaml { settings.caml.update_every } else { settings.mn.update_every };
         Ok(Trainer {
             settings,
@@ -325,7 +330,7 @@ impl<'a> Trainer<'a> {
             reward,
             agent,
             potential,
-            oracle: spec.method.is_privileged().then(|| GeodesicOracle::new(settings.oracle)),
+            state_potential,
             update_every,
             action_rng: action_rng(spec.seed),
             next_episode_seed: spec.seed.wrapping_mul(1_000_003),
@@ -479,7 +484,7 @@ impl<'a> Trainer<'a> {
             buffer: &mut self.buffer,
             reward: &self.reward,
             potential: self.potential.as_mut(),
-            oracle: self.oracle.as_mut(),
+            state_potential: self.state_potential.as_mut(),
             env_config: &self.env_config,
             settings: self.settings,
             timings: &mut self.timings,

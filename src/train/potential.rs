@@ -50,7 +50,7 @@ pub fn demonstrations_map<'a>(spec: &'a RunSpec, settings: &'a TrainConfig) -> &
     settings.caml.demonstrations_map.as_deref().or(settings.train_maps.first().map(String::as_str)).unwrap_or(&spec.map)
 }
 
-/// Builds the potential network a run's method needs (or `None` for ER and ER+Oracle, whose
+/// Builds the potential network a run's method needs (or `None` for ER, ER+Oracle and ER+CostToGo, whose
 /// potential the trainer builds from the map): the pre-trained MN or
 /// CAML from the configured checkpoint, scoring [`TrainConfig::potential_envs`] envs, seeded by the run.
 /// For ER+CAML the classifier is first adapted on `expert_positives` expert successes on the
@@ -81,7 +81,7 @@ pub fn build_potential(spec: &RunSpec, settings: &TrainConfig, pre_data: Option<
             scorer.update()?;
             Ok(Some(Box::new(scorer)))
         }
-        // The trainer builds the oracle itself: it needs no network and no Pre-data set.
-        PotentialSource::Oracle => Ok(None),
+        // The trainer builds the state potentials itself: they need no Pre-data set.
+        PotentialSource::Oracle | PotentialSource::CostToGo => Ok(None),
     }
 }

@@ -15,7 +15,7 @@ use navsim::{Action, Env, Step};
 use ppo::UpdateStats;
 
 use super::collect::{EpisodeExtras, Learner, PolicyStep};
-use super::oracle::OracleEpisode;
+use super::state_potential::StateEpisode;
 use super::{IterationLog, Trainer};
 use crate::error::{Error, Result};
 use crate::rollout::inputs::mn_inputs;
@@ -26,8 +26,8 @@ use crate::rollout::mn_trajectory;
 struct InFlight {
     /// The potential snapshot scoring it (None without a potential).
     potential: Option<EpisodePotential>,
-    /// ER+Oracle's potential of this episode.
-    oracle: Option<OracleEpisode>,
+    /// ER+Oracle's or ER+CostToGo's potential of this episode.
+    state: Option<StateEpisode>,
     /// φ of its latest state (NaN without a potential).
     phi: f32,
     extras: EpisodeExtras,
@@ -87,8 +87,8 @@ pub(super) fn run(trainer: &mut Trainer<'_>, n_steps: usize, observer: &mut dyn 
 impl StepLoop<'_, '_> {
     /// φ of env `i`'s latest state (at `env`'s pose) under its episode's snapshot.
     fn score(&mut self, i: usize, env: &Env) -> Result<f32> {
-        if let Some(oracle) = &self.in_flight[i].oracle {
-            return oracle.phi(env.pose().position());
+        if let Some(state) = &self.in_flight[i].state {
+            return state.phi(env);
         }
         let (Some(p), Some(episode)) = (self.trainer.potential.as_deref(), self.in_flight[i].potential.as_mut()) else {
             return Ok(f32::NAN);
@@ -106,8 +106,8 @@ impl Controller for StepLoop<'_, '_> {
         let clock = Instant::now();
         self.flats[i] = env.observation().to_flat();
         let potential = self.trainer.potential.as_deref().map(|p| p.begin_episode()).transpose()?;
-        let oracle = self.trainer.oracle.as_mut().map(|o| o.begin(env)).transpose()?;
-        self.in_flight[i] = InFlight { potential, oracle, ..InFlight::default() };
+        let state = self.trainer.state_potential.as_mut().map(|o| o.begin(env)).transpose()?;
+        self.in_flight[i] = InFlight { potential, state, ..InFlight::default() };
         let phi = self.score(i, env)?;
         self.in_flight[i].phi = phi;
         self.in_flight[i].extras.phis.push(phi);
@@ -133,7 +133,7 @@ impl Controller for StepLoop<'_, '_> {
             self.trainer.timings.potential += (scored - clock).as_secs_f64();
             let sampled = self.policy.sampled(k);
             let ep = &mut self.in_flight[*i];
-            let version = match (&ep.potential, &ep.oracle) {
+            let version = match (&ep.potential, &ep.state) {
                 (Some(p), _) => Some(p.version()),
                 (None, Some(_)) => Some(0),
                 (None, None) => None,
