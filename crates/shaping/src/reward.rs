@@ -34,8 +34,8 @@ use crate::{Error, Result, Shaper, StepOutcome, StoredPotential};
 
 /// Which reward of §5.2 the trainer uses, or the privileged oracle beside them.
 ///
-/// Serde (and so RON) names are the variant names: `Er`, `Mnr`, `ErCaml`, `ErMnr`, `ErOracle`. [`FromStr`] also
-/// accepts the labels (`ER`, `MNR`, `ER+CAML`, `ER+MNR`, `ER+Oracle`), which [`fmt::Display`] writes.
+/// Serde (and so RON) names are the variant names: `Er`, `Mnr`, `ErCaml`, `ErMnr`, `ErOracle`, `ErCostToGo`. [`FromStr`]
+/// also accepts the labels (`ER`, `MNR`, `ER+CAML`, `ER+MNR`, `ER+Oracle`, `ER+CostToGo`), which [`fmt::Display`] writes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 pub enum RewardKind {
     /// c_r = r_ER = 100·(d_{t−1} − d_t): the Euclidean baseline.
@@ -51,6 +51,11 @@ pub enum RewardKind {
     /// progress φ = 1 − d_geo(s)/d_geo(s₀) computed from the map itself. Not the paper's: a ceiling that tells how
     /// much a learned potential could give.
     ErOracle,
+    /// c_r = r_ER + 100·r_CTG: Euclidean reward plus shaping by a **learned cost-to-go**, φ = 1 − d̂(s)/d̂(s₀),
+    /// where d̂ is a network's estimate of the geodesic distance from one laser scan and the goal's polar
+    /// coordinates, trained on other maps (the `costtogo` crate). Beyond the paper: the oracle's form from what the
+    /// robot sees.
+    ErCostToGo,
 }
 
 /// Which network supplies the potential φ of a [`RewardKind`].
@@ -63,6 +68,9 @@ pub enum PotentialSource {
     /// The geodesic progress toward the goal on the map's static geometry (privileged: it reads the map and the
     /// robot's pose, which the policy and the networks never see).
     Oracle,
+    /// A learned estimate of the geodesic distance from the robot's own observation, trained on other maps and
+    /// never updated during a run.
+    CostToGo,
 }
 
 impl RewardKind {
@@ -70,6 +78,9 @@ impl RewardKind {
     pub const ALL: [RewardKind; 4] = [RewardKind::Er, RewardKind::Mnr, RewardKind::ErCaml, RewardKind::ErMnr];
     /// The paper's four and the privileged oracle.
     pub const WITH_ORACLE: [RewardKind; 5] = [RewardKind::Er, RewardKind::Mnr, RewardKind::ErCaml, RewardKind::ErMnr, RewardKind::ErOracle];
+    /// Every kind: the paper's four, the privileged oracle and the learned cost-to-go.
+    pub const EVERY: [RewardKind; 6] =
+        [RewardKind::Er, RewardKind::Mnr, RewardKind::ErCaml, RewardKind::ErMnr, RewardKind::ErOracle, RewardKind::ErCostToGo];
 
     /// The network whose φ this configuration shapes with, or `None` for ER.
     pub fn potential_source(self) -> Option<PotentialSource> {
@@ -78,6 +89,7 @@ impl RewardKind {
             Self::Mnr | Self::ErMnr => Some(PotentialSource::MatchingNetwork),
             Self::ErCaml => Some(PotentialSource::Caml),
             Self::ErOracle => Some(PotentialSource::Oracle),
+            Self::ErCostToGo => Some(PotentialSource::CostToGo),
         }
     }
 
@@ -86,9 +98,10 @@ impl RewardKind {
         self.potential_source() == Some(PotentialSource::Oracle)
     }
 
-    /// Whether φ comes from a network trained on the Pre-data set (the MN or CAML).
+    /// Whether φ comes from an online scorer built on the Pre-data set (the MN or CAML), which the run may
+    /// fine-tune. The oracle and the cost-to-go are computed from each state and never change.
     pub fn needs_network(self) -> bool {
-        self.needs_potential() && !self.is_privileged()
+        matches!(self.potential_source(), Some(PotentialSource::MatchingNetwork | PotentialSource::Caml))
     }
 
     /// Whether the trainer must supply stored φ values with every transition.
@@ -109,6 +122,7 @@ impl RewardKind {
             Self::ErCaml => "ER+CAML",
             Self::ErMnr => "ER+MNR",
             Self::ErOracle => "ER+Oracle",
+            Self::ErCostToGo => "ER+CostToGo",
         }
     }
 }
@@ -124,7 +138,7 @@ impl FromStr for RewardKind {
 
     /// Parses a paper label or a serde name, ignoring ASCII case (`ER+MNR`, `er+mnr`, `ErMnr`).
     fn from_str(name: &str) -> Result<Self> {
-        RewardKind::WITH_ORACLE
+        RewardKind::EVERY
             .into_iter()
             .find(|kind| name.eq_ignore_ascii_case(kind.label()) || name.eq_ignore_ascii_case(&format!("{kind:?}")))
             .ok_or_else(|| Error::UnknownRewardKind(name.to_owned()))
