@@ -926,7 +926,8 @@ fn shaping_term(phi_prev: f32, phi_next: f32, terminated: bool, gamma: f32) -> P
 /// times `reward_scale`, and divided by it is what `MnShaping` over a `NavEnv` reset with that
 /// episode seed must give (`tests/test_reward_paths.py`).
 #[pyfunction]
-#[pyo3(signature = (map, checkpoint, pre_dataset, actions, seed=0, world=None, num_envs=1, method="ER+MNR", batches=1, update_every=None))]
+#[pyo3(signature = (map, checkpoint, pre_dataset, actions, seed=0, world=None, num_envs=1, method="ER+MNR", batches=1, update_every=None,
+                    cost_to_go_checkpoint=None))]
 // Python keyword arguments, each with a default: a struct would only move them.
 #[allow(clippy::type_complexity, clippy::too_many_arguments)]
 fn trainer_rewards(
@@ -940,6 +941,7 @@ fn trainer_rewards(
     method: &str,
     batches: usize,
     update_every: Option<usize>,
+    cost_to_go_checkpoint: Option<&str>,
 ) -> PyResult<(f32, Vec<(u64, Vec<f32>, Vec<f32>)>)> {
     use mapless::config::{RunSpec, TrainConfig};
     use navsim::world::WorldSection;
@@ -955,6 +957,9 @@ fn trainer_rewards(
         ..TrainConfig::default()
     };
     settings.mn.checkpoint = checkpoint.into();
+    if let Some(path) = cost_to_go_checkpoint {
+        settings.cost_to_go.checkpoint = path.into();
+    }
     // Frozen unless `update_every` is given: then the batches learn, as Algorithm 2 does.
     settings.mn.update_every = update_every.unwrap_or(usize::MAX);
     let method: RewardKind = method.parse().map_err(value_error)?;

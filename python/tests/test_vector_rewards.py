@@ -1,14 +1,29 @@
-"""The native vector env's rewards, map pools and Algorithm 2 (issue 26, items 1–3): ER, ER+Oracle
-and ER+MNR computed in Rust agree with the Rust trainer's; a pool runs episode ``e`` on map
+"""The native vector env's rewards, map pools and Algorithm 2 (issue 26, items 1–3): ER, ER+Oracle,
+ER+CostToGo (issue 27) and ER+MNR computed in Rust agree with the Rust trainer's; a pool runs episode ``e`` on map
 ``e mod pool`` with seed ``s + e``; with fine-tuning every finished episode joins L′, the network
 learns every ``update_every`` episodes, and an episode in flight keeps the snapshot it began with.
 The SB3 adapter's tests are in ``test_sb3_adapter.py``."""
+
+import subprocess
 
 import numpy as np
 import pytest
 
 import mapless
-from test_mn import tiny_mn  # noqa: F401  (the fixture)
+from test_mn import ROOT, tiny_mn  # noqa: F401  (the fixture)
+
+
+@pytest.fixture(scope="module")
+def tiny_cost_to_go(tmp_path_factory):
+    """A learned cost-to-go trained for 3 epochs on 200 states of pre_map_1 by the mapless command line."""
+    exe = ROOT / "target" / "release" / "mapless"
+    if not exe.exists():
+        pytest.fail(f"{exe} is missing: build it with `cargo build --release --bin mapless` first")
+    d = tmp_path_factory.mktemp("ctg")
+    plan = d / "plan.ron"
+    plan.write_text('(maps: ["pre_map_1"], goals_per_map: 10, states_per_goal: 20, hidden: [16], fit: (epochs: 3, batch_size: 32))')
+    subprocess.run([exe, "cost-to-go", "--plan", plan, "--out", d / "out"], check=True)
+    return d / "out" / "cost_to_go.safetensors"
 
 DASH = np.array([0.8, 0.0], dtype=np.float32)  # straight ahead: T-MAP 1 blocks it (a collision)
 HOVER = np.array([0.0, 0.5], dtype=np.float32)  # turning on the spot until the time limit
@@ -36,16 +51,25 @@ def run_episode(env, info, actions):
 
 @pytest.mark.parametrize(
     "reward, map_name, world, seed",
-    [("ER+MNR", "t_map_1_v2", "gazebo", 3), ("ER+Oracle", "t_map_1_v2", "gazebo", 5), ("ER+Oracle", "t_map_2", None, 1)],
+    [
+        ("ER+MNR", "t_map_1_v2", "gazebo", 3),
+        ("ER+Oracle", "t_map_1_v2", "gazebo", 5),
+        ("ER+Oracle", "t_map_2", None, 1),
+        ("ER+CostToGo", "t_map_2_v2", "gazebo", 7),
+    ],
 )
-def test_the_vector_env_pays_the_trainers_rewards(tiny_mn, reward, map_name, world, seed):  # noqa: F811
+def test_the_vector_env_pays_the_trainers_rewards(tiny_mn, tiny_cost_to_go, reward, map_name, world, seed):  # noqa: F811
     checkpoint, pre = tiny_mn
+    ctg = str(tiny_cost_to_go)
     rng = np.random.default_rng(seed)
     actions = np.stack([rng.uniform(0.0, 0.8, 200), rng.uniform(-0.5, 0.5, 200)], axis=1).astype(np.float32)
     scale, [(episode_seed, rust_rewards, rust_phis)] = mapless._native.trainer_rewards(
-        map_name, str(checkpoint), str(pre), actions, seed=seed, world=world, method=reward
+        map_name, str(checkpoint), str(pre), actions, seed=seed, world=world, method=reward, cost_to_go_checkpoint=ctg
     )
-    env = mapless.NavVectorEnv(1, map_name, world=world, reward=reward, mn_checkpoint=str(checkpoint), pre_dataset=str(pre), support_seed=seed)
+    env = mapless.NavVectorEnv(
+        1, map_name, world=world, reward=reward, mn_checkpoint=str(checkpoint), pre_dataset=str(pre), support_seed=seed,
+        cost_to_go_checkpoint=ctg,
+    )
     rewards, phis = vector_episode(env, episode_seed, actions)
     assert len(rewards) == len(rust_rewards) > 1
     np.testing.assert_allclose(phis, np.array(rust_phis), rtol=0, atol=1e-6)
@@ -196,6 +220,8 @@ def test_the_saved_fine_tuned_network_loads_as_a_potential(tiny_mn, tmp_path):  
     [
         (dict(reward="MNR"), "ER\\+Oracle"),
         (dict(reward="ER+MNR"), "needs mn_checkpoint"),
+        (dict(reward="ER+CostToGo"), "needs cost_to_go_checkpoint"),
+        (dict(reward="ER+CostToGo", cost_to_go_checkpoint="/no/such.safetensors"), "such.ron"),
         (dict(reward="ER", fine_tune=True), "fine_tune needs reward"),
         (dict(reward="nonsense"), "unknown reward kind"),
         (dict(map=[]), "non-empty list"),
