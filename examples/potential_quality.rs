@@ -263,6 +263,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             csv.push_str(&format!("{map},\"{}\",{},{auc},{rho},{mean},{sd},{p10},{p90}\n", scorer.name(), phis.len()));
         }
     }
+    // Issue 27's registered quality figure: over the 100 evaluation resets' start states (reset
+    // seeds 10 000 + k, the protocol's world), the rank correlation of d̂(s₀) with d_geo(s₀).
+    if let Some(path) = &args.cost_to_go {
+        md.push_str("\n| map | start states (reset seeds 10000+k) | Spearman ρ (d̂, d_geo) | mean d̂ / d_geo | mean d / d_geo |\n|---|---|---|---|---|\n");
+        for map in &args.maps {
+            let map_ = Arc::new(load_map(map)?);
+            let world = (args.world == "gazebo")
+                .then(|| navsim::world::WorldSection { preset: navsim::world::WorldPreset::Gazebo, ..Default::default() });
+            let mut env = Env::new(map_.clone(), env_config(&map_, world.as_ref()))?;
+            let potential = mapless::train::CostToGoPotential::load(path, env.config())?;
+            let (mut learned, mut geodesic, mut euclid) = (Vec::new(), Vec::new(), Vec::new());
+            for k in 0..100u64 {
+                env.reset(Some(10_000 + k))?;
+                let d_geo = oracle.begin(&env)?.start_distance() as f64;
+                learned.push(potential.begin(&env)?.start_distance() as f64);
+                geodesic.push(d_geo);
+                euclid.push(env.observation().goal_distance as f64 / d_geo);
+            }
+            let rho = rlstats::spearman(&learned, &geodesic)?;
+            let ratio = learned.iter().zip(&geodesic).map(|(a, b)| a / b).sum::<f64>() / learned.len() as f64;
+            md.push_str(&format!("| {map} | {} | {rho:.3} | {ratio:.3} | {:.3} |\n", learned.len(), rlstats::mean(&euclid)?));
+        }
+    }
     md.push_str(&format!(
         "\nProbes per map and kind: {} (expert from reset seeds 50000+k, random agent from 60000+k, each run's policy mean from 70000+k), \
          world {}; networks scored from a fresh episode with support-set seed 0. An AUC of NaN: every probe arrived, or none did.\n\n",
