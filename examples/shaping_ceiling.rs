@@ -75,6 +75,11 @@ struct Args {
     /// written back to it.
     #[arg(long)]
     ledger: Option<PathBuf>,
+    /// Table 3 under learner S (docs/PROTOCOL.md, "v3's Table 3 transfer"): evaluate the final
+    /// T-MAP 1 v2 policies of the S arms found here on the GT-MAPs (each checked against its
+    /// ledger row), decide X1–X3, write `OUT/transfer/`; trains nothing.
+    #[arg(long, requires = "ledger", conflicts_with_all = ["quick", "smoke"])]
+    transfer: bool,
 }
 
 /// The six configs behind the arms, each loaded once, in the order of [`ARMS`].
@@ -86,6 +91,54 @@ fn config_names(arms: &[Arm]) -> Vec<&'static str> {
         }
     }
     names
+}
+
+/// `--transfer`: every S arm's T-MAP 1 v2 runs found here, their final policies on the GT-MAPs.
+fn transfer(configs: &[(PathBuf, ExperimentConfig)], ledger: &[MarkedRun], out: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    use mapless::report::transfer::{self, TransferRow, EPISODES, GT_MAPS, RESET_SEED, TRANSFER_ARMS};
+    let started = Instant::now();
+    let mut rows = Vec::new();
+    for label in TRANSFER_ARMS {
+        let arm = ARMS_WITH_EXTENSIONS.iter().find(|a| a.label == label).expect("every transfer arm is an arm");
+        let (_, config) = configs.iter().find(|(_, c)| c.name == arm.config).expect("every arm's config is loaded");
+        let (done, _) = mapless::run::collect_finished(config)?;
+        for run in done.iter().filter(|r| r.spec.method == arm.method && map_label(&r.spec.map) == "t_map_1_v2") {
+            let weights = run.spec.dir.join("policy").join("weights.safetensors");
+            let sha = mapless::provenance::sha256_file(&weights)?;
+            let row = ledger.iter().find(|r| r.arm == label && r.map == "t_map_1_v2" && r.seed == run.spec.seed);
+            match row {
+                Some(r) if r.policy_sha256 == sha => {}
+                _ => {
+                    return Err(format!(
+                        "{}: its policy {sha} is not the ledger's row for {label} seed {}",
+                        weights.display(),
+                        run.spec.seed
+                    )
+                    .into())
+                }
+            }
+            let agent = ppo::PpoAgent::load(run.spec.dir.join("policy"))?;
+            for map in GT_MAPS {
+                let e = mapless::train::evaluate_in(&agent, map, config.train.world.as_ref(), EPISODES, false, RESET_SEED)?;
+                rows.push(TransferRow {
+                    arm: label.to_string(),
+                    map: map.to_string(),
+                    seed: run.spec.seed,
+                    success: e.success_rate,
+                    policy_sha256: sha.clone(),
+                });
+            }
+        }
+        println!("{label}: {} runs evaluated", rows.iter().filter(|r| r.arm == label).count() / GT_MAPS.len());
+    }
+    let outcomes = transfer::transfer_claims(&rows)?;
+    let md = transfer::transfer_markdown(&rows, &outcomes)?;
+    let dir = out.join("transfer");
+    std::fs::create_dir_all(&dir)?;
+    mapless::output::write(dir.join("transfer.csv"), transfer::transfer_csv(&rows).as_bytes())?;
+    mapless::output::write(dir.join("transfer.md"), md.as_bytes())?;
+    println!("\n{md}\nwrote {}/{{transfer.csv, transfer.md}} in {:.0} s", dir.display(), started.elapsed().as_secs_f64());
+    Ok(())
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -176,6 +229,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Some(path) if path.exists() => ceiling::read_ledger(path, &settings)?,
         _ => Vec::new(),
     };
+    if args.transfer {
+        return transfer(&configs, &ledger, &out);
+    }
     if !args.analyse {
         let shard = args.shard.as_deref().map(parse_shard).transpose()?;
         for (path, config) in &configs {

@@ -6,6 +6,7 @@ pub mod claims;
 pub mod end_states;
 pub mod figures;
 pub mod stats;
+pub mod transfer;
 
 use std::path::Path;
 
