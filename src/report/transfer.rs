@@ -194,7 +194,11 @@ pub fn transfer_markdown(rows: &[TransferRow], outcomes: &[TransferOutcome]) -> 
             Some(ci) => format!("{} [{:.1}, {:.1}]", pct(ci.point), 100.0 * ci.lo, 100.0 * ci.hi),
             None => format!("{} / {}", pct(o.means.0), pct(o.means.1)),
         };
-        let p = |x: f64| if x.is_nan() { "–".to_string() } else { format!("{x:.3}") };
+        let p = |x: f64| match x {
+            x if x.is_nan() => "–".to_string(),
+            x if x < 0.001 => format!("{x:.1e}"),
+            x => format!("{x:.3}"),
+        };
         md.push_str(&format!(
             "| {} | {} | {} + {} | {means} | {} | {} | **{}** |\n",
             o.id,
