@@ -167,7 +167,7 @@ fn pct(x: f64) -> String {
     }
 }
 
-/// Every arm's success on each GT-MAP (mean [CI], IQM), then the claims (Markdown).
+/// Every arm's success on each GT-MAP (the mean with its CI, and the IQM), then the claims (Markdown).
 pub fn transfer_markdown(rows: &[TransferRow], outcomes: &[TransferOutcome]) -> Result<String> {
     let mut md = format!(
         "**Table 3 under learner S**: the final T-MAP 1 v2 policies on the GT-MAPs (gazebo, policy mean, {EPISODES} resets from seed {RESET_SEED}, no updates); mean over runs with a 95 % bootstrap CI, IQM after the slash.\n\n| arm | runs | GT-MAP 1 v2 | GT-MAP 2 v2 |\n|---|---|---|---|\n"
