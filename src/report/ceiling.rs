@@ -553,20 +553,25 @@ pub fn exploratory_recovery_markdown(rows: &[RecoveryRow]) -> String {
          | map | potential | R | 95 % CI | resamples without an oracle gain |\n|---|---|---|---|---|\n",
     );
     for r in rows {
-        match &r.recovery {
-            Some(x) => md.push_str(&format!(
-                "| {} | {} | {:.2} | [{}, {}] | {:.1} % |\n",
-                r.map,
-                r.arm,
-                x.interval.point,
-                bound(x.interval.lo),
-                bound(x.interval.hi),
-                100.0 * x.degenerate_fraction
-            )),
-            None => md.push_str(&format!("| {} | {} | – | – | {} |\n", r.map, r.arm, r.note.as_deref().unwrap_or(""))),
-        }
+        md.push_str(&recovery_row_markdown(r));
     }
     md
+}
+
+/// One row of an R table: R, its CI and the share of degenerate resamples, or why it is missing.
+fn recovery_row_markdown(r: &RecoveryRow) -> String {
+    match &r.recovery {
+        Some(x) => format!(
+            "| {} | {} | {:.2} | [{}, {}] | {:.1} % |\n",
+            r.map,
+            r.arm,
+            x.interval.point,
+            bound(x.interval.lo),
+            bound(x.interval.hi),
+            100.0 * x.degenerate_fraction
+        ),
+        None => format!("| {} | {} | – | – | {} |\n", r.map, r.arm, r.note.as_deref().unwrap_or("")),
+    }
 }
 
 fn pct(x: f64) -> String {
@@ -654,18 +659,7 @@ pub fn verdicts_markdown(outcomes: &[ClaimOutcome], recovery: &[RecoveryRow], se
          | map | MN | R | 95 % CI | resamples without an oracle gain |\n|---|---|---|---|---|\n",
     );
     for r in recovery {
-        match (&r.recovery, &r.note) {
-            (Some(x), _) => md.push_str(&format!(
-                "| {} | {} | {:.2} | [{}, {}] | {:.1} % |\n",
-                r.map,
-                r.arm,
-                x.interval.point,
-                bound(x.interval.lo),
-                bound(x.interval.hi),
-                100.0 * x.degenerate_fraction
-            )),
-            (None, note) => md.push_str(&format!("| {} | {} | – | – | {} |\n", r.map, r.arm, note.as_deref().unwrap_or(""))),
-        }
+        md.push_str(&recovery_row_markdown(r));
     }
     md
 }

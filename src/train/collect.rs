@@ -88,7 +88,7 @@ impl<'a> Collector<'a> {
                 (0..envs.len()).try_for_each(|i| p.reset_env(i))?;
                 potential_step(p, &flats, env_config.laser.beams)?
             }
-            (None, Some(episodes)) => state_step(episodes, envs)?,
+            (None, Some(episodes)) => state_step(episodes, envs, &flats)?,
             (None, None) => vec![f32::NAN; envs.len()],
         };
         timings.potential += clock.elapsed().as_secs_f64();
@@ -285,7 +285,7 @@ impl Controller for Collector<'_> {
                 // Only the envs that stepped move: the others keep their last φ.
                 let mut phi = self.phi.clone();
                 for (i, _) in steps {
-                    phi[*i] = episodes[*i].phi(&envs[*i])?;
+                    phi[*i] = episodes[*i].phi_at(envs[*i].pose().position(), &self.flats[*i])?;
                 }
                 phi
             }
@@ -308,9 +308,9 @@ fn potential_step(potential: &mut BoxedPotential, flats: &[Vec<f32>], beams: usi
     Ok(potential.step(&scans, &extras)?)
 }
 
-/// The state potential's φ at every env's current state.
-fn state_step(episodes: &[StateEpisode], envs: &[Env]) -> Result<Vec<f32>> {
-    episodes.iter().zip(envs).map(|(episode, env)| episode.phi(env)).collect()
+/// The state potential's φ at every env's current state (`flats`: their flat observations).
+fn state_step(episodes: &[StateEpisode], envs: &[Env], flats: &[Vec<f32>]) -> Result<Vec<f32>> {
+    episodes.iter().zip(envs).zip(flats).map(|((episode, env), flat)| episode.phi_at(env.pose().position(), flat)).collect()
 }
 
 fn add_terms(sum: &mut RewardTerms, t: &RewardTerms) {

@@ -270,18 +270,13 @@ pub fn train_cost_to_go(plan: &CostToGoPlan, out: &std::path::Path, force: bool)
     if !force && checkpoint.exists() && std::fs::read_to_string(&plan_path).ok().as_deref() == Some(plan_text.as_str()) {
         // Loading checks the checkpoint is whole before it is reused.
         CostToGo::load(&checkpoint)?;
-        let history = std::fs::read_to_string(&history_path).map_err(io(history_path.clone()))?;
-        let last = history.lines().last().and_then(|l| {
-            let f: Vec<&str> = l.split(',').collect();
-            Some(costtogo::EpochLog {
-                epoch: f.first()?.parse().ok()?,
-                train_loss: f.get(1)?.parse().ok()?,
-                validation_loss: f.get(2)?.parse().ok()?,
-                validation_r2: f.get(3)?.parse().ok()?,
-            })
-        });
-        let last_epoch =
-            last.ok_or_else(|| Error::Config { file: history_path.display().to_string(), message: "no epoch row to read".into() })?;
+        let bad = |message: String| Error::Config { file: history_path.display().to_string(), message };
+        let mut reader = csv::Reader::from_path(&history_path).map_err(|e| bad(e.to_string()))?;
+        let last_epoch = reader
+            .deserialize::<costtogo::EpochLog>()
+            .last()
+            .ok_or_else(|| bad("no epoch row to read".into()))?
+            .map_err(|e| bad(e.to_string()))?;
         return Ok(CostToGoSummary { checkpoint, samples: 0, mean_detour: f64::NAN, detoured_share: f64::NAN, last_epoch, reused: true });
     }
     let (per_map, config) = labelled_states_per_map(plan)?;

@@ -88,7 +88,8 @@ impl StepLoop<'_, '_> {
     /// φ of env `i`'s latest state (at `env`'s pose) under its episode's snapshot.
     fn score(&mut self, i: usize, env: &Env) -> Result<f32> {
         if let Some(state) = &self.in_flight[i].state {
-            return state.phi(env);
+            // The flat observation is already at hand: the cost-to-go need not build it again.
+            return state.phi_at(env.pose().position(), &self.flats[i]);
         }
         let (Some(p), Some(episode)) = (self.trainer.potential.as_deref(), self.in_flight[i].potential.as_mut()) else {
             return Ok(f32::NAN);
