@@ -2,7 +2,7 @@
 //! then decide its claims V1–V6, estimate the recovery ratio R, and tabulate every arm.
 //!
 //! ```text
-//! cargo run --release --example shaping_ceiling               # the protocol: 7 arms × 2 maps × 20 seeds, 200k env steps each
+//! cargo run --release --example shaping_ceiling               # the protocol: 7 arms × 2 maps × 20 seeds, 200k env steps each, and its extensions
 //! cargo run --release --example shaping_ceiling -- --analyse  # only the analysis of the runs already in
 //! cargo run --release --example shaping_ceiling -- --quick    # a demonstration: the primary arms, 3 seeds, 50k env steps
 //! cargo run --release --example shaping_ceiling -- --smoke --out /tmp/c   # seconds: tiny networks (the tests)
@@ -22,6 +22,11 @@
 //! the Pre-data set (`data/pre_dataset`, seed 2020), the pre-trained MN (`results/pretrain`) and
 //! the random-weight MN (`results/pretrain_random`: the same with 0 iterations).
 //!
+//! The full run also trains and analyses the arms added after v3, each in its own Holm family:
+//! issue 27's learned cost-to-go on the T-MAPs (claims W1, W2) and v3 on the dynamic map under
+//! learner S (claims D1–D4; configs `protocol_v3_dyn_*`, the T-MAP arms' labels on
+//! `dynamic_map_v2`), with the exploratory R of every potential on every map.
+//!
 //! `--quick` runs the six arms of the primary family with seeds 1000–1002 for 50k env steps
 //! (marks 25k and 50k; S is their mean, the committed statistic the 50k mark) into
 //! `results/shaping_ceiling_quick/`. Its verdicts are a demonstration, never the protocol's.
@@ -40,7 +45,7 @@ use std::time::Instant;
 
 use clap::Parser;
 use mapless::config::{map_label, ExperimentConfig, RunSpec};
-use mapless::report::ceiling::{self, Arm, MarkedRun, Settings, ARMS, ARMS_WITH_EXTENSIONS, PRIMARY_ARMS};
+use mapless::report::ceiling::{self, Arm, MarkedRun, Settings, ARMS, ARMS_WITH_EXTENSIONS, DYNAMIC_ARMS, PRIMARY_ARMS};
 use mapless::report::figures::save_panels;
 use mapless::run::cache::{ensure_mn_data, ensure_pretrained, PretrainPlan};
 use mapless::run::{parse_shard, run_experiment_specs, shard_runs};
@@ -153,9 +158,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(if args.quick { "results/shaping_ceiling_quick" } else { "results/shaping_ceiling" }));
-    // The full run adds issue 27's arm (its own family; it never counts as one of v3's missing runs).
-    let arms: Vec<Arm> =
-        if reduced { ARMS.iter().copied().filter(|a| PRIMARY_ARMS.contains(&a.label)).collect() } else { ARMS_WITH_EXTENSIONS.to_vec() };
+    // The full run adds issue 27's arm and the dynamic map's (their own families; they never count
+    // as v3's missing runs).
+    let arms: Vec<Arm> = if reduced {
+        ARMS.iter().copied().filter(|a| PRIMARY_ARMS.contains(&a.label)).collect()
+    } else {
+        ARMS_WITH_EXTENSIONS.iter().chain(&DYNAMIC_ARMS).copied().collect()
+    };
     let settings = if args.smoke {
         Settings {
             statistic_marks: vec![2048, 4096],
@@ -257,19 +266,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     // 4. The analysis of every finished run, here or in the ledger.
     let mut runs: Vec<MarkedRun> = Vec::new();
-    let (mut missing, mut missing_extensions) = (0, 0);
+    let (mut missing, mut missing_extensions, mut missing_dynamic) = (0, 0, 0);
     for arm in &arms {
         let (_, config) = configs.iter().find(|(_, c)| c.name == arm.config).expect("every arm's config is loaded");
         let (local, _) = ceiling::arm_runs(arm, config)?;
         let here = local.len();
-        let ours: Vec<MarkedRun> = ledger.iter().filter(|r| r.arm == arm.label).cloned().collect();
+        let ours: Vec<MarkedRun> = ledger.iter().filter(|r| r.arm == arm.label && arm.maps.contains(&r.map.as_str())).cloned().collect();
         let these = ceiling::merge_ledger(local, &ours)?;
         let expected = config.runs().iter().filter(|r| r.method == arm.method).count();
         let left = expected.saturating_sub(these.len());
-        println!("{}: {} runs finished ({here} here, {} from the ledger), {left} to go", arm.label, these.len(), these.len() - here);
+        println!(
+            "{} on {}: {} runs finished ({here} here, {} from the ledger), {left} to go",
+            arm.label,
+            arm.maps.join(", "),
+            these.len(),
+            these.len() - here
+        );
         runs.extend(these);
         if ARMS.contains(arm) {
             missing += left;
+        } else if DYNAMIC_ARMS.contains(arm) {
+            missing_dynamic += left;
         } else {
             missing_extensions += left;
         }
@@ -281,6 +298,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         if missing_extensions > 0 {
             verdicts.push_str(&format!(
                 "\n**Issue 27's arm: {missing_extensions} runs are not finished;** its W claims and R are computed on the runs in.\n"
+            ));
+        }
+        if missing_dynamic > 0 {
+            verdicts.push_str(&format!(
+                "\n**The dynamic map: {missing_dynamic} runs are not finished;** its D claims and R are computed on the runs in.\n"
             ));
         }
         verdicts.push_str(&ceiling::exploratory_recovery_markdown(&ceiling::exploratory_recovery_ratios(&runs, &settings)?));

@@ -32,23 +32,44 @@ pub struct Arm {
     pub config: &'static str,
     /// The method of that config the arm takes.
     pub method: RewardKind,
+    /// The maps of that config: the arm's runs are those on these maps. The T-MAP and the dynamic
+    /// map arms share their labels, and (label, map, seed) names a run.
+    pub maps: &'static [&'static str],
 }
 
 /// The arms protocol v3 runs: every potential under learner S, ER and the fine-tuned MN under E.
 /// (Issue 27's arm, [`COST_TO_GO_ARM`], is in [`ARMS_WITH_EXTENSIONS`].)
 pub const ARMS: [Arm; 7] = [
-    Arm { label: "S: ER", config: "protocol_v3_s_er_oracle", method: RewardKind::Er },
-    Arm { label: "S: oracle", config: "protocol_v3_s_er_oracle", method: RewardKind::ErOracle },
-    Arm { label: "S: frozen MN", config: "protocol_v3_s_frozen_mn", method: RewardKind::ErMnr },
-    Arm { label: "S: fine-tuned MN", config: "protocol_v3_s_fine_tuned_mn", method: RewardKind::ErMnr },
-    Arm { label: "S: random MN", config: "protocol_v3_s_random_mn", method: RewardKind::ErMnr },
-    Arm { label: "E: ER", config: "protocol_v3_e_er", method: RewardKind::Er },
-    Arm { label: "E: fine-tuned MN", config: "protocol_v3_e_fine_tuned_mn", method: RewardKind::ErMnr },
+    t_map_arm("S: ER", "protocol_v3_s_er_oracle", RewardKind::Er),
+    t_map_arm("S: oracle", "protocol_v3_s_er_oracle", RewardKind::ErOracle),
+    t_map_arm("S: frozen MN", "protocol_v3_s_frozen_mn", RewardKind::ErMnr),
+    t_map_arm("S: fine-tuned MN", "protocol_v3_s_fine_tuned_mn", RewardKind::ErMnr),
+    t_map_arm("S: random MN", "protocol_v3_s_random_mn", RewardKind::ErMnr),
+    t_map_arm("E: ER", "protocol_v3_e_er", RewardKind::Er),
+    t_map_arm("E: fine-tuned MN", "protocol_v3_e_fine_tuned_mn", RewardKind::ErMnr),
 ];
+
+const fn t_map_arm(label: &'static str, config: &'static str, method: RewardKind) -> Arm {
+    Arm { label, config, method, maps: &[T1, T2] }
+}
+
+const fn dynamic_arm(label: &'static str, config: &'static str, method: RewardKind) -> Arm {
+    Arm { label, config, method, maps: &[DYNAMIC] }
+}
 
 /// Issue 27's arm (docs/PROTOCOL.md, "Issue 27"): the learned cost-to-go under learner S. Its runs
 /// join v3's ledger; they are outside v3's families and do not count as v3's missing runs.
-pub const COST_TO_GO_ARM: Arm = Arm { label: "S: cost-to-go", config: "protocol_v3_s_cost_to_go", method: RewardKind::ErCostToGo };
+pub const COST_TO_GO_ARM: Arm = t_map_arm("S: cost-to-go", "protocol_v3_s_cost_to_go", RewardKind::ErCostToGo);
+
+/// v3 on the dynamic map under learner S (docs/PROTOCOL.md, "v3 on the dynamic map under learner
+/// S"): the T-MAP arms' labels, from the configs `protocol_v3_dyn_*`, on `dynamic_map_v2`.
+pub const DYNAMIC_ARMS: [Arm; 5] = [
+    dynamic_arm("S: ER", "protocol_v3_dyn_er_oracle_cost_to_go", RewardKind::Er),
+    dynamic_arm("S: oracle", "protocol_v3_dyn_er_oracle_cost_to_go", RewardKind::ErOracle),
+    dynamic_arm("S: frozen MN", "protocol_v3_dyn_frozen_mn", RewardKind::ErMnr),
+    dynamic_arm("S: fine-tuned MN", "protocol_v3_dyn_fine_tuned_mn", RewardKind::ErMnr),
+    dynamic_arm("S: cost-to-go", "protocol_v3_dyn_er_oracle_cost_to_go", RewardKind::ErCostToGo),
+];
 
 /// v3's arms and the arms added after it, in ledger order.
 pub const ARMS_WITH_EXTENSIONS: [Arm; 8] = [ARMS[0], ARMS[1], ARMS[2], ARMS[3], ARMS[4], ARMS[5], ARMS[6], COST_TO_GO_ARM];
@@ -65,11 +86,13 @@ pub enum Family {
     Secondary,
     /// Issue 27: does the learned cost-to-go help, and more than the MN? (W1, W2; 4 tests.)
     CostToGo,
+    /// The dynamic map under learner S (D1–D4; 4 tests).
+    Dynamic,
 }
 
 impl Family {
     /// Every family, in the tables' order.
-    pub const ALL: [Family; 3] = [Family::Primary, Family::Secondary, Family::CostToGo];
+    pub const ALL: [Family; 4] = [Family::Primary, Family::Secondary, Family::CostToGo, Family::Dynamic];
 
     /// How the tables name it.
     pub fn label(self) -> &'static str {
@@ -77,6 +100,7 @@ impl Family {
             Family::Primary => "primary",
             Family::Secondary => "secondary",
             Family::CostToGo => "issue 27",
+            Family::Dynamic => "dynamic map",
         }
     }
 }
@@ -111,9 +135,14 @@ const fn claim(
 
 const T1: &str = "t_map_1_v2";
 const T2: &str = "t_map_2_v2";
+/// The dynamic map of "v3 on the dynamic map under learner S".
+pub const DYNAMIC: &str = "dynamic_map_v2";
+/// Every map of the analysis, in the tables' order.
+pub const MAPS: [&str; 3] = [T1, T2, DYNAMIC];
 
-/// The claims of docs/PROTOCOL.md, "Protocol v3", in its order, then those of "Issue 27".
-pub const CLAIMS: [Claim; 16] = [
+/// The claims of docs/PROTOCOL.md, "Protocol v3", in its order, then those of "Issue 27" and of
+/// "v3 on the dynamic map under learner S".
+pub const CLAIMS: [Claim; 20] = [
     claim("V1a", Family::Primary, T1, "S: fine-tuned MN", "S: ER", "ER+MNR > ER (learner S): C1 at equal env steps"),
     claim("V1b", Family::Primary, T2, "S: fine-tuned MN", "S: ER", "ER+MNR > ER (learner S): C1 at equal env steps"),
     claim("V2a", Family::Primary, T1, "S: oracle", "S: ER", "ER+Oracle > ER (learner S): there is a ceiling"),
@@ -130,6 +159,10 @@ pub const CLAIMS: [Claim; 16] = [
     claim("W1b", Family::CostToGo, T2, "S: cost-to-go", "S: ER", "ER+CostToGo > ER (learner S)"),
     claim("W2a", Family::CostToGo, T1, "S: cost-to-go", "S: frozen MN", "the cost-to-go beats the frozen MN (learner S)"),
     claim("W2b", Family::CostToGo, T2, "S: cost-to-go", "S: frozen MN", "the cost-to-go beats the frozen MN (learner S)"),
+    claim("D1", Family::Dynamic, DYNAMIC, "S: fine-tuned MN", "S: ER", "ER+MNR > ER (learner S): C6 at equal env steps"),
+    claim("D2", Family::Dynamic, DYNAMIC, "S: oracle", "S: ER", "ER+Oracle > ER (learner S): there is a ceiling"),
+    claim("D3", Family::Dynamic, DYNAMIC, "S: cost-to-go", "S: ER", "ER+CostToGo > ER (learner S)"),
+    claim("D4", Family::Dynamic, DYNAMIC, "S: cost-to-go", "S: frozen MN", "the cost-to-go beats the frozen MN (learner S)"),
 ];
 
 /// The family-wise error rate of each family.
@@ -521,18 +554,28 @@ pub fn recovery_ratios(runs: &[MarkedRun], outcomes: &[ClaimOutcome], settings: 
 /// The arms whose R issue 27 reports whether or not V2 is supported.
 pub const EXPLORATORY_RECOVERY_ARMS: [&str; 4] = ["S: frozen MN", "S: fine-tuned MN", "S: random MN", "S: cost-to-go"];
 
-/// R with its CI for every arm of [`EXPLORATORY_RECOVERY_ARMS`] on each map, whatever V2's verdict
-/// (docs/PROTOCOL.md, "Issue 27"): exploratory where the oracle's gain is not established, which
+/// R with its CI for every arm of [`EXPLORATORY_RECOVERY_ARMS`] on each T-MAP, whatever V2's
+/// verdict (docs/PROTOCOL.md, "Issue 27"), and for the MNs and the cost-to-go on the dynamic map
+/// once it has runs, whatever D2's: exploratory where the oracle's gain is not established, which
 /// the CI and the share of resamples without an oracle gain show.
 pub fn exploratory_recovery_ratios(runs: &[MarkedRun], settings: &Settings) -> Result<Vec<RecoveryRow>> {
     let mut rows = Vec::new();
-    for map in [T1, T2] {
+    // The dynamic map has no random MN arm (docs/PROTOCOL.md, "v3 on the dynamic map").
+    let dynamic_arms: Vec<&'static str> = EXPLORATORY_RECOVERY_ARMS.into_iter().filter(|a| *a != "S: random MN").collect();
+    for (map, arms) in [(T1, EXPLORATORY_RECOVERY_ARMS.to_vec()), (T2, EXPLORATORY_RECOVERY_ARMS.to_vec()), (DYNAMIC, dynamic_arms)] {
         let er = statistics(&arm_of(runs, "S: ER", map), &settings.statistic_marks)?;
         let oracle = statistics(&arm_of(runs, "S: oracle", map), &settings.statistic_marks)?;
-        for arm in EXPLORATORY_RECOVERY_ARMS {
+        if map == DYNAMIC && er.is_empty() && oracle.is_empty() {
+            continue;
+        }
+        for arm in arms {
             let shaped = statistics(&arm_of(runs, arm, map), &settings.statistic_marks)?;
             let row = if shaped.is_empty() || er.is_empty() || oracle.is_empty() {
                 RecoveryRow { map: map.to_string(), arm, recovery: None, note: Some("no runs".into()) }
+            } else if mean(&oracle) <= mean(&er) {
+                // R's denominator is not positive: there is no gain to recover.
+                let note = format!("not defined: the oracle's mean S ({}) is not above ER's ({})", pct(mean(&oracle)), pct(mean(&er)));
+                RecoveryRow { map: map.to_string(), arm, recovery: None, note: Some(note) }
             } else {
                 let r = rlstats::recovery_ratio_ci(&shaped, &er, &oracle, RESAMPLES, 0.95, settings.bootstrap_seed)
                     .map_err(|e| stats_err("recovery ratio", e))?;
@@ -548,7 +591,7 @@ pub fn exploratory_recovery_ratios(runs: &[MarkedRun], settings: &Settings) -> R
 pub fn exploratory_recovery_markdown(rows: &[RecoveryRow]) -> String {
     let mut md = String::from(
         "\n**Recovery ratio, exploratory** (docs/PROTOCOL.md, \"Issue 27\"): the same R and CI for every potential, \
-         reported whether or not V2 is supported. Where the oracle's gain over ER is not established, the ratio's \
+         reported whether or not V2 (D2 on the dynamic map) is supported. Where the oracle's gain over ER is not established, the ratio's \
          denominator is uncertain: read the CI and the share of resamples without an oracle gain.\n\n\
          | map | potential | R | 95 % CI | resamples without an oracle gain |\n|---|---|---|---|---|\n",
     );
@@ -692,8 +735,8 @@ pub fn arms_markdown(runs: &[MarkedRun], arms: &[Arm], settings: &Settings) -> R
         let ci = rlstats::wilson_interval(k, n, 0.95).map_err(|e| stats_err("Wilson", e))?;
         Ok(format!("{k} / {n} ({:.0} %, {:.0}–{:.0})", 100.0 * ci.point, 100.0 * ci.lo, 100.0 * ci.hi))
     };
-    for map in [T1, T2] {
-        for arm in arms {
+    for map in MAPS {
+        for arm in arms.iter().filter(|a| a.maps.contains(&map)) {
             let these = arm_of(runs, arm.label, map);
             if these.is_empty() {
                 continue;
@@ -755,7 +798,7 @@ fn kaplan_meier(runs: &[&MarkedRun], settings: &Settings) -> Result<Vec<(f64, f6
 pub fn panels(runs: &[MarkedRun], arms: &[Arm], settings: &Settings) -> Result<Vec<LineChart>> {
     let mut curves = Vec::new();
     let mut km = Vec::new();
-    for map in [T1, T2] {
+    for map in MAPS {
         let mut chart =
             LineChart::new(format!("{map}: deterministic success"), "env steps", "success (100 fixed resets)").y_range(0.0, 1.05);
         let mut km_chart = LineChart::new(
@@ -765,7 +808,7 @@ pub fn panels(runs: &[MarkedRun], arms: &[Arm], settings: &Settings) -> Result<V
         )
         .y_range(0.0, 1.05);
         let mut any = false;
-        for arm in arms {
+        for arm in arms.iter().filter(|a| a.maps.contains(&map)) {
             let these = arm_of(runs, arm.label, map);
             if these.is_empty() {
                 continue;
@@ -869,7 +912,7 @@ mod tests {
             }
         }
         let out = decide_claims(&runs, &Settings::protocol()).unwrap();
-        assert_eq!(out.len(), 16);
+        assert_eq!(out.len(), 20);
         let get = |id: &str| out.iter().find(|o| o.claim.id == id).unwrap();
         // Complete separation of 8 against 8: exact one-sided p = 1 / C(16, 8) = 1/12870; Holm over 8 tests.
         let v2a = get("V2a");
@@ -905,6 +948,52 @@ mod tests {
         let random = exploratory.iter().find(|r| r.arm == "S: random MN").unwrap();
         assert!(random.recovery.is_none() && random.note.as_deref() == Some("no runs"));
         assert!(exploratory_recovery_markdown(&exploratory).contains("| t_map_2_v2 | S: cost-to-go | 1.00 |"));
+    }
+
+    #[test]
+    fn the_dynamic_map_shares_the_labels_but_not_the_runs_of_the_t_maps() {
+        let settings = Settings::protocol();
+        let mut runs = Vec::new();
+        for seed in 0..8 {
+            let x = 0.01 * seed as f64;
+            // On the T-MAPs every arm ties; on the dynamic map the oracle and the cost-to-go win.
+            for map in [T1, T2] {
+                for arm in ["S: ER", "S: oracle", "S: frozen MN", "S: cost-to-go"] {
+                    runs.push(flat(arm, map, seed, 0.5 + x));
+                }
+            }
+            runs.push(flat("S: ER", DYNAMIC, seed, 0.1 + x));
+            runs.push(flat("S: oracle", DYNAMIC, seed, 0.9 + x));
+            runs.push(flat("S: frozen MN", DYNAMIC, seed, 0.1 + x + 0.001));
+            runs.push(flat("S: fine-tuned MN", DYNAMIC, seed, 0.5 + x));
+            runs.push(flat("S: cost-to-go", DYNAMIC, seed, 0.9 + x));
+        }
+        let out = decide_claims(&runs, &settings).unwrap();
+        let get = |id: &str| out.iter().find(|o| o.claim.id == id).unwrap();
+        // Complete separation of 8 against 8 in a family of 4: Holm p = 4 / 12870.
+        for id in ["D1", "D2", "D3", "D4"] {
+            let d = get(id);
+            assert_eq!((d.n, d.s.verdict), ((8, 8), Verdict::Supported), "{d:?}");
+            assert!(d.s.p_holm <= 4.0 / 12870.0 + 1e-12, "{d:?}");
+        }
+        // The T-MAPs' claims see only their own runs.
+        assert_eq!(get("W1b").s.verdict, Verdict::NotSupported);
+        assert!((get("W1b").s.means.0 - get("W1b").s.means.1).abs() < 1e-12);
+        // One row per arm and map: the dynamic arms appear once, under their own map.
+        let arms: Vec<Arm> = ARMS_WITH_EXTENSIONS.iter().chain(&DYNAMIC_ARMS).copied().collect();
+        let md = arms_markdown(&runs, &arms, &settings).unwrap();
+        assert_eq!(md.matches("| dynamic_map_v2 | S: ER | 8 |").count(), 2, "{md}");
+        assert_eq!(md.matches("| t_map_1_v2 | S: ER | 8 |").count(), 2, "{md}");
+        assert_eq!(panels(&runs, &arms, &settings).unwrap().len(), 6);
+        // The dynamic map's exploratory R: the frozen MN, the fine-tuned MN and the cost-to-go.
+        let r = exploratory_recovery_ratios(&runs, &settings).unwrap();
+        let dynamic: Vec<&RecoveryRow> = r.iter().filter(|r| r.map == DYNAMIC).collect();
+        assert_eq!(dynamic.iter().map(|r| r.arm).collect::<Vec<_>>(), ["S: frozen MN", "S: fine-tuned MN", "S: cost-to-go"]);
+        let half = dynamic[1].recovery.as_ref().unwrap().interval.point;
+        assert!((half - 0.5).abs() < 1e-9, "{half}");
+        let tied = r.iter().find(|r| r.map == T1).unwrap();
+        assert!(tied.note.as_deref().unwrap().starts_with("not defined: the oracle's mean S (53.5 %)"), "{tied:?}");
+        assert_eq!(DYNAMIC_ARMS.iter().map(|a| a.label).filter(|l| ARMS_WITH_EXTENSIONS.iter().any(|a| a.label == *l)).count(), 5);
     }
 
     #[test]
