@@ -92,3 +92,46 @@ fn smoke_benchmark_runs_end_to_end_and_reruns_identically() {
     assert_eq!(first.scores, second.scores);
     assert_eq!(first.report, second.report);
 }
+
+#[test]
+fn gen_v1_s_has_gen_v1_s_split_and_checks_its_comparisons_and_recovery() {
+    let s = BenchmarkDef::load("gen-v1-s").unwrap();
+    let v1 = BenchmarkDef::load("gen-v1").unwrap();
+    assert_eq!((&s.levels, s.train_seeds, s.test_seeds, &s.paper_maps), (&v1.levels, v1.train_seeds, v1.test_seeds, &v1.paper_maps));
+    assert_eq!(s.score, v1.score, "scored as gen-v1 is");
+    let ids: Vec<&str> = s.comparisons.iter().map(|c| c.id.as_str()).collect();
+    assert_eq!(ids, ["GS1", "GS2", "GS3"]);
+    assert_eq!(v1.comparisons.iter().map(|c| c.id.as_str()).collect::<Vec<_>>(), ["G1", "G2"], "gen-v1's default");
+    let good = include_str!("../assets/benchmarks/gen_v1_s.ron");
+    for (from, to, field) in [
+        ("potentials: [ErCostToGo, ErMnr]", "potentials: [ErCostToGo, ErCaml]", "recovery.potentials"),
+        ("potentials: [ErCostToGo, ErMnr]", "potentials: [Er]", "recovery"),
+        ("(id: \"GS2\"", "(id: \"GS1\"", "comparisons[1].id"),
+        ("(id: \"GS3\", better: ErCostToGo, worse: ErMnr)", "(id: \"GS3\", better: ErMnr, worse: ErMnr)", "comparisons[2]"),
+    ] {
+        assert!(good.contains(from), "{from}");
+        let err = BenchmarkDef::from_ron_str(&good.replacen(from, to, 1), "bad.ron").unwrap_err().to_string();
+        assert!(err.contains("bad.ron") && err.contains(field), "{to}: {err}");
+    }
+}
+
+#[test]
+fn a_step_budgeted_smoke_benchmark_decides_its_comparisons_and_reports_the_recovery_ratio() {
+    let def = BenchmarkDef::load("gen-v1-s").unwrap().smoke();
+    def.validate("smoke").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let out = run_benchmark(&def, &BenchmarkOptions { out: dir.path().to_path_buf(), smoke: true }).unwrap();
+    // 4 methods × 1 seed, each one update of 8 × 256 env steps.
+    assert_eq!(out.runs.len(), 4);
+    for run in &out.runs {
+        assert!((2048..2048 + 8 * 200).contains(&run.env_steps), "{} env steps", run.env_steps);
+    }
+    for id in ["| GS1 | ER+Oracle > ER |", "| GS2 | ER+CostToGo > ER |", "| GS3 | ER+CostToGo > ER+MNR |", "## Recovery ratio"] {
+        assert!(out.report.contains(id), "{id} missing:\n{}", out.report);
+    }
+    let seeds = std::fs::read_to_string(dir.path().join("tables/seed_success.csv")).unwrap();
+    assert_eq!(seeds.lines().count(), 1 + 4, "{seeds}");
+    assert!(seeds.starts_with("method,train_seed,items,success\n") && seeds.contains("\ner_oracle,0,9,"), "{seeds}");
+    let recovery = std::fs::read_to_string(dir.path().join("tables/recovery.csv")).unwrap();
+    assert_eq!(recovery.lines().count(), 1 + 2, "{recovery}");
+}

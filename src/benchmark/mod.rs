@@ -25,9 +25,11 @@ use crate::config::{load_map, DataConfig, ExperimentConfig, TrainConfig};
 use crate::error::{io_err, Error, Result};
 use crate::run::cache::{ensure_mn_data, ensure_pretrained, PretrainPlan};
 use crate::run::{run_experiment, RunSummary};
+use crate::train::CostToGoPlan;
 
 /// The built-in benchmarks: name and RON text.
-pub const BUILTIN: [(&str, &str); 1] = [("gen-v1", include_str!("../../assets/benchmarks/gen_v1.ron"))];
+pub const BUILTIN: [(&str, &str); 2] =
+    [("gen-v1", include_str!("../../assets/benchmarks/gen_v1.ron")), ("gen-v1-s", include_str!("../../assets/benchmarks/gen_v1_s.ron"))];
 
 /// Most maps a split may ask for (levels × seeds).
 pub const MAX_SPLIT_MAPS: u64 = 100_000;
@@ -63,6 +65,42 @@ impl Default for ScoreConfig {
     }
 }
 
+/// A pre-registered comparison: `better` succeeds more often than `worse` on the generated test
+/// maps (one-sided Mann–Whitney over the training seeds' success rates, Holm over the benchmark's
+/// comparisons, and a crossed-bootstrap CI of the difference).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlannedComparison {
+    /// Its id in the benchmark's pre-registration (e.g. `G1`).
+    pub id: String,
+    /// The method claimed better.
+    pub better: RewardKind,
+    /// The method it is compared with.
+    pub worse: RewardKind,
+}
+
+/// gen-v1's comparisons (docs/BENCHMARK.md): G1 ER+MNR > ER, G2 ER+MNR > ER+CAML.
+fn default_comparisons() -> Vec<PlannedComparison> {
+    vec![
+        PlannedComparison { id: "G1".into(), better: RewardKind::ErMnr, worse: RewardKind::Er },
+        PlannedComparison { id: "G2".into(), better: RewardKind::ErMnr, worse: RewardKind::ErCaml },
+    ]
+}
+
+/// The recovery ratio R = (S_p − S_base) / (S_ceiling − S_base) of each potential p, where S is a
+/// training seed's success rate on the generated test maps, with a percentile bootstrap CI over
+/// the seeds of each method resampled on their own (as protocol v3's R).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecoveryPlan {
+    /// The unshaped method (ER).
+    pub base: RewardKind,
+    /// The ceiling (the privileged oracle).
+    pub ceiling: RewardKind,
+    /// The potentials whose R is reported.
+    pub potentials: Vec<RewardKind>,
+}
+
 /// A benchmark: the split, the methods and their training, the scoring.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -96,6 +134,12 @@ pub struct BenchmarkDef {
     /// Scoring settings.
     #[serde(default)]
     pub score: ScoreConfig,
+    /// The pre-registered comparisons (gen-v1's G1 and G2 when absent).
+    #[serde(default = "default_comparisons")]
+    pub comparisons: Vec<PlannedComparison>,
+    /// The recovery ratios to report, if any.
+    #[serde(default)]
+    pub recovery: Option<RecoveryPlan>,
 }
 
 fn default_jobs() -> usize {
@@ -177,6 +221,27 @@ impl BenchmarkDef {
         if let Some(m) = self.methods.iter().find(|m| **m == RewardKind::Mnr) {
             return bad(format!("field `methods`: {m} has no arrival reward and is not a benchmark method"));
         }
+        for (i, c) in self.comparisons.iter().enumerate() {
+            let safe = !c.id.is_empty() && c.id.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-');
+            if !safe || self.comparisons[..i].iter().any(|o| o.id == c.id) {
+                return bad(format!("field `comparisons[{i}].id` must be a unique non-empty [A-Za-z0-9_-] name, got {:?}", c.id));
+            }
+            if c.better == c.worse {
+                return bad(format!("field `comparisons[{i}]` compares {} with itself", c.better));
+            }
+            // gen-v1's default comparisons name methods a smaller benchmark may leave out: those are skipped.
+        }
+        if let Some(r) = &self.recovery {
+            let named = [("base", &r.base), ("ceiling", &r.ceiling)].into_iter().chain(r.potentials.iter().map(|p| ("potentials", p)));
+            for (field, m) in named {
+                if !self.methods.contains(m) {
+                    return bad(format!("field `recovery.{field}`: {m} is not one of `methods`"));
+                }
+            }
+            if r.base == r.ceiling || r.potentials.is_empty() || r.potentials.iter().any(|p| *p == r.base || *p == r.ceiling) {
+                return bad("field `recovery` needs distinct `base` and `ceiling` and at least one other method in `potentials`".into());
+            }
+        }
         if self.jobs == 0 || self.jobs > crate::config::MAX_JOBS {
             return bad(format!("field `jobs` must be in 1..={}, got {}", crate::config::MAX_JOBS, self.jobs));
         }
@@ -209,6 +274,11 @@ impl BenchmarkDef {
         self.train.caml.expert_positives = 2;
         self.score.paper_map_episodes = 2;
         self.score.resamples = 200;
+        // A step-budgeted learner gets one update's worth of steps.
+        if let Some(steps) = &mut self.train.max_env_steps {
+            *steps = (*steps).min(2048);
+        }
+        self.train.policy_marks.clear();
         self
     }
 
@@ -271,6 +341,24 @@ pub fn run_benchmark(def: &BenchmarkDef, options: &BenchmarkOptions) -> Result<B
         let pre = ensure_pretrained(&dir, &data, plan)?;
         train.mn.checkpoint = pre.mn;
         train.caml.checkpoint = pre.caml;
+    }
+    // Issue 27's learned cost-to-go, trained on the Pre-MAPs only (`mapless cost-to-go`'s defaults).
+    if def.methods.contains(&RewardKind::ErCostToGo) {
+        let (plan, dir) = if options.smoke {
+            let fit = costtogo::FitConfig { epochs: 3, batch_size: 16, ..costtogo::FitConfig::default() };
+            let plan = CostToGoPlan {
+                maps: vec!["pre_map_1".into()],
+                goals_per_map: 4,
+                states_per_goal: 15,
+                hidden: vec![16],
+                fit,
+                ..CostToGoPlan::default()
+            };
+            (plan, out.join("cost_to_go"))
+        } else {
+            (CostToGoPlan::default(), PathBuf::from("results/cost_to_go"))
+        };
+        train.cost_to_go.checkpoint = crate::train::cost_to_go::train_cost_to_go(&plan, &dir, false)?.checkpoint;
     }
     let pretrain_s = lap();
 

@@ -162,19 +162,25 @@ pub struct Comparison {
     pub verdict: String,
 }
 
-/// The comparisons of docs/BENCHMARK.md whose methods were both run: G1 ER+MNR > ER, G2 ER+MNR > ER+CAML.
-pub fn comparisons(def: &BenchmarkDef, scores: &[ScoreRow]) -> Result<Vec<Comparison>> {
+/// Each training seed's success rate on the generated test maps (all levels pooled) for `method`,
+/// with the seeds × items matrix behind it.
+fn seed_rates(def: &BenchmarkDef, scores: &[ScoreRow], method: RewardKind) -> (Vec<f64>, Vec<Vec<f64>>) {
     let generated: Vec<&str> = def.levels.iter().map(|l| l.name.as_str()).collect();
-    let planned = [("G1", RewardKind::ErMnr, RewardKind::Er), ("G2", RewardKind::ErMnr, RewardKind::ErCaml)];
+    let m = matrix(scores, method_slug(method), &generated, Metric::Success);
+    (m.iter().map(|r| r.iter().sum::<f64>() / r.len() as f64).collect(), m)
+}
+
+/// The benchmark's pre-registered comparisons ([`BenchmarkDef::comparisons`]; gen-v1's are G1
+/// ER+MNR > ER and G2 ER+MNR > ER+CAML) whose methods were both run.
+pub fn comparisons(def: &BenchmarkDef, scores: &[ScoreRow]) -> Result<Vec<Comparison>> {
     let mut out = Vec::new();
-    for (id, a, b) in planned {
-        let (a, b) = (method_slug(a), method_slug(b));
-        let (ma, mb) = (matrix(scores, a, &generated, Metric::Success), matrix(scores, b, &generated, Metric::Success));
+    for planned in &def.comparisons {
+        let (ma, mb) = (seed_rates(def, scores, planned.better), seed_rates(def, scores, planned.worse));
+        let (id, a, b) = (planned.id.as_str(), method_slug(planned.better), method_slug(planned.worse));
+        let ((a_rates, ma), (b_rates, mb)) = (ma, mb);
         if ma.is_empty() || mb.is_empty() {
             continue;
         }
-        let rates = |m: &[Vec<f64>]| m.iter().map(|r| r.iter().sum::<f64>() / r.len() as f64).collect::<Vec<f64>>();
-        let (a_rates, b_rates) = (rates(&ma), rates(&mb));
         let difference = crossed_bootstrap_ci(&ma, Some(&mb), def.score.resamples, 0.95, BOOTSTRAP_SEED).map_err(stats_err)?;
         // Identical samples have no rank information: p = 1 rather than an error.
         let p = mann_whitney(&a_rates, &b_rates, Alternative::Greater).map_or(1.0, |t| t.p_value);
@@ -209,6 +215,82 @@ pub fn comparisons(def: &BenchmarkDef, scores: &[ScoreRow]) -> Result<Vec<Compar
     Ok(out)
 }
 
+/// One potential's recovery ratio on the generated test maps.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RecoveryRow {
+    /// The potential's method.
+    pub method: String,
+    /// Mean per-seed success of the potential, the base and the ceiling.
+    pub means: (f64, f64, f64),
+    /// R with its CI, when the ceiling's mean is above the base's.
+    pub recovery: Option<rlstats::Recovery>,
+}
+
+/// R = (S_p − S_base) / (S_ceiling − S_base) for each potential of [`BenchmarkDef::recovery`],
+/// S a seed's success on the generated test maps, each method's seeds resampled on their own.
+pub fn recovery_ratios(def: &BenchmarkDef, scores: &[ScoreRow]) -> Result<Vec<RecoveryRow>> {
+    let Some(plan) = &def.recovery else { return Ok(Vec::new()) };
+    let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len().max(1) as f64;
+    let (base, _) = seed_rates(def, scores, plan.base);
+    let (ceiling, _) = seed_rates(def, scores, plan.ceiling);
+    let mut rows = Vec::new();
+    for &p in &plan.potentials {
+        let (shaped, _) = seed_rates(def, scores, p);
+        if shaped.is_empty() || base.is_empty() || ceiling.is_empty() {
+            continue;
+        }
+        // With no gain of the ceiling over the base there is nothing to recover: no R.
+        let recovery = if mean(&ceiling) > mean(&base) {
+            Some(rlstats::recovery_ratio_ci(&shaped, &base, &ceiling, RECOVERY_RESAMPLES, 0.95, BOOTSTRAP_SEED).map_err(stats_err)?)
+        } else {
+            None
+        };
+        rows.push(RecoveryRow { method: method_slug(p).into(), means: (mean(&shaped), mean(&base), mean(&ceiling)), recovery });
+    }
+    Ok(rows)
+}
+
+/// Resamples of the recovery ratio's bootstrap (protocol v3's).
+pub const RECOVERY_RESAMPLES: usize = 10_000;
+
+fn recovery_markdown(def: &BenchmarkDef, rows: &[RecoveryRow]) -> String {
+    let Some(plan) = &def.recovery else { return String::new() };
+    let mut md = format!(
+        "\n## Recovery ratio on the generated test maps\n\nR = (S_p − S_{base}) / (S_{ceiling} − S_{base}), S a training seed's success on the generated test maps \
+         (levels pooled); 95 % percentile bootstrap, each method's seeds resampled on their own ({RECOVERY_RESAMPLES} resamples, seed \
+         {BOOTSTRAP_SEED}). A resample where the ceiling gains nothing counts as ±∞; with more than 2.5 % of them a bound is infinite.\n\n\
+         | potential | mean S | {base} | {ceiling} | R | 95 % CI | resamples without a ceiling gain |\n|---|---|---|---|---|---|---|\n",
+        base = plan.base.label(),
+        ceiling = plan.ceiling.label(),
+    );
+    for r in rows {
+        let (p, b, c) = r.means;
+        let cells = match &r.recovery {
+            Some(x) => format!(
+                "{:.2} | [{}, {}] | {:.1} %",
+                x.interval.point,
+                bound(x.interval.lo),
+                bound(x.interval.hi),
+                100.0 * x.degenerate_fraction
+            ),
+            None => "– | – | not defined: the ceiling's mean is not above the base's".into(),
+        };
+        let _ =
+            writeln!(md, "| {} | {:.1} % | {:.1} % | {:.1} % | {cells} |", controller_label(&r.method), 100.0 * p, 100.0 * b, 100.0 * c);
+    }
+    md
+}
+
+fn bound(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.2}")
+    } else if x > 0.0 {
+        "+∞".into()
+    } else {
+        "−∞".into()
+    }
+}
+
 fn pct(i: &Interval) -> String {
     format!("{:.0} % [{:.0}, {:.0}]", 100.0 * i.point, 100.0 * i.lo, 100.0 * i.hi)
 }
@@ -222,10 +304,7 @@ pub fn controller_label(controller: &str) -> String {
     match controller {
         EXPERT => "A* + DWA expert".into(),
         GREEDY => "greedy".into(),
-        c => [RewardKind::Er, RewardKind::ErMnr, RewardKind::ErCaml, RewardKind::Mnr]
-            .into_iter()
-            .find(|&m| method_slug(m) == c)
-            .map_or_else(|| c.to_string(), |m| m.label().to_string()),
+        c => RewardKind::EVERY.into_iter().find(|&m| method_slug(m) == c).map_or_else(|| c.to_string(), |m| m.label().to_string()),
     }
 }
 
@@ -297,6 +376,8 @@ pub fn write_report(
             c.verdict
         );
     }
+    let recovery = recovery_ratios(def, scores)?;
+    md.push_str(&recovery_markdown(def, &recovery));
     md.push_str(&generalisation_gap(def, scores, runs));
     md.push_str(&levels_as_measured(def, split, scores));
     let tables = out.join("tables");
@@ -306,6 +387,10 @@ pub fn write_report(
     };
     write("cells.csv", &crate::output::csv_rows(cells.iter().map(CellRow::from)))?;
     write("comparisons.csv", &crate::output::csv_rows(comparisons.iter().map(ComparisonRow::from)))?;
+    write("seed_success.csv", &crate::output::csv_rows(seed_success_rows(def, scores)))?;
+    if def.recovery.is_some() {
+        write("recovery.csv", &crate::output::csv_rows(recovery.iter().map(RecoveryCsvRow::from)))?;
+    }
     write("report.md", &md)?;
     figures(def, &cells, runs, split, &out.join("figures"))?;
     crate::output::write(out.join("report.md"), md.as_bytes()).map_err(io_err(out.join("report.md")))?;
@@ -405,6 +490,68 @@ impl From<&Cell> for CellRow {
     }
 }
 
+/// One training run's success on the generated test maps (levels pooled): the per-run table
+/// behind the comparisons and R.
+#[derive(Serialize)]
+struct SeedSuccessRow {
+    method: &'static str,
+    train_seed: u64,
+    items: usize,
+    success: f64,
+}
+
+fn seed_success_rows(def: &BenchmarkDef, scores: &[ScoreRow]) -> Vec<SeedSuccessRow> {
+    let generated: Vec<&str> = def.levels.iter().map(|l| l.name.as_str()).collect();
+    let mut rows = Vec::new();
+    for &method in &def.methods {
+        let slug = method_slug(method);
+        let seeds: BTreeSet<u64> = scores.iter().filter(|r| r.controller == slug).filter_map(|r| r.train_seed).collect();
+        for seed in seeds {
+            let x: Vec<f64> = scores
+                .iter()
+                .filter(|r| r.controller == slug && r.train_seed == Some(seed) && generated.contains(&r.level.as_str()))
+                .map(|r| Metric::Success.of(r))
+                .collect();
+            if !x.is_empty() {
+                rows.push(SeedSuccessRow {
+                    method: slug,
+                    train_seed: seed,
+                    items: x.len(),
+                    success: x.iter().sum::<f64>() / x.len() as f64,
+                });
+            }
+        }
+    }
+    rows
+}
+
+#[derive(Serialize)]
+struct RecoveryCsvRow {
+    method: String,
+    mean_potential: f64,
+    mean_base: f64,
+    mean_ceiling: f64,
+    r: Option<f64>,
+    r_lo: Option<f64>,
+    r_hi: Option<f64>,
+    degenerate_fraction: Option<f64>,
+}
+
+impl From<&RecoveryRow> for RecoveryCsvRow {
+    fn from(r: &RecoveryRow) -> RecoveryCsvRow {
+        RecoveryCsvRow {
+            method: r.method.clone(),
+            mean_potential: r.means.0,
+            mean_base: r.means.1,
+            mean_ceiling: r.means.2,
+            r: r.recovery.as_ref().map(|x| x.interval.point),
+            r_lo: r.recovery.as_ref().map(|x| x.interval.lo),
+            r_hi: r.recovery.as_ref().map(|x| x.interval.hi),
+            degenerate_fraction: r.recovery.as_ref().map(|x| x.degenerate_fraction),
+        }
+    }
+}
+
 #[derive(Serialize)]
 struct ComparisonRow {
     id: String,
@@ -500,4 +647,57 @@ fn figures(def: &BenchmarkDef, cells: &[Cell], runs: &[RunSummary], split: &Spli
             .save(dir.join(format!("test_map_{}.png", level.name)))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `k` of 10 items of level `easy` arrive for `controller`'s training `seed`.
+    fn rows(controller: &str, seed: u64, k: usize) -> Vec<ScoreRow> {
+        (0..10)
+            .map(|i| ScoreRow {
+                controller: controller.into(),
+                train_seed: Some(seed),
+                level: "easy".into(),
+                map: format!("m{i}"),
+                episode_seed: i as u64,
+                outcome: if i < k { ItemOutcome::Arrived } else { ItemOutcome::Collided },
+                steps: 50,
+                path_length: 5.0,
+                shortest_path: 5.0,
+                shortest_is_straight: false,
+                spl: if i < k { 1.0 } else { 0.0 },
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_recovery_ratio_and_the_comparisons_come_from_the_per_seed_rates() {
+        let def = BenchmarkDef::load("gen-v1-s").unwrap();
+        let mut scores = Vec::new();
+        for seed in 0..4 {
+            // ER 2–3 of 10, the oracle 8–9, the cost-to-go 5–6 (half way), the MN as ER.
+            let j = (seed % 2) as usize;
+            scores.extend(rows("er", seed, 2 + j));
+            scores.extend(rows("er_oracle", seed, 8 + j));
+            scores.extend(rows("er_cost_to_go", seed, 5 + j));
+            scores.extend(rows("er_mnr", seed, 2 + j));
+        }
+        let r = recovery_ratios(&def, &scores).unwrap();
+        assert_eq!(r.iter().map(|r| r.method.as_str()).collect::<Vec<_>>(), ["er_cost_to_go", "er_mnr"]);
+        // (0.55 − 0.25) / (0.85 − 0.25) = 0.5 and (0.25 − 0.25) / 0.6 = 0.
+        let point = |i: usize| r[i].recovery.as_ref().unwrap().interval.point;
+        assert!((point(0) - 0.5).abs() < 1e-12 && point(1).abs() < 1e-12, "{r:?}");
+        assert!((r[0].means.0 - 0.55).abs() < 1e-12 && (r[0].means.2 - 0.85).abs() < 1e-12);
+        let c = comparisons(&def, &scores).unwrap();
+        let gs1 = c.iter().find(|c| c.id == "GS1").unwrap();
+        // 4 against 4, completely separated but tied within: the normal approximation, p < 0.02,
+        // and Holm over the three comparisons.
+        assert!(gs1.p < 0.02 && (gs1.holm_p - 3.0 * gs1.p).abs() < 1e-12 && gs1.verdict == "supported", "{gs1:?}");
+        assert!((gs1.difference.point - 0.6).abs() < 1e-12, "{gs1:?}");
+        // Without an oracle gain there is no R.
+        let flat: Vec<ScoreRow> = ["er", "er_oracle", "er_cost_to_go", "er_mnr"].iter().flat_map(|c| rows(c, 0, 3)).collect();
+        assert!(recovery_ratios(&def, &flat).unwrap().iter().all(|r| r.recovery.is_none()));
+    }
 }

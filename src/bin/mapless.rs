@@ -155,7 +155,7 @@ enum Command {
 
 #[derive(clap::Args)]
 struct BenchmarkArgs {
-    /// A built-in benchmark (gen-v1) or a benchmark RON file.
+    /// A built-in benchmark (gen-v1, or gen-v1-s: its split under learner S with the oracle and the cost-to-go) or a benchmark RON file.
     #[arg(default_value = "gen-v1")]
     benchmark: String,
     /// Output directory [default: results/benchmark/NAME, with _smoke after --smoke].
