@@ -121,7 +121,7 @@ fn probes(
     episodes: u64,
     runs: &[PathBuf],
     oracle: &mut GeodesicOracle,
-) -> mapless::Result<(Vec<Probe>, usize)> {
+) -> mapless::Result<(Vec<Probe>, usize, usize)> {
     let map = Arc::new(load_map(map_name)?);
     let preset = if world == "gazebo" { navsim::WorldPreset::Gazebo } else { navsim::WorldPreset::Ideal };
     let config = env_config(&map, Some(&navsim::world::WorldSection { preset, ..Default::default() }));
@@ -141,9 +141,15 @@ fn probes(
         Ok(())
     };
     let mut expert = expert_for(&map)?;
+    let mut unplanned = 0;
     for k in 0..episodes {
         env.reset(Some(50_000 + k))?;
-        record(&mut env, "expert", oracle, &mut |env| Ok(drive_agent(env, &mut expert)?))?;
+        match record(&mut env, "expert", oracle, &mut |env| Ok(drive_agent(env, &mut expert)?)) {
+            // A noisy start inside the expert's inflated grid has no plan (gen-v1's scoring counts
+            // it as a timeout): no probe, and the report says how many.
+            Err(mapless::Error::Planner(planners::Error::StartBlocked { .. })) => unplanned += 1,
+            other => other?,
+        }
     }
     for k in 0..episodes {
         env.reset(Some(60_000 + k))?;
@@ -159,7 +165,7 @@ fn probes(
             record(&mut env, &label, oracle, &mut |env| drive_one(env, &mut policy))?;
         }
     }
-    Ok((out, beams))
+    Ok((out, beams, unplanned))
 }
 
 /// A run's short name in titles and legends: its directory's last component (`seed_100`).
@@ -220,8 +226,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut csv = String::from("map,potential,states,auc,spearman,phi_mean,phi_sd,phi_p10,phi_p90\n");
     let mut panels = Vec::new();
     let mut oracle = GeodesicOracle::new(mapless::config::OracleConfig::default());
+    let mut left_out: Vec<String> = Vec::new();
     for map in &args.maps {
-        let (probes, beams) = probes(map, &args.world, args.episodes, &args.runs, &mut oracle)?;
+        let (probes, beams, unplanned) =
+            probes(map, &args.world, args.episodes, &args.runs, &mut oracle).map_err(|e| format!("map {map}: {e}"))?;
+        if unplanned > 0 {
+            println!("{map}: {unplanned} expert probes have no plan from their noisy start and are left out");
+            left_out.push(format!("{map}: {unplanned}"));
+        }
         let count = |o: Outcome| probes.iter().filter(|p| p.episode.outcome == o).count();
         println!(
             "{map}: {} probes ({} arrive, {} collide, {} time out)",
@@ -291,6 +303,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
          world {}; networks scored from a fresh episode with support-set seed 0. An AUC of NaN: every probe arrived, or none did.\n\n",
         args.episodes, args.world
     ));
+    if !left_out.is_empty() {
+        md.push_str(&format!(
+            "Expert probes left out because the expert has no plan from their noisy start (per map): {}.\n\n",
+            left_out.join(", ")
+        ));
+    }
     for source in &sources {
         md.push_str(&format!("- {source}\n"));
     }
