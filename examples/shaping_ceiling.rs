@@ -276,9 +276,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let expected = config.runs().iter().filter(|r| r.method == arm.method).count();
         let left = expected.saturating_sub(these.len());
         println!(
-            "{} on {}: {} runs finished ({here} here, {} from the ledger), {left} to go",
+            "{} ({}): {} runs finished ({here} here, {} from the ledger), {left} to go",
             arm.label,
-            arm.maps.join(", "),
+            arm.config,
             these.len(),
             these.len() - here
         );

@@ -166,14 +166,14 @@ fn shaping_ceiling_smoke_trains_the_primary_arms_and_decides_every_claim() {
     let ledger = out.join("ledger.csv");
     let ledger_arg = ledger.to_str().unwrap();
     let again = run_with("shaping_ceiling", &out, &["--analyse", "--ledger", ledger_arg]);
-    assert!(again.contains("S: ER: 2 runs finished (2 here, 0 from the ledger), 0 to go"), "{again}");
+    assert!(again.contains("S: ER (protocol_v3_s_er_oracle): 2 runs finished (2 here, 0 from the ledger), 0 to go"), "{again}");
     assert_eq!(std::fs::read_to_string(out.join("runs.csv")).unwrap(), runs);
     assert_eq!(std::fs::read_to_string(&ledger).unwrap(), runs);
     // A run whose directory is gone (another session's machine) still counts from the ledger, and
     // is not trained again.
     std::fs::remove_dir_all(out.join("protocol_v3_s_er_oracle/t_map_1_v2/er/seed_1001")).unwrap();
     let resumed = run_with("shaping_ceiling", &out, &["--ledger", ledger_arg]);
-    assert!(resumed.contains("S: ER: 2 runs finished (1 here, 1 from the ledger), 0 to go"), "{resumed}");
+    assert!(resumed.contains("S: ER (protocol_v3_s_er_oracle): 2 runs finished (1 here, 1 from the ledger), 0 to go"), "{resumed}");
     assert!(resumed.contains("protocol_v3_s_er_oracle.ron: 0 runs in"), "{resumed}");
     assert!(!out.join("protocol_v3_s_er_oracle/t_map_1_v2/er/seed_1001").exists());
     assert_eq!(std::fs::read_to_string(out.join("runs.csv")).unwrap(), runs);
