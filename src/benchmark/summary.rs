@@ -19,6 +19,8 @@ use super::BenchmarkDef;
 use crate::config::{env_config, method_slug};
 use crate::error::{io_err, Error, Result};
 use crate::report::figures::{save_panels, LineChart, Series};
+use crate::report::fmt_bound;
+use crate::report::stats::RESAMPLES;
 use crate::run::RunSummary;
 
 /// Seed of every bootstrap in the report.
@@ -162,11 +164,26 @@ pub struct Comparison {
     pub verdict: String,
 }
 
-/// Each training seed's success rate on the generated test maps (all levels pooled) for `method`,
-/// with the seeds × items matrix behind it.
-fn seed_rates(def: &BenchmarkDef, scores: &[ScoreRow], method: RewardKind) -> (Vec<f64>, Vec<Vec<f64>>) {
+/// Each training seed of `method` with its successes on the generated test maps (all levels
+/// pooled), in seed order: the rows of [`matrix`], with their seeds.
+fn seed_outcomes(def: &BenchmarkDef, scores: &[ScoreRow], method: RewardKind) -> Vec<(u64, Vec<f64>)> {
     let generated: Vec<&str> = def.levels.iter().map(|l| l.name.as_str()).collect();
-    let m = matrix(scores, method_slug(method), &generated, Metric::Success);
+    let slug = method_slug(method);
+    let seeds: BTreeSet<u64> = scores.iter().filter(|r| r.controller == slug).filter_map(|r| r.train_seed).collect();
+    let outcomes = |seed: u64| -> Vec<f64> {
+        scores
+            .iter()
+            .filter(|r| r.controller == slug && r.train_seed == Some(seed) && generated.contains(&r.level.as_str()))
+            .map(|r| Metric::Success.of(r))
+            .collect()
+    };
+    seeds.into_iter().map(|seed| (seed, outcomes(seed))).filter(|(_, x)| !x.is_empty()).collect()
+}
+
+/// Each training seed's success rate on the generated test maps for `method`, with the seeds ×
+/// items matrix behind it.
+fn seed_rates(def: &BenchmarkDef, scores: &[ScoreRow], method: RewardKind) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let m: Vec<Vec<f64>> = seed_outcomes(def, scores, method).into_iter().map(|(_, x)| x).collect();
     (m.iter().map(|r| r.iter().sum::<f64>() / r.len() as f64).collect(), m)
 }
 
@@ -175,9 +192,9 @@ fn seed_rates(def: &BenchmarkDef, scores: &[ScoreRow], method: RewardKind) -> (V
 pub fn comparisons(def: &BenchmarkDef, scores: &[ScoreRow]) -> Result<Vec<Comparison>> {
     let mut out = Vec::new();
     for planned in &def.comparisons {
-        let (ma, mb) = (seed_rates(def, scores, planned.better), seed_rates(def, scores, planned.worse));
+        let (a_rates, ma) = seed_rates(def, scores, planned.better);
+        let (b_rates, mb) = seed_rates(def, scores, planned.worse);
         let (id, a, b) = (planned.id.as_str(), method_slug(planned.better), method_slug(planned.worse));
-        let ((a_rates, ma), (b_rates, mb)) = (ma, mb);
         if ma.is_empty() || mb.is_empty() {
             continue;
         }
@@ -241,7 +258,7 @@ pub fn recovery_ratios(def: &BenchmarkDef, scores: &[ScoreRow]) -> Result<Vec<Re
         }
         // With no gain of the ceiling over the base there is nothing to recover: no R.
         let recovery = if mean(&ceiling) > mean(&base) {
-            Some(rlstats::recovery_ratio_ci(&shaped, &base, &ceiling, RECOVERY_RESAMPLES, 0.95, BOOTSTRAP_SEED).map_err(stats_err)?)
+            Some(rlstats::recovery_ratio_ci(&shaped, &base, &ceiling, RESAMPLES, 0.95, BOOTSTRAP_SEED).map_err(stats_err)?)
         } else {
             None
         };
@@ -250,14 +267,11 @@ pub fn recovery_ratios(def: &BenchmarkDef, scores: &[ScoreRow]) -> Result<Vec<Re
     Ok(rows)
 }
 
-/// Resamples of the recovery ratio's bootstrap (protocol v3's).
-pub const RECOVERY_RESAMPLES: usize = 10_000;
-
 fn recovery_markdown(def: &BenchmarkDef, rows: &[RecoveryRow]) -> String {
     let Some(plan) = &def.recovery else { return String::new() };
     let mut md = format!(
         "\n## Recovery ratio on the generated test maps\n\nR = (S_p − S_{base}) / (S_{ceiling} − S_{base}), S a training seed's success on the generated test maps \
-         (levels pooled); 95 % percentile bootstrap, each method's seeds resampled on their own ({RECOVERY_RESAMPLES} resamples, seed \
+         (levels pooled); 95 % percentile bootstrap, each method's seeds resampled on their own ({RESAMPLES} resamples, seed \
          {BOOTSTRAP_SEED}). A resample where the ceiling gains nothing counts as ±∞; with more than 2.5 % of them a bound is infinite.\n\n\
          | potential | mean S | {base} | {ceiling} | R | 95 % CI | resamples without a ceiling gain |\n|---|---|---|---|---|---|---|\n",
         base = plan.base.label(),
@@ -269,8 +283,8 @@ fn recovery_markdown(def: &BenchmarkDef, rows: &[RecoveryRow]) -> String {
             Some(x) => format!(
                 "{:.2} | [{}, {}] | {:.1} %",
                 x.interval.point,
-                bound(x.interval.lo),
-                bound(x.interval.hi),
+                fmt_bound(x.interval.lo),
+                fmt_bound(x.interval.hi),
                 100.0 * x.degenerate_fraction
             ),
             None => "– | – | not defined: the ceiling's mean is not above the base's".into(),
@@ -279,16 +293,6 @@ fn recovery_markdown(def: &BenchmarkDef, rows: &[RecoveryRow]) -> String {
             writeln!(md, "| {} | {:.1} % | {:.1} % | {:.1} % | {cells} |", controller_label(&r.method), 100.0 * p, 100.0 * b, 100.0 * c);
     }
     md
-}
-
-fn bound(x: f64) -> String {
-    if x.is_finite() {
-        format!("{x:.2}")
-    } else if x > 0.0 {
-        "+∞".into()
-    } else {
-        "−∞".into()
-    }
 }
 
 fn pct(i: &Interval) -> String {
@@ -501,25 +505,11 @@ struct SeedSuccessRow {
 }
 
 fn seed_success_rows(def: &BenchmarkDef, scores: &[ScoreRow]) -> Vec<SeedSuccessRow> {
-    let generated: Vec<&str> = def.levels.iter().map(|l| l.name.as_str()).collect();
     let mut rows = Vec::new();
     for &method in &def.methods {
-        let slug = method_slug(method);
-        let seeds: BTreeSet<u64> = scores.iter().filter(|r| r.controller == slug).filter_map(|r| r.train_seed).collect();
-        for seed in seeds {
-            let x: Vec<f64> = scores
-                .iter()
-                .filter(|r| r.controller == slug && r.train_seed == Some(seed) && generated.contains(&r.level.as_str()))
-                .map(|r| Metric::Success.of(r))
-                .collect();
-            if !x.is_empty() {
-                rows.push(SeedSuccessRow {
-                    method: slug,
-                    train_seed: seed,
-                    items: x.len(),
-                    success: x.iter().sum::<f64>() / x.len() as f64,
-                });
-            }
+        for (train_seed, x) in seed_outcomes(def, scores, method) {
+            let success = x.iter().sum::<f64>() / x.len() as f64;
+            rows.push(SeedSuccessRow { method: method_slug(method), train_seed, items: x.len(), success });
         }
     }
     rows

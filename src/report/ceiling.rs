@@ -19,6 +19,7 @@ use crate::metrics::{EndState, EndStateRule};
 use crate::report::claims::Verdict;
 use crate::report::end_states::{end_state_label, run_end_state, END_STATES};
 use crate::report::figures::{self, LineChart, Points, Series};
+use crate::report::fmt_bound;
 use crate::report::stats::RESAMPLES;
 use crate::run::collect_finished;
 
@@ -554,21 +555,22 @@ pub fn recovery_ratios(runs: &[MarkedRun], outcomes: &[ClaimOutcome], settings: 
 /// The arms whose R issue 27 reports whether or not V2 is supported.
 pub const EXPLORATORY_RECOVERY_ARMS: [&str; 4] = ["S: frozen MN", "S: fine-tuned MN", "S: random MN", "S: cost-to-go"];
 
+/// The same on the dynamic map, which has no random MN arm (docs/PROTOCOL.md, "v3 on the dynamic map").
+pub const DYNAMIC_RECOVERY_ARMS: [&str; 3] = ["S: frozen MN", "S: fine-tuned MN", "S: cost-to-go"];
+
 /// R with its CI for every arm of [`EXPLORATORY_RECOVERY_ARMS`] on each T-MAP, whatever V2's
 /// verdict (docs/PROTOCOL.md, "Issue 27"), and for the MNs and the cost-to-go on the dynamic map
 /// once it has runs, whatever D2's: exploratory where the oracle's gain is not established, which
 /// the CI and the share of resamples without an oracle gain show.
 pub fn exploratory_recovery_ratios(runs: &[MarkedRun], settings: &Settings) -> Result<Vec<RecoveryRow>> {
     let mut rows = Vec::new();
-    // The dynamic map has no random MN arm (docs/PROTOCOL.md, "v3 on the dynamic map").
-    let dynamic_arms: Vec<&'static str> = EXPLORATORY_RECOVERY_ARMS.into_iter().filter(|a| *a != "S: random MN").collect();
-    for (map, arms) in [(T1, EXPLORATORY_RECOVERY_ARMS.to_vec()), (T2, EXPLORATORY_RECOVERY_ARMS.to_vec()), (DYNAMIC, dynamic_arms)] {
+    for (map, arms) in [(T1, &EXPLORATORY_RECOVERY_ARMS[..]), (T2, &EXPLORATORY_RECOVERY_ARMS[..]), (DYNAMIC, &DYNAMIC_RECOVERY_ARMS[..])] {
         let er = statistics(&arm_of(runs, "S: ER", map), &settings.statistic_marks)?;
         let oracle = statistics(&arm_of(runs, "S: oracle", map), &settings.statistic_marks)?;
         if map == DYNAMIC && er.is_empty() && oracle.is_empty() {
             continue;
         }
-        for arm in arms {
+        for &arm in arms {
             let shaped = statistics(&arm_of(runs, arm, map), &settings.statistic_marks)?;
             let row = if shaped.is_empty() || er.is_empty() || oracle.is_empty() {
                 RecoveryRow { map: map.to_string(), arm, recovery: None, note: Some("no runs".into()) }
@@ -609,8 +611,8 @@ fn recovery_row_markdown(r: &RecoveryRow) -> String {
             r.map,
             r.arm,
             x.interval.point,
-            bound(x.interval.lo),
-            bound(x.interval.hi),
+            fmt_bound(x.interval.lo),
+            fmt_bound(x.interval.hi),
             100.0 * x.degenerate_fraction
         ),
         None => format!("| {} | {} | – | – | {} |\n", r.map, r.arm, r.note.as_deref().unwrap_or("")),
@@ -634,16 +636,6 @@ fn p_text(p: f64) -> String {
         format!("{p:.1e}")
     } else {
         format!("{p:.3}")
-    }
-}
-
-fn bound(x: f64) -> String {
-    if x.is_finite() {
-        format!("{x:.2}")
-    } else if x > 0.0 {
-        "+∞".into()
-    } else {
-        "−∞".into()
     }
 }
 

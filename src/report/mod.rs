@@ -191,6 +191,17 @@ pub fn fmt_rate(r: f64) -> String {
     format!("{:.0} %", 100.0 * r)
 }
 
+/// A bound of a ratio's CI, which may be infinite (a resample without a ceiling gain).
+pub fn fmt_bound(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:.2}")
+    } else if x > 0.0 {
+        "+∞".into()
+    } else {
+        "−∞".into()
+    }
+}
+
 /// "/" when no run succeeded, else the mean rounded.
 pub fn fmt_iterations(i: Option<f64>) -> String {
     i.map_or("/".to_string(), |v| format!("{v:.0}"))
