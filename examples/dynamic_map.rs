@@ -1,7 +1,8 @@
 //! The dynamic-map experiments of §6.2: Table 4 and Fig. 15.
 //!
 //! ```text
-//! cargo run --release --example dynamic_map              # the protocol: dynamic_map_v2, gazebo world, 20 seeds
+//! cargo run --release --example dynamic_map              # the protocol: dynamic_map_v2, gazebo world, 20 seeds, 35 000 env steps per run
+//! cargo run --release --example dynamic_map -- --budget episodes   # protocol v2 as it was run: up to 1500 iterations per run
 //! cargo run --release --example dynamic_map -- --maps v1 --world ideal --seeds 5   # the original set-up
 //! cargo run --release --example dynamic_map -- --quick   # ~3 min: 3 seeds, 1000 iterations
 //! cargo run --release --example dynamic_map -- --smoke   # seconds: 1 seed, 40 iterations (the tests)
@@ -69,6 +70,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // The paper gives CAML "positive samples of static maps" here, not expert runs past the obstacle.
     train.caml.demonstrations_map = Some(t1.clone());
     let episodes = run.apply_scale(&mut train);
+    println!("budget per run: {}", mapless::run::budget_text(&train));
     let ExampleArgs { publish, jobs, .. } = run;
     let methods = vec![RewardKind::ErMnr, RewardKind::ErCaml, RewardKind::Er];
     let experiment = ExperimentConfig {

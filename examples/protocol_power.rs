@@ -9,7 +9,7 @@
 use std::path::PathBuf;
 
 use clap::Parser;
-use mapless::report::stats::{fewer_iterations, pooled_log_sigma, read_runs_csv, select};
+use mapless::report::stats::{fewer_iterations, pooled_log_sigma, read_runs_csv, select, TimeUnit};
 use shaping::RewardKind;
 
 /// Power analysis from an earlier sweep's `runs.csv`.
@@ -31,7 +31,7 @@ struct Args {
 
 fn main() -> mapless::Result<()> {
     let args = Args::parse();
-    let runs = read_runs_csv(&args.runs)?;
+    let runs = read_runs_csv(&args.runs, TimeUnit::Iterations)?;
     let mut maps: Vec<String> = runs.iter().map(|r| r.map.clone()).collect();
     maps.dedup();
     println!("{}: {} runs", args.runs.display(), runs.len());

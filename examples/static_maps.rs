@@ -1,7 +1,8 @@
 //! The static-map experiments of §6.1: Table 2, Figs. 9, 10, 11, Table 3 and Fig. 13.
 //!
 //! ```text
-//! cargo run --release --example static_maps              # the protocol: v2 maps, gazebo world, 20 seeds (MNR 10), up to 1500 iterations
+//! cargo run --release --example static_maps              # the protocol: v2 maps, gazebo world, 20 seeds (MNR 10), 35 000 env steps per run
+//! cargo run --release --example static_maps -- --budget episodes   # protocol v2 as it was run: up to 1500 iterations per run
 //! cargo run --release --example static_maps -- --maps v1 --world ideal --seeds 5   # the original set-up of docs/RESULTS.md
 //! cargo run --release --example static_maps -- --quick   # ~3 min: T-MAP 1, 3 seeds, 1000 iterations
 //! cargo run --release --example static_maps -- --smoke   # seconds: 1 seed, 40 iterations (the tests)
@@ -22,7 +23,7 @@ use clap::Parser;
 use mapless::config::{method_slug, DataConfig, ExperimentConfig, RunSpec, TrainConfig};
 use mapless::report::claims::{self, ClaimResult};
 use mapless::report::figures::{mean_and_ci_band, save_panels, LineChart, Series};
-use mapless::report::stats::{fmt_rate_ci, km_panels, km_series, rate_ci, select, statistics_markdown, RunOutcome};
+use mapless::report::stats::{fmt_rate_ci, km_panels, km_series, rate_ci, select, statistics_markdown, RunOutcome, TimeUnit};
 use mapless::report::{fmt_iterations, fmt_rate, table_rows};
 use mapless::rollout::{agent_episode, expert_for, mn_trajectory, phi_along, policy_episode};
 use mapless::run::cache::{ensure_mn_data, ensure_pretrained};
@@ -105,6 +106,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     train.mn.checkpoint = pre.mn.clone();
     train.caml.checkpoint = pre.caml.clone();
     let episodes = o.args.apply_scale(&mut train);
+    // Times to solve count env steps under an env-step budget, iterations under an episode budget.
+    let unit = TimeUnit::of(&train);
+    println!("budget per run: {}", mapless::run::budget_text(&train));
     // MNR, the negative control, runs fewer seeds (docs/PROTOCOL.md): a second experiment.
     let experiment = |name: &str, methods: Vec<RewardKind>, seeds: &[u64], runs: &str| ExperimentConfig {
         name: name.into(),
@@ -132,7 +136,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let inputs = mapless::provenance::dataset_and_networks(&data_prefix, &[("pre-trained MN", &pre.mn), ("meta-trained CAML", &pre.caml)]);
     mapless::output::write(tables.join("provenance.md"), mapless::provenance::provenance_markdown(&inputs)?.as_bytes())?;
     // The statistics of docs/PROTOCOL.md beside the paper's metrics, and the time-to-solve curves.
-    let outcomes: Vec<RunOutcome> = summaries.iter().map(RunOutcome::from).collect();
+    let outcomes: Vec<RunOutcome> = summaries.iter().map(|s| RunOutcome::new(s, unit)).collect();
     let maps = o.maps.to_vec();
     let statistics = statistics_markdown(&outcomes, &maps, &METHODS)?;
     mapless::output::write(tables.join("statistics.md"), statistics.as_bytes())?;
@@ -221,13 +225,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let done: Vec<RunSummary> = done.into_iter().collect::<Result<_, _>>()?;
     let transfer: Vec<RunSummary> = done.iter().step_by(2).cloned().collect();
     let scratch: Vec<RunSummary> = done.iter().skip(1).step_by(2).cloned().collect();
-    fig13(&o, &data, &pre.mn, &run_dir(t1, RewardKind::ErMnr, 0), &transfer, &scratch, &figures, &tables)?;
+    fig13(&o, &data, &pre.mn, &run_dir(t1, RewardKind::ErMnr, 0), (&transfer, &scratch), unit, &figures, &tables)?;
 
     // 7. The claims C1–C5 of docs/PROTOCOL.md, and their verdicts (Holm over the family; C6 and
     // C7 come from dynamic_map, which completes the family).
     let mnr_rates = |gt: &str| transfer_rates.iter().find(|(m, k, _)| m == gt && *k == RewardKind::ErMnr).map(|(_, _, r)| r.clone());
     let gt_rates = [mnr_rates(&o.gt_maps[0]).unwrap_or_default(), mnr_rates(&o.gt_maps[1]).unwrap_or_default()];
-    let adaptation = [transfer.iter().map(RunOutcome::from).collect::<Vec<_>>(), scratch.iter().map(RunOutcome::from).collect()];
+    let outcomes_of = |runs: &[RunSummary]| runs.iter().map(|s| RunOutcome::new(s, unit)).collect::<Vec<_>>();
+    let adaptation = [outcomes_of(&transfer), outcomes_of(&scratch)];
     let claims = static_claims(&outcomes, &maps, &o.gt_maps, &gt_rates, &adaptation)?;
     mapless::output::write(tables.join("claims.csv"), claims::claims_csv(&claims)?.as_bytes())?;
     let verdicts = claims::verdicts_markdown(&claims)?;
@@ -270,7 +275,7 @@ fn static_claims(
         let (mnr, er, caml) =
             (select(runs, map, RewardKind::ErMnr), select(runs, map, RewardKind::Er), select(runs, map, RewardKind::ErCaml));
         if !mnr.is_empty() && !er.is_empty() {
-            let statement = format!("ER+MNR needs fewer training iterations than ER on {map}");
+            let statement = format!("ER+MNR needs fewer training {} than ER on {map}", TimeUnit::of_runs(runs.iter()).label());
             out.push(claims::fewer_iterations_claim(&format!("C1{suffix}"), statement, ("ER+MNR", &mnr), ("ER", &er))?);
         }
         if !mnr.is_empty() && !caml.is_empty() {
@@ -375,12 +380,11 @@ fn fig13(
     data: &mnreward::Dataset,
     pretrained_mn: &Path,
     t_map_1_run: &Path,
-    transfer: &[RunSummary],
-    scratch: &[RunSummary],
+    (transfer, scratch): (&[RunSummary], &[RunSummary]),
+    unit: TimeUnit,
     figures: &Path,
     tables: &Path,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    let _ = o;
     // (a) φ on gt_map_2 along the expert's path: the pre-trained MN and the MN evolved on t_map_1.
     let gt_map_2 = navsim::builtin::map(&o.gt_maps[1])?;
     let episode = agent_episode(&o.gt_maps[1], 0, &mut expert_for(&gt_map_2)?)?;
@@ -401,10 +405,10 @@ fn fig13(
         .y_range(0.0, 1.05)
         .series(series("from the t_map_1 model", transfer))
         .series(series("from scratch", scratch));
-    // (c) C5's statistic: the fraction of runs solved by iteration t.
+    // (c) C5's statistic: the fraction of runs solved by time t.
     let (from_t1, fresh): (Vec<RunOutcome>, Vec<RunOutcome>) =
-        (transfer.iter().map(RunOutcome::from).collect(), scratch.iter().map(RunOutcome::from).collect());
-    let mut c = LineChart::new("Fig. 13c: time to solve on gt_map_2", "iteration", "fraction of runs solved").y_range(0.0, 1.05);
+        (transfer.iter().map(|s| RunOutcome::new(s, unit)).collect(), scratch.iter().map(|s| RunOutcome::new(s, unit)).collect());
+    let mut c = LineChart::new("Fig. 13c: time to solve on gt_map_2", unit.axis(), "fraction of runs solved").y_range(0.0, 1.05);
     for (label, runs) in [("from the t_map_1 model", &from_t1), ("from scratch", &fresh)] {
         if let Some(series) = km_series(label, &runs.iter().collect::<Vec<_>>()) {
             c = c.series(series);

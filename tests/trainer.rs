@@ -214,3 +214,37 @@ fn a_pool_of_different_robots_is_an_error_naming_the_map() {
     let err = train_run(&spec(RewardKind::Er), &settings, None, &mut |_| {}).err().expect("a mixed pool must fail").to_string();
     assert!(err.contains("odd_robot.ron") && err.contains("robot"), "{err}");
 }
+
+/// The examples' protocol budget (docs/PROTOCOL.md, "The examples' budget in env steps"): a run
+/// stops within one episode of its env-step budget whatever its episode count, and its time to
+/// solve counts env steps; a finished run is reused only under the settings that made it.
+#[test]
+fn an_env_step_budget_binds_and_a_finished_run_keeps_its_settings() {
+    use mapless::report::stats::{RunOutcome, TimeUnit};
+    let dir = tempfile::tempdir().unwrap();
+    let mut settings = small_settings();
+    settings.record_steps = false;
+    settings.eval.episodes = 2;
+    settings.max_env_steps = Some(400);
+    settings.max_iterations = 400;
+    settings.stop_when_solved = false;
+    let spec = RunSpec { map: "t_map_1".into(), method: RewardKind::Er, seed: 5, dir: dir.path().join("run") };
+    let done = mapless::run::run_one(&spec, &settings, None, false, &mut |_| {}).unwrap();
+    let max_steps = navsim::EnvConfig::default().max_steps as u64;
+    assert!(done.env_steps >= 400 && done.env_steps < 400 + max_steps, "{} env steps", done.env_steps);
+    assert!(done.iterations < 400, "the env-step budget bound first: {} iterations", done.iterations);
+    let unit = TimeUnit::of(&settings);
+    assert_eq!(unit, TimeUnit::EnvSteps);
+    let outcome = RunOutcome::new(&done, unit);
+    assert_eq!((outcome.time_to_solve, outcome.solved), (done.env_steps as f64, false), "censored at the env steps it ran");
+    assert_eq!(RunOutcome::new(&done, TimeUnit::Iterations).time_to_solve, done.iterations as f64);
+
+    // The same settings: the finished run is returned as it is.
+    let again = mapless::run::run_one(&spec, &settings, None, false, &mut |_| {}).unwrap();
+    assert_eq!((again.env_steps, again.iterations, again.wall_seconds), (done.env_steps, done.iterations, done.wall_seconds));
+    // Another budget: a clear error naming the run's config.ron, not the other budget's run.
+    let mut other = settings.clone();
+    other.max_env_steps = None;
+    let e = mapless::run::run_one(&spec, &other, None, false, &mut |_| {}).unwrap_err().to_string();
+    assert!(e.contains("config.ron") && e.contains("other settings"), "{e}");
+}

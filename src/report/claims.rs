@@ -12,7 +12,7 @@ use rlstats::{Alternative, Interval};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::report::stats::{fmt_rate_ci, ranked_times, rate_ci, RunOutcome, CENSORED_RANK};
+use crate::report::stats::{fmt_rate_ci, ranked_times, rate_ci, RunOutcome, TimeUnit, CENSORED_RANK};
 
 /// The claims in Holm's family (docs/PROTOCOL.md, marked (H)).
 pub const FAMILY: [&str; 9] = ["C1a", "C1b", "C2a", "C2b", "C4b", "C5", "C6a", "C6b", "C7"];
@@ -146,7 +146,10 @@ pub fn non_inferior_claim(claim: &str, map: &str, mnr: &[&RunOutcome], caml: &[&
     let q = rlstats::mann_whitney(&ranked_times(mnr), &ranked_times(caml), Alternative::Greater).map_err(|e| stats_err(claim, e))?;
     Ok(ClaimResult {
         claim: claim.into(),
-        statement: format!("ER+MNR needs no more iterations than ER+CAML on {map} (margin {C2_MARGIN}×)"),
+        statement: format!(
+            "ER+MNR needs no more {} than ER+CAML on {map} (margin {C2_MARGIN}×)",
+            TimeUnit::of_runs(mnr.iter().copied()).label()
+        ),
         evidence: format!(
             "median time to solve ER+MNR {:.0} ({}/{} solved) vs ER+CAML {:.0} ({}/{} solved)",
             median(&times(mnr)),
@@ -404,6 +407,7 @@ mod tests {
             seed: 0,
             max_success_rate: if solved { 1.0 } else { 0.4 },
             time_to_solve: t,
+            time_unit: TimeUnit::Iterations,
             solved,
             eval_stochastic: None,
             eval_mean: None,

@@ -60,10 +60,12 @@ pub fn experiment_curves(config: &ExperimentConfig, path: &Path) -> Result<()> {
 }
 
 /// The statistics of an experiment's finished runs (docs/PROTOCOL.md): Markdown, and the
-/// Kaplan–Meier panels of the fraction of runs solved by iteration t.
+/// Kaplan–Meier panels of the fraction of runs solved by time t (iterations, or env steps where
+/// the budget is in env steps).
 pub fn experiment_statistics(config: &ExperimentConfig) -> Result<(String, Vec<figures::LineChart>)> {
     let (done, _) = collect_finished(config)?;
-    let runs: Vec<stats::RunOutcome> = done.iter().map(stats::RunOutcome::from).collect();
+    let unit = stats::TimeUnit::of(&config.train);
+    let runs: Vec<stats::RunOutcome> = done.iter().map(|s| stats::RunOutcome::new(s, unit)).collect();
     let maps: Vec<String> = config.maps.iter().map(|m| map_label(m).to_string()).collect();
     Ok((stats::statistics_markdown(&runs, &maps, &config.methods)?, stats::km_panels(&runs, &maps, &config.methods)))
 }
@@ -72,7 +74,8 @@ pub fn experiment_statistics(config: &ExperimentConfig) -> Result<(String, Vec<f
 /// seeds both ran (docs/PROTOCOL.md): Markdown, and Kaplan–Meier panels with both arms per method.
 pub fn ablation_statistics(changed: &ExperimentConfig, baseline: &ExperimentConfig) -> Result<(String, Vec<figures::LineChart>)> {
     let outcomes = |config: &ExperimentConfig| -> Result<Vec<stats::RunOutcome>> {
-        Ok(collect_finished(config)?.0.iter().map(stats::RunOutcome::from).collect())
+        let unit = stats::TimeUnit::of(&config.train);
+        Ok(collect_finished(config)?.0.iter().map(|s| stats::RunOutcome::new(s, unit)).collect())
     };
     let (a, b) = (outcomes(changed)?, outcomes(baseline)?);
     let seeds: Vec<u64> = a.iter().map(|r| r.seed).collect();

@@ -6,11 +6,55 @@ use rlstats::{Aggregate, Alternative, Interval, KmPoint, Observation, TestResult
 use serde::Deserialize;
 use shaping::RewardKind;
 
+use crate::config::TrainConfig;
 use crate::error::{Error, Result};
 use crate::run::RunSummary;
 
 /// Bootstrap resamples behind every CI (rliable uses 50k–200k for papers; 10k is enough for a 95 % CI here).
 pub const RESAMPLES: usize = 10_000;
+
+/// What a time to solve counts: the paper's training iterations (episodes), or env steps where
+/// the budget is in env steps (docs/PROTOCOL.md, "The examples' budget in env steps").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TimeUnit {
+    /// Training iterations: one episode each in the per-episode regime.
+    #[default]
+    Iterations,
+    /// Environment steps.
+    EnvSteps,
+}
+
+impl TimeUnit {
+    /// The unit of runs trained under `train`: env steps when its budget is in env steps.
+    pub fn of(train: &TrainConfig) -> TimeUnit {
+        if train.max_env_steps.is_some() {
+            TimeUnit::EnvSteps
+        } else {
+            TimeUnit::Iterations
+        }
+    }
+
+    /// The unit shared by `runs` (iterations when there are none).
+    pub fn of_runs<'a>(mut runs: impl Iterator<Item = &'a RunOutcome>) -> TimeUnit {
+        runs.next().map_or(TimeUnit::Iterations, |r| r.time_unit)
+    }
+
+    /// The plural, as the tables say it: `iterations`, `env steps`.
+    pub fn label(self) -> &'static str {
+        match self {
+            TimeUnit::Iterations => "iterations",
+            TimeUnit::EnvSteps => "env steps",
+        }
+    }
+
+    /// A figure's x axis: `iteration`, `env steps`.
+    pub fn axis(self) -> &'static str {
+        match self {
+            TimeUnit::Iterations => "iteration",
+            TimeUnit::EnvSteps => "env steps",
+        }
+    }
+}
 
 /// One training run, as the statistics see it.
 #[derive(Clone, Debug, PartialEq)]
@@ -23,8 +67,11 @@ pub struct RunOutcome {
     pub seed: u64,
     /// Its maximum recorded success rate.
     pub max_success_rate: f64,
-    /// Iterations until it reached 100 %, or the iterations it ran when it never did (censored).
+    /// Iterations (or env steps, see `time_unit`) until it reached 100 %, or those it ran when it
+    /// never did (censored).
     pub time_to_solve: f64,
+    /// What `time_to_solve` counts.
+    pub time_unit: TimeUnit,
     /// Whether it reached 100 %.
     pub solved: bool,
     /// Success rate of the final policy's evaluation with sampled actions, and with the policy
@@ -34,14 +81,20 @@ pub struct RunOutcome {
     pub eval_mean: Option<f64>,
 }
 
-impl From<&RunSummary> for RunOutcome {
-    fn from(s: &RunSummary) -> Self {
+impl RunOutcome {
+    /// A finished run, its time to solve counted in `unit`. Training stops at 100 % (the paper's
+    /// rule), so a solved run's iterations and env steps are those it needed.
+    pub fn new(s: &RunSummary, unit: TimeUnit) -> Self {
         Self {
             map: crate::config::map_label(&s.spec.map).to_string(),
             method: s.spec.method,
             seed: s.spec.seed,
             max_success_rate: s.max_success_rate,
-            time_to_solve: s.iterations as f64,
+            time_to_solve: match unit {
+                TimeUnit::Iterations => s.iterations as f64,
+                TimeUnit::EnvSteps => s.env_steps as f64,
+            },
+            time_unit: unit,
             solved: s.solved,
             eval_stochastic: s.eval_stochastic.as_ref().map(|e| e.success_rate),
             eval_mean: (!s.eval.stochastic).then_some(s.eval.success_rate),
@@ -57,13 +110,16 @@ struct RunsCsvRow {
     seed: u64,
     max_success_rate: f64,
     iterations: usize,
+    #[serde(default)]
+    env_steps: Option<u64>,
     eval_success_rate: Option<f64>,
     eval_stochastic_success_rate: Option<f64>,
 }
 
 /// Reads the per-run table an example writes (`tables/runs.csv`). A run is solved when its maximum
-/// success rate is 1 (training stops there), and its time to solve is the iterations it ran.
-pub fn read_runs_csv(path: &std::path::Path) -> Result<Vec<RunOutcome>> {
+/// success rate is 1 (training stops there), and its time to solve is the iterations (or, in
+/// `unit` env steps, the `env_steps`) it ran.
+pub fn read_runs_csv(path: &std::path::Path, unit: TimeUnit) -> Result<Vec<RunOutcome>> {
     let file = path.display().to_string();
     let bad = |message: String| Error::Config { file: file.clone(), message };
     let mut reader = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
@@ -74,12 +130,17 @@ pub fn read_runs_csv(path: &std::path::Path) -> Result<Vec<RunOutcome>> {
         if !(0.0..=1.0).contains(&row.max_success_rate) {
             return Err(bad(format!("row {}: field `max_success_rate` is {}, not in [0, 1]", i + 1, row.max_success_rate)));
         }
+        let time_to_solve = match unit {
+            TimeUnit::Iterations => row.iterations as f64,
+            TimeUnit::EnvSteps => row.env_steps.ok_or_else(|| bad(format!("row {}: field `env_steps` is missing", i + 1)))? as f64,
+        };
         out.push(RunOutcome {
             map: row.map,
             method,
             seed: row.seed,
             max_success_rate: row.max_success_rate,
-            time_to_solve: row.iterations as f64,
+            time_to_solve,
+            time_unit: unit,
             solved: row.max_success_rate >= 1.0,
             eval_stochastic: row.eval_stochastic_success_rate,
             eval_mean: row.eval_success_rate,
@@ -108,14 +169,14 @@ pub struct MethodStats {
     pub max_success_mean: Interval,
     /// See `max_success_mean`.
     pub max_success_iqm: Interval,
-    /// Mean and IQM of the iterations to solve over the solved runs only (`None` when none solved).
+    /// Mean and IQM of the time to solve over the solved runs only (`None` when none solved).
     pub iterations_solved_mean: Option<Interval>,
     /// See `iterations_solved_mean`.
     pub iterations_solved_iqm: Option<Interval>,
     /// IQM of the time to solve with unsolved runs counted at their censoring time (a lower bound
     /// of the true IQM when any run is censored).
     pub time_to_solve_iqm: Interval,
-    /// Kaplan–Meier fraction of runs solved by iteration t.
+    /// Kaplan–Meier fraction of runs solved by time t.
     pub km: Vec<KmPoint>,
 }
 
@@ -154,7 +215,7 @@ pub fn ranked_times(runs: &[&RunOutcome]) -> Vec<f64> {
     runs.iter().map(|r| if r.solved { r.time_to_solve } else { CENSORED_RANK }).collect()
 }
 
-/// `a` needs fewer iterations than `b`: a one-sided Mann–Whitney test on the time to solve, censored
+/// `a` needs less time to solve than `b`: a one-sided Mann–Whitney test on the time to solve, censored
 /// runs behind every solved one ([`ranked_times`]), and the probability that a random run of `a`
 /// solves later than one of `b` (rliable's P(X > Y) with X = a: small is good for `a`).
 pub fn fewer_iterations(a: &[&RunOutcome], b: &[&RunOutcome]) -> Result<(TestResult, f64)> {
@@ -174,8 +235,9 @@ pub fn statistics_markdown(runs: &[RunOutcome], maps: &[String], methods: &[Rewa
             format!("{:.0} [{:.0}, {:.0}]", i.point, i.lo, i.hi)
         }
     };
-    let mut md = String::from(
-        "| map | method | runs | solved | max success, mean [95 % CI] | max success, IQM [95 % CI] | iterations, solved runs only: mean [CI] | IQM [CI] | time to solve, censored at the budget: IQM [CI] | evaluation, stochastic policy [CI] | evaluation, mean action [CI] |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
+    let unit = TimeUnit::of_runs(runs.iter()).label();
+    let mut md = format!(
+        "| map | method | runs | solved | max success, mean [95 % CI] | max success, IQM [95 % CI] | {unit}, solved runs only: mean [CI] | IQM [CI] | time to solve, censored at the budget: IQM [CI] | evaluation, stochastic policy [CI] | evaluation, mean action [CI] |\n|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for map in maps {
         for &method in methods {
@@ -213,7 +275,7 @@ pub fn statistics_markdown(runs: &[RunOutcome], maps: &[String], methods: &[Rewa
             }
             let (test, p_later) = fewer_iterations(&a, &b)?;
             md.push_str(&format!(
-                "| {map} | ER+MNR needs fewer iterations than {} | {} | {:.4} ({:?}) | {:.2} |\n",
+                "| {map} | ER+MNR needs fewer {unit} than {} | {} | {:.4} ({:?}) | {:.2} |\n",
                 other.label(),
                 test.statistic,
                 test.p_value,
@@ -222,7 +284,9 @@ pub fn statistics_markdown(runs: &[RunOutcome], maps: &[String], methods: &[Rewa
             ));
         }
     }
-    md.push_str("\nTime to solve: iterations until 100 %; a run that never got there counts at the iterations it ran. CIs: 10 000 bootstrap resamples over runs.\n");
+    md.push_str(&format!(
+        "\nTime to solve: {unit} until 100 %; a run that never got there counts at the {unit} it ran. CIs: 10 000 bootstrap resamples over runs.\n"
+    ));
     Ok(md)
 }
 
@@ -271,16 +335,18 @@ pub fn ablation_markdown(changed: &[RunOutcome], baseline: &[RunOutcome], maps: 
             ));
         }
     }
-    md.push_str("\nTime to solve: iterations until 100 %, censored at the iterations run. Exploratory: no correction, no verdict.\n");
+    let unit = TimeUnit::of_runs(changed.iter()).label();
+    md.push_str(&format!("\nTime to solve: {unit} until 100 %, censored at the {unit} run. Exploratory: no correction, no verdict.\n"));
     Ok(md)
 }
 
-/// One panel per map: the Kaplan–Meier fraction of each method's runs solved by iteration t.
+/// One panel per map: the Kaplan–Meier fraction of each method's runs solved by time t.
 pub fn km_panels(runs: &[RunOutcome], maps: &[String], methods: &[RewardKind]) -> Vec<crate::report::figures::LineChart> {
     use crate::report::figures::LineChart;
+    let axis = TimeUnit::of_runs(runs.iter()).axis();
     maps.iter()
         .map(|map| {
-            let mut chart = LineChart::new(format!("time to solve: {map}"), "iteration", "fraction of runs solved").y_range(0.0, 1.05);
+            let mut chart = LineChart::new(format!("time to solve: {map}"), axis, "fraction of runs solved").y_range(0.0, 1.05);
             for &method in methods {
                 if let Some(series) = km_series(method.label(), &select(runs, map, method)) {
                     chart = chart.series(series);
@@ -291,7 +357,7 @@ pub fn km_panels(runs: &[RunOutcome], maps: &[String], methods: &[RewardKind]) -
         .collect()
 }
 
-/// The Kaplan–Meier fraction of `runs` solved by iteration t as a step curve labelled
+/// The Kaplan–Meier fraction of `runs` solved by time t as a step curve labelled
 /// `label (n runs)`; `None` without runs.
 pub fn km_series(label: &str, runs: &[&RunOutcome]) -> Option<crate::report::figures::Series> {
     let s = method_stats(runs, 0).ok()?;
@@ -345,6 +411,7 @@ mod tests {
             seed: 0,
             max_success_rate: if solved { 1.0 } else { 0.5 },
             time_to_solve: t,
+            time_unit: TimeUnit::Iterations,
             solved,
             eval_stochastic: Some(0.5),
             eval_mean: None,
@@ -415,10 +482,17 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("runs.csv");
         std::fs::write(&path, "map,method,seed,max_success_rate,iterations\nt_map_1,ER,0,1.5,600\n").unwrap();
-        let e = read_runs_csv(&path).unwrap_err().to_string();
+        let e = read_runs_csv(&path, TimeUnit::Iterations).unwrap_err().to_string();
         assert!(e.contains("runs.csv") && e.contains("max_success_rate"), "{e}");
         std::fs::write(&path, "map,method,seed,max_success_rate,iterations\nt_map_1,XX,0,1,600\n").unwrap();
-        let e = read_runs_csv(&path).unwrap_err().to_string();
+        let e = read_runs_csv(&path, TimeUnit::Iterations).unwrap_err().to_string();
         assert!(e.contains("runs.csv") && e.contains("method"), "{e}");
+        // A table without env steps cannot give times in env steps.
+        std::fs::write(&path, "map,method,seed,max_success_rate,iterations\nt_map_1,ER,0,1,600\n").unwrap();
+        let e = read_runs_csv(&path, TimeUnit::EnvSteps).unwrap_err().to_string();
+        assert!(e.contains("runs.csv") && e.contains("env_steps"), "{e}");
+        std::fs::write(&path, "map,method,seed,max_success_rate,iterations,env_steps\nt_map_1,ER,0,1,600,12345\n").unwrap();
+        let runs = read_runs_csv(&path, TimeUnit::EnvSteps).unwrap();
+        assert_eq!((runs[0].time_to_solve, runs[0].time_unit, runs[0].solved), (12345.0, TimeUnit::EnvSteps, true));
     }
 }

@@ -57,7 +57,17 @@ pub struct ExampleArgs {
     /// negative control, uses at most half as many.
     #[arg(long, value_name = "N", default_value_t = 20)]
     pub seeds: u64,
+    /// The budget of each training run: `env-steps`, the examples' protocol ([`PROTOCOL_ENV_STEPS`]
+    /// env steps, docs/PROTOCOL.md, "The examples' budget in env steps"), or `episodes`, protocol
+    /// v2 as it was run (1500 iterations). `--quick` and `--smoke` keep their own budgets.
+    #[arg(long, value_parser = ["env-steps", "episodes"], default_value = "env-steps")]
+    pub budget: String,
 }
+
+/// The env-step budget of each run in the examples' protocol (docs/PROTOCOL.md, "The examples'
+/// budget in env steps"): the largest multiple of 5000 whose predicted wall time for both
+/// examples, from protocol v2's logged runs, was at most 30 minutes on 2 cores.
+pub const PROTOCOL_ENV_STEPS: u64 = 35_000;
 
 impl ExampleArgs {
     /// `--out`, or [`ExampleArgs::default_out`].
@@ -65,12 +75,14 @@ impl ExampleArgs {
         self.out.clone().unwrap_or_else(|| self.default_out(name))
     }
 
-    /// `results/NAME`, with `_v1` after `--maps v1`, `_ideal` after `--world ideal`, and `_quick`
-    /// or `_smoke` after those: where the example NAME writes with these choices.
+    /// `results/NAME`, with `_v1` after `--maps v1`, `_ideal` after `--world ideal`, and `_quick`,
+    /// `_smoke` or (`--budget episodes`) `_episodes` after those: where the example NAME writes
+    /// with these choices.
     pub fn default_out(&self, name: &str) -> std::path::PathBuf {
         let maps = if self.maps == "v1" { "_v1" } else { "" };
         let world = if self.world == "ideal" { "_ideal" } else { "" };
         let scale = match self.scale() {
+            Scale::Full if self.budget == "episodes" => "_episodes",
             Scale::Full => "",
             Scale::Quick => "_quick",
             Scale::Smoke => "_smoke",
@@ -114,7 +126,14 @@ impl ExampleArgs {
                 train.eval.episodes = 50;
                 50
             }
-            Scale::Full => 100,
+            Scale::Full => {
+                if self.budget == "env-steps" {
+                    train.max_env_steps = Some(PROTOCOL_ENV_STEPS);
+                    // Every episode takes at least one step, so only the env-step budget binds.
+                    train.max_iterations = PROTOCOL_ENV_STEPS as usize;
+                }
+                100
+            }
         }
     }
 
@@ -144,6 +163,14 @@ impl ExampleArgs {
         };
         let n = if method == shaping::RewardKind::Mnr { n.div_ceil(2) } else { n };
         (0..n.max(1)).collect()
+    }
+}
+
+/// A run's budget as the examples' logs state it.
+pub fn budget_text(train: &TrainConfig) -> String {
+    match train.max_env_steps {
+        Some(steps) => format!("{steps} env steps (training stops earlier at 100 %)"),
+        None => format!("{} iterations (training stops earlier at 100 %)", train.max_iterations),
     }
 }
 
@@ -321,13 +348,23 @@ pub fn run_one(
     resume: bool,
     observer: &mut dyn FnMut(&IterationLog),
 ) -> Result<RunSummary> {
+    let config_path = spec.dir.join("config.ron");
+    let config_text = to_ron(&(spec, settings.as_run()));
     if let Some(done) = finished_run(&spec.dir)? {
+        // A finished run of other settings (another budget, say) must not stand in for this one.
+        if config_path.exists() {
+            let saved = std::fs::read_to_string(&config_path).map_err(io_err(&config_path))?;
+            if saved != config_text {
+                return Err(Error::Config {
+                    file: config_path.display().to_string(),
+                    message: "this finished run was made with other settings than the experiment's now; use the same config, another output directory, or delete the run directory to train it again".into(),
+                });
+            }
+        }
         return Ok(done);
     }
     std::fs::create_dir_all(&spec.dir).map_err(io_err(&spec.dir))?;
     let checkpoints = run_checkpoints(spec, settings, resume);
-    let config_path = spec.dir.join("config.ron");
-    let config_text = to_ron(&(spec, settings.as_run()));
     if checkpoints.latest()?.is_some() {
         if resume {
             // A checkpoint of other settings would silently splice two different runs.
