@@ -3,7 +3,7 @@
 //! ```text
 //! cargo run --release --example dynamic_map              # the protocol: dynamic_map_v2, gazebo world, 20 seeds, 35 000 env steps per run
 //! cargo run --release --example dynamic_map -- --budget episodes   # protocol v2 as it was run: up to 1500 iterations per run
-//! cargo run --release --example dynamic_map -- --maps v1 --world ideal --seeds 5   # the original set-up
+//! cargo run --release --example dynamic_map -- --maps v1 --world ideal --seeds 5 --budget episodes   # the original set-up
 //! cargo run --release --example dynamic_map -- --quick   # ~3 min: 3 seeds, 1000 iterations
 //! cargo run --release --example dynamic_map -- --smoke   # seconds: 1 seed, 40 iterations (the tests)
 //! cargo run --release --example dynamic_map -- --publish docs/results/dynamic_map
