@@ -223,3 +223,31 @@ fn maps_generate_writes_a_valid_map_byte_identically_and_rejects_bad_knobs() {
     let err = fails(&["benchmark", "no-such-benchmark"]);
     assert!(err.contains("no-such-benchmark") && err.contains("gen-v1"), "{err}");
 }
+
+/// An experiment with an env-step budget: `report` counts time to solve in env steps, and a
+/// second `train` with another budget is refused, naming the finished run's config.ron, instead
+/// of reporting the old runs as if they were the new ones.
+#[test]
+fn an_env_step_budget_reaches_the_report_and_a_changed_budget_is_refused() {
+    let d = tmp("env_step_budget");
+    let config = d.join("budget.ron");
+    let write = |budget: &str| {
+        std::fs::write(
+            &config,
+            format!(
+                r#"(name: "budget", maps: ["t_map_1"], methods: [Er], seeds: [0, 1], jobs: 1, output: "{}",
+                    train: (max_iterations: 300, {budget} stop_when_solved: false, ppo: (hidden: [16], epochs: 1), eval: (episodes: 1)))"#,
+                s(&d.join("out"))
+            ),
+        )
+        .unwrap()
+    };
+    write("max_env_steps: Some(300),");
+    ok(&["train", "--config", s(&config)]);
+    let report = ok(&["report", "--config", s(&config)]);
+    assert!(report.contains("env steps, solved runs only") && !report.contains("iterations, solved runs only"), "{report}");
+    write("");
+    let e = fails(&["train", "--config", s(&config)]);
+    assert!(e.contains("config.ron") && e.contains("other settings"), "{e}");
+    std::fs::remove_dir_all(&d).ok();
+}
