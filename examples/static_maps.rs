@@ -225,14 +225,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let done: Vec<RunSummary> = done.into_iter().collect::<Result<_, _>>()?;
     let transfer: Vec<RunSummary> = done.iter().step_by(2).cloned().collect();
     let scratch: Vec<RunSummary> = done.iter().skip(1).step_by(2).cloned().collect();
-    fig13(&o, &data, &pre.mn, &run_dir(t1, RewardKind::ErMnr, 0), (&transfer, &scratch), unit, &figures, &tables)?;
+    // C5's outcomes: from the T-MAP 1 model, and from scratch.
+    let outcomes_of = |runs: &[RunSummary]| runs.iter().map(|s| RunOutcome::new(s, unit)).collect::<Vec<_>>();
+    let adaptation = [outcomes_of(&transfer), outcomes_of(&scratch)];
+    fig13(&o, &data, &pre.mn, &run_dir(t1, RewardKind::ErMnr, 0), (&transfer, &scratch), &adaptation, &figures, &tables)?;
 
     // 7. The claims C1–C5 of docs/PROTOCOL.md, and their verdicts (Holm over the family; C6 and
     // C7 come from dynamic_map, which completes the family).
     let mnr_rates = |gt: &str| transfer_rates.iter().find(|(m, k, _)| m == gt && *k == RewardKind::ErMnr).map(|(_, _, r)| r.clone());
     let gt_rates = [mnr_rates(&o.gt_maps[0]).unwrap_or_default(), mnr_rates(&o.gt_maps[1]).unwrap_or_default()];
-    let outcomes_of = |runs: &[RunSummary]| runs.iter().map(|s| RunOutcome::new(s, unit)).collect::<Vec<_>>();
-    let adaptation = [outcomes_of(&transfer), outcomes_of(&scratch)];
     let claims = static_claims(&outcomes, &maps, &o.gt_maps, &gt_rates, &adaptation)?;
     mapless::output::write(tables.join("claims.csv"), claims::claims_csv(&claims)?.as_bytes())?;
     let verdicts = claims::verdicts_markdown(&claims)?;
@@ -381,7 +382,7 @@ fn fig13(
     pretrained_mn: &Path,
     t_map_1_run: &Path,
     (transfer, scratch): (&[RunSummary], &[RunSummary]),
-    unit: TimeUnit,
+    [from_t1, fresh]: &[Vec<RunOutcome>; 2],
     figures: &Path,
     tables: &Path,
 ) -> Result<(), Box<dyn std::error::Error>> {
@@ -406,10 +407,9 @@ fn fig13(
         .series(series("from the t_map_1 model", transfer))
         .series(series("from scratch", scratch));
     // (c) C5's statistic: the fraction of runs solved by time t.
-    let (from_t1, fresh): (Vec<RunOutcome>, Vec<RunOutcome>) =
-        (transfer.iter().map(|s| RunOutcome::new(s, unit)).collect(), scratch.iter().map(|s| RunOutcome::new(s, unit)).collect());
-    let mut c = LineChart::new("Fig. 13c: time to solve on gt_map_2", unit.axis(), "fraction of runs solved").y_range(0.0, 1.05);
-    for (label, runs) in [("from the t_map_1 model", &from_t1), ("from scratch", &fresh)] {
+    let axis = TimeUnit::of_runs(from_t1.iter()).axis();
+    let mut c = LineChart::new("Fig. 13c: time to solve on gt_map_2", axis, "fraction of runs solved").y_range(0.0, 1.05);
+    for (label, runs) in [("from the t_map_1 model", from_t1), ("from scratch", fresh)] {
         if let Some(series) = km_series(label, &runs.iter().collect::<Vec<_>>()) {
             c = c.series(series);
         }

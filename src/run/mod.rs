@@ -339,6 +339,17 @@ pub fn run_checkpoints(spec: &RunSpec, settings: &TrainConfig, resume: bool) -> 
 /// [`crate::train::SavablePotential::save_state`]).
 pub const POTENTIAL_STATE: &str = "potential_state";
 
+/// An error naming `config_path` with `message` unless the run it describes has the settings
+/// `config_text`.
+fn same_settings(config_path: &Path, config_text: &str, message: &str) -> Result<()> {
+    let saved = std::fs::read_to_string(config_path).map_err(io_err(config_path))?;
+    if saved == config_text {
+        Ok(())
+    } else {
+        Err(Error::Config { file: config_path.display().to_string(), message: message.into() })
+    }
+}
+
 /// Trains, evaluates and writes one run (or returns its summary if it already finished). The run
 /// saves its whole state every `settings.checkpoint_every` iterations into `<dir>/checkpoint`;
 /// with `resume` an unfinished run continues from its latest checkpoint (which must have been
@@ -355,13 +366,7 @@ pub fn run_one(
     if let Some(done) = finished_run(&spec.dir)? {
         // A finished run of other settings (another budget, say) must not stand in for this one.
         if config_path.exists() {
-            let saved = std::fs::read_to_string(&config_path).map_err(io_err(&config_path))?;
-            if saved != config_text {
-                return Err(Error::Config {
-                    file: config_path.display().to_string(),
-                    message: "this finished run was made with other settings than the experiment's now; use the same config, another output directory, or delete the run directory to train it again".into(),
-                });
-            }
+            same_settings(&config_path, &config_text, "this finished run was made with other settings than the experiment's now; use the same config, another output directory, or delete the run directory to train it again")?;
         }
         return Ok(done);
     }
@@ -370,13 +375,7 @@ pub fn run_one(
     if checkpoints.latest()?.is_some() {
         if resume {
             // A checkpoint of other settings would silently splice two different runs.
-            let saved = std::fs::read_to_string(&config_path).map_err(io_err(&config_path))?;
-            if saved != config_text {
-                return Err(Error::Config {
-                    file: config_path.display().to_string(),
-                    message: "the run's checkpoint was made with other settings than the experiment's now; use the same config, or delete the run directory to start over".into(),
-                });
-            }
+            same_settings(&config_path, &config_text, "the run's checkpoint was made with other settings than the experiment's now; use the same config, or delete the run directory to start over")?;
         } else {
             tracing::warn!(dir = %checkpoints.dir.display(), "unfinished run: starting over (pass --resume to continue it)");
             std::fs::remove_dir_all(&checkpoints.dir).map_err(io_err(&checkpoints.dir))?;
