@@ -10,7 +10,7 @@ use mnreward::{CamlTrainConfig, ScorerConfig};
 use navsim::world::WorldSection;
 use ppo::PpoConfig;
 use serde::{Deserialize, Serialize};
-use shaping::{RewardConfig, RewardKind};
+use shaping::{PotentialUnits, RewardConfig, RewardKind};
 
 use crate::error::{io_err, Error, Result};
 
@@ -39,8 +39,12 @@ pub struct RewardTermsConfig {
     pub collision_reward: f32,
     /// α of r_ER = α·(d_{t−1} − d_t) (100).
     pub euclidean_scale: f32,
-    /// Factor on the shaping term r_MN or r_CAML (100).
+    /// Factor on the shaping term r_MN or r_CAML (100): per unit of φ, or per metre under
+    /// `potential_units: Metres`, where 100 (= `euclidean_scale`) is weight 1, ER's pay per metre.
     pub potential_scale: f32,
+    /// The unit φ is paid in: `Source` (the paper's, the default) or `Metres` (φ times the episode's
+    /// start distance to the goal; the oracle's own geodesic one) — [`shaping::PotentialUnits`].
+    pub potential_units: PotentialUnits,
 }
 
 impl Default for RewardTermsConfig {
@@ -51,6 +55,7 @@ impl Default for RewardTermsConfig {
             collision_reward: d.collision_reward,
             euclidean_scale: d.euclidean_scale,
             potential_scale: d.potential_scale,
+            potential_units: d.potential_units,
         }
     }
 }
@@ -64,6 +69,7 @@ impl RewardTermsConfig {
             collision_reward: self.collision_reward,
             euclidean_scale: self.euclidean_scale,
             potential_scale: self.potential_scale,
+            potential_units: self.potential_units,
         }
     }
 }

@@ -71,15 +71,21 @@ fn results_state_the_pre_data_seed_the_code_uses() {
 /// validates, so a typo is found before a multi-hour run, not after.
 #[test]
 fn every_committed_experiment_config_loads() {
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/experiments");
+    let root = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/experiments"));
+    // Experiment configs in folders too (protocol_v4/); cost_to_go/ holds training plans of another schema.
+    let mut dirs = vec![root.to_path_buf()];
     let mut n = 0;
-    for entry in std::fs::read_dir(dir).unwrap() {
-        let path = entry.unwrap().path();
-        if path.extension().is_some_and(|e| e == "ron") {
-            let config = mapless::config::ExperimentConfig::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-            assert!(!config.runs().is_empty(), "{}", path.display());
-            n += 1;
+    while let Some(dir) = dirs.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() && path.file_name().is_some_and(|f| f != "cost_to_go") {
+                dirs.push(path);
+            } else if path.extension().is_some_and(|e| e == "ron") {
+                let config = mapless::config::ExperimentConfig::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                assert!(!config.runs().is_empty(), "{}", path.display());
+                n += 1;
+            }
         }
     }
-    assert!(n >= 8, "found only {n} configs");
+    assert!(n >= 40, "found only {n} configs");
 }

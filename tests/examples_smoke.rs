@@ -179,3 +179,30 @@ fn shaping_ceiling_smoke_trains_the_primary_arms_and_decides_every_claim() {
     assert_eq!(std::fs::read_to_string(out.join("runs.csv")).unwrap(), runs);
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+#[test]
+fn shaping_weight_smoke_tabulates_success_per_weight_and_keeps_its_ledger() {
+    let out = std::env::temp_dir().join(format!("mapless-weight-smoke-{}", std::process::id()));
+    let text = run("shaping_weight", &out);
+    let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    // ER, the oracle at w 0.25 / 1 / 4 and the frozen MN at w 1, one seed each on T-MAP 2 v2.
+    let arms: Vec<&str> = runs.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
+    assert_eq!(arms, ["ER", "oracle w 0.25", "oracle w 1", "oracle w 4", "frozen MN w 1"], "{runs}\n{text}");
+    let md = std::fs::read_to_string(out.join("arms.md")).unwrap();
+    assert!(md.starts_with("**A reduced run"), "{md}");
+    for row in ["| ER | – | 1 |", "| oracle | w 0.25 | 1 |", "| oracle | w 4 | 1 |", "| frozen MN | w 1 | 1 |", "best w |", "- t_map_2_v2: "] {
+        assert!(md.contains(row), "{row} missing:\n{md}");
+    }
+    assert_eq!(&std::fs::read(out.join("curves_t_map_2_v2.png")).unwrap()[1..4], b"PNG");
+    // With a ledger, a second call trains nothing and writes the same rows; a run whose directory
+    // is gone counts from the ledger.
+    let ledger = out.join("ledger.csv");
+    let ledger_arg = ledger.to_str().unwrap();
+    run_with("shaping_weight", &out, &["--analyse", "--ledger", ledger_arg]);
+    assert_eq!(std::fs::read_to_string(&ledger).unwrap(), runs);
+    std::fs::remove_dir_all(out.join("pilot_v4_t2_oracle_w1/t_map_2_v2/er_oracle/seed_5000")).unwrap();
+    let resumed = run_with("shaping_weight", &out, &["--ledger", ledger_arg]);
+    assert!(resumed.contains("oracle w 1 (t_map_2_v2, pilot_v4_t2_oracle_w1): 0 runs in"), "{resumed}");
+    assert_eq!(std::fs::read_to_string(out.join("runs.csv")).unwrap(), runs);
+    std::fs::remove_dir_all(&out).unwrap();
+}

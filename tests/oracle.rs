@@ -108,3 +108,54 @@ fn on_the_dynamic_map_the_oracle_uses_the_static_geometry() {
         assert!(log.terms.potential != 0.0 || log.steps == 0);
     }
 }
+
+/// The shaping weight in metres (`potential_units: Metres`): every step's shaping term is
+/// `potential_scale`·d₀·(γφ′ − φ), with d₀ the oracle's own geodesic start distance for ER+Oracle
+/// and the straight-line start distance the robot observes for a learned potential (here a
+/// random-weight MN), the same on every step of an episode, in both rollout regimes.
+#[test]
+fn a_potential_in_metres_is_scaled_by_its_episodes_start_distance() {
+    let (dir, map) = room();
+    let goal = Vec2::new(4.9, 2.05);
+    let mut metres = settings();
+    metres.reward.potential_units = shaping::PotentialUnits::Metres;
+    metres.reward.potential_scale = 250.0; // w = 2.5
+    let mut steps = metres.clone();
+    steps.rollout = Rollout::Steps { num_envs: 2, n_steps: 64 };
+    steps.max_iterations = 10_000_000;
+    steps.max_env_steps = Some(512);
+    steps.checkpoint_every = 0;
+    for method in [RewardKind::ErOracle, RewardKind::ErMnr] {
+        for settings in [&metres, &steps] {
+            let spec = RunSpec { map: map.clone(), method, seed: 5, dir: dir.path().join(format!("{method:?}")) };
+            let network = (method == RewardKind::ErMnr).then(|| {
+                let model = mnreward::MatchingNetwork::seeded(&mnreward::MnConfig::default()).unwrap();
+                let pre = mnreward::synthetic_dataset(2, 20, (10, 30), 90, 1);
+                let scorer = mnreward::MnScorer::new(model, pre, settings.potential_envs(), mnreward::ScorerConfig::default()).unwrap();
+                Box::new(scorer) as mapless::train::potential::BoxedPotential
+            });
+            let mut settings = settings.clone();
+            if network.is_some() {
+                settings.mn.update_every = 10_000_000; // frozen
+            }
+            let run = train_run(&spec, &settings, network, &mut |_| {}).unwrap();
+            let mut checked = 0;
+            for log in &run.iterations {
+                let start = log.poses[0].position();
+                let d0 = match method {
+                    RewardKind::ErOracle => octile(start, goal).max(RES),
+                    _ => start.distance(goal),
+                };
+                for (t, record) in log.step_records.iter().enumerate() {
+                    let terminal = t + 1 == log.step_records.len() && log.outcome != navsim::Outcome::TimedOut;
+                    let phi_next = if terminal { 0.0 } else { record.phi_next };
+                    let want = 250.0 * d0 * (GAMMA * phi_next - record.phi_prev);
+                    let tolerance = 1e-3 * (1.0 + want.abs());
+                    assert!((record.terms.potential - want).abs() < tolerance, "{method}, step {t}: {} vs {want}", record.terms.potential);
+                    checked += 1;
+                }
+            }
+            assert!(checked > 50, "{method}: only {checked} steps checked");
+        }
+    }
+}

@@ -19,8 +19,8 @@ use super::BenchmarkDef;
 use crate::config::{env_config, method_slug};
 use crate::error::{io_err, Error, Result};
 use crate::report::figures::{save_panels, LineChart, Series};
-use crate::report::fmt_bound;
 use crate::report::stats::RESAMPLES;
+use crate::report::{fmt_bound, fmt_degenerate};
 use crate::run::RunSummary;
 
 /// Seed of every bootstrap in the report.
@@ -272,7 +272,7 @@ fn recovery_markdown(def: &BenchmarkDef, rows: &[RecoveryRow]) -> String {
     let mut md = format!(
         "\n## Recovery ratio on the generated test maps\n\nR = (S_p − S_{base}) / (S_{ceiling} − S_{base}), S a training seed's success on the generated test maps \
          (levels pooled); 95 % percentile bootstrap, each method's seeds resampled on their own ({RESAMPLES} resamples, seed \
-         {BOOTSTRAP_SEED}). A resample where the ceiling gains nothing counts as ±∞; with more than 2.5 % of them a bound is infinite.\n\n\
+         {BOOTSTRAP_SEED}). A resample where the ceiling gains nothing counts as ±∞; with 2.5 % of them or more the CI is (−∞, +∞) (PROTOCOL.md, protocol v4).\n\n\
          | potential | mean S | {base} | {ceiling} | R | 95 % CI | resamples without a ceiling gain |\n|---|---|---|---|---|---|---|\n",
         base = plan.base.label(),
         ceiling = plan.ceiling.label(),
@@ -280,13 +280,9 @@ fn recovery_markdown(def: &BenchmarkDef, rows: &[RecoveryRow]) -> String {
     for r in rows {
         let (p, b, c) = r.means;
         let cells = match &r.recovery {
-            Some(x) => format!(
-                "{:.2} | [{}, {}] | {:.1} %",
-                x.interval.point,
-                fmt_bound(x.interval.lo),
-                fmt_bound(x.interval.hi),
-                100.0 * x.degenerate_fraction
-            ),
+            Some(x) => {
+                format!("{:.2} | [{}, {}] | {}", x.interval.point, fmt_bound(x.interval.lo), fmt_bound(x.interval.hi), fmt_degenerate(x))
+            }
             None => "– | – | not defined: the ceiling's mean is not above the base's".into(),
         };
         let _ =

@@ -19,8 +19,8 @@ use crate::metrics::{EndState, EndStateRule};
 use crate::report::claims::Verdict;
 use crate::report::end_states::{end_state_label, run_end_state, END_STATES};
 use crate::report::figures::{self, LineChart, Points, Series};
-use crate::report::fmt_bound;
 use crate::report::stats::RESAMPLES;
+use crate::report::{fmt_bound, fmt_degenerate};
 use crate::run::collect_finished;
 
 /// One arm: the runs of `method` in the experiment config `config` (a file stem under
@@ -266,13 +266,20 @@ pub fn read_marks(dir: &Path) -> Result<BTreeMap<u64, f64>> {
 
 /// The finished runs of `arm` in `config`, and how many of its runs are not finished.
 pub fn arm_runs(arm: &Arm, config: &ExperimentConfig) -> Result<(Vec<MarkedRun>, usize)> {
+    labelled_runs(arm.label, arm.method, config)
+}
+
+/// The finished runs of `config`'s `method`, labelled `label`, and how many are still missing:
+/// [`arm_runs`] for an arm that is not one of v3's constants (protocol v4's arms are read from
+/// their config files).
+pub fn labelled_runs(label: &str, method: RewardKind, config: &ExperimentConfig) -> Result<(Vec<MarkedRun>, usize)> {
     let (done, _) = collect_finished(config)?;
-    let expected = config.runs().iter().filter(|r| r.method == arm.method).count();
+    let expected = config.runs().iter().filter(|r| r.method == method).count();
     let rule = EndStateRule::default();
     let mut runs = Vec::new();
-    for s in done.iter().filter(|s| s.spec.method == arm.method) {
+    for s in done.iter().filter(|s| s.spec.method == method) {
         runs.push(MarkedRun {
-            arm: arm.label.to_string(),
+            arm: label.to_string(),
             map: map_label(&s.spec.map).to_string(),
             seed: s.spec.seed,
             success: read_marks(&s.spec.dir)?,
@@ -292,6 +299,13 @@ pub fn arm_runs(arm: &Arm, config: &ExperimentConfig) -> Result<(Vec<MarkedRun>,
 /// hold megabytes of logs and checkpoints each). Every field is checked; an error names the file,
 /// the row and the field.
 pub fn read_ledger(path: &Path, settings: &Settings) -> Result<Vec<MarkedRun>> {
+    let labels: Vec<&str> = ARMS_WITH_EXTENSIONS.iter().map(|a| a.label).collect();
+    read_ledger_of(path, settings, &labels, "an arm of protocol v3 or its extensions")
+}
+
+/// [`read_ledger`] for a ledger whose arms are `labels` (`what` says what they are, in the error
+/// for a row of another arm).
+pub fn read_ledger_of(path: &Path, settings: &Settings, labels: &[&str], what: &str) -> Result<Vec<MarkedRun>> {
     let bad = |message: String| Error::Config { file: path.display().to_string(), message };
     let mut reader = csv::Reader::from_path(path).map_err(|e| bad(e.to_string()))?;
     let headers = reader.headers().map_err(|e| bad(e.to_string()))?.clone();
@@ -320,11 +334,8 @@ pub fn read_ledger(path: &Path, settings: &Settings) -> Result<Vec<MarkedRun>> {
                 .ok_or_else(|| bad(format!("row {}: field `{name}` is `{text}`, not a finite number", i + 1)))
         };
         let label = field(arm, "arm")?;
-        let arm_label = ARMS_WITH_EXTENSIONS
-            .iter()
-            .find(|a| a.label == label)
-            .ok_or_else(|| bad(format!("row {}: field `arm` is `{label}`, not an arm of protocol v3 or its extensions", i + 1)))?
-            .label;
+        let arm_label =
+            labels.iter().find(|&&a| a == label).ok_or_else(|| bad(format!("row {}: field `arm` is `{label}`, not {what}", i + 1)))?;
         let mut success = BTreeMap::new();
         for &(mark, k) in &mark_columns {
             let name = format!("success_{mark}");
@@ -408,7 +419,7 @@ fn statistics(runs: &[&MarkedRun], marks: &[u64]) -> Result<Vec<f64>> {
     runs.iter().map(|r| r.statistic(marks)).collect()
 }
 
-fn stats_err(what: &str, e: rlstats::Error) -> Error {
+pub(crate) fn stats_err(what: &str, e: rlstats::Error) -> Error {
     Error::Config { file: "protocol v3".into(), message: format!("{what}: {e}") }
 }
 
@@ -607,13 +618,13 @@ pub fn exploratory_recovery_markdown(rows: &[RecoveryRow]) -> String {
 fn recovery_row_markdown(r: &RecoveryRow) -> String {
     match &r.recovery {
         Some(x) => format!(
-            "| {} | {} | {:.2} | [{}, {}] | {:.1} % |\n",
+            "| {} | {} | {:.2} | [{}, {}] | {} |\n",
             r.map,
             r.arm,
             x.interval.point,
             fmt_bound(x.interval.lo),
             fmt_bound(x.interval.hi),
-            100.0 * x.degenerate_fraction
+            fmt_degenerate(x)
         ),
         None => format!("| {} | {} | – | – | {} |\n", r.map, r.arm, r.note.as_deref().unwrap_or("")),
     }
@@ -627,7 +638,7 @@ fn pct(x: f64) -> String {
     }
 }
 
-fn pct_ci(i: &Interval) -> String {
+pub(crate) fn pct_ci(i: &Interval) -> String {
     format!("{:.1} % [{:.1}, {:.1}]", 100.0 * i.point, 100.0 * i.lo, 100.0 * i.hi)
 }
 
@@ -690,7 +701,7 @@ pub fn verdicts_markdown(outcomes: &[ClaimOutcome], recovery: &[RecoveryRow], se
     md.push_str(
         "\n**Recovery ratio** R = (S_MN − S_ER) / (S_oracle − S_ER), learner S, 95 % percentile bootstrap \
          (10 000 resamples of each arm on its own, seed 0); reported only where V2 is supported. A resample where the \
-         oracle gains nothing counts as ±∞; with more than 2.5 % of them a bound is infinite.\n\n\
+         oracle gains nothing counts as ±∞; with 2.5 % of them or more the CI is (−∞, +∞) (PROTOCOL.md, protocol v4).\n\n\
          | map | MN | R | 95 % CI | resamples without an oracle gain |\n|---|---|---|---|---|\n",
     );
     for r in recovery {
@@ -699,7 +710,7 @@ pub fn verdicts_markdown(outcomes: &[ClaimOutcome], recovery: &[RecoveryRow], se
     md
 }
 
-fn bootstrap_mean(x: &[f64], seed: u64) -> Result<Interval> {
+pub(crate) fn bootstrap_mean(x: &[f64], seed: u64) -> Result<Interval> {
     rlstats::stratified_bootstrap_ci(&[x.to_vec()], Aggregate::Mean.statistic(), RESAMPLES, 0.95, seed)
         .map_err(|e| stats_err("bootstrap", e))
 }

@@ -7,6 +7,7 @@ pub mod end_states;
 pub mod figures;
 pub mod stats;
 pub mod transfer;
+pub mod weight;
 
 use std::path::Path;
 
@@ -203,6 +204,12 @@ pub fn fmt_bound(x: f64) -> String {
     } else {
         "−∞".into()
     }
+}
+
+/// The resamples of an R without a ceiling gain, exactly: "255 of 10000 (2.55 %)". The share decides whether
+/// R's CI is bounded (2.5 % or more unbounds it), so it is never rounded into the threshold.
+pub fn fmt_degenerate(r: &rlstats::Recovery) -> String {
+    format!("{} of {} ({} %)", r.degenerate_resamples, r.resamples, 100.0 * r.degenerate_fraction)
 }
 
 /// "/" when no run succeeded, else the mean rounded.

@@ -28,6 +28,18 @@ pub(crate) struct EpisodeExtras {
     pub terms: RewardTerms,
     /// Every step, with `record_steps`.
     pub records: Vec<StepRecord>,
+    /// d₀, the episode's start scale for a potential paid in metres ([`episode_scale`]).
+    pub episode_scale: Option<f32>,
+}
+
+/// d₀ of the episode `env` has just been reset to, for a potential paid in metres
+/// ([`shaping::PotentialUnits::Metres`]): the oracle's own geodesic start distance, else the
+/// straight-line distance to the goal in the robot's first observation, never privileged.
+pub(crate) fn episode_scale(env: &Env, state: Option<&StateEpisode>) -> f32 {
+    match state {
+        Some(StateEpisode::Oracle(oracle)) => oracle.start_distance(),
+        _ => env.observation().goal_distance,
+    }
 }
 
 /// What a [`Collector`] borrows from the trainer for one batch.
@@ -93,7 +105,14 @@ impl<'a> Collector<'a> {
         };
         timings.potential += clock.elapsed().as_secs_f64();
         let version = potential.as_deref().map_or(0, |p| p.version());
-        let extras = phi.iter().map(|&p| EpisodeExtras { phis: vec![p], ..EpisodeExtras::default() }).collect();
+        let extras = phi
+            .iter()
+            .enumerate()
+            .map(|(i, &p)| {
+                let scale = episode_scale(&envs[i], state_episodes.as_ref().map(|e| &e[i]));
+                EpisodeExtras { phis: vec![p], episode_scale: Some(scale), ..EpisodeExtras::default() }
+            })
+            .collect();
         let width = policy_input_len(env_config);
         Ok(Collector {
             agent,
@@ -224,6 +243,9 @@ impl Learner<'_> {
         let mut transition = Transition::new(step_outcome(step.outcome), step.info.prev_goal_distance, step.info.goal_distance);
         if let Some((prev, next, _)) = phi {
             transition = transition.with_potential(prev, next);
+        }
+        if let Some(d0) = ep.episode_scale {
+            transition = transition.with_episode_scale(d0);
         }
         let terms = self.reward.reward(&transition)?;
         let learner_reward = terms.total * self.reward_scale;

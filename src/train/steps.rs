@@ -108,7 +108,9 @@ impl Controller for StepLoop<'_, '_> {
         self.flats[i] = env.observation().to_flat();
         let potential = self.trainer.potential.as_deref().map(|p| p.begin_episode()).transpose()?;
         let state = self.trainer.state_potential.as_mut().map(|o| o.begin(env)).transpose()?;
+        let episode_scale = Some(super::collect::episode_scale(env, state.as_ref()));
         self.in_flight[i] = InFlight { potential, state, ..InFlight::default() };
+        self.in_flight[i].extras.episode_scale = episode_scale;
         let phi = self.score(i, env)?;
         self.in_flight[i].phi = phi;
         self.in_flight[i].extras.phis.push(phi);

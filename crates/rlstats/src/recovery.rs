@@ -1,5 +1,13 @@
 //! How much of a ceiling a method recovers: R = (mean(shaped) − mean(base)) / (mean(ceiling) − mean(base)),
 //! with a percentile bootstrap CI that resamples each of the three samples on its own.
+//!
+//! **Why this estimator.** The three arms are run on their own seeds, so runs are not paired and a ratio
+//! per seed has no meaning: R is a ratio of arm means. Its percentile bootstrap CI is bounded exactly when fewer
+//! than the tail's share (α/2, 2.5 % for a 95 % CI) of resamples show no ceiling gain, which is a one-sided bootstrap
+//! test at α/2 that the ceiling's gain is positive: Fieller's condition for a ratio, under which a ratio's
+//! confidence set is a finite interval. A ceiling that beats the base by many standard errors has almost no
+//! such resamples, so its R has a bounded CI; a ceiling within noise of the base gives an unbounded one, which is
+//! the honest answer (the ratio's denominator may be 0).
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -12,11 +20,15 @@ use crate::{validate, Error, Interval, Result};
 /// A recovery ratio with its bootstrap CI.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Recovery {
-    /// R on the samples, and the percentile bounds. A bound is ±∞ when more than the tail's share of
-    /// resamples had no ceiling gain (see [`recovery_ratio_ci`]).
+    /// R on the samples, and the percentile bounds: (−∞, +∞) when the tail's share of resamples or more had no
+    /// ceiling gain (see [`recovery_ratio_ci`]).
     pub interval: Interval,
     /// The fraction of resamples in which the ceiling's gain over the base was ≤ 0.
     pub degenerate_fraction: f64,
+    /// How many resamples had no ceiling gain: with [`Recovery::resamples`], the share exactly.
+    pub degenerate_resamples: usize,
+    /// How many resamples were drawn.
+    pub resamples: usize,
 }
 
 impl Recovery {
@@ -34,7 +46,11 @@ impl Recovery {
 /// when the shaped arm's gain in it is positive and −∞ otherwise, so that such resamples can only widen the
 /// interval, and their share is returned. The interval is the (1 − confidence)/2 and (1 + confidence)/2
 /// percentiles of the resampled R (numpy's linear interpolation; a bound next to an infinite resample is
-/// infinite). The same `seed` gives the same interval (ChaCha8 stream).
+/// infinite), except that **when (1 − confidence)/2 or more of the resamples have no ceiling gain, the whole
+/// interval is (−∞, +∞)**: the ceiling is then not shown to gain at all, and no ratio to it is bounded (the
+/// module documentation says why). At exactly that share the percentile already interpolates into an infinite
+/// resample on one side, so "at or above" is the only reading under which the interval is either finite or
+/// (−∞, +∞), never half-open. The same `seed` gives the same interval (ChaCha8 stream).
 ///
 /// The point estimate needs a positive ceiling gain: otherwise the ratio means nothing and this is an error.
 ///
@@ -84,12 +100,24 @@ pub fn recovery_ratio_ci(shaped: &[f64], base: &[f64], ceiling: &[f64], resample
             }
         });
     }
+    Ok(recovery_from_replicates(point, replicates, degenerate, confidence))
+}
+
+/// The interval of [`recovery_ratio_ci`] from its resampled ratios (`degenerate` of them without a ceiling gain),
+/// applying the rule on their share.
+fn recovery_from_replicates(point: f64, mut replicates: Vec<f64>, degenerate: usize, confidence: f64) -> Recovery {
+    let resamples = replicates.len();
     replicates.sort_unstable_by(f64::total_cmp);
     let tail = 50.0 * (1.0 - confidence);
-    Ok(Recovery {
-        interval: Interval { point, lo: percentile_of_sorted(&replicates, tail), hi: percentile_of_sorted(&replicates, 100.0 - tail) },
-        degenerate_fraction: degenerate as f64 / resamples as f64,
-    })
+    // Compared in counts, with a relative slack far below one resample, so that "exactly the tail's share"
+    // is not lost to the rounding of (1 − confidence)/2.
+    let tail_count = (1.0 - confidence) / 2.0 * resamples as f64;
+    let interval = if degenerate as f64 >= tail_count * (1.0 - 1e-9) {
+        Interval { point, lo: f64::NEG_INFINITY, hi: f64::INFINITY }
+    } else {
+        Interval { point, lo: percentile_of_sorted(&replicates, tail), hi: percentile_of_sorted(&replicates, 100.0 - tail) }
+    };
+    Recovery { interval, degenerate_fraction: degenerate as f64 / resamples as f64, degenerate_resamples: degenerate, resamples }
 }
 
 #[cfg(test)]
@@ -128,6 +156,47 @@ mod tests {
         assert!(r.degenerate_fraction > 0.025, "{r:?}");
         assert!(!r.is_bounded());
         assert!(r.interval.hi.is_infinite() || r.interval.lo.is_infinite());
+    }
+
+    /// The rule on synthetic replicates: 1000 resamples at 95 %, so 25 without a ceiling gain is exactly the
+    /// tail's share and 26 is above it (both unbounded on both sides, although the +∞ replicates sit in the upper
+    /// tail only), 24 below it (bounded).
+    #[test]
+    fn the_interval_is_unbounded_exactly_when_more_than_the_tails_share_has_no_ceiling_gain() {
+        let replicates = |degenerate: usize| -> Vec<f64> {
+            (0..1000).map(|i| if i < degenerate { f64::INFINITY } else { 0.5 + (i as f64) * 1e-4 }).collect()
+        };
+        for (degenerate, bounded) in [(24, true), (25, false), (26, false), (500, false), (0, true)] {
+            let r = recovery_from_replicates(0.6, replicates(degenerate), degenerate, 0.95);
+            assert_eq!(r.is_bounded(), bounded, "{degenerate} of 1000: {r:?}");
+            assert_eq!((r.degenerate_resamples, r.resamples), (degenerate, 1000));
+            if bounded {
+                assert!(r.interval.lo.is_finite() && r.interval.hi.is_finite(), "{degenerate}: {r:?}");
+            } else {
+                assert_eq!((r.interval.lo, r.interval.hi), (f64::NEG_INFINITY, f64::INFINITY));
+            }
+            assert_eq!(r.interval.point, 0.6);
+        }
+        // At 90 % the tail is 5 %: 49 of 1000 is bounded, 50 is not.
+        assert!(recovery_from_replicates(0.6, replicates(49), 49, 0.90).is_bounded());
+        assert!(!recovery_from_replicates(0.6, replicates(50), 50, 0.90).is_bounded());
+    }
+
+    /// End to end: a ceiling far above the base gives no degenerate resample and a bounded CI; one just above it
+    /// gives many, and an unbounded one, whichever side they fall on.
+    #[test]
+    fn a_large_ceiling_is_bounded_and_a_marginal_one_is_not() {
+        let base = [0.0, 0.0, 0.98, 0.0, 0.0, 0.99, 0.0, 0.1];
+        let large = [1.0, 0.99, 1.0, 0.98, 1.0, 1.0, 0.99, 1.0];
+        let shaped = [0.9, 0.0, 0.95, 0.8, 1.0, 0.7, 0.0, 0.85];
+        let r = recovery_ratio_ci(&shaped, &base, &large, 4000, 0.95, 11).unwrap();
+        assert_eq!(r.degenerate_resamples, 0);
+        assert!(r.is_bounded() && r.interval.lo < r.interval.point && r.interval.point < r.interval.hi, "{r:?}");
+        let marginal = [0.0, 0.1, 0.98, 0.0, 0.2, 0.99, 0.0, 0.1];
+        let shaped_low = [0.0, 0.0, 0.0, 0.0, 0.1, 0.0, 0.0, 0.0];
+        let r = recovery_ratio_ci(&shaped_low, &base, &marginal, 4000, 0.95, 11).unwrap();
+        assert!(r.degenerate_fraction > 0.025, "{r:?}");
+        assert_eq!((r.interval.lo, r.interval.hi), (f64::NEG_INFINITY, f64::INFINITY));
     }
 
     #[test]

@@ -31,7 +31,7 @@ pub enum Error {
     /// A Euclidean distance to the target is NaN, infinite or negative.
     #[error("distance {which} = {value} is not a finite non-negative number")]
     InvalidDistance {
-        /// Which value was bad: `"distance_prev"` or `"distance_next"`.
+        /// Which value was bad: `"distance_prev"`, `"distance_next"` or `"episode_scale"`.
         which: &'static str,
         /// The offending value.
         value: f32,
@@ -44,6 +44,11 @@ pub enum Error {
         /// that this module depends on no other.
         kind: &'static str,
     },
+
+    /// The potential is paid in metres ([`crate::reward::PotentialUnits::Metres`]), but the transition carries no
+    /// episode start scale d₀.
+    #[error("the potential is paid in metres (potential_units: Metres), but the transition carries no episode start scale d₀")]
+    MissingEpisodeScale,
 
     /// A configuration value is not usable.
     #[error("reward config field `{field}` = {value} is invalid: {reason}")]

@@ -9,4 +9,4 @@ pub mod reward;
 pub use error::{Error, Result};
 pub use outcome::StepOutcome;
 pub use potential::{Potential, Shaper, StoredPotential};
-pub use reward::{PotentialSource, RewardConfig, RewardFunction, RewardKind, RewardTerms, Transition};
+pub use reward::{PotentialSource, PotentialUnits, RewardConfig, RewardFunction, RewardKind, RewardTerms, Transition};

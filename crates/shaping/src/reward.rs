@@ -145,6 +145,35 @@ impl FromStr for RewardKind {
     }
 }
 
+/// The unit the potential is paid in: what the shaping weight `potential_scale` multiplies.
+///
+/// Under [`PotentialUnits::Source`] (the paper's form) the weight multiplies φ as its source gives it. The MN's φ
+/// is a success probability in [0, 1], so the paper's 100·(γφ′ − φ) pays about 100 over a whole episode, whatever
+/// the map's size, while ER pays 100 per metre. The same weight therefore means a different strength on every map.
+///
+/// Under [`PotentialUnits::Metres`] the potential is φ_m = d₀·φ, with d₀ the episode's **start scale** in metres
+/// ([`Transition::with_episode_scale`]). For the learned potentials (MN, CAML, cost-to-go) d₀ is the straight-line
+/// distance to the goal at the episode's start, which the robot observes (the goal's polar distance in its first
+/// observation); only the privileged oracle uses its own geodesic start distance, so that its φ_m is the geodesic
+/// progress d_geo(s₀) − d_geo(s) itself. A potential that rises from 0 to 1 over the episode then rises by d₀
+/// metres, and `potential_scale = euclidean_scale` pays for one metre of potential what ER pays for one metre of
+/// Euclidean progress: the shaping weight w = potential_scale / euclidean_scale is 1.
+///
+/// **Why the optimal policy is kept.** d₀ is fixed when the episode starts and never changes within it, so
+/// F = potential_scale·(γ·d₀·φ(s′) − d₀·φ(s)) is potential-based shaping with the potential d₀·φ on the state
+/// augmented with d₀ (an augmentation no action can change). Ng, Harada & Russell's Theorem 1 applies to that MDP:
+/// with φ = 0 at termination the discounted terms of every episode telescope to −potential_scale·d₀·φ(s₀), and the
+/// optimal policy is the same for every weight (`tests/invariance.rs` checks it on random MDPs solved exactly, and
+/// that a scale read from the *current* state instead breaks it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+pub enum PotentialUnits {
+    /// φ as its source gives it: F = potential_scale·(γφ′ − φ), the paper's form (the default).
+    #[default]
+    Source,
+    /// φ times the episode's start scale d₀ (m): F = potential_scale·d₀·(γφ′ − φ), so the weight is per metre.
+    Metres,
+}
+
 /// Reward scales and values; the defaults are the paper's.
 ///
 /// Deliberately holds no discount: the shaping γ is the learner's and is passed to [`RewardFunction::new`].
@@ -165,17 +194,33 @@ pub struct RewardConfig {
     pub collision_reward: f32,
     /// α of r_ER = α·(d_{t−1} − d_t) (default 100); must be > 0 as in §3.1.
     pub euclidean_scale: f32,
-    /// Factor on r_MN / r_CAML / r_oracle in c_r (default 100); must be > 0.
+    /// Factor on r_MN / r_CAML / r_oracle in c_r (default 100); must be > 0. Per unit of φ, or per metre of
+    /// potential under [`PotentialUnits::Metres`].
     pub potential_scale: f32,
+    /// What unit of φ `potential_scale` pays for (default [`PotentialUnits::Source`], the paper's form).
+    pub potential_units: PotentialUnits,
 }
 
 impl Default for RewardConfig {
     fn default() -> Self {
-        Self { kind: RewardKind::default(), arrival_reward: 100.0, collision_reward: -50.0, euclidean_scale: 100.0, potential_scale: 100.0 }
+        Self {
+            kind: RewardKind::default(),
+            arrival_reward: 100.0,
+            collision_reward: -50.0,
+            euclidean_scale: 100.0,
+            potential_scale: 100.0,
+            potential_units: PotentialUnits::Source,
+        }
     }
 }
 
 impl RewardConfig {
+    /// The shaping weight as a multiple of ER's pay per metre, w = potential_scale / euclidean_scale, when the
+    /// potential is paid in metres (`None` under [`PotentialUnits::Source`], where the weight has no unit).
+    pub fn weight_per_metre(&self) -> Option<f32> {
+        (self.potential_units == PotentialUnits::Metres).then(|| self.potential_scale / self.euclidean_scale)
+    }
+
     /// Checks that every value is finite and both scales are positive.
     pub fn validate(&self) -> Result<()> {
         let finite = [("arrival_reward", self.arrival_reward), ("collision_reward", self.collision_reward)];
@@ -208,12 +253,22 @@ pub struct Transition {
     /// φ(s_{t−1}) and φ(s_t) from the network snapshot that collected this step; required when the reward kind
     /// [needs a potential](RewardKind::needs_potential), ignored otherwise.
     pub potential: Option<StoredPotential>,
+    /// d₀, the episode's start scale in metres ([`PotentialUnits::Metres`]): required when the potential is paid in
+    /// metres, ignored otherwise. The same value on every step of an episode.
+    #[serde(default)]
+    pub episode_scale: Option<f32>,
 }
 
 impl Transition {
     /// A step without potential values (enough for [`RewardKind::Er`]).
     pub fn new(outcome: StepOutcome, distance_prev: f32, distance_next: f32) -> Self {
-        Self { outcome, distance_prev, distance_next, potential: None }
+        Self { outcome, distance_prev, distance_next, potential: None, episode_scale: None }
+    }
+
+    /// The same step carrying its episode's start scale d₀ (m), which [`PotentialUnits::Metres`] multiplies φ by.
+    /// Checked when the reward is computed: it must be finite and > 0.
+    pub fn with_episode_scale(self, metres: f32) -> Self {
+        Self { episode_scale: Some(metres), ..self }
     }
 
     /// The same step carrying the φ values computed when it was collected. They are checked when the reward is
@@ -237,6 +292,16 @@ impl Transition {
         check_distance("distance_prev", self.distance_prev)?;
         check_distance("distance_next", self.distance_next)?;
         Ok(self.distance_prev - self.distance_next)
+    }
+
+    /// d₀ after checking it, or an error when the step carries none.
+    fn checked_episode_scale(&self) -> Result<f32> {
+        let metres = self.episode_scale.ok_or(Error::MissingEpisodeScale)?;
+        if metres.is_finite() && metres > 0.0 {
+            Ok(metres)
+        } else {
+            Err(Error::InvalidDistance { which: "episode_scale", value: metres })
+        }
     }
 
     /// The unscaled shaping term γ·φ(s_t) − φ(s_{t−1}) from the stored φ values (φ(s_t) = 0 if terminated), or
@@ -318,7 +383,12 @@ impl RewardFunction {
         let progress = step.progress()?;
         let potential = if config.kind.needs_potential() {
             let term = step.shaping_term(&self.shaper)?.ok_or(Error::MissingPotential { kind: config.kind.label() })?;
-            config.potential_scale * term
+            let weight = match config.potential_units {
+                PotentialUnits::Source => config.potential_scale,
+                // d₀ is constant over the episode, so d₀·φ is still a potential (see PotentialUnits).
+                PotentialUnits::Metres => config.potential_scale * step.checked_episode_scale()?,
+            };
+            weight * term
         } else {
             0.0
         };
@@ -351,11 +421,37 @@ mod tests {
     }
 
     #[test]
+    fn a_potential_in_metres_pays_the_weight_per_metre_of_its_start_scale() {
+        let config = RewardConfig { kind: RewardKind::ErOracle, potential_units: PotentialUnits::Metres, ..RewardConfig::default() };
+        assert_eq!(config.weight_per_metre(), Some(1.0));
+        assert_eq!(RewardConfig::default().weight_per_metre(), None);
+        let reward = RewardFunction::new(config, GAMMA).unwrap();
+        // d₀ = 7 m: a potential that rises by 0.1 (0.7 m of its 7) pays 100·7·(γ·0.5 − 0.4).
+        let step = Transition::new(StepOutcome::Running, 2.0, 1.9).with_potential(0.4, 0.5).with_episode_scale(7.0);
+        assert!(close(reward.reward(&step).unwrap().potential, 700.0 * (GAMMA * 0.5 - 0.4)));
+        // Into a terminal state φ = 0 in metres too: −100·d₀·φ(s_{T−1}).
+        let last = Transition::new(StepOutcome::Arrived, 0.6, 0.4).with_potential(0.9, 0.95).with_episode_scale(7.0);
+        assert!(close(reward.reward(&last).unwrap().potential, -700.0 * 0.9));
+        // Without d₀, or with a d₀ that is no length, the step is refused.
+        let bare = Transition::new(StepOutcome::Running, 2.0, 1.9).with_potential(0.4, 0.5);
+        assert!(matches!(reward.reward(&bare), Err(Error::MissingEpisodeScale)));
+        for bad in [0.0, -1.0, f32::NAN, f32::INFINITY] {
+            let step = bare.with_episode_scale(bad);
+            assert!(matches!(reward.reward(&step), Err(Error::InvalidDistance { which: "episode_scale", .. })), "{bad}");
+        }
+        // The paper's form ignores d₀, and ER ignores the potential altogether.
+        assert!(close(reward_fn(RewardKind::ErMnr).reward(&step).unwrap().potential, 100.0 * (GAMMA * 0.5 - 0.4)));
+        let er = RewardFunction::new(RewardConfig { kind: RewardKind::Er, ..config }, GAMMA).unwrap();
+        assert_eq!(er.reward(&bare).unwrap().potential, 0.0);
+    }
+
+    #[test]
     fn defaults_are_the_papers() {
         let c = RewardConfig::default();
         assert_eq!(c.kind, RewardKind::ErMnr);
         assert_eq!((c.arrival_reward, c.collision_reward), (100.0, -50.0));
         assert_eq!((c.euclidean_scale, c.potential_scale), (100.0, 100.0));
+        assert_eq!(c.potential_units, PotentialUnits::Source);
         c.validate().unwrap();
     }
 
@@ -449,6 +545,7 @@ mod tests {
             collision_reward: -3.0,
             euclidean_scale: 2.0,
             potential_scale: 10.0,
+            potential_units: PotentialUnits::Source,
         };
         let reward = RewardFunction::new(config, 0.5).unwrap();
         let running = reward.reward(&Transition::new(StepOutcome::Running, 1.0, 0.5).with_potential(1.0, 1.0)).unwrap();

@@ -1,6 +1,6 @@
 //! The reward config as experiment files write it: RON, paper defaults, unknown fields rejected.
 
-use shaping::{RewardConfig, RewardKind};
+use shaping::{PotentialUnits, RewardConfig, RewardKind};
 
 #[test]
 fn config_round_trips_through_ron() {
@@ -32,4 +32,12 @@ fn unknown_fields_are_rejected() {
     let error = ron::from_str::<RewardConfig>("(kind: ErMnr, gamma: 0.96)").unwrap_err();
     assert!(error.to_string().contains("gamma"), "{error}");
     assert!(ron::from_str::<RewardConfig>("(kind: Mn)").is_err());
+}
+
+#[test]
+fn the_potentials_unit_is_named_in_ron() {
+    let config: RewardConfig = ron::from_str("(kind: ErOracle, potential_units: Metres, potential_scale: 200.0)").unwrap();
+    assert_eq!(config.potential_units, PotentialUnits::Metres);
+    assert_eq!(config.weight_per_metre(), Some(2.0));
+    assert!(ron::from_str::<RewardConfig>("(potential_units: Feet)").is_err());
 }

@@ -8,7 +8,7 @@
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use shaping::Shaper;
+use shaping::{PotentialUnits, RewardConfig, RewardFunction, RewardKind, Shaper, StepOutcome, Transition};
 
 const MDP_COUNT: usize = 200;
 /// An action counts as "clearly worse" than the best when its original Q is below the maximum by this much.
@@ -189,4 +189,67 @@ fn zeroing_the_shaping_term_on_terminal_transitions_changes_policies() {
         (q, q_bug)
     });
     assert_changes_policies("shaping zeroed on done", changed);
+}
+
+/// The potential term the crate's [`RewardFunction`] pays for `s → next` with φ paid in metres: weight `w` per
+/// metre (ER's scale 1), the episode's start scale `d0`, φ = 0 at termination (the reward function enforces it).
+fn metres_term(mdp: &Mdp, gamma: f32, w: f32, d0: f32, phi: &[f32], s: usize, next: usize) -> f64 {
+    let config = RewardConfig {
+        kind: RewardKind::ErMnr,
+        euclidean_scale: 1.0,
+        potential_scale: w,
+        potential_units: PotentialUnits::Metres,
+        ..RewardConfig::default()
+    };
+    let reward = RewardFunction::new(config, gamma).unwrap();
+    assert_eq!(reward.config().weight_per_metre(), Some(w));
+    let outcome = if mdp.terminal[next] { StepOutcome::Arrived } else { StepOutcome::Running };
+    let step = Transition::new(outcome, 1.0, 1.0).with_potential(phi[s], phi[next]).with_episode_scale(d0);
+    reward.reward(&step).unwrap().potential as f64
+}
+
+/// The shaping weight as a factor (`PotentialUnits::Metres`): φ ∈ [0, 1] as the MN gives it, times the
+/// episode's start scale d₀, at weights from a tenth to eight times ER's pay per metre. d₀ is fixed for the
+/// episode, so every weight must keep the optimal policy, and Q′ = Q − w·d₀·φ(s) exactly (Ng et al., Theorem 1,
+/// on the state augmented with d₀).
+#[test]
+fn a_potential_paid_in_metres_keeps_the_optimal_policy_at_every_weight() {
+    let mut rng = ChaCha8Rng::seed_from_u64(71);
+    for index in 0..MDP_COUNT {
+        let mdp = Mdp::random(&mut rng);
+        let gamma = rng.random_range(0.8_f32..0.99);
+        let phi: Vec<f32> = (0..mdp.states).map(|_| rng.random_range(0.0..1.0)).collect();
+        let d0 = rng.random_range(0.5_f32..12.0);
+        let q = mdp.optimal_q(gamma as f64, |_, _, _, r| r as f64);
+        for w in [0.1_f32, 1.0, 8.0] {
+            let q_shaped = mdp.optimal_q(gamma as f64, |s, _, next, r| r as f64 + metres_term(&mdp, gamma, w, d0, &phi, s, next));
+            assert!(!mdp.policy_changed(&q, &q_shaped), "MDP {index}, w {w}: shaping in metres changed the optimal policy");
+            for s in (0..mdp.states).filter(|&s| !mdp.terminal[s]) {
+                for a in 0..mdp.actions {
+                    let i = s * mdp.actions + a;
+                    let expected = q[i] - (w * d0 * phi[s]) as f64;
+                    assert!((q_shaped[i] - expected).abs() < 1e-3 * (1.0 + expected.abs()), "MDP {index}, w {w}: Q'({s},{a})");
+                }
+            }
+        }
+    }
+}
+
+/// The same harness must see the difference when the scale is read from the *current* state instead of the
+/// episode's start: w·d(s)·(γφ(s′) − φ(s)) is not a potential difference, and it changes optimal policies.
+#[test]
+fn a_scale_read_from_the_current_state_changes_policies() {
+    let mut rng = ChaCha8Rng::seed_from_u64(72);
+    let gamma = 0.96_f32;
+    let changed = (0..MDP_COUNT)
+        .filter(|_| {
+            let mdp = Mdp::random(&mut rng);
+            let phi: Vec<f32> = (0..mdp.states).map(|_| rng.random_range(0.0..1.0)).collect();
+            let scale: Vec<f32> = (0..mdp.states).map(|_| rng.random_range(0.5_f32..12.0)).collect();
+            let q = mdp.optimal_q(gamma as f64, |_, _, _, r| r as f64);
+            let q_bug = mdp.optimal_q(gamma as f64, |s, _, next, r| r as f64 + metres_term(&mdp, gamma, 1.0, scale[s], &phi, s, next));
+            mdp.policy_changed(&q, &q_bug)
+        })
+        .count();
+    assert_changes_policies("scale from the current state", changed);
 }

@@ -1,0 +1,77 @@
+"""Protocol v4's power analysis (issue 37), from the pilots' ledger. Standard library only.
+
+    python3 python/benchmarks/protocol_v4_power.py --ledger docs/results/protocol_v4/pilots.csv \
+        --holm 6 --compare "oracle w 1 > ER" --compare "frozen MN w 1 > random MN w 1" ...
+
+Each pilot run's statistic is its ledger row's `s` (v3's S: the mean deterministic success over the
+marks 25k, 50k, 100k and 200k). A map set is a map, or the trap family (`trap_v1_*` maps pooled).
+For each comparison "A > B" on each map set, the script resamples n runs per arm with replacement
+from the pilot values (a pilot bootstrap, as v3's power analysis), applies v3's test (one-sided
+Mann-Whitney, normal approximation with tie and continuity corrections) at α = 0.05 and at the
+strictest Holm step α/k, and prints the power at each n and the smallest n of the grid with 80 %
+power at α/k. A pilot of 4 runs an arm is optimistic when its effect is large by chance and cannot
+produce outcomes it did not have: the chosen n is a floor, stated with that caveat.
+"""
+
+import argparse
+import csv
+import os
+import random
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from protocol_v3_power import power  # noqa: E402  (v3's resampled Mann-Whitney, not a copy)
+
+N_GRID = (8, 12, 16, 20, 24, 32, 40, 48, 56, 64, 72, 80)
+
+
+def map_set(name):
+    return "trap_v1" if name.startswith("trap_v1_") else name
+
+
+def read_ledger(path):
+    values = {}
+    with open(path, newline="") as f:
+        for row in csv.DictReader(f):
+            try:
+                s = float(row["s"])
+            except (KeyError, ValueError):
+                raise SystemExit(f"{path}: field s: `{row.get('s')}` is not a number (arm {row.get('arm')}, seed {row.get('seed')})")
+            values.setdefault((row["arm"], map_set(row["map"])), []).append(s)
+    return values
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--ledger", default="docs/results/protocol_v4/pilots.csv")
+    ap.add_argument("--compare", action="append", required=True, metavar="'A > B'",
+                    help="arm labels as the ledger writes them, e.g. 'oracle w 1 > ER'")
+    ap.add_argument("--holm", type=int, required=True, help="the size of the comparison's Holm family (its strictest step is α/k)")
+    ap.add_argument("--sims", type=int, default=4000)
+    ap.add_argument("--seed", type=int, default=4)
+    args = ap.parse_args()
+    values = read_ledger(args.ledger)
+    sets = sorted({s for (_, s) in values})
+    rng = random.Random(args.seed)
+    alpha = 0.05 / args.holm
+    print(f"ledger {args.ledger}; {args.sims} simulations per cell, seed {args.seed}; Holm family of {args.holm} (α/k = {alpha:.5f})\n")
+    print("| comparison | map set | pilot runs A / B | pilot mean S, A / B | power at n = " + " / ".join(map(str, N_GRID))
+          + f" (α/{args.holm}) | n for 80 % at α/{args.holm} |")
+    print("|---|---|---|---|---|---|")
+    for comparison in args.compare:
+        try:
+            a_label, b_label = (x.strip() for x in comparison.split(">"))
+        except ValueError:
+            raise SystemExit(f"--compare `{comparison}`: expected 'A > B'")
+        for s in sets:
+            a, b = values.get((a_label, s)), values.get((b_label, s))
+            if not a or not b:
+                continue
+            powers = [power(a, b, n, alpha, args.sims, rng) for n in N_GRID]
+            enough = next((n for n, p in zip(N_GRID, powers) if p >= 0.8), None)
+            print(f"| {a_label} > {b_label} | {s} | {len(a)} / {len(b)} | {sum(a) / len(a):.1%} / {sum(b) / len(b):.1%} | "
+                  + " / ".join(f"{p:.2f}" for p in powers) + f" | {enough if enough else f'> {N_GRID[-1]}'} |")
+
+
+if __name__ == "__main__":
+    main()
