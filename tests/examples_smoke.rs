@@ -190,7 +190,9 @@ fn shaping_weight_smoke_tabulates_success_per_weight_and_keeps_its_ledger() {
     assert_eq!(arms, ["ER", "oracle w 0.25", "oracle w 1", "oracle w 4", "frozen MN w 1"], "{runs}\n{text}");
     let md = std::fs::read_to_string(out.join("arms.md")).unwrap();
     assert!(md.starts_with("**A reduced run"), "{md}");
-    for row in ["| ER | – | 1 |", "| oracle | w 0.25 | 1 |", "| oracle | w 4 | 1 |", "| frozen MN | w 1 | 1 |", "best w |", "- t_map_2_v2: "] {
+    for row in
+        ["| ER | – | 1 |", "| oracle | w 0.25 | 1 |", "| oracle | w 4 | 1 |", "| frozen MN | w 1 | 1 |", "best w |", "- t_map_2_v2: "]
+    {
         assert!(md.contains(row), "{row} missing:\n{md}");
     }
     assert_eq!(&std::fs::read(out.join("curves_t_map_2_v2.png")).unwrap()[1..4], b"PNG");

@@ -12,3 +12,4 @@ mod oracle;
 mod resume;
 mod trainer;
 mod trainer_steps;
+mod trap_learning;

@@ -4,7 +4,7 @@
         --holm 6 --compare "oracle w 1 > ER" --compare "frozen MN w 1 > random MN w 1" ...
 
 Each pilot run's statistic is its ledger row's `s` (v3's S: the mean deterministic success over the
-marks 25k, 50k, 100k and 200k). A map set is a map, or the trap family (`trap_v1_*` maps pooled).
+marks 25k, 50k, 100k and 200k). A map set is a map, or a trap family (`trap_v1_*` maps pooled).
 For each comparison "A > B" on each map set, the script resamples n runs per arm with replacement
 from the pilot values (a pilot bootstrap, as v3's power analysis), applies v3's test (one-sided
 Mann-Whitney, normal approximation with tie and continuity corrections) at α = 0.05 and at the
@@ -26,7 +26,9 @@ N_GRID = (8, 12, 16, 20, 24, 32, 40, 48, 56, 64, 72, 80)
 
 
 def map_set(name):
-    return "trap_v1" if name.startswith("trap_v1_") else name
+    """A trap family's maps pooled (trap_v1_0 -> trap_v1), any other map on its own."""
+    family, _, index = name.rpartition("_")
+    return family if family.startswith("trap_v") and index.isdigit() else name
 
 
 def read_ledger(path):

@@ -110,7 +110,7 @@ pub struct WeightArm {
     pub potential: PotentialArm,
     /// The weight.
     pub weight: Weight,
-    /// "trap_v1" when every map is one of that family, else the map labels joined by "+".
+    /// "trap_v1" (or another `trap_vN`) when every map is one of that family, else the map labels joined by "+".
     pub map_set: String,
     /// The config's maps, by label.
     pub maps: Vec<String>,
@@ -171,7 +171,7 @@ impl WeightArm {
             }
         }
         let maps: Vec<String> = config.maps.iter().map(|m| map_label(m)).collect();
-        let map_set = if maps.iter().all(|m| m.starts_with("trap_v1_")) { "trap_v1".to_string() } else { maps.join("+") };
+        let map_set = family(&maps).unwrap_or_else(|| maps.join("+"));
         let label = match weight {
             Weight::None => potential.label().to_string(),
             w => format!("{} {}", potential.label(), w.label()),
@@ -183,6 +183,15 @@ impl WeightArm {
     pub fn runs<'a>(&self, runs: &'a [MarkedRun]) -> Vec<&'a MarkedRun> {
         runs.iter().filter(|r| r.arm == self.label && self.maps.contains(&r.map)).collect()
     }
+}
+
+/// The generated family every one of `maps` belongs to (`trap_v1` for `trap_v1_0`, `trap_v1_1`), if any.
+fn family(maps: &[String]) -> Option<String> {
+    let families: Vec<&str> = maps
+        .iter()
+        .map(|m| m.rsplit_once('_').filter(|(f, n)| f.starts_with("trap_v") && n.parse::<u32>().is_ok()).map(|(f, _)| f))
+        .collect::<Option<_>>()?;
+    families.windows(2).all(|w| w[0] == w[1]).then(|| families[0].to_string())
 }
 
 /// Every `*.ron` config in `dir` whose name starts with `prefix`, as arms, in name order.
