@@ -67,6 +67,10 @@ struct Args {
     /// Runs in parallel (overrides the configs' `jobs`).
     #[arg(long)]
     jobs: Option<usize>,
+    /// Test protocol v4's seven claims on every map set (Holm per map set) and estimate R against
+    /// the oracle: for a protocol's arms, one per potential and map set, never for the pilots.
+    #[arg(long)]
+    claims: bool,
     /// A ledger of finished runs (`runs.csv` as this example writes it): its runs are not trained
     /// again, a local run of the same seed must reproduce its row, and the merged table is written
     /// back to it.
@@ -224,6 +228,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             Some(h) => md.push_str(&format!("- {set}: {:+.1} points ({})\n", 100.0 * h, if h >= HEADROOM { "kept" } else { "too little" })),
             None => md.push_str(&format!("- {set}: not yet measured\n")),
         }
+    }
+    if args.claims {
+        let mut claims = Vec::new();
+        for set in weight::map_sets(&arms) {
+            claims.extend(weight::v4_claims(&set, "P"));
+        }
+        md.push_str(&weight::claims_markdown(&weight::decide_claims(&runs, &arms, &claims, &settings)?));
+        md.push_str(&weight::recovery_markdown(&runs, &arms, &settings)?);
     }
     std::fs::create_dir_all(&out)?;
     let write = |name: &str, text: &str| {

@@ -482,7 +482,7 @@ fn test(claim: &Claim, runs: &[MarkedRun], marks: &[u64]) -> Result<Test> {
 
 /// Holm within each family, then the verdict rule: supported if Holm rejects; contradicted if the
 /// opposite one-sided test rejects at α without correction; else not supported.
-fn decide_family(tests: &mut [&mut Test]) -> Result<()> {
+pub(crate) fn decide_family(tests: &mut [&mut Test]) -> Result<()> {
     let p: Vec<f64> = tests.iter().map(|t| t.p).collect();
     let decisions = rlstats::holm(&p, ALPHA).map_err(|e| stats_err("Holm", e))?;
     for (t, d) in tests.iter_mut().zip(decisions) {

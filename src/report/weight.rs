@@ -398,3 +398,313 @@ pub fn panels(runs: &[MarkedRun], arms: &[WeightArm], settings: &Settings, map_s
     }
     charts
 }
+
+/// One claim of a weight study: on `map_set`, the arm of `better` beats the arm of `worse` (each
+/// potential has one arm per map set, at its chosen weight), tested within `family` (Holm).
+#[derive(Clone, Debug, PartialEq)]
+pub struct WeightClaim {
+    /// "A1", "T2", …
+    pub id: String,
+    /// The Holm family the claim is corrected in.
+    pub family: String,
+    /// The map set.
+    pub map_set: String,
+    /// The potential claimed to be ahead.
+    pub better: PotentialArm,
+    /// The potential it is claimed to beat.
+    pub worse: PotentialArm,
+}
+
+/// A claim tested: v3's one-sided Mann–Whitney on S, Holm within its family, v3's verdict rule,
+/// and the probability of improvement P(better > worse) with its 95 % bootstrap CI.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WeightClaimOutcome {
+    /// The claim.
+    pub claim: WeightClaim,
+    /// The arms' labels (what the ledger calls them), better first; "–" for an arm not in the study.
+    pub labels: (String, String),
+    /// Runs of each arm.
+    pub n: (usize, usize),
+    /// The test, Holm and the verdict.
+    pub test: crate::report::ceiling::Test,
+    /// P(a run of `better` beats a run of `worse`), ties ½, with its CI (None without runs).
+    pub improvement: Option<rlstats::Interval>,
+}
+
+fn arm_on<'a>(arms: &'a [WeightArm], map_set: &str, potential: PotentialArm) -> Option<&'a WeightArm> {
+    arms.iter().find(|a| a.map_set == map_set && a.potential == potential)
+}
+
+/// Every claim tested and decided. An arm without runs gives p = 1 (as in v3), which can only make
+/// the family's other claims harder to reject.
+pub fn decide_claims(
+    runs: &[MarkedRun],
+    arms: &[WeightArm],
+    claims: &[WeightClaim],
+    settings: &Settings,
+) -> Result<Vec<WeightClaimOutcome>> {
+    use crate::report::ceiling::{decide_family, stats_err, Test};
+    use crate::report::claims::Verdict;
+    for c in claims {
+        for p in [c.better, c.worse] {
+            let k = arms.iter().filter(|a| a.map_set == c.map_set && a.potential == p).count();
+            if k > 1 {
+                return Err(Error::Config {
+                    file: c.map_set.clone(),
+                    message: format!("claim {} needs one {} arm on {}, and there are {k} (one weight each)", c.id, p.label(), c.map_set),
+                });
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for c in claims {
+        let (a, b) = (arm_on(arms, &c.map_set, c.better), arm_on(arms, &c.map_set, c.worse));
+        let s = |arm: Option<&WeightArm>| arm.map_or(Ok(Vec::new()), |arm| arm_s(arm, runs, settings));
+        let (x, y) = (s(a)?, s(b)?);
+        let (p, p_opposite, improvement) = if x.is_empty() || y.is_empty() {
+            (1.0, 1.0, None)
+        } else {
+            let mw = |alt| rlstats::mann_whitney(&x, &y, alt).map(|t| t.p_value).map_err(|e| stats_err(&c.id, e));
+            let poi = rlstats::probability_of_improvement_ci(
+                std::slice::from_ref(&x),
+                std::slice::from_ref(&y),
+                crate::report::stats::RESAMPLES,
+                0.95,
+                settings.bootstrap_seed,
+            )
+            .map_err(|e| stats_err(&c.id, e))?;
+            (mw(rlstats::Alternative::Greater)?, mw(rlstats::Alternative::Less)?, Some(poi))
+        };
+        let means = (if x.is_empty() { f64::NAN } else { mean(&x) }, if y.is_empty() { f64::NAN } else { mean(&y) });
+        let label = |arm: Option<&WeightArm>| arm.map_or("–".to_string(), |a| a.label.clone());
+        out.push(WeightClaimOutcome {
+            claim: c.clone(),
+            labels: (label(a), label(b)),
+            n: (x.len(), y.len()),
+            test: Test { means, p, p_opposite, p_holm: 1.0, verdict: Verdict::NotSupported },
+            improvement,
+        });
+    }
+    let mut families: Vec<String> = claims.iter().map(|c| c.family.clone()).collect();
+    families.dedup();
+    for family in families {
+        let mut tests: Vec<&mut Test> = out.iter_mut().filter(|o| o.claim.family == family).map(|o| &mut o.test).collect();
+        decide_family(&mut tests)?;
+    }
+    Ok(out)
+}
+
+/// The claims' table (Markdown).
+pub fn claims_markdown(outcomes: &[WeightClaimOutcome]) -> String {
+    let mut md = String::from(
+        "\n**Claims** (one-sided Mann–Whitney on S, Holm within each family, α = 0.05; P(A > B) with its 95 % bootstrap CI)\n\n\
+         | claim | family | map set | A > B | runs | mean S, A / B | P(A > B) | p | Holm p | verdict |\n|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for o in outcomes {
+        let poi = o.improvement.map_or("–".to_string(), |i| format!("{:.2} [{:.2}, {:.2}]", i.point, i.lo, i.hi));
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} > {} | {} + {} | {:.1} % / {:.1} % | {poi} | {:.4} | {:.4} | {} |",
+            o.claim.id,
+            o.claim.family,
+            o.claim.map_set,
+            o.labels.0,
+            o.labels.1,
+            o.n.0,
+            o.n.1,
+            100.0 * o.test.means.0,
+            100.0 * o.test.means.1,
+            o.test.p,
+            o.test.p_holm,
+            o.test.verdict.label()
+        );
+    }
+    md
+}
+
+/// R = (S_p − S_ER) / (S_oracle − S_ER) on `map_set` for `potential`, against the oracle's arm
+/// there (at its chosen weight), with [`rlstats::recovery_ratio_ci`]'s CI and rule; `Err` text when
+/// an arm has no runs or the oracle's mean is not above ER's.
+pub fn recovery(
+    runs: &[MarkedRun],
+    arms: &[WeightArm],
+    settings: &Settings,
+    map_set: &str,
+    potential: PotentialArm,
+) -> Result<std::result::Result<rlstats::Recovery, String>> {
+    let s = |p: PotentialArm| -> Result<Vec<f64>> { arm_on(arms, map_set, p).map_or(Ok(Vec::new()), |a| arm_s(a, runs, settings)) };
+    let (shaped, base, ceiling) = (s(potential)?, s(PotentialArm::None)?, s(PotentialArm::Oracle)?);
+    if shaped.is_empty() || base.is_empty() || ceiling.is_empty() {
+        return Ok(Err("an arm has no runs".into()));
+    }
+    if mean(&ceiling) <= mean(&base) {
+        return Ok(Err(format!("the oracle's mean S ({:.1} %) is not above ER's ({:.1} %)", 100.0 * mean(&ceiling), 100.0 * mean(&base))));
+    }
+    let r = rlstats::recovery_ratio_ci(&shaped, &base, &ceiling, crate::report::stats::RESAMPLES, 0.95, settings.bootstrap_seed)
+        .map_err(|e| crate::report::ceiling::stats_err("recovery ratio", e))?;
+    Ok(Ok(r))
+}
+
+/// Protocol v4's seven claims on one map set, one Holm family per map set (docs/PROTOCOL.md,
+/// "Protocol v4"), ids `{prefix}1` … `{prefix}7`: the oracle, the cost-to-go, the frozen MN and the
+/// fine-tuned MN each beat ER; the frozen MN beats the random MN (pre-training matters); the
+/// fine-tuned MN beats the frozen MN (Algorithm 2 helps); the random MN beats ER (scale alone helps).
+pub fn v4_claims(map_set: &str, prefix: &str) -> Vec<WeightClaim> {
+    use PotentialArm::*;
+    [
+        (Oracle, None),
+        (CostToGo, None),
+        (FrozenMn, None),
+        (FineTunedMn, None),
+        (FrozenMn, RandomMn),
+        (FineTunedMn, FrozenMn),
+        (RandomMn, None),
+    ]
+    .into_iter()
+    .enumerate()
+    .map(|(k, (better, worse))| WeightClaim {
+        id: format!("{prefix}{}", k + 1),
+        family: map_set.to_string(),
+        map_set: map_set.to_string(),
+        better,
+        worse,
+    })
+    .collect()
+}
+
+/// R of every learned potential against the oracle on each map set (Markdown).
+pub fn recovery_markdown(runs: &[MarkedRun], arms: &[WeightArm], settings: &Settings) -> Result<String> {
+    let mut md = String::from(
+        "\n**Recovery ratio** R = (S_p − S_ER) / (S_oracle − S_ER) against the oracle at its weight, 95 % percentile bootstrap \
+         (10 000 resamples of each arm on its own); with 2.5 % of resamples or more without an oracle gain the CI is (−∞, +∞).\n\n\
+         | map set | potential | R | 95 % CI | resamples without an oracle gain |\n|---|---|---|---|---|\n",
+    );
+    for set in map_sets(arms) {
+        for p in [PotentialArm::CostToGo, PotentialArm::FrozenMn, PotentialArm::FineTunedMn, PotentialArm::RandomMn] {
+            if arm_on(arms, &set, p).is_none() {
+                continue;
+            }
+            match recovery(runs, arms, settings, &set, p)? {
+                Ok(r) => {
+                    let _ = writeln!(
+                        md,
+                        "| {set} | {} | {:.2} | [{}, {}] | {} |",
+                        p.label(),
+                        r.interval.point,
+                        crate::report::fmt_bound(r.interval.lo),
+                        crate::report::fmt_bound(r.interval.hi),
+                        crate::report::fmt_degenerate(&r)
+                    );
+                }
+                Err(why) => {
+                    let _ = writeln!(md, "| {set} | {} | – | – | not defined: {why} |", p.label());
+                }
+            }
+        }
+    }
+    Ok(md)
+}
+
+#[cfg(test)]
+mod tests {
+    use std::collections::BTreeMap;
+    use std::path::PathBuf;
+
+    use super::*;
+
+    fn arm(name: &str, method: &str, train: &str) -> Result<WeightArm> {
+        let text = format!(r#"(name: "{name}", maps: ["t_map_2_v2"], methods: [{method}], seeds: [1], train: ({train}))"#);
+        let config = ExperimentConfig::from_ron_str(&text, "w.ron")?;
+        WeightArm::from_config(Path::new("w.ron"), config)
+    }
+
+    fn run(label: &str, seed: u64, s: f64) -> MarkedRun {
+        let success: BTreeMap<u64, f64> = Settings::protocol().statistic_marks.iter().map(|&m| (m, s)).collect();
+        MarkedRun {
+            arm: label.into(),
+            map: "t_map_2_v2".into(),
+            seed,
+            success,
+            wall_seconds: 1.0,
+            env_steps: 200_000,
+            end_state: None,
+            policy_sha256: "0".repeat(64),
+            source: PathBuf::from("x"),
+        }
+    }
+
+    const METRES: &str = "reward: (potential_units: Metres, potential_scale: 100.0)";
+
+    #[test]
+    fn an_arm_is_read_from_its_config_and_its_name_must_say_what_it_does() {
+        let a = arm("x_t2_oracle_w1", "ErOracle", METRES).unwrap();
+        assert_eq!(
+            (a.label.as_str(), a.potential, a.weight, a.map_set.as_str()),
+            ("oracle w 1", PotentialArm::Oracle, Weight::PerMetre(1.0), "t_map_2_v2")
+        );
+        let p = arm("x_t2_frozen_mn_paper", "ErMnr", "mn: (update_every: 10000000)").unwrap();
+        assert_eq!((p.label.as_str(), p.weight), ("frozen MN paper", Weight::Paper(100.0)));
+        assert_eq!(arm("x_t2_er", "Er", "").unwrap().label, "ER");
+        assert_eq!(
+            arm("x_t2_oracle_w0_25", "ErOracle", "reward: (potential_units: Metres, potential_scale: 25.0)").unwrap().label,
+            "oracle w 0.25"
+        );
+        for (name, method, train, why) in [
+            ("x_t2_oracle_w4", "ErOracle", METRES, "must end in `_w1`"),
+            ("x_t2_oracle_w1", "ErMnr", METRES, "`methods` must be"),
+            ("x_t2_frozen_mn_w1", "ErMnr", METRES, "is not a frozen MN arm"),
+            ("x_t2_something", "Er", "", "names no potential"),
+        ] {
+            let err = arm(name, method, train).unwrap_err().to_string();
+            assert!(err.contains("w.ron") && err.contains(why), "{name}: {err}");
+        }
+    }
+
+    #[test]
+    fn the_best_weight_is_the_highest_pooled_mean_and_a_near_tie_goes_to_the_smaller_weight() {
+        let arms: Vec<WeightArm> = [("x_t2_oracle_w1", 100.0), ("x_t2_oracle_w4", 400.0)]
+            .iter()
+            .map(|(n, scale)| arm(n, "ErOracle", &format!("reward: (potential_units: Metres, potential_scale: {scale})")).unwrap())
+            .collect();
+        let settings = Settings::protocol();
+        let runs =
+            |w4: f64| vec![run("oracle w 1", 1, 0.80), run("oracle w 1", 2, 0.60), run("oracle w 4", 1, w4), run("oracle w 4", 2, w4)];
+        let best = |w4| best_weights(&runs(w4), &arms, &settings, 0.02).unwrap()[0].best;
+        assert_eq!(best(0.75), Some(4.0));
+        assert_eq!(best(0.715), Some(1.0), "within 0.02 of the best, the smaller weight");
+        assert_eq!(best(0.5), Some(1.0));
+    }
+
+    #[test]
+    fn claims_are_tested_within_their_family_and_an_arm_without_runs_counts_p_1() {
+        let arms = vec![
+            arm("x_t2_er", "Er", "").unwrap(),
+            arm("x_t2_oracle_w1", "ErOracle", METRES).unwrap(),
+            arm("x_t2_random_mn_w1", "ErMnr", "reward: (potential_units: Metres, potential_scale: 100.0), mn: (checkpoint: \"results/pretrain_random/mn.safetensors\", update_every: 10000000)").unwrap(),
+        ];
+        let mut runs = Vec::new();
+        for seed in 0..12 {
+            runs.push(run("ER", seed, 0.05 * (seed % 3) as f64));
+            runs.push(run("oracle w 1", seed, 0.7 + 0.02 * seed as f64));
+            runs.push(run("random MN w 1", seed, 0.05 * (seed % 4) as f64));
+        }
+        let outcomes = decide_claims(&runs, &arms, &v4_claims("t_map_2_v2", "P"), &Settings::protocol()).unwrap();
+        assert_eq!(outcomes.len(), 7);
+        let p1 = &outcomes[0];
+        assert_eq!((p1.claim.id.as_str(), p1.labels.0.as_str(), p1.n), ("P1", "oracle w 1", (12, 12)));
+        assert_eq!(p1.test.verdict, crate::report::claims::Verdict::Supported, "{p1:?}");
+        assert_eq!(p1.improvement.unwrap().point, 1.0);
+        // The cost-to-go has no arm here: p = 1, not supported.
+        assert_eq!((outcomes[1].n, outcomes[1].test.p, outcomes[1].labels.0.as_str()), ((0, 12), 1.0, "–"));
+        assert_ne!(outcomes[6].test.verdict, crate::report::claims::Verdict::Supported, "random MN vs ER: {:?}", outcomes[6]);
+        let md = claims_markdown(&outcomes);
+        assert!(md.contains("| P1 | t_map_2_v2 | t_map_2_v2 | oracle w 1 > ER | 12 + 12 |"), "{md}");
+        // Two weights of one potential on a map set make the claims ambiguous: an error.
+        let mut two = arms.clone();
+        two.push(arm("x_t2_oracle_w4", "ErOracle", "reward: (potential_units: Metres, potential_scale: 400.0)").unwrap());
+        assert!(decide_claims(&runs, &two, &v4_claims("t_map_2_v2", "P"), &Settings::protocol())
+            .unwrap_err()
+            .to_string()
+            .contains("one oracle arm"));
+    }
+}
