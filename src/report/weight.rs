@@ -295,7 +295,8 @@ pub fn arms_markdown(runs: &[MarkedRun], arms: &[WeightArm], settings: &Settings
 }
 
 /// A potential's best weight by the pilots' rule: the per-metre weight with the highest mean S over
-/// all its runs (the map sets pooled); a weight within `tie` of the best that is smaller wins.
+/// its runs on the map sets where every one of its weights was run (pooled); a weight within `tie`
+/// of the best that is smaller wins.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BestWeight {
     /// The potential.
@@ -317,13 +318,24 @@ pub fn best_weights(runs: &[MarkedRun], arms: &[WeightArm], settings: &Settings,
             .collect();
         weights.sort_by(f32::total_cmp);
         weights.dedup();
-        if weights.is_empty() {
+        if weights.is_empty() || !arms.iter().any(|a| a.potential == potential && !a.runs(runs).is_empty()) {
             continue;
         }
+        // Only the map sets where every weight was piloted count, so that no weight is judged on
+        // easier maps than the others (a later pilot of one weight elsewhere does not tilt it).
+        let balanced: Vec<String> = map_sets(arms)
+            .into_iter()
+            .filter(|set| {
+                weights
+                    .iter()
+                    .all(|&w| arms.iter().any(|a| &a.map_set == set && a.potential == potential && a.weight == Weight::PerMetre(w)))
+            })
+            .collect();
         let mut candidates = Vec::new();
         for w in weights {
             let mut s = Vec::new();
-            for arm in arms.iter().filter(|a| a.potential == potential && a.weight == Weight::PerMetre(w)) {
+            for arm in arms.iter().filter(|a| a.potential == potential && a.weight == Weight::PerMetre(w) && balanced.contains(&a.map_set))
+            {
                 s.extend(arm_s(arm, runs, settings)?);
             }
             if !s.is_empty() {
@@ -342,7 +354,7 @@ pub fn best_weights(runs: &[MarkedRun], arms: &[WeightArm], settings: &Settings,
 pub fn best_weights_markdown(best: &[BestWeight], tie: f64) -> String {
     let mut md = format!(
         "\n**Each potential's best weight** (the rule of docs/PROTOCOL.md, \"Protocol v4, part 1\": the highest mean S over \
-         the map sets pooled; within {tie} of it the smaller w wins)\n\n| potential | mean S per weight (runs) | best w |\n|---|---|---|\n"
+         the map sets pooled where every weight was piloted; within {tie} of it the smaller w wins)\n\n| potential | mean S per weight (runs) | best w |\n|---|---|---|\n"
     );
     for b in best {
         let cells: Vec<String> = b.candidates.iter().map(|(w, s, n)| format!("w {w}: {:.1} % ({n})", 100.0 * s)).collect();
@@ -380,7 +392,7 @@ pub fn panels(runs: &[MarkedRun], arms: &[WeightArm], settings: &Settings, map_s
     let mut charts = Vec::new();
     for potential in PotentialArm::ALL.into_iter().filter(|&p| p != PotentialArm::None) {
         let these: Vec<&WeightArm> = ordered(arms, map_set).into_iter().filter(|a| a.potential == potential).collect();
-        if these.is_empty() {
+        if these.iter().all(|a| a.runs(runs).is_empty()) {
             continue;
         }
         let mut chart = LineChart::new(format!("{map_set}: {} by weight", potential.label()), "env steps", "success (100 fixed resets)")
