@@ -47,7 +47,7 @@ use clap::Parser;
 use mapless::config::{map_label, ExperimentConfig, RunSpec};
 use mapless::report::ceiling::{self, Arm, MarkedRun, Settings, ARMS, ARMS_WITH_EXTENSIONS, DYNAMIC_ARMS, PRIMARY_ARMS};
 use mapless::report::figures::save_panels;
-use mapless::run::cache::{ensure_mn_data, ensure_pretrained, PretrainPlan};
+use mapless::run::cache::ProtocolNetworks;
 use mapless::run::{parse_shard, run_experiment_specs, shard_runs};
 
 /// Protocol v3: train its arms, decide its claims, estimate R.
@@ -186,15 +186,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
 
     // 1. The networks the configs name, made if missing (deterministic: the protocol's files).
-    let data_prefix = PathBuf::from("data/pre_dataset");
-    let data = ensure_mn_data(&data_prefix)?;
-    let (mn_plan, mn_dir, random_dir) = if args.smoke {
-        (PretrainPlan { mn_iterations: 20, caml_iterations: 10, ..Default::default() }, out.join("pretrain"), out.join("pretrain_random"))
-    } else {
-        (PretrainPlan::default(), PathBuf::from("results/pretrain"), PathBuf::from("results/pretrain_random"))
-    };
-    let pretrained = ensure_pretrained(&mn_dir, &data, mn_plan)?;
-    let random = ensure_pretrained(&random_dir, &data, PretrainPlan { mn_iterations: 0, caml_iterations: 0, ..Default::default() })?;
+    let networks = ProtocolNetworks::ensure(args.smoke, &out)?;
+    let (data_prefix, pretrained, random) = (&networks.data_prefix, &networks.pretrained, &networks.random);
     println!("networks: pre-trained MN {}, random MN {}", pretrained.mn.display(), random.mn.display());
     // Issue 27's learned cost-to-go (the full run only; `mapless cost-to-go`'s defaults).
     let cost_to_go = if reduced {
@@ -221,11 +214,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             config.maps.truncate(1);
             config.train.eval.episodes = 10;
             // The smoke's tiny networks, in place of the protocol's.
-            if config.train.mn.checkpoint == Path::new("results/pretrain/mn.safetensors") {
-                config.train.mn.checkpoint = pretrained.mn.clone();
-            } else if config.train.mn.checkpoint == Path::new("results/pretrain_random/mn.safetensors") {
-                config.train.mn.checkpoint = random.mn.clone();
-            }
+            networks.substitute(&mut config);
         }
         if let Some(jobs) = args.jobs {
             config.jobs = jobs.max(1);
@@ -322,11 +311,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     save_panels(out.join("curves.png"), &ceiling::panels(&runs, &arms, &settings)?, 620, 420)?;
     let mut inputs: Vec<(String, PathBuf)> = configs.iter().map(|(p, _)| ("config".to_string(), p.clone())).collect();
-    let mut networks: Vec<(&str, &Path)> = vec![("pre-trained MN", &pretrained.mn), ("random MN", &random.mn)];
+    let mut networks_used: Vec<(&str, &Path)> = vec![("pre-trained MN", &pretrained.mn), ("random MN", &random.mn)];
     if let Some(path) = &cost_to_go {
-        networks.push(("cost-to-go", path));
+        networks_used.push(("cost-to-go", path));
     }
-    inputs.extend(mapless::provenance::dataset_and_networks(&data_prefix, &networks));
+    inputs.extend(mapless::provenance::dataset_and_networks(data_prefix, &networks_used));
     write("provenance.md", &mapless::provenance::provenance_markdown(&inputs)?)?;
     println!("\n{verdicts}");
     println!(

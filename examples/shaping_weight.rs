@@ -31,7 +31,7 @@ use mapless::config::{map_label, RunSpec};
 use mapless::report::ceiling::{self, MarkedRun, Settings};
 use mapless::report::figures::save_panels;
 use mapless::report::weight::{self, PotentialArm, Weight, WeightArm};
-use mapless::run::cache::{ensure_mn_data, ensure_pretrained, PretrainPlan};
+use mapless::run::cache::ProtocolNetworks;
 use mapless::run::{parse_shard, run_experiment_specs, shard_runs};
 
 /// Ties within this much mean S go to the smaller weight (docs/PROTOCOL.md, "Protocol v4, part 1").
@@ -133,15 +133,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     arms.sort_by(|a, b| a.potential.cmp(&b.potential).then(a.map_set.cmp(&b.map_set)));
 
     // 2. The networks the configs name, made if missing (deterministic: v3's files).
-    let data_prefix = PathBuf::from("data/pre_dataset");
-    let data = ensure_mn_data(&data_prefix)?;
-    let (mn_plan, mn_dir, random_dir) = if args.smoke {
-        (PretrainPlan { mn_iterations: 20, caml_iterations: 10, ..Default::default() }, out.join("pretrain"), out.join("pretrain_random"))
-    } else {
-        (PretrainPlan::default(), PathBuf::from("results/pretrain"), PathBuf::from("results/pretrain_random"))
-    };
-    let pretrained = ensure_pretrained(&mn_dir, &data, mn_plan)?;
-    let random = ensure_pretrained(&random_dir, &data, PretrainPlan { mn_iterations: 0, caml_iterations: 0, ..Default::default() })?;
+    let networks = ProtocolNetworks::ensure(args.smoke, &out)?;
+    let (data_prefix, pretrained, random) = (&networks.data_prefix, &networks.pretrained, &networks.random);
     let cost_to_go = if arms.iter().any(|a| a.potential == PotentialArm::CostToGo) {
         let plan = mapless::train::CostToGoPlan::default();
         Some(mapless::train::cost_to_go::train_cost_to_go(&plan, Path::new("results/cost_to_go"), false)?.checkpoint)
@@ -160,11 +153,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         if args.smoke {
             config.train.eval.episodes = 10;
-            if config.train.mn.checkpoint == Path::new("results/pretrain/mn.safetensors") {
-                config.train.mn.checkpoint = pretrained.mn.clone();
-            } else if config.train.mn.checkpoint == Path::new("results/pretrain_random/mn.safetensors") {
-                config.train.mn.checkpoint = random.mn.clone();
-            }
+            networks.substitute(config);
         }
         if let Some(jobs) = args.jobs {
             config.jobs = jobs.max(1);
@@ -257,11 +246,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let mut inputs: Vec<(String, PathBuf)> =
         arms.iter().map(|a| ("config".to_string(), args.configs.join(format!("{}.ron", a.config.name)))).collect();
-    let mut networks: Vec<(&str, &Path)> = vec![("pre-trained MN", &pretrained.mn), ("random MN", &random.mn)];
+    let mut networks_used: Vec<(&str, &Path)> = vec![("pre-trained MN", &pretrained.mn), ("random MN", &random.mn)];
     if let Some(path) = &cost_to_go {
-        networks.push(("cost-to-go", path));
+        networks_used.push(("cost-to-go", path));
     }
-    inputs.extend(mapless::provenance::dataset_and_networks(&data_prefix, &networks));
+    inputs.extend(mapless::provenance::dataset_and_networks(data_prefix, &networks_used));
     write("provenance.md", &mapless::provenance::provenance_markdown(&inputs)?)?;
     println!("\n{md}");
     println!("wrote {}/{{arms.md, runs.csv, curves_*.png, provenance.md}} in {:.0} s", out.display(), started.elapsed().as_secs_f64());

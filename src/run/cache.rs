@@ -174,3 +174,46 @@ pub fn load_mn_data(prefix: &Path) -> Result<Dataset> {
 pub fn ensure_mn_data(prefix: &Path) -> Result<Dataset> {
     Ok(to_mn_dataset(&ensure_pre_data(prefix)?))
 }
+
+/// The networks the protocols' configs name: the Pre-data set (`data/pre_dataset`), the
+/// pre-trained MN (`results/pretrain`) and the random-weight MN (`results/pretrain_random`), each
+/// made if missing; with `smoke`, tiny pre-trained networks under `out` instead (the tests).
+#[derive(Debug, Clone)]
+pub struct ProtocolNetworks {
+    /// The Pre-data set's path prefix.
+    pub data_prefix: PathBuf,
+    /// The pre-trained MN and CAML.
+    pub pretrained: Pretrained,
+    /// The random-weight MN and CAML (0 iterations).
+    pub random: Pretrained,
+}
+
+impl ProtocolNetworks {
+    /// Makes (or finds) the networks; see [`ProtocolNetworks`].
+    pub fn ensure(smoke: bool, out: &Path) -> Result<ProtocolNetworks> {
+        let data_prefix = PathBuf::from("data/pre_dataset");
+        let data = ensure_mn_data(&data_prefix)?;
+        let (plan, mn_dir, random_dir) = if smoke {
+            (
+                PretrainPlan { mn_iterations: 20, caml_iterations: 10, ..Default::default() },
+                out.join("pretrain"),
+                out.join("pretrain_random"),
+            )
+        } else {
+            (PretrainPlan::default(), PathBuf::from("results/pretrain"), PathBuf::from("results/pretrain_random"))
+        };
+        let pretrained = ensure_pretrained(&mn_dir, &data, plan)?;
+        let random = ensure_pretrained(&random_dir, &data, PretrainPlan { mn_iterations: 0, caml_iterations: 0, ..Default::default() })?;
+        Ok(ProtocolNetworks { data_prefix, pretrained, random })
+    }
+
+    /// Points `config`'s MN at these networks where it names the protocol's (a smoke run's tiny
+    /// networks stand in for them).
+    pub fn substitute(&self, config: &mut crate::config::ExperimentConfig) {
+        if config.train.mn.checkpoint == Path::new("results/pretrain/mn.safetensors") {
+            config.train.mn.checkpoint = self.pretrained.mn.clone();
+        } else if config.train.mn.checkpoint == Path::new("results/pretrain_random/mn.safetensors") {
+            config.train.mn.checkpoint = self.random.mn.clone();
+        }
+    }
+}
