@@ -165,25 +165,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     } else {
         ARMS_WITH_EXTENSIONS.iter().chain(&DYNAMIC_ARMS).copied().collect()
     };
-    let settings = if args.smoke {
-        Settings {
-            statistic_marks: vec![2048, 4096],
-            committed_marks: vec![4096],
-            marks: vec![2048, 4096],
-            budget: 4096,
-            ..Settings::protocol()
-        }
-    } else if args.quick {
-        Settings {
-            statistic_marks: vec![25_000, 50_000],
-            committed_marks: vec![50_000],
-            marks: vec![25_000, 50_000],
-            budget: 50_000,
-            ..Settings::protocol()
-        }
-    } else {
-        Settings::protocol()
-    };
+    let settings = Settings::for_example(args.smoke, args.quick);
 
     // 1. The networks the configs name, made if missing (deterministic: the protocol's files).
     let networks = ProtocolNetworks::ensure(args.smoke, &out)?;

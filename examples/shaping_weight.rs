@@ -104,25 +104,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(if args.quick { "results/shaping_weight_quick" } else { "results/shaping_weight" }));
-    let settings = if args.smoke {
-        Settings {
-            statistic_marks: vec![2048, 4096],
-            committed_marks: vec![4096],
-            marks: vec![2048, 4096],
-            budget: 4096,
-            ..Settings::protocol()
-        }
-    } else if args.quick {
-        Settings {
-            statistic_marks: vec![25_000, 50_000],
-            committed_marks: vec![50_000],
-            marks: vec![25_000, 50_000],
-            budget: 50_000,
-            ..Settings::protocol()
-        }
-    } else {
-        Settings::protocol()
-    };
+    let settings = Settings::for_example(args.smoke, args.quick);
 
     // 1. The arms, from their configs (names checked against what they do).
     let mut arms = weight::load_arms(&args.configs, &args.prefix)?;

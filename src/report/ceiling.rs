@@ -187,6 +187,29 @@ pub struct Settings {
 }
 
 impl Settings {
+    /// A short budget's settings: two marks, at half the budget and at it; S and the committed
+    /// statistic are their mean and the last (the examples' `--quick` at 50k, `--smoke` at 4096).
+    pub fn reduced(budget: u64) -> Settings {
+        Settings {
+            statistic_marks: vec![budget / 2, budget],
+            committed_marks: vec![budget],
+            marks: vec![budget / 2, budget],
+            budget,
+            ..Settings::protocol()
+        }
+    }
+
+    /// The settings of an example's run: `--smoke` (4096 env steps), `--quick` (50k) or the protocol.
+    pub fn for_example(smoke: bool, quick: bool) -> Settings {
+        if smoke {
+            Settings::reduced(4096)
+        } else if quick {
+            Settings::reduced(50_000)
+        } else {
+            Settings::protocol()
+        }
+    }
+
     /// Protocol v3's settings.
     pub fn protocol() -> Settings {
         Settings {
