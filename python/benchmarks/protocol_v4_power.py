@@ -1,7 +1,8 @@
 """Protocol v4's power analysis (issue 37), from the pilots' ledger. Standard library only.
 
     python3 python/benchmarks/protocol_v4_power.py --ledger docs/results/protocol_v4/pilots.csv \
-        --holm 6 --compare "oracle w 1 > ER" --compare "frozen MN w 1 > random MN w 1" ...
+        --holm 7 --compare "oracle w 1 > ER" --compare "frozen MN w 1 > random MN w 1" ... \
+        [--ledger docs/results/protocol_v3/runs.csv --alias "S: ER=ER" --only-maps t_map_1_v2 dynamic_map_v2]
 
 Each pilot run's statistic is its ledger row's `s` (v3's S: the mean deterministic success over the
 marks 25k, 50k, 100k and 200k). A map set is a map, or a trap family (`trap_v1_*` maps pooled).
@@ -31,32 +32,52 @@ def map_set(name):
     return family if family.startswith("trap_v") and index.isdigit() else name
 
 
-def read_ledger(path):
-    values = {}
-    with open(path, newline="") as f:
+def read_ledger(path, values, aliases, only_maps=None):
+    """Adds the ledger's S per (arm, map set) to `values`; arms renamed by `aliases`."""
+    try:
+        f = open(path, newline="")
+    except OSError as e:
+        raise SystemExit(f"{path}: {e.strerror}")
+    with f:
         for row in csv.DictReader(f):
+            if only_maps is not None and row.get("map") not in only_maps:
+                continue
             try:
                 s = float(row["s"])
-            except (KeyError, ValueError):
+            except (KeyError, TypeError, ValueError):
                 raise SystemExit(f"{path}: field s: `{row.get('s')}` is not a number (arm {row.get('arm')}, seed {row.get('seed')})")
-            values.setdefault((row["arm"], map_set(row["map"])), []).append(s)
+            arm = aliases.get(row["arm"], row["arm"])
+            values.setdefault((arm, map_set(row["map"])), []).append(s)
     return values
+
+
+def parse_alias(text):
+    old, sep, new = text.partition("=")
+    if not sep or not old.strip() or not new.strip():
+        raise SystemExit(f"--alias `{text}`: expected 'OLD=NEW'")
+    return old.strip(), new.strip()
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--ledger", default="docs/results/protocol_v4/pilots.csv")
+    ap.add_argument("--ledger", action="append", help="a ledger (repeatable; default: the v4 pilots' ledger)")
+    ap.add_argument("--alias", action="append", default=[], metavar="'OLD=NEW'", help="rename an arm of the ledgers")
+    ap.add_argument("--only-maps", nargs="+", help="keep only these maps' rows of every ledger after the first")
     ap.add_argument("--compare", action="append", required=True, metavar="'A > B'",
                     help="arm labels as the ledger writes them, e.g. 'oracle w 1 > ER'")
     ap.add_argument("--holm", type=int, required=True, help="the size of the comparison's Holm family (its strictest step is α/k)")
     ap.add_argument("--sims", type=int, default=4000)
     ap.add_argument("--seed", type=int, default=4)
     args = ap.parse_args()
-    values = read_ledger(args.ledger)
+    ledgers = args.ledger or ["docs/results/protocol_v4/pilots.csv"]
+    aliases = dict(parse_alias(a) for a in args.alias)
+    values = {}
+    for k, path in enumerate(ledgers):
+        read_ledger(path, values, aliases, None if k == 0 else set(args.only_maps or []) or None)
     sets = sorted({s for (_, s) in values})
     rng = random.Random(args.seed)
     alpha = 0.05 / args.holm
-    print(f"ledger {args.ledger}; {args.sims} simulations per cell, seed {args.seed}; Holm family of {args.holm} (α/k = {alpha:.5f})\n")
+    print(f"ledgers {', '.join(ledgers)}; {args.sims} simulations per cell, seed {args.seed}; Holm family of {args.holm} (α/k = {alpha:.5f})\n")
     print("| comparison | map set | pilot runs A / B | pilot mean S, A / B | power at n = " + " / ".join(map(str, N_GRID))
           + f" (α/{args.holm}) | n for 80 % at α/{args.holm} |")
     print("|---|---|---|---|---|---|")
