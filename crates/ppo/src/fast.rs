@@ -31,7 +31,7 @@ impl Dense {
             }
         }
         if let Some(a) = activation {
-            y.iter_mut().for_each(|v| *v = a.apply(*v));
+            a.apply_in_place(y);
         }
     }
 }

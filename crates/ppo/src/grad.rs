@@ -122,14 +122,14 @@ fn mlp_forward(layers: &[LayerOff], activation: Activation, p: &[f32], b: usize,
         // Y = X Wᵀ (W is [out][inp]: Wᵀ has row stride 1, column stride inp), then + bias, activation.
         matmul(b, out, inp, y, x, inp, 1, &p[lay.w..lay.w + out * inp], 1, inp);
         let bias = &p[lay.b..lay.b + out];
-        let hidden = l + 1 < n;
         for yr in y.chunks_exact_mut(out) {
             for (v, &bb) in yr.iter_mut().zip(bias) {
                 *v += bb;
-                if hidden {
-                    *v = activation.apply(*v);
-                }
             }
+        }
+        if l + 1 < n {
+            // One pass over the whole layer: tanh runs eight lanes at a time.
+            activation.apply_in_place(&mut y[..b * out]);
         }
     }
 }

@@ -15,6 +15,7 @@ pub mod normalize;
 pub mod optim;
 pub mod pendulum;
 pub mod space;
+pub mod tanh;
 
 pub use agent::{ActOutput, PpoAgent, UpdateStats};
 pub use buffer::{Batch, BufferStep, RolloutBuffer};

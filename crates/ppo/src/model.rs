@@ -29,7 +29,16 @@ impl Activation {
     pub fn apply(self, x: f32) -> f32 {
         match self {
             Activation::Relu => x.max(0.0),
-            Activation::Tanh => x.tanh(),
+            Activation::Tanh => crate::tanh::tanh(x),
+        }
+    }
+
+    /// The activation of every value of `xs`, in place (tanh eight lanes at a time).
+    #[inline]
+    pub fn apply_in_place(self, xs: &mut [f32]) {
+        match self {
+            Activation::Relu => xs.iter_mut().for_each(|v| *v = v.max(0.0)),
+            Activation::Tanh => crate::tanh::tanh_lanes(xs),
         }
     }
 
