@@ -76,6 +76,10 @@ struct Args {
     /// back to it.
     #[arg(long)]
     ledger: Option<PathBuf>,
+    /// An earlier protocol's ledger (v3's `runs.csv`) to set each arm beside the same potential
+    /// at the paper's weight: exploratory, no verdict.
+    #[arg(long, value_name = "LEDGER")]
+    against_paper: Option<PathBuf>,
 }
 
 /// `--quick`'s and `--smoke`'s arms: (potential, weight) of the T-MAP 2 v2 configs.
@@ -191,6 +195,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         settings.bootstrap_seed
     ));
     md.push_str(&weight::arms_markdown(&runs, &arms, &settings)?);
+    if !runs.is_empty() {
+        md.push_str(&weight::ends_markdown(&runs, &arms, &settings)?);
+    }
     let best = weight::best_weights(&runs, &arms, &settings, TIE)?;
     md.push_str(&weight::best_weights_markdown(&best, TIE));
     md.push_str(&format!("\n**Headroom** (the best-weight oracle's mean S minus ER's; a map set needs ≥ {HEADROOM} to stay in v4)\n\n"));
@@ -208,6 +215,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         md.push_str(&weight::claims_markdown(&weight::decide_claims(&runs, &arms, &claims, &settings)?));
         md.push_str(&weight::recovery_markdown(&runs, &arms, &settings)?);
     }
+    if let Some(path) = &args.against_paper {
+        let earlier = ceiling::read_ledger(path, &settings)?;
+        md.push_str(&weight::against_paper_markdown(&runs, &arms, &earlier, &settings)?);
+    }
     std::fs::create_dir_all(&out)?;
     let write = |name: &str, text: &str| {
         mapless::output::write(out.join(name), text.as_bytes()).map_err(|e| format!("{}: {e}", out.join(name).display()))
@@ -219,6 +230,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     write("runs.csv", &table)?;
     if let Some(path) = &args.ledger {
         mapless::output::write(path, table.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    let km = weight::km_panels(&runs, &arms, &settings)?;
+    if !km.is_empty() {
+        save_panels(out.join("kaplan_meier.png"), &km, 520, 400)?;
     }
     for set in weight::map_sets(&arms) {
         let panels = weight::panels(&runs, &arms, &settings, &set);
@@ -235,6 +250,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     inputs.extend(mapless::provenance::dataset_and_networks(data_prefix, &networks_used));
     write("provenance.md", &mapless::provenance::provenance_markdown(&inputs)?)?;
     println!("\n{md}");
-    println!("wrote {}/{{arms.md, runs.csv, curves_*.png, provenance.md}} in {:.0} s", out.display(), started.elapsed().as_secs_f64());
+    println!(
+        "wrote {}/{{arms.md, runs.csv, curves_*.png, kaplan_meier.png, provenance.md}} in {:.0} s",
+        out.display(),
+        started.elapsed().as_secs_f64()
+    );
     Ok(())
 }

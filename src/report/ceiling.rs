@@ -748,19 +748,7 @@ pub fn arms_markdown(runs: &[MarkedRun], arms: &[Arm], settings: &Settings) -> R
         md.push_str(&format!(" {}k |", m / 1000));
     }
     md.push_str(&format!("\n|---|---|---|---|{}\n", "---|".repeat(settings.marks.len())));
-    let mut ends = String::from("**How runs end**\n\n| map | arm | runs | at 0 % at the budget |");
-    for s in END_STATES {
-        ends.push_str(&format!(" {} |", end_state_label(s)));
-    }
-    ends.push_str(&format!(
-        " median first mark ≥ {:.0} % (KM) | median wall time |\n|---|---|---|---|{}---|---|\n",
-        100.0 * settings.solve_threshold,
-        "---|".repeat(END_STATES.len())
-    ));
-    let wilson = |k: usize, n: usize| -> Result<String> {
-        let ci = rlstats::wilson_interval(k, n, 0.95).map_err(|e| stats_err("Wilson", e))?;
-        Ok(format!("{k} / {n} ({:.0} %, {:.0}–{:.0})", 100.0 * ci.point, 100.0 * ci.lo, 100.0 * ci.hi))
-    };
+    let mut ends = format!("**How runs end**\n\n| map | arm | runs |{}\n|---|---|---|{}\n", ends_header(settings), ends_separator());
     for map in MAPS {
         for arm in arms.iter().filter(|a| a.maps.contains(&map)) {
             let these = arm_of(runs, arm.label, map);
@@ -780,31 +768,65 @@ pub fn arms_markdown(runs: &[MarkedRun], arms: &[Arm], settings: &Settings) -> R
                 md.push_str(&format!(" {} / {:.0} % |", pct_ci(&bootstrap_mean(&at, settings.bootstrap_seed)?), 100.0 * iqm));
             }
             md.push('\n');
-            let last = settings.marks.last().copied().unwrap_or(settings.budget);
-            let stuck = these.iter().filter(|r| r.success.get(&last).is_some_and(|&s| s == 0.0)).count();
-            ends.push_str(&format!("| {map} | {} | {n} | {} |", arm.label, wilson(stuck, n)?));
-            for state in END_STATES {
-                let k = these.iter().filter(|r| r.end_state == Some(state)).count();
-                ends.push_str(&format!(" {} |", wilson(k, n)?));
-            }
-            let km = kaplan_meier(&these, settings)?;
-            let median = km.iter().find(|p| p.1 >= 0.5).map_or("not reached".to_string(), |p| format!("{}k", p.0 as u64 / 1000));
-            let walls: Vec<f64> = these.iter().map(|r| r.wall_seconds).collect();
-            let wall = rlstats::median(&walls).map_err(|e| stats_err("wall time", e))?;
-            ends.push_str(&format!(" {median} | {wall:.0} s |\n"));
+            ends.push_str(&format!("| {map} | {} | {n} |{}\n", arm.label, ends_cells(&these, settings)?));
         }
     }
     md.push('\n');
     md.push_str(&ends);
-    md.push_str(&format!(
+    md.push_str(&ends_footnote(settings));
+    Ok(md)
+}
+
+/// The columns of a "How runs end" table after its leading ones (stuck, each end state, the
+/// Kaplan–Meier median, the median wall time), as `| … |` cells.
+pub fn ends_header(settings: &Settings) -> String {
+    let mut h = String::from(" at 0 % at the budget |");
+    for s in END_STATES {
+        h.push_str(&format!(" {} |", end_state_label(s)));
+    }
+    h.push_str(&format!(" median first mark ≥ {:.0} % (KM) | median wall time |", 100.0 * settings.solve_threshold));
+    h
+}
+
+/// The separator cells under [`ends_header`].
+pub fn ends_separator() -> String {
+    format!("---|{}---|---|", "---|".repeat(END_STATES.len()))
+}
+
+/// One arm's cells under [`ends_header`]: the runs at 0 % at the last mark and each end state, as
+/// counts with Wilson 95 % CIs, the Kaplan–Meier median of the first mark at the solve threshold,
+/// and the median wall time.
+pub fn ends_cells(these: &[&MarkedRun], settings: &Settings) -> Result<String> {
+    let n = these.len();
+    let wilson = |k: usize| -> Result<String> {
+        let ci = rlstats::wilson_interval(k, n, 0.95).map_err(|e| stats_err("Wilson", e))?;
+        Ok(format!("{k} / {n} ({:.0} %, {:.0}–{:.0})", 100.0 * ci.point, 100.0 * ci.lo, 100.0 * ci.hi))
+    };
+    let last = settings.marks.last().copied().unwrap_or(settings.budget);
+    let stuck = these.iter().filter(|r| r.success.get(&last).is_some_and(|&s| s == 0.0)).count();
+    let mut cells = format!(" {} |", wilson(stuck)?);
+    for state in END_STATES {
+        let k = these.iter().filter(|r| r.end_state == Some(state)).count();
+        cells.push_str(&format!(" {} |", wilson(k)?));
+    }
+    let km = kaplan_meier(these, settings)?;
+    let median = km.iter().find(|p| p.1 >= 0.5).map_or("not reached".to_string(), |p| format!("{}k", p.0 as u64 / 1000));
+    let walls: Vec<f64> = these.iter().map(|r| r.wall_seconds).collect();
+    let wall = rlstats::median(&walls).map_err(|e| stats_err("wall time", e))?;
+    cells.push_str(&format!(" {median} | {wall:.0} s |"));
+    Ok(cells)
+}
+
+/// What the columns of [`ends_header`] mean.
+pub fn ends_footnote(settings: &Settings) -> String {
+    format!(
         "\nAt 0 %: deterministic success 0 at the last mark. End states from each run's last {} training episodes \
          (`EndStateRule::default()`); Wilson 95 % CIs. Kaplan–Meier: the first mark at which a run's success is ≥ {:.0} %, \
          censored at {}k env steps.\n",
         EndStateRule::default().window,
         100.0 * settings.solve_threshold,
         settings.budget / 1000
-    ));
-    Ok(md)
+    )
 }
 
 /// The Kaplan–Meier fraction of `runs` at ≥ the solve threshold by each mark: (mark, fraction).
@@ -817,6 +839,19 @@ fn kaplan_meier(runs: &[&MarkedRun], settings: &Settings) -> Result<Vec<(f64, f6
         })
         .collect();
     Ok(rlstats::kaplan_meier(&obs).map_err(|e| stats_err("Kaplan–Meier", e))?.iter().map(|p| (p.time, p.fraction_solved)).collect())
+}
+
+/// The Kaplan–Meier curve of `runs` as a step line from 0 to the budget, for plotting.
+pub fn kaplan_meier_steps(runs: &[&MarkedRun], settings: &Settings) -> Result<Points> {
+    let mut steps = vec![(0.0, 0.0)];
+    let mut last = 0.0;
+    for (t, f) in kaplan_meier(runs, settings)? {
+        steps.push((t, last));
+        steps.push((t, f));
+        last = f;
+    }
+    steps.push((settings.budget as f64, last));
+    Ok(steps)
 }
 
 /// Two rows of panels, one per map: the mean success against env steps with its 95 % bootstrap
@@ -843,15 +878,7 @@ pub fn panels(runs: &[MarkedRun], arms: &[Arm], settings: &Settings) -> Result<V
             let points: Vec<Points> = these.iter().map(|r| r.success.iter().map(|(&m, &s)| (m as f64, s)).collect()).collect();
             let (mean, band) = figures::mean_and_ci_band(&points, settings.bootstrap_seed);
             chart = chart.series(Series { label: format!("{} ({} runs)", arm.label, these.len()), points: mean, band: Some(band) });
-            let mut steps = vec![(0.0, 0.0)];
-            let mut last = 0.0;
-            for (t, f) in kaplan_meier(&these, settings)? {
-                steps.push((t, last));
-                steps.push((t, f));
-                last = f;
-            }
-            steps.push((settings.budget as f64, last));
-            km_chart = km_chart.series(Series::new(arm.label.to_string(), steps));
+            km_chart = km_chart.series(Series::new(arm.label.to_string(), kaplan_meier_steps(&these, settings)?));
         }
         if any {
             curves.push(chart);

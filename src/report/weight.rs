@@ -294,6 +294,117 @@ pub fn arms_markdown(runs: &[MarkedRun], arms: &[WeightArm], settings: &Settings
     Ok(md)
 }
 
+/// How each arm's runs end, per map set: runs stuck at 0 %, end states (Wilson CIs), the
+/// Kaplan–Meier median of the first mark at the solve threshold and the median wall time, as v3
+/// reports them (`report::ceiling::ends_cells`).
+pub fn ends_markdown(runs: &[MarkedRun], arms: &[WeightArm], settings: &Settings) -> Result<String> {
+    use crate::report::ceiling::{ends_cells, ends_footnote, ends_header, ends_separator};
+    let mut md = format!(
+        "\n**How runs end**\n\n| map set | potential | weight | runs |{}\n|---|---|---|---|{}\n",
+        ends_header(settings),
+        ends_separator()
+    );
+    for set in map_sets(arms) {
+        for arm in ordered(arms, &set) {
+            let these = arm.runs(runs);
+            if these.is_empty() {
+                continue;
+            }
+            let _ = writeln!(
+                md,
+                "| {set} | {} | {} | {} |{}",
+                arm.potential.label(),
+                arm.weight.label(),
+                these.len(),
+                ends_cells(&these, settings)?
+            );
+        }
+    }
+    md.push_str(&ends_footnote(settings));
+    Ok(md)
+}
+
+/// Exploratory, without a verdict (PROTOCOL.md, v4 part 2): each arm at its weight against the
+/// earlier protocol's arm of the same potential at the paper's weight on the same map (`earlier`:
+/// v3's ledger rows, labelled `S: <potential>`), as P(A > B) with its 95 % bootstrap CI.
+pub fn against_paper_markdown(runs: &[MarkedRun], arms: &[WeightArm], earlier: &[MarkedRun], settings: &Settings) -> Result<String> {
+    let mut md = String::from(
+        "\n**Against the paper's weight** (exploratory, no verdict): each arm here against v3's arm of the same potential \
+         at the paper's weight on the same map (v3's seeds, learner and marks; another binary). P(A > B) over runs' S, \
+         95 % bootstrap CI.\n\n| map | potential | here: weight, runs, mean S | v3: runs, mean S | P(here > v3) [95 % CI] |\n|---|---|---|---|---|\n",
+    );
+    for set in map_sets(arms) {
+        for arm in ordered(arms, &set) {
+            for map in &arm.maps {
+                let label = format!("S: {}", arm.potential.label());
+                let x: Vec<f64> = arm
+                    .runs(runs)
+                    .iter()
+                    .filter(|r| &r.map == map)
+                    .map(|r| r.statistic(&settings.statistic_marks))
+                    .collect::<Result<_>>()?;
+                let y: Vec<f64> = earlier
+                    .iter()
+                    .filter(|r| r.arm == label && &r.map == map)
+                    .map(|r| r.statistic(&settings.statistic_marks))
+                    .collect::<Result<_>>()?;
+                if x.is_empty() || y.is_empty() {
+                    continue;
+                }
+                let poi = rlstats::probability_of_improvement_ci(
+                    std::slice::from_ref(&x),
+                    std::slice::from_ref(&y),
+                    crate::report::stats::RESAMPLES,
+                    0.95,
+                    settings.bootstrap_seed,
+                )
+                .map_err(|e| crate::report::ceiling::stats_err("P(A > B)", e))?;
+                let _ = writeln!(
+                    md,
+                    "| {map} | {} | {}, {}, {:.1} % | {}, {:.1} % | {:.2} [{:.2}, {:.2}] |",
+                    arm.potential.label(),
+                    arm.weight.label(),
+                    x.len(),
+                    100.0 * mean(&x),
+                    y.len(),
+                    100.0 * mean(&y),
+                    poi.point,
+                    poi.lo,
+                    poi.hi
+                );
+            }
+        }
+    }
+    Ok(md)
+}
+
+/// Kaplan–Meier curves per map set: the fraction of each arm's runs at ≥ the solve threshold
+/// against env steps (one panel per map set).
+pub fn km_panels(runs: &[MarkedRun], arms: &[WeightArm], settings: &Settings) -> Result<Vec<LineChart>> {
+    let mut charts = Vec::new();
+    for set in map_sets(arms) {
+        let mut chart = LineChart::new(
+            format!("{set}: runs at ≥ {:.0} %", 100.0 * settings.solve_threshold),
+            "env steps",
+            "fraction of runs (Kaplan–Meier)",
+        )
+        .y_range(0.0, 1.05);
+        let mut any = false;
+        for arm in ordered(arms, &set) {
+            let these = arm.runs(runs);
+            if these.is_empty() {
+                continue;
+            }
+            any = true;
+            chart = chart.series(Series::new(arm.label.clone(), crate::report::ceiling::kaplan_meier_steps(&these, settings)?));
+        }
+        if any {
+            charts.push(chart);
+        }
+    }
+    Ok(charts)
+}
+
 /// A potential's best weight by the pilots' rule: the per-metre weight with the highest mean S over
 /// its runs on the map sets where every one of its weights was run (pooled); a weight within `tie`
 /// of the best that is smaller wins.
@@ -718,5 +829,26 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("one oracle arm"));
+    }
+
+    #[test]
+    fn how_runs_end_counts_stuck_runs_and_the_paper_comparison_pairs_each_arm_with_v3s() {
+        let arms = vec![arm("x_t2_er", "Er", "").unwrap(), arm("x_t2_oracle_w1", "ErOracle", METRES).unwrap()];
+        let mut runs = Vec::new();
+        for seed in 0..4 {
+            runs.push(run("ER", seed, if seed < 3 { 0.0 } else { 1.0 }));
+            runs.push(run("oracle w 1", seed, 1.0));
+        }
+        let md = ends_markdown(&runs, &arms, &Settings::protocol()).unwrap();
+        // Three of four ER runs at 0 %; the oracle's are all solved at the first mark.
+        assert!(md.contains("| t_map_2_v2 | ER | – | 4 | 3 / 4 (75 %"), "{md}");
+        assert!(md.contains("| t_map_2_v2 | oracle | w 1 | 4 | 0 / 4 (0 %"), "{md}");
+        assert!(md.contains("| 25k | 1 s |"), "{md}");
+        // v3's oracle at the paper's weight: two runs at 0.5; every run here beats both.
+        let earlier = vec![run("S: oracle", 1000, 0.5), run("S: oracle", 1001, 0.5), run("S: frozen MN", 1000, 0.9)];
+        let md = against_paper_markdown(&runs, &arms, &earlier, &Settings::protocol()).unwrap();
+        assert!(md.contains("| t_map_2_v2 | oracle | w 1, 4, 100.0 % | 2, 50.0 % | 1.00 [1.00, 1.00] |"), "{md}");
+        assert!(!md.contains("frozen MN"), "no frozen MN arm here: {md}");
+        assert!(!md.contains("| t_map_2_v2 | ER |"), "ER has no v3 row labelled `S: ER` here: {md}");
     }
 }
