@@ -226,10 +226,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     write("arms.md", &md)?;
     let mut all = runs.clone();
     all.extend(others);
+    // The ledger's rows keep their order and new rows go at its end: a ledger commit adds lines.
+    ceiling::in_ledger_order(&mut all, &ledger);
     let table = ceiling::runs_csv(&all, &settings)?;
     write("runs.csv", &table)?;
     if let Some(path) = &args.ledger {
-        mapless::output::write(path, table.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
+        // Rewritten only when a row was added, so `--analyse` leaves an unchanged ledger alone.
+        if std::fs::read_to_string(path).ok().as_deref() != Some(table.as_str()) {
+            mapless::output::write(path, table.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
+        }
     }
     let km = weight::km_panels(&runs, &arms, &settings)?;
     if !km.is_empty() {

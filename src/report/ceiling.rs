@@ -434,6 +434,19 @@ pub fn merge_ledger(local: Vec<MarkedRun>, ledger: &[MarkedRun]) -> Result<Vec<M
     Ok(runs)
 }
 
+/// Puts `runs` in the ledger's row order, runs the ledger lacks after them in their own order
+/// (stable), so that writing a ledger back adds rows at its end instead of reshuffling it.
+pub fn in_ledger_order(runs: &mut [MarkedRun], ledger: &[MarkedRun]) {
+    let position: std::collections::HashMap<(&str, &str, u64), usize> =
+        ledger.iter().enumerate().map(|(k, r)| ((r.arm.as_str(), r.map.as_str(), r.seed), k)).collect();
+    let keys: Vec<usize> =
+        runs.iter().map(|r| position.get(&(r.arm.as_str(), r.map.as_str(), r.seed)).copied().unwrap_or(usize::MAX)).collect();
+    let mut order: Vec<usize> = (0..runs.len()).collect();
+    order.sort_by_key(|&k| keys[k]);
+    let sorted: Vec<MarkedRun> = order.iter().map(|&k| runs[k].clone()).collect();
+    runs.clone_from_slice(&sorted);
+}
+
 fn arm_of<'a>(runs: &'a [MarkedRun], arm: &str, map: &str) -> Vec<&'a MarkedRun> {
     runs.iter().filter(|r| r.arm == arm && r.map == map).collect()
 }
@@ -1128,5 +1141,16 @@ mod tests {
         assert!(read_marks(dir.path()).unwrap_err().to_string().contains("row 1"));
         std::fs::write(dir.path().join("marks.csv"), "mark,env_steps,success_rate\n25000,26624,0.5\n50000,51200,1\n").unwrap();
         assert_eq!(read_marks(dir.path()).unwrap(), [(25_000, 0.5), (50_000, 1.0)].into_iter().collect());
+    }
+
+    #[test]
+    fn a_ledger_written_back_keeps_its_row_order_and_appends_new_rows() {
+        let ledger = vec![run("B", "m", 2, &[]), run("A", "m", 1, &[]), run("B", "m", 1, &[])];
+        // The analysis lists its runs in config order, with one run the ledger lacks in between.
+        let mut runs =
+            vec![run("A", "m", 1, &[]), run("A", "m", 9, &[]), run("B", "m", 1, &[]), run("B", "m", 2, &[]), run("C", "m", 0, &[])];
+        in_ledger_order(&mut runs, &ledger);
+        let keys: Vec<(&str, u64)> = runs.iter().map(|r| (r.arm.as_str(), r.seed)).collect();
+        assert_eq!(keys, [("B", 2), ("A", 1), ("B", 1), ("A", 9), ("C", 0)]);
     }
 }
