@@ -1,0 +1,111 @@
+#!/usr/bin/env python3
+"""The docs' paths, beside md-dead-link-check's links (issue 39, item 5).
+
+md-dead-link-check (run by .ci/run) checks every relative link and #anchor in every committed
+Markdown file. This script checks what is not a link:
+  - every `docs/results/...` path named anywhere in a committed Markdown file exists;
+  - every `assets/experiments/...ron` config named in a command (a code span or a code block) exists.
+A `{a,b}` in a path is expanded, `*` is a glob, and a placeholder (`$CONFIG`, an all-capitals word
+such as ABLATION or EXAMPLE) matches any name; a path cut by an ellipsis (…) is checked up to it.
+Exit status 1, naming the file, the line and the path, if one does not exist.
+"""
+import glob
+import itertools
+import os
+import re
+import subprocess
+import sys
+
+from markdown_it import MarkdownIt
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PATH_CHARS = r"[A-Za-z0-9_./{},*$…+-]"
+RESULTS_PATH = re.compile(r"(?<![\w/.])docs/results/" + PATH_CHARS + "*")
+CONFIG_PATH = re.compile(r"(?<![\w/.])assets/experiments/" + PATH_CHARS + r"*?\.ron(?![\w])")
+
+
+def committed_markdown():
+    out = subprocess.run(["git", "ls-files", "*.md"], cwd=ROOT, check=True, capture_output=True, text=True)
+    return [f for f in out.stdout.split("\n") if f]
+
+
+def expand_braces(path):
+    m = re.search(r"\{([^{}]*)\}", path)
+    if not m:
+        return [path]
+    return list(itertools.chain.from_iterable(
+        expand_braces(path[: m.start()] + alt + path[m.end():]) for alt in m.group(1).split(",")))
+
+
+def to_glob(path):
+    """A pattern for a path as the docs write it; None if nothing of it can be checked."""
+    path = path.rstrip(".,;:")
+    if "…" in path:
+        path = path[: path.index("…")]
+        path = path[: path.rfind("/") + 1] if "/" in path else ""
+    parts = []
+    for seg in path.split("/"):
+        if "$" in seg:
+            seg = re.sub(r"\$\{?[A-Za-z_]+\}?", "*", seg)
+        seg = re.sub(r"\b[A-Z][A-Z_]{2,}\b", "*", seg)
+        parts.append(seg)
+    return "/".join(parts) or None
+
+
+def exists(pattern):
+    full = os.path.join(ROOT, pattern)
+    if any(c in pattern for c in "*?["):
+        return bool(glob.glob(full))
+    return os.path.exists(full)
+
+
+def code_texts(text):
+    """(first line, text) of every code span and code block, by markdown-it-py."""
+    md = MarkdownIt("commonmark").enable("table")
+    for tok in md.parse(text):
+        if tok.type in ("fence", "code_block"):
+            yield tok.map[0] + 1, tok.content
+        elif tok.type == "inline":
+            for child in tok.children or []:
+                if child.type == "code_inline":
+                    yield tok.map[0] + 1, child.content
+
+
+def check(files):
+    failures = []
+    n_results = n_configs = 0
+    for f in files:
+        text = open(os.path.join(ROOT, f), encoding="utf-8").read()
+        for lineno, line in enumerate(text.split("\n"), 1):
+            for m in RESULTS_PATH.finditer(line):
+                for p in expand_braces(m.group(0)):
+                    g = to_glob(p)
+                    if g is None:
+                        continue
+                    n_results += 1
+                    if not exists(g):
+                        failures.append(f"{f}:{lineno}: no such path: {p}")
+        for lineno, code in code_texts(text):
+            for m in CONFIG_PATH.finditer(code):
+                for p in expand_braces(m.group(0)):
+                    g = to_glob(p)
+                    if g is None:
+                        continue
+                    n_configs += 1
+                    if not exists(g):
+                        failures.append(f"{f}:{lineno}: no such experiment config: {p}")
+    return failures, n_results, n_configs
+
+
+def main():
+    files = sys.argv[1:] or committed_markdown()
+    failures, n_results, n_configs = check(files)
+    for line in failures:
+        print(line)
+    print(f"check_docs: {len(files)} Markdown files, {n_results} docs/results paths, "
+          f"{n_configs} config paths in commands, {len(failures)} missing")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
