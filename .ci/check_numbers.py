@@ -27,6 +27,15 @@ ANSWER = "docs/RESULTS.md"
 
 # (study page, old text, new text): sentences found wrong and corrected, each with a note on the page.
 CORRECTIONS = [
+    ("docs/studies/protocol_v3.md",
+     "a policy that solves T-MAP 1 v2 (all 20 ER\n  runs at 99–100 %) reaches",
+     "a policy that solves T-MAP 1 v2 (all 20 ER\n  runs at 97–100 % at 200k, 19 of them at 99–100 %; *corrected on 2026-12-24, issue 39: this said\n"
+     "  \"all 20 ER runs at 99–100 %\", but seed 1019 is at 97 %*) reaches"),
+    ("docs/studies/cost_to_go.md",
+     "  Every shaped arm, the cost-to-go included, leaves a few runs hovering (2 of 20), so R is\n  meaningless there",
+     "  Every arm with a learned potential, the cost-to-go included, leaves a few runs hovering (the\n"
+     "  frozen MN 3 of 20, the random MN and the cost-to-go 2, the fine-tuned MN 1; *corrected on\n"
+     "  2026-12-24, issue 39: this said \"every shaped arm … 2 of 20\"*), so R is\n  meaningless there"),
 ]
 
 NUMBER = re.compile(r"(?<![\w.])\d+(?:\.\d+)?(?:e[-−]?\d+)?(?![\w])")
