@@ -24,6 +24,8 @@ OLD_RESULTS = "f8ba252"   # the last commit of docs/RESULTS.md as a journal
 OLD_PROTOCOL = "099f656"  # the last commit of docs/PROTOCOL.md with the registrations in it
 STUDIES = "docs/studies"
 ANSWER = "docs/RESULTS.md"
+# Ledgers of runs still in progress: blind until every run is in, so never read as a source here.
+BLIND = {"docs/results/protocol_v4/runs.csv"}
 
 # (study page, old text, new text): sentences found wrong and corrected, each with a note on the page.
 CORRECTIONS = [
@@ -139,6 +141,8 @@ def resolve(target, base):
     if not p or re.match(r"^[a-z]+:", p):
         return None
     full = os.path.normpath(os.path.join(os.path.dirname(base), p))
+    if full in BLIND:
+        return None
     return full if os.path.isfile(os.path.join(ROOT, full)) and not full.endswith(".png") else None
 
 
