@@ -4,9 +4,11 @@
 //!
 //! * one fine-tuning episode: 2-way 20-shot, 40 support + 10 query windows, forward + backward + Adam;
 //! * one pre-training iteration (20 pooled episodes);
-//! * online φ per env step, 1 env and batched over 16 envs;
+//! * online φ per env step, 1 env and batched over 16 envs, and over 8 envs' episode snapshots one
+//!   env at a time (as step-based rollouts score it);
 //! * CAML: one adaptation (10 SGD steps on 5 + 5 windows) and one meta step;
-//! * the rate `gemm` sustains on the encoder's largest product, the yardstick for "near the floor";
+//! * the rate `gemm` sustains on the encoder's largest product, and the FMA peak of one core: the
+//!   yardsticks for "near the floor";
 //! * with `--full`, a full default pre-training run on a Pre-data-set-sized synthetic set.
 
 use std::time::Instant;
@@ -120,6 +122,37 @@ fn gemm_gflops(m: usize, k: usize, n: usize) -> f64 {
     2.0 * (m * k * n) as f64 / median(times) / 1e9
 }
 
+/// The machine's FMA peak on one core: 12 independent chains of 8-wide fused multiply-adds in
+/// registers, no memory traffic (the rate no kernel can beat; `None` without AVX2 and FMA).
+fn fma_peak_gflops() -> Option<f64> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::*;
+        #[target_feature(enable = "avx2,fma")]
+        fn chains(rounds: usize) -> f64 {
+            let (b, w) = (_mm256_set1_ps(0.999), _mm256_set1_ps(1e-4));
+            let mut acc = [_mm256_set1_ps(0.1); 12];
+            let t0 = Instant::now();
+            for _ in 0..rounds {
+                for _ in 0..1000 {
+                    for a in acc.iter_mut() {
+                        *a = _mm256_fmadd_ps(*a, b, w);
+                    }
+                }
+                // keeps the chains alive without a store per step
+                acc = std::hint::black_box(acc);
+            }
+            (rounds * 1000 * 12 * 16) as f64 / t0.elapsed().as_secs_f64() / 1e9
+        }
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+            // SAFETY: the CPU has the features `chains` is compiled for (checked just now).
+            let rates: Vec<f64> = (0..5).map(|_| unsafe { chains(20_000) }).collect();
+            return Some(median(rates));
+        }
+    }
+    None
+}
+
 fn main() -> Result<()> {
     let Args { mode, full, online_only, envs, repeats } = Args::parse();
     let mode = match mode {
@@ -196,6 +229,28 @@ fn main() -> Result<()> {
         }
         row(&format!("φ per env step, {num_envs} env(s) batched"), per_env[0], per_env[1], phi_flops, "µs");
     }
+    // φ as step-based rollouts score it: each env's episode under its own snapshot, one env at a time
+    for num_envs in [8usize] {
+        let mut per_env = [0.0; 2];
+        for (path, candle) in [false, true].into_iter().enumerate() {
+            let scorer_cfg = ScorerConfig { candle_autograd: candle, ..ScorerConfig::default() };
+            let sc = MnScorer::new(MatchingNetwork::seeded(&cfg.model)?, data.clone(), num_envs, scorer_cfg)?;
+            let mut episodes = (0..num_envs).map(|_| sc.begin_episode()).collect::<Result<Vec<_>>>()?;
+            let t = &data.trajectories[0];
+            let mut times = vec![];
+            for step in 0..steps {
+                let s = step % t.len;
+                let (scan, extra) = (&t.scans[s * 90..(s + 1) * 90], &t.extras[s * 2..(s + 1) * 2]);
+                let t0 = Instant::now();
+                for episode in episodes.iter_mut() {
+                    sc.step_episode(episode, scan, extra)?;
+                }
+                times.push(t0.elapsed().as_secs_f64());
+            }
+            per_env[path] = median(times[steps / 10..].to_vec()) / num_envs as f64;
+        }
+        row(&format!("φ per env step, {num_envs} envs' episode snapshots"), per_env[0], per_env[1], phi_flops, "µs");
+    }
 
     if !online_only {
         // fine-tuning on L′ (Algorithm 2 line 13): 40 new-map trajectories, one epoch
@@ -251,6 +306,9 @@ fn main() -> Result<()> {
         enc.lstm_hidden,
         enc.lstm_hidden
     );
+    if let Some(peak) = fma_peak_gflops() {
+        println!("FMA peak, one core (12 register chains of 8-wide FMAs, no memory): {peak:.1} GFLOPS");
+    }
 
     if full {
         let t0 = Instant::now();

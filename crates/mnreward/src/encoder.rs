@@ -16,6 +16,8 @@
 //!
 //! Default size: 128 320 parameters (LSTM 107 008, scan dense 20 544, convs 704, goal 64).
 
+use std::sync::Arc;
+
 use candle_core::{Device, Tensor};
 use candle_nn::VarBuilder;
 
@@ -402,7 +404,9 @@ impl Encoder {
 
 /// The weights an [`OnlineEncoder`] computes with: the [`crate::kernels`], or candle (the reference).
 enum OnlineWeights {
-    Kernels(Box<FlatEncoder>, Box<Workspace>),
+    /// Shared, never written: every episode begun under one version of the weights reads the same
+    /// copy, so that eight envs' snapshots are 0.5 MB of weights in cache, not 4 MB.
+    Kernels(Arc<FlatEncoder>, Box<Workspace>),
     Candle(EncoderWeights),
 }
 
@@ -421,7 +425,10 @@ pub struct OnlineEncoder {
     raw_scans: Vec<Vec<f32>>,
     raw_extras: Vec<Vec<f32>>,
     steps: Vec<usize>,
+    /// Window mode: env `i`'s last `window` input projections, a ring whose oldest row is
+    /// `proj_head[i]` (a step overwrites that row instead of shifting the whole window).
     proj: Vec<Vec<f32>>,
+    proj_head: Vec<usize>,
     h: Vec<f32>,
     c: Vec<f32>,
     candle: bool,
@@ -437,6 +444,7 @@ impl OnlineEncoder {
             raw_extras: vec![Vec::new(); num_envs],
             steps: vec![0; num_envs],
             proj: vec![Vec::new(); num_envs],
+            proj_head: vec![0; num_envs],
             h: Vec::new(),
             c: Vec::new(),
             candle: false,
@@ -456,9 +464,16 @@ impl OnlineEncoder {
 
     /// A fresh state for one env, computing the same way as `self`, with `enc`'s current weights
     /// copied now (it never reloads them: a snapshot, see [`crate::episode`]).
+    ///
+    /// Once `self` has loaded `enc`'s weights (its first step or [`OnlineEncoder::rebuild`], which
+    /// every change of the weights is followed by), the snapshot shares `self`'s copy instead of
+    /// making its own: the values are the same, and one copy stays in cache.
     pub fn for_one_episode(&self, enc: &Encoder) -> Result<OnlineEncoder> {
         let mut one = Self { candle: self.candle, ..Self::new(1) };
-        one.load_weights(enc)?;
+        match &self.weights {
+            Some(OnlineWeights::Kernels(flat, _)) => one.weights = Some(OnlineWeights::Kernels(Arc::clone(flat), Box::default())),
+            _ => one.load_weights(enc)?,
+        }
         Ok(one)
     }
 
@@ -476,6 +491,7 @@ impl OnlineEncoder {
         self.raw_scans[i].clear();
         self.raw_extras[i].clear();
         self.proj[i].clear();
+        self.proj_head[i] = 0;
         Ok(())
     }
 
@@ -483,7 +499,7 @@ impl OnlineEncoder {
         self.weights = Some(if self.candle {
             OnlineWeights::Candle(enc.weights_detached()?)
         } else {
-            OnlineWeights::Kernels(Box::new(enc.flat()?), Box::default())
+            OnlineWeights::Kernels(Arc::new(enc.flat()?), Box::default())
         });
         Ok(())
     }
@@ -521,11 +537,13 @@ impl OnlineEncoder {
                     if self.steps[i] == 0 {
                         // left-pad by repeating the first state
                         self.proj[i] = row.repeat(w);
+                        self.proj_head[i] = 0;
                         self.raw_scans[i] = rs.repeat(w);
                         self.raw_extras[i] = re.repeat(w);
                     } else {
-                        self.proj[i].drain(..g);
-                        self.proj[i].extend_from_slice(row);
+                        let head = self.proj_head[i];
+                        self.proj[i][head * g..(head + 1) * g].copy_from_slice(row);
+                        self.proj_head[i] = (head + 1) % w;
                         self.raw_scans[i].drain(..nb);
                         self.raw_scans[i].extend_from_slice(rs);
                         self.raw_extras[i].drain(..ne);
@@ -570,23 +588,20 @@ impl OnlineEncoder {
         let c = enc.config();
         let (n, hd, w) = (self.num_envs, c.lstm_hidden, c.window);
         let g = 4 * hd;
-        let mut buf = vec![0f32; w * n * g];
-        for i in 0..n {
-            if self.proj[i].len() != w * g {
-                continue; // env never stepped: zero projections (its φ is not meaningful until stepped)
-            }
-            for k in 0..w {
-                buf[(k * n + i) * g..(k * n + i + 1) * g].copy_from_slice(&self.proj[i][k * g..(k + 1) * g]);
-            }
-        }
+        // an env never stepped has zero projections (its φ is not meaningful until stepped)
+        let windows: Vec<Option<(&[f32], usize)>> =
+            self.proj.iter().zip(&self.proj_head).map(|(p, &head)| (p.len() == w * g).then_some((&p[..], head))).collect();
         match self.weights.as_mut().expect("weights loaded") {
-            OnlineWeights::Kernels(flat, ws) => {
-                ws.z = buf;
-                let off: Vec<usize> = (0..=w).map(|k| k * n).collect();
-                flat.recur(&off, ws, None);
-                Ok(ws.h[(w - 1) * n * hd..w * n * hd].to_vec())
-            }
+            OnlineWeights::Kernels(flat, ws) => Ok(flat.recur_windows(&windows, w, ws)),
             OnlineWeights::Candle(wt) => {
+                let mut buf = vec![0f32; w * n * g];
+                for (i, win) in windows.iter().enumerate() {
+                    let Some((ring, head)) = win else { continue };
+                    for k in 0..w {
+                        let slot = (head + k) % w;
+                        buf[(k * n + i) * g..(k * n + i + 1) * g].copy_from_slice(&ring[slot * g..(slot + 1) * g]);
+                    }
+                }
                 let p = Tensor::from_vec(buf, (w, n, g), &Device::Cpu)?;
                 Ok(enc.run_infer(wt, &p)?.flatten_all()?.to_vec1()?)
             }
@@ -609,7 +624,10 @@ impl OnlineEncoder {
             (self.raw_scans[i], self.raw_extras[i]) = (scans, extras);
             let p = p?;
             match c.history {
-                HistoryMode::Window => self.proj[i] = p,
+                HistoryMode::Window => {
+                    self.proj[i] = p;
+                    self.proj_head[i] = 0;
+                }
                 HistoryMode::Episode => {
                     let (h, cc) = match self.weights.as_mut().expect("weights loaded") {
                         OnlineWeights::Kernels(flat, ws) => {

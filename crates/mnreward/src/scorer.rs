@@ -101,6 +101,8 @@ impl MnScorer {
             version: 0,
         };
         s.refresh_support()?;
+        // the weights now, so that every episode's snapshot shares this copy (OnlineEncoder::for_one_episode)
+        s.online.rebuild(s.model.encoder())?;
         Ok(s)
     }
 

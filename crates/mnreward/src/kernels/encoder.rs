@@ -326,6 +326,47 @@ impl FlatEncoder {
         }
     }
 
+    /// The online window's LSTM: `windows[i] = (ring, head)` holds env `i`'s `w` input projections
+    /// (`[w, 4H]`, a ring whose oldest row is `head`; `None`: zeros), run from a zero state; returns
+    /// the last hidden state of each (`[n, H]`).
+    /// The same products and gate math as [`FlatEncoder::recur`] on the time-major packing, so the
+    /// same bits, but one time step's `n` rows at a time in a small scratch: the packed copy of all
+    /// `w · n` rows (400 KB for 8 envs) pushed `W_hh` out of L2 on every step.
+    pub fn recur_windows(&self, windows: &[Option<(&[f32], usize)>], w: usize, ws: &mut Workspace) -> Vec<f32> {
+        let (n, hd) = (windows.len(), self.dims.h);
+        let g4 = 4 * hd;
+        ws.z.resize(n * g4, 0.0);
+        for buf in [&mut ws.c, &mut ws.tanh_c, &mut ws.h, &mut ws.h_prev, &mut ws.c_prev] {
+            buf.resize(n * hd, 0.0);
+        }
+        ws.c_prev.fill(0.0);
+        for k in 0..w {
+            for (i, win) in windows.iter().enumerate() {
+                let dst = &mut ws.z[i * g4..(i + 1) * g4];
+                match win {
+                    Some((ring, head)) => {
+                        let slot = (head + k) % w;
+                        dst.copy_from_slice(&ring[slot * g4..(slot + 1) * g4]);
+                    }
+                    None => dst.fill(0.0),
+                }
+            }
+            if k > 0 {
+                // from a zero state the first step has no recurrent product
+                if g4.is_multiple_of(SMALL_COLS) {
+                    small_rows_matmul_acc(&mut ws.z, &ws.h_prev, self.w_hh_t.as_slice(), n, hd, g4);
+                } else {
+                    let w_hh = Mat::new(&self.params[self.dims.w_hh()], g4, hd).t();
+                    matmul(&mut ws.z, g4, Mat::new(&ws.h_prev, n, hd), w_hh, true);
+                }
+            }
+            gates_forward(&mut ws.z, &ws.c_prev, &mut ws.c, &mut ws.tanh_c, &mut ws.h, hd);
+            std::mem::swap(&mut ws.h, &mut ws.h_prev);
+            std::mem::swap(&mut ws.c, &mut ws.c_prev);
+        }
+        ws.h_prev.clone()
+    }
+
     /// Embeddings `[packed.out_rows.len(), H]` of the packed samples; the workspace keeps what
     /// [`FlatEncoder::backward`] needs.
     pub fn forward(&self, packed: &Packed, ws: &mut Workspace) -> Result<Vec<f32>> {
