@@ -18,6 +18,9 @@ import sys
 
 from markdown_it import MarkdownIt
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from config_moves import moved  # noqa: E402
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PATH_CHARS = r"[A-Za-z0-9_./{},*$…+-]"
 RESULTS_PATH = re.compile(r"(?<![\w/.])docs/results/" + PATH_CHARS + "*")
@@ -92,7 +95,9 @@ def check(files):
                     if g is None:
                         continue
                     n_configs += 1
-                    if not exists(g):
+                    # a record of runs already made (docs/results/) may name a config's path from
+                    # before the move into folders: it stays readable where the config now is
+                    if not exists(g) and not (f.startswith("docs/results/") and exists(to_glob(moved(p)))):
                         failures.append(f"{f}:{lineno}: no such experiment config: {p}")
     return failures, n_results, n_configs
 

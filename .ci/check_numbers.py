@@ -19,6 +19,9 @@ import re
 import subprocess
 import sys
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from config_moves import moved  # noqa: E402
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OLD_RESULTS = "f8ba252"   # the last commit of docs/RESULTS.md as a journal
 OLD_PROTOCOL = "099f656"  # the last commit of docs/PROTOCOL.md with the registrations in it
@@ -55,7 +58,8 @@ def git_show(rev, path):
 
 
 def mask_links(text):
-    return LINK_TARGET.sub("](…)", text)
+    """Link targets masked (re-pointed on the move to study pages), config paths as after the move."""
+    return moved(LINK_TARGET.sub("](…)", text))
 
 
 def numbers(text):

@@ -15,7 +15,7 @@
 //! that the ledger also holds must reproduce its row (the same policy sha256 and marks), and the
 //! merged table is written back, so a later session or machine goes on where the last one stopped.
 //!
-//! The protocol's arms are its committed experiment configs, `assets/experiments/protocol_v3_*.ron`,
+//! The protocol's arms are its committed experiment configs, `assets/experiments/protocol_v3/protocol_v3_*.ron`,
 //! trained as `mapless train --config` trains them: finished runs are skipped, so the example
 //! resumes where it stopped, and `--shard i/n` splits the runs across machines or sessions (run
 //! `--analyse` once every shard is in). The networks are made on demand as the configs expect:
@@ -54,7 +54,7 @@ use mapless::run::{parse_shard, run_experiment_specs, shard_runs};
 #[derive(Parser)]
 struct Args {
     /// Where the committed configs are.
-    #[arg(long, default_value = "assets/experiments")]
+    #[arg(long, default_value = "assets/experiments/protocol_v3")]
     configs: PathBuf,
     /// Where the analysis goes (default `results/shaping_ceiling`, `_quick` with `--quick`).
     #[arg(long)]

@@ -174,7 +174,7 @@ fn bad_input_is_one_clear_error_line() {
     assert!(fails(&["pretrain", "--data", s(&d.join("missing")), "--out", s(&d)]).contains("missing.ron"));
     let err = fails(&["train", "--config", s(&bad_map)]);
     assert!(err.contains("bad.ron") && err.lines().count() <= 2, "{err}");
-    assert!(fails(&["train", "--config", "assets/experiments/t_map_1.ron", "--shard", "3/2"]).contains("3/2"));
+    assert!(fails(&["train", "--config", "assets/experiments/examples/t_map_1.ron", "--shard", "3/2"]).contains("3/2"));
     assert!(fails(&["replay", "--run", s(&d), "--map", "t_map_1"]).contains("agent.ron"));
     assert!(fails(&["eval", "--run", s(&d), "--map", "t_map_1"]).contains("agent.ron"));
 }

@@ -89,7 +89,7 @@ enum Command {
     },
     /// Train every run of an experiment config (finished runs are skipped).
     ///
-    /// Example: mapless train --config assets/experiments/t_map_1.ron --jobs 2
+    /// Example: mapless train --config assets/experiments/examples/t_map_1.ron --jobs 2
     Train {
         /// Experiment config (RON).
         #[arg(long)]
@@ -107,7 +107,7 @@ enum Command {
     },
     /// Tables of an experiment's finished runs (merging all shards).
     ///
-    /// Example: mapless report --config assets/experiments/t_map_1.ron
+    /// Example: mapless report --config assets/experiments/examples/t_map_1.ron
     Report {
         /// Experiment config (RON).
         #[arg(long)]
