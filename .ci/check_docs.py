@@ -74,6 +74,14 @@ def code_texts(text):
                     yield tok.map[0] + 1, child.content
 
 
+def patterns(match):
+    """(path as written, glob) for each alternative of a matched path that can be checked."""
+    for p in expand_braces(match.group(0)):
+        g = to_glob(p)
+        if g is not None:
+            yield p, g
+
+
 def check(files):
     failures = []
     n_results = n_configs = 0
@@ -81,19 +89,13 @@ def check(files):
         text = open(os.path.join(ROOT, f), encoding="utf-8").read()
         for lineno, line in enumerate(text.split("\n"), 1):
             for m in RESULTS_PATH.finditer(line):
-                for p in expand_braces(m.group(0)):
-                    g = to_glob(p)
-                    if g is None:
-                        continue
+                for p, g in patterns(m):
                     n_results += 1
                     if not exists(g):
                         failures.append(f"{f}:{lineno}: no such path: {p}")
         for lineno, code in code_texts(text):
             for m in CONFIG_PATH.finditer(code):
-                for p in expand_braces(m.group(0)):
-                    g = to_glob(p)
-                    if g is None:
-                        continue
+                for p, g in patterns(m):
                     n_configs += 1
                     # a record of runs already made (docs/results/) may name a config's path from
                     # before the move into folders: it stays readable where the config now is
