@@ -99,6 +99,36 @@ impl StepLoop<'_, '_> {
     }
 }
 
+impl StepLoop<'_, '_> {
+    /// [`StepLoop::score`] of every env in `steps` (their flats already updated), in their order.
+    /// The MN's episodes go to the potential together: those begun under one version of its
+    /// weights share one read of them (the same bits as one at a time).
+    fn score_stepped(&mut self, envs: &[Env], steps: &[(usize, &Step)]) -> Result<Vec<f32>> {
+        // the oracle's and the cost-to-go's φ (which `score` puts first) are per state
+        let per_state = self.in_flight.iter().any(|f| f.state.is_some());
+        let (Some(p), false) = (self.trainer.potential.as_deref(), per_state) else {
+            return steps.iter().map(|(i, _)| self.score(*i, &envs[*i])).collect();
+        };
+        let beams = self.trainer.env_config.laser.beams;
+        let mut slots: Vec<Option<&mut EpisodePotential>> = self.in_flight.iter_mut().map(|f| f.potential.as_mut()).collect();
+        let (mut episodes, mut scans, mut extras, mut at) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for (k, (i, _)) in steps.iter().enumerate() {
+            // an env without an episode snapshot scores NaN, as `score` does
+            let Some(episode) = slots[*i].take() else { continue };
+            let (scan, extra) = mn_inputs(&self.flats[*i], beams);
+            scans.extend_from_slice(scan);
+            extras.extend_from_slice(&extra);
+            episodes.push(episode);
+            at.push(k);
+        }
+        let mut phis = vec![f32::NAN; steps.len()];
+        for (k, phi) in at.into_iter().zip(p.step_episodes(&mut episodes, &scans, &extras)?) {
+            phis[k] = phi;
+        }
+        Ok(phis)
+    }
+}
+
 impl Controller for StepLoop<'_, '_> {
     type Error = Error;
 
@@ -127,13 +157,15 @@ impl Controller for StepLoop<'_, '_> {
     }
 
     fn observe(&mut self, envs: &[Env], steps: &[(usize, &Step)]) -> Result<()> {
-        for (k, (i, step)) in steps.iter().enumerate() {
-            let clock = Instant::now();
+        let clock = Instant::now();
+        for (i, step) in steps {
             self.flats[*i] = step.observation.to_flat();
-            // φ(s_t) from the snapshot that scored φ(s_{t−1}).
-            let phi_next = self.score(*i, &envs[*i])?;
+        }
+        // φ(s_t) of every env from the snapshot that scored its φ(s_{t−1}).
+        let phis_next = self.score_stepped(envs, steps)?;
+        self.trainer.timings.potential += clock.elapsed().as_secs_f64();
+        for (k, ((i, step), phi_next)) in steps.iter().zip(phis_next).enumerate() {
             let scored = Instant::now();
-            self.trainer.timings.potential += (scored - clock).as_secs_f64();
             let sampled = self.policy.sampled(k);
             let ep = &mut self.in_flight[*i];
             let version = match (&ep.potential, &ep.state) {

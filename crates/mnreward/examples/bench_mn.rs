@@ -250,6 +250,26 @@ fn main() -> Result<()> {
             per_env[path] = median(times[steps / 10..].to_vec()) / num_envs as f64;
         }
         row(&format!("φ per env step, {num_envs} envs' episode snapshots"), per_env[0], per_env[1], phi_flops, "µs");
+        // the same snapshots scored together, as the step loop does (`step_episodes`)
+        for (path, candle) in [false, true].into_iter().enumerate() {
+            let scorer_cfg = ScorerConfig { candle_autograd: candle, ..ScorerConfig::default() };
+            let sc = MnScorer::new(MatchingNetwork::seeded(&cfg.model)?, data.clone(), num_envs, scorer_cfg)?;
+            let mut episodes = (0..num_envs).map(|_| sc.begin_episode()).collect::<Result<Vec<_>>>()?;
+            let t = &data.trajectories[0];
+            let mut times = vec![];
+            for step in 0..steps {
+                let s = step % t.len;
+                let scans: Vec<f32> = (0..num_envs).flat_map(|_| t.scans[s * 90..(s + 1) * 90].iter().copied()).collect();
+                let extras: Vec<f32> = (0..num_envs).flat_map(|_| t.extras[s * 2..(s + 1) * 2].iter().copied()).collect();
+                let mut batch: Vec<&mut _> = episodes.iter_mut().collect();
+                let t0 = Instant::now();
+                let phi = sc.step_episodes(&mut batch, &scans, &extras)?;
+                times.push(t0.elapsed().as_secs_f64());
+                assert_eq!(phi.len(), num_envs);
+            }
+            per_env[path] = median(times[steps / 10..].to_vec()) / num_envs as f64;
+        }
+        row(&format!("φ per env step, {num_envs} envs' episode snapshots, together"), per_env[0], per_env[1], phi_flops, "µs");
     }
 
     if !online_only {

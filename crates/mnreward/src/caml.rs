@@ -522,4 +522,8 @@ impl OnlinePotential for CamlScorer {
     fn step_episode(&self, episode: &mut EpisodePotential, scan: &[f32], extra: &[f32]) -> Result<f32> {
         episode.step(self.fast.encoder(), scan, extra)
     }
+
+    fn step_episodes(&self, episodes: &mut [&mut EpisodePotential], scans: &[f32], extras: &[f32]) -> Result<Vec<f32>> {
+        EpisodePotential::step_each(self.fast.encoder(), episodes, scans, extras)
+    }
 }

@@ -532,24 +532,7 @@ impl OnlineEncoder {
         match c.history {
             HistoryMode::Window => {
                 for i in 0..n {
-                    let row = &pv[i * g..(i + 1) * g];
-                    let (rs, re) = (&scans[i * nb..(i + 1) * nb], &extras[i * ne..(i + 1) * ne]);
-                    if self.steps[i] == 0 {
-                        // left-pad by repeating the first state
-                        self.proj[i] = row.repeat(w);
-                        self.proj_head[i] = 0;
-                        self.raw_scans[i] = rs.repeat(w);
-                        self.raw_extras[i] = re.repeat(w);
-                    } else {
-                        let head = self.proj_head[i];
-                        self.proj[i][head * g..(head + 1) * g].copy_from_slice(row);
-                        self.proj_head[i] = (head + 1) % w;
-                        self.raw_scans[i].drain(..nb);
-                        self.raw_scans[i].extend_from_slice(rs);
-                        self.raw_extras[i].drain(..ne);
-                        self.raw_extras[i].extend_from_slice(re);
-                    }
-                    self.steps[i] += 1;
+                    self.push_window(i, &pv[i * g..(i + 1) * g], &scans[i * nb..(i + 1) * nb], &extras[i * ne..(i + 1) * ne], w);
                 }
                 self.window_embed(enc)
             }
@@ -582,6 +565,90 @@ impl OnlineEncoder {
                 Ok(self.h.clone())
             }
         }
+    }
+
+    /// Window mode: env `i`'s ring takes the new state's projection `row` (its raw state is
+    /// `scan`, `extra`), left-padded by repeating the first state of an episode.
+    fn push_window(&mut self, i: usize, row: &[f32], scan: &[f32], extra: &[f32], w: usize) {
+        let g = row.len();
+        if self.steps[i] == 0 {
+            self.proj[i] = row.repeat(w);
+            self.proj_head[i] = 0;
+            self.raw_scans[i] = scan.repeat(w);
+            self.raw_extras[i] = extra.repeat(w);
+        } else {
+            let head = self.proj_head[i];
+            self.proj[i][head * g..(head + 1) * g].copy_from_slice(row);
+            self.proj_head[i] = (head + 1) % w;
+            self.raw_scans[i].drain(..scan.len());
+            self.raw_scans[i].extend_from_slice(scan);
+            self.raw_extras[i].drain(..extra.len());
+            self.raw_extras[i].extend_from_slice(extra);
+        }
+        self.steps[i] += 1;
+    }
+
+    /// [`OnlineEncoder::step`] for several one-env states at once (episode snapshots, see
+    /// [`OnlineEncoder::for_one_episode`]): `scans` holds one state per encoder, and the result one
+    /// embedding per encoder (`encoders.len() × hidden`), the same bits as `step` on each.
+    ///
+    /// Why: scored one at a time, every LSTM step of every window reads all of `W_hh` for one row.
+    /// Window-mode snapshots that share one copy of the kernels' weights run their windows'
+    /// recurrences together, one read of `W_hh` per time step for all of them; each output is the
+    /// same sequential FMA chain whatever rows lie beside it. The rest go one at a time.
+    pub fn step_each(enc: &Encoder, encoders: &mut [&mut OnlineEncoder], scans: &[f32], extras: &[f32]) -> Result<Vec<f32>> {
+        let c = enc.config();
+        let (nb, ne, hd, w, g) = (c.n_beams, c.n_extra, c.lstm_hidden, c.window, 4 * c.lstm_hidden);
+        let n = encoders.len();
+        if encoders.iter().any(|e| e.num_envs != 1) || scans.len() != n * nb || extras.len() != n * ne {
+            return Err(Error::Invalid(format!(
+                "step_each: {n} one-env encoders take {n} × ({nb} + {ne}) values, got {} + {} (num_envs {:?})",
+                scans.len(),
+                extras.len(),
+                encoders.iter().map(|e| e.num_envs).collect::<Vec<_>>()
+            )));
+        }
+        let mut emb = vec![0f32; n * hd];
+        // groups of encoders that share one copy of the kernels' weights (window mode only)
+        let mut groups: Vec<(*const FlatEncoder, Vec<usize>)> = Vec::new();
+        for (j, e) in encoders.iter_mut().enumerate() {
+            let (scan, extra) = (&scans[j * nb..(j + 1) * nb], &extras[j * ne..(j + 1) * ne]);
+            if e.weights.is_none() {
+                e.load_weights(enc)?;
+            }
+            let shared = match &e.weights {
+                Some(OnlineWeights::Kernels(flat, _)) if c.history == HistoryMode::Window => Some(Arc::as_ptr(flat)),
+                _ => None,
+            };
+            let Some(key) = shared else {
+                emb[j * hd..(j + 1) * hd].copy_from_slice(&e.step(enc, scan, extra)?);
+                continue;
+            };
+            let row = e.project(enc, scan, extra, 1)?;
+            debug_assert_eq!(row.len(), g);
+            e.push_window(0, &row, scan, extra, w);
+            match groups.iter_mut().find(|(k, _)| *k == key) {
+                Some((_, members)) => members.push(j),
+                None => groups.push((key, vec![j])),
+            }
+        }
+        for (_, members) in groups {
+            // the first member's scratch, lent for the group (recur_windows reads nothing left in it)
+            let (flat, mut ws) = match &mut encoders[members[0]].weights {
+                Some(OnlineWeights::Kernels(flat, ws)) => (Arc::clone(flat), std::mem::take(ws)),
+                _ => unreachable!("grouped encoders compute with the kernels"),
+            };
+            let windows: Vec<Option<(&[f32], usize)>> =
+                members.iter().map(|&j| Some((&encoders[j].proj[0][..], encoders[j].proj_head[0]))).collect();
+            let rows = flat.recur_windows(&windows, w, &mut ws);
+            for (r, &j) in members.iter().enumerate() {
+                emb[j * hd..(j + 1) * hd].copy_from_slice(&rows[r * hd..(r + 1) * hd]);
+            }
+            if let Some(OnlineWeights::Kernels(_, slot)) = &mut encoders[members[0]].weights {
+                *slot = ws;
+            }
+        }
+        Ok(emb)
     }
 
     fn window_embed(&mut self, enc: &Encoder) -> Result<Vec<f32>> {

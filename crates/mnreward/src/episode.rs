@@ -63,6 +63,32 @@ impl EpisodePotential {
             ));
         }
         let emb = self.online.step(enc, scan, extra)?;
+        self.phi_of(enc, emb)
+    }
+
+    /// [`EpisodePotential::step`] for several episodes at once (`scans`: one state per episode),
+    /// the same φ bit for bit: episodes begun under one version of the weights run their
+    /// encoders together ([`OnlineEncoder::step_each`]), and each keeps its own head.
+    pub(crate) fn step_each(enc: &Encoder, episodes: &mut [&mut EpisodePotential], scans: &[f32], extras: &[f32]) -> Result<Vec<f32>> {
+        let c = enc.config();
+        let n = episodes.len();
+        if scans.len() != n * c.n_beams || extras.len() != n * c.n_extra {
+            return Err(shape_err(
+                "episode states (beams + extras)",
+                format!("{n} × ({} + {})", c.n_beams, c.n_extra),
+                format!("{} + {}", scans.len(), extras.len()),
+            ));
+        }
+        let emb = {
+            let mut onlines: Vec<&mut OnlineEncoder> = episodes.iter_mut().map(|e| &mut e.online).collect();
+            OnlineEncoder::step_each(enc, &mut onlines, scans, extras)?
+        };
+        let hd = enc.hidden();
+        episodes.iter().zip(emb.chunks_exact(hd)).map(|(e, row)| e.phi_of(enc, row.to_vec())).collect()
+    }
+
+    /// φ from this episode's head for the embedding `emb` (`1 × hidden`) of its history.
+    fn phi_of(&self, enc: &Encoder, emb: Vec<f32>) -> Result<f32> {
         let phi = match &self.head {
             FrozenHead::Attention { support_unit, y, temperature } => attend_phi(&emb, enc.hidden(), support_unit, y, *temperature)[0],
             FrozenHead::AttentionCandle { support_t, y, temperature } => {

@@ -42,6 +42,26 @@ pub trait OnlinePotential {
     /// Feeds the next state of `episode` (`scan`: n_beams, `extra`: n_extra) and returns φ of its
     /// history so far, under the snapshot the episode began with.
     fn step_episode(&self, episode: &mut EpisodePotential, scan: &[f32], extra: &[f32]) -> Result<f32>;
+    /// [`OnlinePotential::step_episode`] for several episodes at once (`scans`: episodes.len() ×
+    /// n_beams, `extras`: episodes.len() × n_extra), the same φ bit for bit. The scorers run the
+    /// episodes that share a snapshot of the weights together, which reads the weights once for
+    /// all of them; this default feeds them one at a time.
+    fn step_episodes(&self, episodes: &mut [&mut EpisodePotential], scans: &[f32], extras: &[f32]) -> Result<Vec<f32>> {
+        let n = episodes.len().max(1);
+        let (nb, ne) = (scans.len() / n, extras.len() / n);
+        if scans.len() != nb * episodes.len() || extras.len() != ne * episodes.len() {
+            return Err(shape_err(
+                "episode states",
+                format!("{} equal rows", episodes.len()),
+                format!("{} + {} values", scans.len(), extras.len()),
+            ));
+        }
+        episodes
+            .iter_mut()
+            .enumerate()
+            .map(|(j, e)| self.step_episode(e, &scans[j * nb..(j + 1) * nb], &extras[j * ne..(j + 1) * ne]))
+            .collect()
+    }
 }
 
 /// Matching-network online scorer.
@@ -311,5 +331,9 @@ impl OnlinePotential for MnScorer {
 
     fn step_episode(&self, episode: &mut EpisodePotential, scan: &[f32], extra: &[f32]) -> Result<f32> {
         episode.step(self.model.encoder(), scan, extra)
+    }
+
+    fn step_episodes(&self, episodes: &mut [&mut EpisodePotential], scans: &[f32], extras: &[f32]) -> Result<Vec<f32>> {
+        EpisodePotential::step_each(self.model.encoder(), episodes, scans, extras)
     }
 }

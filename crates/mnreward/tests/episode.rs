@@ -88,3 +88,68 @@ fn an_episode_state_of_the_wrong_width_is_an_error() {
     let err = scorer.step_episode(&mut episode, &[f32::NAN; NB], &[1.0, 0.0]).unwrap_err().to_string();
     assert!(!err.is_empty());
 }
+
+/// Five episodes, three begun before an update and two after, each on its own trajectory (one
+/// starting late), fed together through `step_episodes` and alone through `step_episode`: the
+/// same bits, step for step.
+fn check_batched(scorer: &mut dyn OnlinePotential, learn: &[Trajectory], probes: &[Trajectory]) {
+    let mut together = vec![scorer.begin_episode().unwrap(), scorer.begin_episode().unwrap(), scorer.begin_episode().unwrap()];
+    let mut alone = vec![scorer.begin_episode().unwrap(), scorer.begin_episode().unwrap(), scorer.begin_episode().unwrap()];
+    for l in learn {
+        scorer.add_trajectory(l.clone()).unwrap();
+    }
+    scorer.update().unwrap();
+    for _ in 0..2 {
+        together.push(scorer.begin_episode().unwrap());
+        alone.push(scorer.begin_episode().unwrap());
+    }
+    let len = probes.iter().map(|t| t.len).min().unwrap();
+    let mut fed = 0;
+    for k in 0..len {
+        // episode 4 begins at step 3: its window is left-padded while the others' are full
+        let live: Vec<usize> = (0..together.len()).filter(|&j| j != 4 || k >= 3).collect();
+        let state = |j: usize| {
+            let t = &probes[j % probes.len()];
+            (&t.scans[k * NB..(k + 1) * NB], &t.extras[2 * k..2 * k + 2])
+        };
+        let (scans, extras): (Vec<f32>, Vec<f32>) = live.iter().fold((vec![], vec![]), |(mut s, mut e), &j| {
+            s.extend_from_slice(state(j).0);
+            e.extend_from_slice(state(j).1);
+            (s, e)
+        });
+        let mut batch: Vec<&mut EpisodePotential> =
+            together.iter_mut().enumerate().filter(|(j, _)| live.contains(j)).map(|(_, e)| e).collect();
+        let got: Vec<u32> = scorer.step_episodes(&mut batch, &scans, &extras).unwrap().into_iter().map(f32::to_bits).collect();
+        let want: Vec<u32> = live.iter().map(|&j| scorer.step_episode(&mut alone[j], state(j).0, state(j).1).unwrap().to_bits()).collect();
+        assert_eq!(got, want, "step {k}");
+        fed += live.len();
+    }
+    assert!(fed > 10);
+    assert_ne!(together[0].version(), together[3].version(), "two versions of the weights in one batch");
+    let mut batch: Vec<&mut EpisodePotential> = together.iter_mut().collect();
+    let err = scorer.step_episodes(&mut batch, &[0.0; NB], &[0.0; 2]).unwrap_err().to_string();
+    assert!(err.contains("episode states"), "{err}");
+}
+
+#[test]
+fn episodes_scored_together_match_episodes_scored_alone() {
+    let data = small_data();
+    let new_map = synthetic_dataset(1, 6, (12, 30), NB, 79).trajectories;
+    for history in [HistoryMode::Window, HistoryMode::Episode] {
+        for candle_autograd in [false, true] {
+            let model = MatchingNetwork::seeded(&small_pretrain(history).model).unwrap();
+            let cfg = ScorerConfig { epochs: 2, queries_per_class: 2, seed: 9, candle_autograd, ..ScorerConfig::default() };
+            let mut scorer = MnScorer::new(model, data.clone(), 1, cfg).unwrap();
+            check_batched(&mut scorer, &new_map[..4], &new_map[2..]);
+            let cfg = CamlTrainConfig {
+                model: CamlConfig { encoder: small_encoder(history), seed: 4 },
+                adapt_steps: 3,
+                seed: 5,
+                candle_autograd,
+                ..CamlTrainConfig::default()
+            };
+            let mut scorer = CamlScorer::new(Caml::seeded(&cfg.model).unwrap(), data.clone(), 1, cfg).unwrap();
+            check_batched(&mut scorer, &new_map[..4], &new_map[2..]);
+        }
+    }
+}
