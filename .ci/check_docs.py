@@ -4,7 +4,9 @@
 md-dead-link-check (run by .ci/run) checks every relative link and #anchor in every committed
 Markdown file. This script checks what is not a link:
   - every `docs/results/...` path named anywhere in a committed Markdown file exists;
-  - every `assets/experiments/...ron` config named in a command (a code span or a code block) exists.
+  - every `assets/experiments/...ron` config named in a command (a code span or a code block) exists;
+  - every `--smoke` or `--quick` run of an example (or of `mapless benchmark`) that a doc or an
+    example's header names is one that .ci/documented_commands.sh runs as written.
 A `{a,b}` in a path is expanded, `*` is a glob, and a placeholder (`$CONFIG`, an all-capitals word
 such as ABLATION or EXAMPLE) matches any name; a path cut by an ellipsis (…) is checked up to it.
 Exit status 1, naming the file, the line and the path, if one does not exist.
@@ -82,6 +84,39 @@ def patterns(match):
             yield p, g
 
 
+def demonstration_runs(text):
+    """(target, flag) of every `--smoke` / `--quick` run of an example or `mapless benchmark` named in `text`."""
+    names = [os.path.splitext(n)[0] for n in os.listdir(os.path.join(ROOT, "examples")) if n.endswith(".rs")]
+    target = r"\b(" + "|".join(sorted(names, key=len, reverse=True)) + r"|benchmark)\b"
+    for m in re.finditer(target + r"[^`\n|]*?(--smoke|--quick)\b", text):
+        yield m.group(1), m.group(2)
+
+
+def documented_runs():
+    """The (target, flag) pairs that .ci/documented_commands.sh runs."""
+    script = open(os.path.join(ROOT, ".ci", "documented_commands.sh"), encoding="utf-8").read()
+    block = script[script.index("commands=("): script.index("\n)", script.index("commands=("))]
+    return {pair for line in block.split("\n") if line.strip().startswith('"') for pair in demonstration_runs(line)}
+
+
+def check_demonstrations(files):
+    """Failures for demonstration runs named in `files` or in the examples' headers but not run by the script."""
+    covered = documented_runs()
+    sources = [(f, open(os.path.join(ROOT, f), encoding="utf-8").read()) for f in files if not f.startswith("docs/results/")]
+    for n in sorted(os.listdir(os.path.join(ROOT, "examples"))):
+        if n.endswith(".rs"):
+            src = open(os.path.join(ROOT, "examples", n), encoding="utf-8").read()
+            sources.append((f"examples/{n}", "\n".join(l if l.startswith("//!") else "" for l in src.split("\n"))))
+    failures, seen = [], 0
+    for f, text in sources:
+        for lineno, line in enumerate(text.split("\n"), 1):
+            for pair in demonstration_runs(line):
+                seen += 1
+                if pair not in covered:
+                    failures.append(f"{f}:{lineno}: `{pair[0]} {pair[1]}` is not run by .ci/documented_commands.sh")
+    return failures, seen
+
+
 def check(files):
     failures = []
     n_results = n_configs = 0
@@ -107,10 +142,12 @@ def check(files):
 def main():
     files = sys.argv[1:] or committed_markdown()
     failures, n_results, n_configs = check(files)
+    missing_runs, n_runs = check_demonstrations(files)
+    failures += missing_runs
     for line in failures:
         print(line)
     print(f"check_docs: {len(files)} Markdown files, {n_results} docs/results paths, "
-          f"{n_configs} config paths in commands, {len(failures)} missing")
+          f"{n_configs} config paths in commands, {n_runs} demonstration runs named, {len(failures)} missing")
     return 1 if failures else 0
 
 
