@@ -271,6 +271,12 @@ pub struct TrainConfig {
     /// jitter, start-pose noise; see `docs/world.md`), e.g. `world: (preset: Gazebo)`. It replaces
     /// the map's own `world:` section; absent, the map's (ideal unless the map says otherwise).
     pub world: Option<WorldSection>,
+    /// What the policy observes beyond the paper's observation (issue 40): earlier scans, the scan
+    /// difference, or, privileged, the movers' relative positions and velocities; e.g.
+    /// `observation: (past_scans: 3)`. Default: the paper's. The potentials keep reading the one
+    /// scan they were trained on; the policy's checkpoint records the layout.
+    #[serde(skip_serializing_if = "navsim::ObservationConfig::is_paper")]
+    pub observation: navsim::ObservationConfig,
     /// Train on these maps (built-in names or RON files) instead of the run's map: each episode
     /// draws one by its reset seed, a new map per episode (the benchmark's training split). The
     /// run's `maps` entry is then only the pool's label. Empty: the run's map.
@@ -300,6 +306,7 @@ impl Default for TrainConfig {
             init_policy: None,
             checkpoint_every: 50,
             world: None,
+            observation: navsim::ObservationConfig::default(),
             train_maps: Vec::new(),
         }
     }

@@ -2,20 +2,40 @@
 //! per-step inputs and labelled trajectories (the one place an observation becomes MN input).
 //!
 //! The flat navsim observation is `[scan (B beams, m), goal distance (m), goal bearing (rad),
-//! previous v (m/s), previous w (rad/s)]` — the paper's s_t plus a_{t−1} (Fig. 7).
+//! previous v (m/s), previous w (rad/s)]` — the paper's s_t plus a_{t−1} (Fig. 7) — then what
+//! the env's observation options append ([`navsim::observation`]): the policy sees all of it, the
+//! matching network, CAML and the cost-to-go only the first scan and the goal, as they were
+//! trained.
 
 use mnreward::{Dataset, Trajectory};
 use navsim::{Env, EnvConfig};
 
 /// Scale used for the goal distance in the policy input (m): the maps are at most ~10 m across.
 const DISTANCE_SCALE: f32 = 10.0;
+/// Scale of a mover's relative velocity (m/s): the dynamic map's 1.3 m/s box against the robot's 0.8.
+const RELATIVE_SPEED_SCALE: f32 = 2.0;
+
+/// The divisors that scale what the observation options append (see [`policy_input`]).
+fn motion_gains(env: &EnvConfig) -> Vec<f32> {
+    let (b, o) = (env.laser.beams, &env.observation);
+    let mut gain = vec![env.laser.range_max; o.past_scans * b];
+    if o.scan_difference {
+        gain.extend(std::iter::repeat_n(env.laser.range_max, b));
+    }
+    for _ in 0..o.movers {
+        gain.extend([1.0, DISTANCE_SCALE, DISTANCE_SCALE, RELATIVE_SPEED_SCALE, RELATIVE_SPEED_SCALE]);
+    }
+    gain
+}
 
 /// The PPO input: the flat observation scaled to roughly [−1, 1] with constants fixed by the
 /// robot and laser (scan / range_max, d / 10 m, bearing / π, v / v_max, w / w_max), so no running
-/// statistics need saving and every run sees the same input for the same state.
+/// statistics need saving and every run sees the same input for the same state. What the
+/// observation options append is scaled alike: scans by range_max, mover positions by 10 m,
+/// relative velocities by 2 m/s.
 pub fn policy_input(flat: &[f32], env: &EnvConfig, out: &mut [f32]) {
     let b = env.laser.beams;
-    debug_assert_eq!(flat.len(), b + 4);
+    debug_assert_eq!(flat.len(), env.observation_len());
     let inv_range = 1.0 / env.laser.range_max;
     for (o, r) in out[..b].iter_mut().zip(&flat[..b]) {
         *o = r * inv_range;
@@ -24,12 +44,24 @@ pub fn policy_input(flat: &[f32], env: &EnvConfig, out: &mut [f32]) {
     out[b + 1] = flat[b + 1] / std::f32::consts::PI;
     out[b + 2] = flat[b + 2] / env.robot.max_linear;
     out[b + 3] = flat[b + 3] / env.robot.max_angular;
+    scale_motion(&flat[b + 4..], env, &mut out[b + 4..]);
+}
+
+/// `out = motion / gain` for the options' values (nothing for the paper's observation).
+fn scale_motion(motion: &[f32], env: &EnvConfig, out: &mut [f32]) {
+    if env.observation.is_paper() {
+        return;
+    }
+    for ((o, &m), g) in out.iter_mut().zip(motion).zip(motion_gains(env)) {
+        *o = m / g;
+    }
 }
 
 /// The per-feature gain that turns [`policy_input`] back into the env's units (up to rounding).
 pub fn env_units_gain(env: &EnvConfig) -> Vec<f32> {
     let mut gain = vec![env.laser.range_max; env.laser.beams];
     gain.extend([DISTANCE_SCALE, std::f32::consts::PI, env.robot.max_linear, env.robot.max_angular]);
+    gain.extend(motion_gains(env));
     gain
 }
 
@@ -41,7 +73,7 @@ pub fn mn_inputs(flat: &[f32], beams: usize) -> (&[f32], [f32; 2]) {
 
 /// Width of the policy input for `env`.
 pub fn policy_input_len(env: &EnvConfig) -> usize {
-    env.laser.beams + 4
+    env.observation_len()
 }
 
 /// [`policy_input`] of the env's current observation, without an intermediate vector.
@@ -57,6 +89,10 @@ pub fn env_policy_input(env: &Env, config: &EnvConfig, out: &mut [f32]) {
     flat[b + 1] /= std::f32::consts::PI;
     flat[b + 2] /= config.robot.max_linear;
     flat[b + 3] /= config.robot.max_angular;
+    if !config.observation.is_paper() {
+        let motion = flat[b + 4..].to_vec();
+        scale_motion(&motion, config, &mut flat[b + 4..]);
+    }
 }
 
 /// The potential networks' inputs of several flat observations: `(scans, extras)`, row-major.

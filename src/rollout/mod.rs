@@ -68,6 +68,17 @@ impl Controller for PolicyController<'_> {
 
 /// An error unless `agent` takes the observation of `config` (`what` names the map in it).
 pub fn check_policy_fits(agent: &PpoAgent, config: &EnvConfig, what: &str) -> Result<()> {
+    let trained_on = observation_of(agent, what)?;
+    if trained_on != config.observation {
+        return Err(Error::Config {
+            file: what.to_string(),
+            message: format!(
+                "the policy was trained on the observation `{}`, this env's is `{}` (train.observation)",
+                trained_on.describe(),
+                config.observation.describe()
+            ),
+        });
+    }
     let width = policy_input_len(config);
     if agent.dims().obs_dim != width {
         return Err(Error::Config {
@@ -76,6 +87,29 @@ pub fn check_policy_fits(agent: &PpoAgent, config: &EnvConfig, what: &str) -> Re
         });
     }
     Ok(())
+}
+
+/// The layout a policy records for observation options `observation` (its checkpoint keeps it,
+/// [`PpoAgent::set_input_layout`]): none for the paper's, so that a paper policy's files are what
+/// they were before the options existed.
+pub fn input_layout(observation: &navsim::ObservationConfig) -> Option<String> {
+    (!observation.is_paper()).then(|| ron::to_string(observation).expect("a plain struct serialises"))
+}
+
+/// The observation options `agent` was trained with (the paper's when it records none); `what`
+/// names the policy in the error of an unreadable layout.
+pub fn observation_of(agent: &PpoAgent, what: &str) -> Result<navsim::ObservationConfig> {
+    match agent.input_layout() {
+        None => Ok(navsim::ObservationConfig::default()),
+        Some(text) => {
+            let observation: navsim::ObservationConfig = ron::from_str(text).map_err(|e| Error::Config {
+                file: what.to_string(),
+                message: format!("field `input_layout` of the policy's agent.ron: {e}"),
+            })?;
+            observation.validate().map_err(|e| Error::Config { file: what.to_string(), message: format!("field `input_layout`: {e}") })?;
+            Ok(observation)
+        }
+    }
 }
 
 /// How a navsim step ended, as the reward terms of `shaping` see it (`shaping` knows nothing of
@@ -126,8 +160,11 @@ where
 /// One episode of the trained policy on `map`, reset with `seed`: the policy mean, or with
 /// `stochastic` actions sampled from a ChaCha8 stream seeded with `seed`.
 pub fn policy_episode(agent: &PpoAgent, map: &str, seed: u64, stochastic: bool) -> Result<EpisodeRecord> {
-    let mut env = reset_env(map, seed)?;
-    let config = env.config().clone();
+    let loaded = Arc::new(load_map(map)?);
+    // the policy's own observation options (its checkpoint records them)
+    let config = EnvConfig::for_map(&loaded).with_observation(observation_of(agent, map)?);
+    let mut env = Env::new(loaded, config.clone())?;
+    env.reset(Some(seed))?;
     check_policy_fits(agent, &config, env.map().origin())?;
     let mut policy = if stochastic { PolicyController::sampled(agent, &config, seed)? } else { PolicyController::mean(agent, &config)? };
     drive_one(&mut env, &mut policy)

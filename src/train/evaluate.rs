@@ -88,7 +88,9 @@ pub fn evaluate_on_maps(
     let maps: Vec<Arc<navsim::Map>> = maps.iter().map(|m| Ok(Arc::new(load_map(m)?))).collect::<Result<_>>()?;
     let first =
         maps.first().ok_or_else(|| crate::error::Error::Config { file: "evaluation".into(), message: "no maps to evaluate on".into() })?;
-    let config = env_config(first, world);
+    // the policy's own observation options (its checkpoint records them)
+    let observation = crate::rollout::observation_of(agent, first.origin())?;
+    let config = env_config(first, world).with_observation(observation);
     let mut env = Env::new(first.clone(), config.clone())?;
     let mut policy = if stochastic { PolicyController::sampled(agent, &config, seed)? } else { PolicyController::mean(agent, &config)? };
     let mut outcomes = Vec::with_capacity(episodes);
@@ -98,7 +100,7 @@ pub fn evaluate_on_maps(
         let episode_seed = seed.wrapping_add(e as u64);
         let map = &maps[super::pool_index(episode_seed, maps.len())];
         if !Arc::ptr_eq(env.map(), map) {
-            env = Env::new(map.clone(), env_config(map, world))?;
+            env = Env::new(map.clone(), env_config(map, world).with_observation(observation))?;
         }
         env.reset(Some(episode_seed))?;
         let episode = drive_one(&mut env, &mut policy)?;

@@ -281,8 +281,10 @@ impl<'a> Trainer<'a> {
         let bad = |message: String| Error::Config { file: spec.dir.display().to_string(), message };
         let maps = training_maps(spec, settings)?;
         let map = maps[0].clone();
-        let env_config = env_config(&map, settings.world.as_ref());
-        if let Some(other) = maps.iter().find(|m| crate::config::env_config(m, settings.world.as_ref()) != env_config) {
+        let env_config = env_config(&map, settings.world.as_ref()).with_observation(settings.observation);
+        if let Some(other) =
+            maps.iter().find(|m| crate::config::env_config(m, settings.world.as_ref()).with_observation(settings.observation) != env_config)
+        {
             return Err(bad(format!(
                 "training map {} has another robot, laser or world than {}: one policy needs one observation and action space",
                 other.origin(),
@@ -314,7 +316,9 @@ impl<'a> Trainer<'a> {
                 if settings.policy_input == PolicyInput::EnvUnits {
                     ppo.input_gain = Some(env_units_gain(&env_config));
                 }
-                PpoAgent::new(obs_len, action_space(&env_config)?, ppo)?
+                let mut agent = PpoAgent::new(obs_len, action_space(&env_config)?, ppo)?;
+                agent.set_input_layout(crate::rollout::input_layout(&settings.observation));
+                agent
             }
         };
         check_policy_fits(&agent, &env_config, &spec.dir.display().to_string())?;

@@ -11,6 +11,7 @@ use crate::error::{Error, Result};
 use crate::geometry::{wrap_angle, Mover, Pose, Primitives, StaticGeometry, Vec2};
 use crate::laser::{Laser, LaserConfig};
 use crate::map::{Map, TaskSpec};
+use crate::observation::{MotionMemory, ObservationConfig};
 pub use crate::outcome::{CollisionKind, Outcome};
 pub use crate::robot::RobotConfig;
 use crate::task::TaskSampler;
@@ -47,6 +48,10 @@ pub struct EnvConfig {
     pub collision_range: f32,
     /// The world profile: laser noise, actuation, step jitter, start noise (default: ideal).
     pub world: WorldConfig,
+    /// What the observation carries beyond the paper's (default: nothing; see
+    /// [`crate::observation`]). Left out of the serialised form when it is the paper's.
+    #[serde(skip_serializing_if = "ObservationConfig::is_paper")]
+    pub observation: ObservationConfig,
 }
 
 impl Default for EnvConfig {
@@ -60,6 +65,7 @@ impl Default for EnvConfig {
             goal_radius: 0.5,
             collision_range: 0.2,
             world: WorldConfig::ideal(),
+            observation: ObservationConfig::default(),
         }
     }
 }
@@ -113,6 +119,17 @@ impl EnvConfig {
         noise
     }
 
+    /// Builder: what the observation carries beyond the paper's (see [`crate::observation`]).
+    pub fn with_observation(mut self, observation: ObservationConfig) -> Self {
+        self.observation = observation;
+        self
+    }
+
+    /// Length of the flat observation: the paper's `beams + 4`, then the observation options'.
+    pub fn observation_len(&self) -> usize {
+        Observation::flat_len(self.laser.beams) + self.observation.extra_len(self.laser.beams)
+    }
+
     /// Builder: step limit.
     pub fn with_max_steps(mut self, steps: u32) -> Self {
         self.max_steps = steps;
@@ -129,6 +146,7 @@ impl EnvConfig {
     pub fn validate(&self) -> Result<()> {
         self.laser.validate()?;
         self.world.validate()?;
+        self.observation.validate()?;
         if self.laser.noise_std > 0.0 && self.world.laser.noise_std > 0.0 {
             return Err(Error::InvalidConfig {
                 field: "world.laser.noise_std",
@@ -198,6 +216,9 @@ pub struct Observation {
     /// a_{t−1}); zero after reset. With a world's acceleration limits or actuation noise the
     /// robot's actual velocity differs and is not observed (it is [`StepInfo::velocity`]).
     pub prev_action: Action,
+    /// What [`EnvConfig::observation`] appends (earlier scans, the scan difference, the movers),
+    /// in [`crate::observation`]'s order; empty for the paper's observation.
+    pub motion: Vec<f32>,
 }
 
 impl Observation {
@@ -206,7 +227,8 @@ impl Observation {
         beams + 4
     }
 
-    /// Writes `[scan…, goal_distance, goal_bearing, prev_v, prev_w]` into `out`.
+    /// Writes `[scan…, goal_distance, goal_bearing, prev_v, prev_w, motion…]` into `out` (of
+    /// [`Observation::len`] values).
     pub fn write_flat(&self, out: &mut [f32]) {
         let n = self.scan.len();
         out[..n].copy_from_slice(&self.scan);
@@ -214,11 +236,22 @@ impl Observation {
         out[n + 1] = self.goal_bearing;
         out[n + 2] = self.prev_action.v;
         out[n + 3] = self.prev_action.w;
+        out[n + 4..n + 4 + self.motion.len()].copy_from_slice(&self.motion);
+    }
+
+    /// Length of the flat vector: [`Observation::flat_len`] plus the motion options' values.
+    pub fn len(&self) -> usize {
+        Self::flat_len(self.scan.len()) + self.motion.len()
+    }
+
+    /// Whether the observation has no values at all (never, for an env's).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
     }
 
     /// The flat vector (see [`Observation::write_flat`]).
     pub fn to_flat(&self) -> Vec<f32> {
-        let mut v = vec![0.0; Self::flat_len(self.scan.len())];
+        let mut v = vec![0.0; self.len()];
         self.write_flat(&mut v);
         v
     }
@@ -289,6 +322,8 @@ pub struct Env {
     /// The robot's actual velocity (differs from `prev_action` only with actuation effects).
     velocity: Action,
     scan: Vec<f32>,
+    /// The earlier scans the observation options need (empty for the paper's).
+    memory: MotionMemory,
     ended: Option<Outcome>,
 }
 
@@ -301,6 +336,7 @@ impl Env {
         let laser = Laser::new(config.laser.clone())?;
         let world = WorldModel::new(&config.world, &config.laser_noise())?;
         let beams = config.laser.beams;
+        let memory = MotionMemory::new(&config.observation, beams);
         let mut env = Env {
             map,
             config,
@@ -319,6 +355,7 @@ impl Env {
             prev_action: Action::default(),
             velocity: Action::default(),
             scan: vec![0.0; beams],
+            memory,
             ended: None,
         };
         // Until the first reset the env sits at a valid task of seed 0.
@@ -388,6 +425,7 @@ impl Env {
         self.velocity = Action::default();
         self.ended = None;
         self.update_scan();
+        self.memory.reset(&self.scan);
     }
 
     /// Signed clearance of a point from static and moving obstacles at time `t`.
@@ -519,6 +557,7 @@ impl Env {
             self.velocity = target;
         }
         self.prev_action = applied;
+        self.memory.push(&self.scan);
         self.update_scan();
 
         let min_range = self.scan.iter().copied().fold(f32::INFINITY, f32::min);
@@ -575,7 +614,8 @@ impl Env {
 
     /// The current observation.
     pub fn observation(&self) -> Observation {
-        let mut out = Observation { scan: Vec::new(), goal_distance: 0.0, goal_bearing: 0.0, prev_action: self.prev_action };
+        let mut out =
+            Observation { scan: Vec::new(), goal_distance: 0.0, goal_bearing: 0.0, prev_action: self.prev_action, motion: Vec::new() };
         self.fill_observation(&mut out);
         out
     }
@@ -588,6 +628,17 @@ impl Env {
         out.goal_distance = to_goal.length();
         out.goal_bearing = wrap_angle(to_goal.y.atan2(to_goal.x) - self.pose.theta);
         out.prev_action = self.prev_action;
+        out.motion.clear();
+        self.write_motion(&mut out.motion);
+    }
+
+    /// Appends the observation options' values for the current state (nothing for the paper's).
+    fn write_motion(&self, out: &mut Vec<f32>) {
+        let config = &self.config.observation;
+        self.memory.write_scans(config, &self.scan, out);
+        if config.movers > 0 {
+            crate::observation::write_movers(config.movers, self.pose, self.velocity.v, &self.movers, self.obstacle_clock(), out);
+        }
     }
 
     /// Writes the current observation as a flat vector (see [`Observation::write_flat`]).
@@ -599,6 +650,11 @@ impl Env {
         out[n + 1] = wrap_angle(to_goal.y.atan2(to_goal.x) - self.pose.theta);
         out[n + 2] = self.prev_action.v;
         out[n + 3] = self.prev_action.w;
+        if !self.config.observation.is_paper() {
+            let mut motion = Vec::with_capacity(self.config.observation.extra_len(n));
+            self.write_motion(&mut motion);
+            out[n + 4..n + 4 + motion.len()].copy_from_slice(&motion);
+        }
     }
 
     /// The map.
@@ -667,7 +723,7 @@ impl Env {
     }
     /// Length of the flat observation vector.
     pub fn observation_len(&self) -> usize {
-        Observation::flat_len(self.config.laser.beams)
+        self.config.observation_len()
     }
 }
 

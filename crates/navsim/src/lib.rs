@@ -63,6 +63,7 @@ pub mod laser;
 mod load;
 pub mod map;
 pub mod map_server;
+pub mod observation;
 mod outcome;
 pub mod read;
 #[cfg(feature = "render")]
@@ -80,5 +81,6 @@ pub use geometry::{Pose, Vec2};
 pub use laser::{Laser, LaserConfig};
 pub use load::{is_map_server_yaml, load_map};
 pub use map::{Map, MapSpec};
+pub use observation::ObservationConfig;
 pub use vec_env::{EnvStepResult, VecEnv, VecStep};
 pub use world::{WorldConfig, WorldPreset};

@@ -17,6 +17,7 @@ mod load_map;
 #[cfg(feature = "png")]
 mod map_server;
 mod maps;
+mod observation;
 mod prop_map;
 #[cfg(feature = "png")]
 mod prop_map_server;

@@ -81,6 +81,9 @@ pub struct PpoAgent {
     pub(crate) rng: ChaCha8Rng,
     pub(crate) updates: u64,
     pub(crate) env_steps: u64,
+    /// What the observation's features are, as the caller describes them (see
+    /// [`PpoAgent::set_input_layout`]); saved with the checkpoint.
+    pub(crate) input_layout: Option<String>,
 }
 
 impl std::fmt::Debug for PpoAgent {
@@ -133,7 +136,34 @@ impl PpoAgent {
         let model = ActorCritic::new(var_builder(&varmap), &dims)?;
         let fast = FastActorCritic::from_flat(&dims, &params);
         let adam = adam.unwrap_or_else(|| Adam::new(params.len(), cfg.adam_eps as f32));
-        Ok(Self { cfg, dims, space, params, vars, _varmap: varmap, model, fast, adam, obs_rms, rng, updates, env_steps })
+        Ok(Self {
+            cfg,
+            dims,
+            space,
+            params,
+            vars,
+            _varmap: varmap,
+            model,
+            fast,
+            adam,
+            obs_rms,
+            rng,
+            updates,
+            env_steps,
+            input_layout: None,
+        })
+    }
+
+    /// Records what the `obs_dim` input features are (an opaque description, e.g. an env's
+    /// observation options): a checkpoint keeps it, so that a loader can refuse a policy whose
+    /// inputs mean something else even when their number matches. `None`: undescribed.
+    pub fn set_input_layout(&mut self, layout: Option<String>) {
+        self.input_layout = layout;
+    }
+
+    /// The layout recorded with [`PpoAgent::set_input_layout`] (or loaded with the checkpoint).
+    pub fn input_layout(&self) -> Option<&str> {
+        self.input_layout.as_deref()
     }
 
     /// The configuration.

@@ -49,6 +49,9 @@ pub struct CheckpointMeta {
     pub obs_count: Option<f64>,
     /// FNV-1a 64 checksum of the safetensors file: detects corruption and mixed-up file pairs.
     pub weights_fnv1a: u64,
+    /// What the input features are ([`PpoAgent::set_input_layout`]); absent when undescribed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input_layout: Option<String>,
 }
 
 /// FNV-1a 64 checksum, as stored in [`CheckpointMeta::weights_fnv1a`].
@@ -108,6 +111,7 @@ impl PpoAgent {
             shuffle_rng: self.rng.clone(),
             obs_count: self.obs_rms.as_ref().map(|r| r.count),
             weights_fnv1a: fnv1a(&bytes),
+            input_layout: self.input_layout.clone(),
         };
         let ron = ron::ser::to_string_pretty(&meta, ron::ser::PrettyConfig::default()).map_err(|e| ck(&dir.join(META_FILE), e))?;
         write_atomic(&dir.join(META_FILE), ron.as_bytes())
@@ -178,7 +182,19 @@ impl PpoAgent {
         adam.v = v;
         adam.t = meta.adam_steps;
         let rng = meta.shuffle_rng;
-        PpoAgent::from_parts(meta.config, meta.dims, meta.action_space, params, Some(adam), obs_rms, rng, meta.updates, meta.env_steps)
+        let mut agent = PpoAgent::from_parts(
+            meta.config,
+            meta.dims,
+            meta.action_space,
+            params,
+            Some(adam),
+            obs_rms,
+            rng,
+            meta.updates,
+            meta.env_steps,
+        )?;
+        agent.input_layout = meta.input_layout;
+        Ok(agent)
     }
 }
 

@@ -495,6 +495,31 @@ impl Mover {
         self.points[k - 1] + (self.points[k] - self.points[k - 1]) * f
     }
 
+    /// Velocity (m/s) at time `t`: `speed` along the path segment the centre is on, reversed on
+    /// a ping-pong's way back (a waypoint is taken as the start of its outgoing segment).
+    pub fn velocity_at(&self, t: f32) -> Vec2 {
+        let travelled = self.phase + self.speed * t;
+        let (s, sign) = match self.mode {
+            PathMode::Loop => (travelled.rem_euclid(self.length), 1.0),
+            PathMode::PingPong => {
+                let m = travelled.rem_euclid(2.0 * self.length);
+                if m > self.length {
+                    (2.0 * self.length - m, -1.0)
+                } else {
+                    (m, 1.0)
+                }
+            }
+        };
+        let k = self.cumulative.partition_point(|&c| c <= s).clamp(1, self.points.len() - 1);
+        let along = self.points[k] - self.points[k - 1];
+        let len = along.length();
+        if len > 0.0 {
+            along * (sign * self.speed / len)
+        } else {
+            Vec2::default()
+        }
+    }
+
     /// A lower bound of the distance from `p` to the obstacle anywhere along its path (path
     /// distance minus the shape's bounding radius).
     pub fn distance_to_swept_path(&self, p: Vec2) -> f32 {
