@@ -73,6 +73,29 @@ def _check_int(name: str, value, lo: int, hi: int | None = None, optional: bool 
     return value
 
 
+OBSERVATION_OPTIONS = ("past_scans", "scan_difference", "movers")
+
+
+def _observation_arg(observation):
+    """An ``observation`` dict (see :class:`NavEnv`) as the native ``(past_scans, scan_difference,
+    movers)``, or ``None`` for the paper's observation; a ``ValueError`` names a bad key or value."""
+    if observation is None:
+        return None
+    if not isinstance(observation, dict):
+        raise ValueError(f"observation must be a dict with keys {OBSERVATION_OPTIONS}, got {observation!r}")
+    unknown = sorted(set(observation) - set(OBSERVATION_OPTIONS))
+    if unknown:
+        raise ValueError(f"observation: unknown option(s) {unknown}; the options are {OBSERVATION_OPTIONS}")
+    difference = observation.get("scan_difference", False)
+    if not isinstance(difference, (bool, np.bool_)):
+        raise ValueError(f"observation['scan_difference'] must be a bool, got {difference!r}")
+    return (
+        _check_int("observation['past_scans']", observation.get("past_scans", 0), 0, 64, optional=False),
+        bool(difference),
+        _check_int("observation['movers']", observation.get("movers", 0), 0, 64, optional=False),
+    )
+
+
 def _check_seed(seed):
     return _check_int("seed", seed, 0, 2**64 - 1)
 
@@ -101,6 +124,13 @@ class NavEnv(gym.Env):
         beams: laser beams (default: the map's, 90).
         max_steps: the step limit (default 200).
         render_mode: ``None`` or ``"rgb_array"``.
+        observation: what the observation carries beyond the paper's (default ``None``: nothing),
+            a dict of ``past_scans`` (earlier scans appended, newest first, each in the robot
+            frame as it was seen; an episode starts with copies of its first scan),
+            ``scan_difference`` (scan_t − scan_{t−1}, zero at the start) and ``movers``
+            (privileged: the nearest moving obstacles' ``[present, x, y, vx, vy]`` in the robot
+            frame, the velocity relative to the robot's), appended in that order; the Rust
+            trainer's ``train.observation``.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
@@ -112,11 +142,12 @@ class NavEnv(gym.Env):
         beams: int | None = None,
         max_steps: int | None = None,
         render_mode: str | None = None,
+        observation: dict | None = None,
     ):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         beams, max_steps = _check_int("beams", beams, 1), _check_int("max_steps", max_steps, 1, 2**32 - 1)
-        self._native = _native.NativeEnv(map, world, beams, max_steps)
+        self._native = _native.NativeEnv(map, world, beams, max_steps, _observation_arg(observation))
         self._needs_reset = True
         self.observation_space, self.action_space = _spaces(self._native)
         self.render_mode = render_mode
@@ -185,7 +216,8 @@ class NavVectorEnv(VectorEnv):
         num_envs: how many envs.
         map: a map as for :class:`NavEnv`, or a list of them (a pool; one robot, laser and world,
             the first map's, for all).
-        world, beams, max_steps: as for :class:`NavEnv`.
+        world, beams, max_steps, observation: as for :class:`NavEnv` (an autoreset starts the
+            next episode's stack of earlier scans afresh).
         threads: Rust threads that step the envs, 1 to :data:`MAX_THREADS` (default: the
             machine's cores).
         reward: ``"ER"``, ``"ER+Oracle"``, ``"ER+CostToGo"`` or ``"ER+MNR"``.
@@ -215,6 +247,7 @@ class NavVectorEnv(VectorEnv):
         update_every: int | None = None,
         gamma: float = 0.96,
         cost_to_go_checkpoint: str | None = None,
+        observation: dict | None = None,
         _same_step: bool = False,
     ):
         num_envs = _check_int("num_envs", num_envs, 1, optional=False)
@@ -232,9 +265,10 @@ class NavVectorEnv(VectorEnv):
         self._native = _native.NativeVecEnv(
             maps, num_envs, world, beams, max_steps, threads, reward, mn_checkpoint, pre_dataset,
             support_seed, bool(fine_tune), update_every, float(gamma), _same_step, cost_to_go_checkpoint,
+            _observation_arg(observation),
         )
         self._needs_reset = True
-        single = _native.NativeEnv(maps[0], world, beams, max_steps)
+        single = _native.NativeEnv(maps[0], world, beams, max_steps, _observation_arg(observation))
         self.num_envs = num_envs
         self.reward = reward
         self.map_names = tuple(self._native.map_names)

@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use navsim::{Action, EnvConfig, Map, Outcome, Step, WorldConfig, WorldPreset};
+use navsim::{Action, EnvConfig, Map, ObservationConfig, Outcome, Step, WorldConfig, WorldPreset};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use shaping::{RewardConfig, RewardFunction, RewardKind, Transition};
@@ -25,9 +25,23 @@ pub(crate) fn world_preset(world: Option<&str>) -> PyResult<Option<WorldPreset>>
     }
 }
 
-/// The env config of `map` in `world` (`None`: the map's own), with optional beams and step limit.
-pub(crate) fn env_config(map: &Map, world: Option<&str>, beams: Option<usize>, max_steps: Option<u32>) -> PyResult<EnvConfig> {
+/// The observation options a Python `observation` argument gives: `(past_scans, scan_difference,
+/// movers)` (`mapless.NavEnv` turns its dict into this), `None` for the paper's observation.
+pub(crate) type ObservationArg = Option<(usize, bool, usize)>;
+
+/// The env config of `map` in `world` (`None`: the map's own), with optional beams, step limit and
+/// observation options.
+pub(crate) fn env_config(
+    map: &Map,
+    world: Option<&str>,
+    beams: Option<usize>,
+    max_steps: Option<u32>,
+    observation: ObservationArg,
+) -> PyResult<EnvConfig> {
     let mut config = EnvConfig::for_map(map);
+    if let Some((past_scans, scan_difference, movers)) = observation {
+        config = config.with_observation(ObservationConfig { past_scans, scan_difference, movers });
+    }
     if let Some(preset) = world_preset(world)? {
         config = config.with_world(WorldConfig::preset(preset));
     }
@@ -65,7 +79,10 @@ pub(crate) fn step_reward(reward: &RewardFunction, step: &Step) -> Result<f32, s
 }
 
 /// Observation bounds: scan in [0, range_max], goal distance in [0, the map's diagonal + 1 m],
-/// bearing in [−π, π], the previous action in the robot's box.
+/// bearing in [−π, π], the previous action in the robot's box; then the observation options'
+/// (`navsim::observation`): earlier scans as the scan, the scan difference in ±range_max, and per
+/// mover slot presence in [0, 1], the position within ± the diagonal and the relative velocity
+/// within ± (the fastest mover's speed + twice the robot's top speed, a margin for actuation noise).
 pub(crate) fn observation_bounds(map: &Map, config: &EnvConfig) -> (Vec<f32>, Vec<f32>) {
     let beams = config.laser.beams;
     let (lo, hi) = map.bounds();
@@ -76,6 +93,22 @@ pub(crate) fn observation_bounds(map: &Map, config: &EnvConfig) -> (Vec<f32>, Ve
     let mut high = vec![config.laser.range_max; beams];
     low.extend([0.0, -pi, 0.0, -r.max_angular]);
     high.extend([diagonal, pi, r.max_linear, r.max_angular]);
+    let o = &config.observation;
+    let range = config.laser.range_max;
+    for _ in 0..o.past_scans {
+        low.extend(std::iter::repeat_n(0.0, beams));
+        high.extend(std::iter::repeat_n(range, beams));
+    }
+    if o.scan_difference {
+        low.extend(std::iter::repeat_n(-range, beams));
+        high.extend(std::iter::repeat_n(range, beams));
+    }
+    let fastest = map.spec().moving_obstacles.iter().map(|m| m.mover().speed()).fold(0.0f32, f32::max);
+    let speed = fastest + 2.0 * r.max_linear;
+    for _ in 0..o.movers {
+        low.extend([0.0, -diagonal, -diagonal, -speed, -speed]);
+        high.extend([1.0, diagonal, diagonal, speed, speed]);
+    }
     (low, high)
 }
 

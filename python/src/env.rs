@@ -5,7 +5,9 @@ use numpy::{PyArray1, PyArray3, PyArrayMethods, PyReadonlyArray1, PyUntypedArray
 use pyo3::prelude::*;
 use shaping::RewardFunction;
 
-use crate::common::{check_action, env_config, er_reward, load_map, observation_bounds, outcome_code, step_reward, value_error};
+use crate::common::{
+    check_action, env_config, er_reward, load_map, observation_bounds, outcome_code, step_reward, value_error, ObservationArg,
+};
 
 /// One navsim env.
 #[pyclass(module = "mapless._native")]
@@ -19,10 +21,10 @@ pub(crate) struct NativeEnv {
 #[pymethods]
 impl NativeEnv {
     #[new]
-    #[pyo3(signature = (map, world=None, beams=None, max_steps=None))]
-    fn new(map: &str, world: Option<&str>, beams: Option<usize>, max_steps: Option<u32>) -> PyResult<Self> {
+    #[pyo3(signature = (map, world=None, beams=None, max_steps=None, observation=None))]
+    fn new(map: &str, world: Option<&str>, beams: Option<usize>, max_steps: Option<u32>, observation: ObservationArg) -> PyResult<Self> {
         let map = load_map(map)?;
-        let config = env_config(&map, world, beams, max_steps)?;
+        let config = env_config(&map, world, beams, max_steps, observation)?;
         let env = Env::new(map, config).map_err(value_error)?;
         let flat = vec![0.0; env.observation_len()];
         Ok(NativeEnv { env, reward: er_reward()?, flat, poses: Vec::new() })

@@ -123,7 +123,7 @@ pub(crate) fn rust_rollout<'py>(
     beams: Option<usize>,
 ) -> PyResult<Bound<'py, PyArray2<f32>>> {
     let map = load_map(map)?;
-    let config = env_config(&map, world, beams, Some(actions.shape()[0].max(1) as u32))?;
+    let config = env_config(&map, world, beams, Some(actions.shape()[0].max(1) as u32), None)?;
     let mut env = Env::new(map, config).map_err(value_error)?;
     env.reset(Some(seed)).map_err(value_error)?;
     let a = actions.as_slice().map_err(value_error)?;

@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use rayon::prelude::*;
 use shaping::{RewardFunction, RewardKind, Transition};
 
-use crate::common::{check_action, env_config, load_map, outcome_code, value_error, MAX_ENVS};
+use crate::common::{check_action, env_config, load_map, outcome_code, value_error, ObservationArg, MAX_ENVS};
 use crate::potential::{vec_potential, NetworkArgs, VecPotential};
 
 /// `num_envs` navsim envs stepped in Rust, with Gymnasium's next-step autoreset: the step after
@@ -159,7 +159,7 @@ impl NativeVecEnv {
     #[new]
     #[pyo3(signature = (maps, num_envs, world=None, beams=None, max_steps=None, threads=None, reward="ER", mn_checkpoint=None,
                         pre_dataset="data/pre_dataset", support_seed=0, fine_tune=false, update_every=None, gamma=0.96, same_step=false,
-                        cost_to_go_checkpoint=None))]
+                        cost_to_go_checkpoint=None, observation=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -178,6 +178,7 @@ impl NativeVecEnv {
         gamma: f32,
         same_step: bool,
         cost_to_go_checkpoint: Option<&str>,
+        observation: ObservationArg,
     ) -> PyResult<Self> {
         if num_envs == 0 || num_envs > MAX_ENVS {
             return Err(value_error(format!("num_envs must be in 1..={MAX_ENVS}, got {num_envs}")));
@@ -187,7 +188,7 @@ impl NativeVecEnv {
         }
         let maps = maps.iter().map(|m| load_map(m)).collect::<PyResult<Vec<_>>>()?;
         // One robot, laser and world for the pool: the first map's, which every map must accept.
-        let config = env_config(&maps[0], world, beams, max_steps)?;
+        let config = env_config(&maps[0], world, beams, max_steps, observation)?;
         for m in &maps[1..] {
             Env::new(m.clone(), config.clone()).map_err(|e| value_error(format!("map {}: {e}", m.name())))?;
         }

@@ -475,6 +475,11 @@ impl Mover {
         &self.shape
     }
 
+    /// Speed along the path (m/s).
+    pub fn speed(&self) -> f32 {
+        self.speed
+    }
+
     /// Centre at time `t` (s).
     pub fn position_at(&self, t: f32) -> Vec2 {
         let travelled = self.phase + self.speed * t;
