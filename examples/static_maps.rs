@@ -3,7 +3,7 @@
 //! ```text
 //! cargo run --release --example static_maps              # the protocol: v2 maps, gazebo world, 20 seeds (MNR 10), 35 000 env steps per run
 //! cargo run --release --example static_maps -- --budget episodes   # protocol v2 as it was run: up to 1500 iterations per run
-//! cargo run --release --example static_maps -- --maps v1 --world ideal --seeds 5 --budget episodes   # the original set-up of docs/RESULTS.md
+//! cargo run --release --example static_maps -- --maps v1 --world ideal --seeds 5 --budget episodes   # the original set-up of docs/studies/earlier.md
 //! cargo run --release --example static_maps -- --quick   # ~3 min: T-MAP 1, 3 seeds, 1000 iterations
 //! cargo run --release --example static_maps -- --smoke   # seconds: 1 seed, 40 iterations (the tests)
 //! cargo run --release --example static_maps -- --publish docs/results   # also copy figures/tables

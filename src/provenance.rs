@@ -1,5 +1,5 @@
 //! Where a published result comes from: the commit of the working tree it was made in, and the
-//! sha256 of the data, networks and configs behind it (docs/RESULTS.md records both with every figure).
+//! sha256 of the data, networks and configs behind it (the study pages under docs/studies/ record both with every figure).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;

@@ -8,7 +8,7 @@ training window (success of the sampled policy over 25 consecutive episodes), th
 final evaluation (the policy mean, eval.ron), the drop, and for a drop past 20 points what the
 update log says at the best window and at the end: approximate KL, clip fraction and log σ. A run
 flagged with a falling log σ and a KL per update past 0.05 is the per-episode regime's collapse of
-docs/RESULTS.md; a flagged run with a steady KL and log σ is a gap between the sampled and the mean
+docs/studies/learners.md; a flagged run with a steady KL and log σ is a gap between the sampled and the mean
 policy, which the stochastic evaluation (eval_stochastic.ron) shows.
 """
 

@@ -4,7 +4,7 @@ same maps, world and ER reward, at equal env steps, measured in one run.
 Both learners use the settings of the issue's SB3 figures: 8 envs x 256 steps per update,
 minibatch 256, 10 epochs, lr 3e-4, gamma 0.96, GAE lambda 0.95, clip 0.2, tanh [64, 64], SB3's
 initial sigma. `mapless train` keeps its reward scale 0.01 (SB3 sees raw rewards; raw rewards
-break our learner, see docs/RESULTS.md). Each policy is evaluated after the PPO update that
+break our learner, see docs/studies/learners.md). Each policy is evaluated after the PPO update that
 crosses each mark, deterministically, on 100 fixed resets (seeds 10 000 + k) of the map in the
 same world. Runs go two at a time, one thread each (torch too).
 
@@ -17,7 +17,7 @@ python/benchmarks/learner_gap.py: our Gaussian in the env's units, as SB3's (`--
 Hypothesis, written before that run: with SB3's action units our learner is at or above SB3 at
 every mark on T-MAP 1 v2 (IQM within or above SB3's 95 % CI) with no more runs at 0 % at 200k
 than SB3, the issue's first two criteria; the speed criterion (20x) stays missed, the action units
-change no arithmetic. The first run's results stay in docs/RESULTS.md beside it.
+change no arithmetic. The first run's results stay in docs/studies/learners.md beside it.
 
     .venv-bench/bin/python python/benchmarks/learner_benchmark.py --action-units env --out results/learner_benchmark_env_units
 

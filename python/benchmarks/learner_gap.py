@@ -1,7 +1,7 @@
 """Issue 24's one-factor pilots on the gap of the learner benchmark: each difference between SB3's
 PPO and `mapless train` that is still open, swapped one at a time in both directions, in one run.
 
-The learner benchmark (docs/RESULTS.md, 2026-12-21) ran both learners with the same PPO settings
+The learner benchmark (docs/studies/learners.md, 2026-12-21) ran both learners with the same PPO settings
 and found SB3 ahead at 200k env steps on T-MAP 1 v2 (82 % against 49 % mean success, 1 against 4
 of 8 runs at 0 %). Three conventions still differed, and this script swaps each one:
 

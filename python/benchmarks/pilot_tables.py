@@ -1,4 +1,4 @@
-"""The tables of docs/RESULTS.md's learner pilots (issues 24 and 25), from the runs' own files
+"""The tables of docs/studies/learners.md's learner pilots (issues 24 and 25), from the runs' own files
 (iterations.csv, eval.ron, summary.ron). Standard library only.
 
     python3 python/benchmarks/pilot_tables.py hover pilot_hover_frozen_mn [er er_mnr]

@@ -30,7 +30,7 @@ import numpy as np
 
 import mapless
 
-# The learner of the project's SB3 comparisons (docs/RESULTS.md): 8 envs × 256 steps, batch 256.
+# The learner of the project's SB3 comparisons (docs/studies/learners.md): 8 envs × 256 steps, batch 256.
 PPO_SETTINGS = dict(gamma=0.96, n_steps=256, batch_size=256, learning_rate=3e-4)
 
 

@@ -27,7 +27,7 @@ use crate::train::{build_potential, evaluate_on_maps, train_run_checkpointed, Ch
 /// defaults are the examples' protocol of docs/PROTOCOL.md: the v2 maps, the gazebo world, 20 seeds
 /// (10 for MNR), [`PROTOCOL_ENV_STEPS`] env steps per run; `--budget episodes` is protocol v2 as
 /// it was run, and `--maps v1 --world ideal --seeds 5 --budget episodes` the original set-up of
-/// docs/RESULTS.md.
+/// docs/studies/earlier.md.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ExampleArgs {
     /// A demonstration in about 3 minutes on 2 cores: T-MAP 1 only, 3 seeds (MNR 2), up to
