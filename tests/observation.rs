@@ -38,6 +38,7 @@ fn a_motion_observation_widens_the_policy_and_its_checkpoint_records_it() {
     // evaluation builds its env from the policy's own layout
     let eval = evaluate(&run.agent, "dynamic_map_v2", 3, false, 10).unwrap();
     assert_eq!(eval.episodes, 3);
+    assert!(eval.mover_collision_rate <= eval.collision_rate, "{eval:?}");
     // the saved policy keeps the layout
     let saved = ppo::PpoAgent::load(&run.marks[0].dir).unwrap();
     assert_eq!(saved.input_layout(), input_layout(&observation).as_deref());
@@ -62,6 +63,8 @@ fn a_paper_policy_records_no_layout_and_fits_only_the_paper_observation() {
     let spec = RunSpec { map: "t_map_1_v2".into(), method: RewardKind::Er, seed: 4, dir: dir.path().to_path_buf() };
     let run = train_run(&spec, &tiny(ObservationConfig::default()), None, &mut |_| {}).unwrap();
     assert_eq!(run.agent.dims().obs_dim, BEAMS + 4);
+    let eval = evaluate(&run.agent, "t_map_1_v2", 5, false, 10).unwrap();
+    assert_eq!(eval.mover_collision_rate, 0.0, "no mover on T-MAP 1 v2");
     let saved = ppo::PpoAgent::load(&run.marks[0].dir).unwrap();
     assert_eq!(saved.input_layout(), None, "a paper policy's agent.ron is what it was before the options");
     let meta = std::fs::read_to_string(run.marks[0].dir.join(ppo::checkpoint::META_FILE)).unwrap();

@@ -25,6 +25,10 @@ pub struct Evaluation {
     pub collision_rate: f64,
     /// Fraction that timed out.
     pub timeout_rate: f64,
+    /// Fraction that collided with a moving obstacle (part of `collision_rate`; the rest hit the
+    /// map's static geometry). Absent from evaluations written before it existed.
+    #[serde(default)]
+    pub mover_collision_rate: f64,
     /// Mean steps of the successful episodes (NaN if none).
     pub mean_success_steps: f64,
     /// Whether actions were sampled (else the policy mean).
@@ -96,6 +100,7 @@ pub fn evaluate_on_maps(
     let mut outcomes = Vec::with_capacity(episodes);
     let mut paths = Vec::with_capacity(episodes);
     let mut success_steps = Vec::new();
+    let mut mover_collisions = 0usize;
     for e in 0..episodes {
         let episode_seed = seed.wrapping_add(e as u64);
         let map = &maps[super::pool_index(episode_seed, maps.len())];
@@ -107,6 +112,7 @@ pub fn evaluate_on_maps(
         if episode.arrived() {
             success_steps.push(episode.steps() as f64);
         }
+        mover_collisions += usize::from(episode.collided_with == Some(navsim::Obstacle::Mover));
         outcomes.push(episode.outcome);
         paths.push(episode.poses);
     }
@@ -117,6 +123,7 @@ pub fn evaluate_on_maps(
         success_rate: rate(Outcome::Arrived),
         collision_rate: rate(Outcome::Collided),
         timeout_rate: rate(Outcome::TimedOut),
+        mover_collision_rate: mover_collisions as f64 / episodes.max(1) as f64,
         mean_success_steps: if success_steps.is_empty() {
             f64::NAN
         } else {

@@ -12,7 +12,7 @@ use crate::geometry::{wrap_angle, Mover, Pose, Primitives, StaticGeometry, Vec2}
 use crate::laser::{Laser, LaserConfig};
 use crate::map::{Map, TaskSpec};
 use crate::observation::{MotionMemory, ObservationConfig};
-pub use crate::outcome::{CollisionKind, Outcome};
+pub use crate::outcome::{CollisionKind, Obstacle, Outcome};
 pub use crate::robot::RobotConfig;
 use crate::task::TaskSampler;
 use crate::world::{ramp, LaserNoise, WorldConfig, WorldModel};
@@ -274,6 +274,10 @@ pub struct StepInfo {
     pub min_range: f32,
     /// Set when the outcome is Collided.
     pub collision: Option<CollisionKind>,
+    /// With a collision, what it was with: for a contact, what the disc touched (a mover when it
+    /// touched both); for the laser rule, whichever is nearer the robot, the map's static geometry
+    /// or the nearest mover.
+    pub collided_with: Option<Obstacle>,
     /// The command after clipping to the robot's limits (what the next observation's
     /// `prev_action` carries). In the ideal world the robot moves at exactly this.
     pub applied_action: Action,
@@ -533,6 +537,7 @@ impl Env {
         let check_static = self.geometry.distance(self.pose.position()) - radius <= travel + 1e-4;
 
         let mut collision = None;
+        let mut collided_with = None;
         for _ in 0..substeps {
             if limited && self.velocity != target {
                 self.pose = self.ramp_substep(target, h);
@@ -546,6 +551,7 @@ impl Env {
             let hit_moving = self.movers.iter().any(|m| m.distance_at(p, clock) < radius);
             if hit_static || hit_moving {
                 collision = Some(crate::CollisionKind::Contact);
+                collided_with = Some(if hit_moving { Obstacle::Mover } else { Obstacle::Static });
                 break;
             }
         }
@@ -563,6 +569,10 @@ impl Env {
         let min_range = self.scan.iter().copied().fold(f32::INFINITY, f32::min);
         if collision.is_none() && min_range < self.config.collision_range {
             collision = Some(crate::CollisionKind::Laser);
+            let p = self.pose.position();
+            let clock = self.obstacle_clock();
+            let mover = self.movers.iter().map(|m| m.distance_at(p, clock)).fold(f32::INFINITY, f32::min);
+            collided_with = Some(if mover < self.geometry.distance(p) { Obstacle::Mover } else { Obstacle::Static });
         }
         let goal_distance = self.pose.position().distance(self.goal);
         let outcome = if collision.is_some() {
@@ -590,6 +600,7 @@ impl Env {
                 steps: self.steps,
                 min_range,
                 collision,
+                collided_with,
                 applied_action: applied,
                 velocity: self.velocity,
                 duration,

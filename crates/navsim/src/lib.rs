@@ -75,7 +75,7 @@ pub mod validate;
 mod vec_env;
 pub mod world;
 
-pub use env::{integrate_unicycle, Action, CollisionKind, Env, EnvConfig, Observation, Outcome, RobotConfig, Step, StepInfo};
+pub use env::{integrate_unicycle, Action, CollisionKind, Env, EnvConfig, Observation, Obstacle, Outcome, RobotConfig, Step, StepInfo};
 pub use error::{Error, Result};
 pub use geometry::{Pose, Vec2};
 pub use laser::{Laser, LaserConfig};

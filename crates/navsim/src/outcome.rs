@@ -34,3 +34,12 @@ pub enum CollisionKind {
     /// The smallest laser reading fell below the collision range (the paper's rule).
     Laser,
 }
+
+/// What a collision was with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Obstacle {
+    /// A wall or a static obstacle of the map.
+    Static,
+    /// A moving obstacle.
+    Mover,
+}

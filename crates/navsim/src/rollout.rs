@@ -102,6 +102,8 @@ pub struct EpisodeRecord {
     pub terminated: bool,
     /// The last step hit the step limit.
     pub truncated: bool,
+    /// What the episode's collision was with, if it ended in one ([`crate::StepInfo::collided_with`]).
+    pub collided_with: Option<crate::Obstacle>,
 }
 
 impl EpisodeRecord {
@@ -117,6 +119,7 @@ impl EpisodeRecord {
             outcome: Outcome::Running,
             terminated: false,
             truncated: false,
+            collided_with: None,
         }
     }
 
@@ -131,6 +134,7 @@ impl EpisodeRecord {
         self.outcome = step.outcome;
         self.terminated = step.terminated;
         self.truncated = step.truncated;
+        self.collided_with = step.info.collided_with;
     }
 
     /// Number of actions `T`.

@@ -109,6 +109,7 @@ impl VecEnv {
                     steps: 0,
                     min_range: 0.0,
                     collision: None,
+                    collided_with: None,
                     applied_action: Action::default(),
                     velocity: Action::default(),
                     duration: 0.0,

@@ -156,3 +156,40 @@ fn absurd_sizes_are_errors_that_name_the_field() {
     let err = ron::from_str::<EnvConfig>(text).unwrap_err().to_string();
     assert!(err.contains("stack"), "{err}");
 }
+
+/// Every collision says what it was with: on a map without movers always the static geometry; on
+/// the dynamic map both kinds occur, and a collision put down to the mover is one where the mover
+/// is the nearer obstacle (or was touched).
+#[test]
+fn a_collision_says_whether_it_was_with_the_mover() {
+    use navsim::{Obstacle, Outcome};
+    let mut kinds = std::collections::HashMap::new();
+    for map in ["t_map_1_v2", "dynamic_map_v2"] {
+        let mut env = env_with(map, ObservationConfig::default());
+        for seed in 0..120u64 {
+            env.reset(Some(seed)).unwrap();
+            let turn = if seed % 2 == 0 { 0.25 } else { -0.25 };
+            loop {
+                let step = env.step(Action::new(0.8, turn)).unwrap();
+                if step.outcome == Outcome::Collided {
+                    let with = step.info.collided_with.expect("a collision names what it hit");
+                    if with == Obstacle::Mover {
+                        let p = env.pose().position();
+                        let mover = env.movers()[0].distance_at(p, env.obstacle_clock());
+                        assert!(mover <= env.geometry().distance(p) + 1e-4, "{map} seed {seed}: the mover is the nearer obstacle");
+                    }
+                    *kinds.entry((map, with)).or_insert(0) += 1;
+                } else {
+                    assert_eq!(step.info.collided_with, None);
+                }
+                if step.outcome.is_done() {
+                    break;
+                }
+            }
+        }
+    }
+    assert_eq!(kinds.get(&("t_map_1_v2", Obstacle::Mover)), None, "{kinds:?}");
+    assert!(kinds.contains_key(&("t_map_1_v2", Obstacle::Static)), "{kinds:?}");
+    assert!(kinds.get(&("dynamic_map_v2", Obstacle::Mover)).copied().unwrap_or(0) >= 3, "{kinds:?}");
+    assert!(kinds.contains_key(&("dynamic_map_v2", Obstacle::Static)), "{kinds:?}");
+}
