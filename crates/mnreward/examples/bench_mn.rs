@@ -229,47 +229,37 @@ fn main() -> Result<()> {
         }
         row(&format!("φ per env step, {num_envs} env(s) batched"), per_env[0], per_env[1], phi_flops, "µs");
     }
-    // φ as step-based rollouts score it: each env's episode under its own snapshot, one env at a time
+    // φ as step-based rollouts score it: each env's episode under its own snapshot, one env at a
+    // time (`step_episode`), then all together as the step loop does (`step_episodes`)
     for num_envs in [8usize] {
-        let mut per_env = [0.0; 2];
-        for (path, candle) in [false, true].into_iter().enumerate() {
-            let scorer_cfg = ScorerConfig { candle_autograd: candle, ..ScorerConfig::default() };
-            let sc = MnScorer::new(MatchingNetwork::seeded(&cfg.model)?, data.clone(), num_envs, scorer_cfg)?;
-            let mut episodes = (0..num_envs).map(|_| sc.begin_episode()).collect::<Result<Vec<_>>>()?;
-            let t = &data.trajectories[0];
-            let mut times = vec![];
-            for step in 0..steps {
-                let s = step % t.len;
-                let (scan, extra) = (&t.scans[s * 90..(s + 1) * 90], &t.extras[s * 2..(s + 1) * 2]);
-                let t0 = Instant::now();
-                for episode in episodes.iter_mut() {
-                    sc.step_episode(episode, scan, extra)?;
+        for together in [false, true] {
+            let mut per_env = [0.0; 2];
+            for (path, candle) in [false, true].into_iter().enumerate() {
+                let scorer_cfg = ScorerConfig { candle_autograd: candle, ..ScorerConfig::default() };
+                let sc = MnScorer::new(MatchingNetwork::seeded(&cfg.model)?, data.clone(), num_envs, scorer_cfg)?;
+                let mut episodes = (0..num_envs).map(|_| sc.begin_episode()).collect::<Result<Vec<_>>>()?;
+                let t = &data.trajectories[0];
+                let mut times = vec![];
+                for step in 0..steps {
+                    let s = step % t.len;
+                    let (scan, extra) = (&t.scans[s * 90..(s + 1) * 90], &t.extras[s * 2..(s + 1) * 2]);
+                    let (scans, extras) = (scan.repeat(num_envs), extra.repeat(num_envs));
+                    let t0 = Instant::now();
+                    if together {
+                        let mut batch: Vec<&mut _> = episodes.iter_mut().collect();
+                        assert_eq!(sc.step_episodes(&mut batch, &scans, &extras)?.len(), num_envs);
+                    } else {
+                        for episode in episodes.iter_mut() {
+                            sc.step_episode(episode, scan, extra)?;
+                        }
+                    }
+                    times.push(t0.elapsed().as_secs_f64());
                 }
-                times.push(t0.elapsed().as_secs_f64());
+                per_env[path] = median(times[steps / 10..].to_vec()) / num_envs as f64;
             }
-            per_env[path] = median(times[steps / 10..].to_vec()) / num_envs as f64;
+            let how = if together { ", together" } else { "" };
+            row(&format!("φ per env step, {num_envs} envs' episode snapshots{how}"), per_env[0], per_env[1], phi_flops, "µs");
         }
-        row(&format!("φ per env step, {num_envs} envs' episode snapshots"), per_env[0], per_env[1], phi_flops, "µs");
-        // the same snapshots scored together, as the step loop does (`step_episodes`)
-        for (path, candle) in [false, true].into_iter().enumerate() {
-            let scorer_cfg = ScorerConfig { candle_autograd: candle, ..ScorerConfig::default() };
-            let sc = MnScorer::new(MatchingNetwork::seeded(&cfg.model)?, data.clone(), num_envs, scorer_cfg)?;
-            let mut episodes = (0..num_envs).map(|_| sc.begin_episode()).collect::<Result<Vec<_>>>()?;
-            let t = &data.trajectories[0];
-            let mut times = vec![];
-            for step in 0..steps {
-                let s = step % t.len;
-                let scans: Vec<f32> = (0..num_envs).flat_map(|_| t.scans[s * 90..(s + 1) * 90].iter().copied()).collect();
-                let extras: Vec<f32> = (0..num_envs).flat_map(|_| t.extras[s * 2..(s + 1) * 2].iter().copied()).collect();
-                let mut batch: Vec<&mut _> = episodes.iter_mut().collect();
-                let t0 = Instant::now();
-                let phi = sc.step_episodes(&mut batch, &scans, &extras)?;
-                times.push(t0.elapsed().as_secs_f64());
-                assert_eq!(phi.len(), num_envs);
-            }
-            per_env[path] = median(times[steps / 10..].to_vec()) / num_envs as f64;
-        }
-        row(&format!("φ per env step, {num_envs} envs' episode snapshots, together"), per_env[0], per_env[1], phi_flops, "µs");
     }
 
     if !online_only {

@@ -42,6 +42,25 @@ fn check_snapshot(scorer: &mut dyn OnlinePotential, learn: &[Trajectory], t: &Tr
     assert_eq!(episode_phis(scorer, &mut new, t, 0..t.len), after, "a new episode uses the updated network");
 }
 
+/// The MN scorer of these tests over one env (2 fine-tuning epochs, 2 queries per class).
+fn mn_scorer(data: &Dataset, history: HistoryMode, candle_autograd: bool) -> MnScorer {
+    let model = MatchingNetwork::seeded(&small_pretrain(history).model).unwrap();
+    let cfg = ScorerConfig { epochs: 2, queries_per_class: 2, seed: 9, candle_autograd, ..ScorerConfig::default() };
+    MnScorer::new(model, data.clone(), 1, cfg).unwrap()
+}
+
+/// The CAML scorer of these tests over one env (3 adaptation steps).
+fn caml_scorer(data: &Dataset, history: HistoryMode, candle_autograd: bool) -> CamlScorer {
+    let cfg = CamlTrainConfig {
+        model: CamlConfig { encoder: small_encoder(history), seed: 4 },
+        adapt_steps: 3,
+        seed: 5,
+        candle_autograd,
+        ..CamlTrainConfig::default()
+    };
+    CamlScorer::new(Caml::seeded(&cfg.model).unwrap(), data.clone(), 1, cfg).unwrap()
+}
+
 #[test]
 fn mn_episodes_keep_their_snapshot() {
     let data = small_data();
@@ -49,9 +68,7 @@ fn mn_episodes_keep_their_snapshot() {
     let probe = new_map.iter().max_by_key(|t| t.len).unwrap();
     for history in [HistoryMode::Window, HistoryMode::Episode] {
         for candle_autograd in [false, true] {
-            let model = MatchingNetwork::seeded(&small_pretrain(history).model).unwrap();
-            let cfg = ScorerConfig { epochs: 2, queries_per_class: 2, seed: 9, candle_autograd, ..ScorerConfig::default() };
-            let mut scorer = MnScorer::new(model, data.clone(), 1, cfg).unwrap();
+            let mut scorer = mn_scorer(&data, history, candle_autograd);
             check_snapshot(&mut scorer, &new_map[..4], probe);
         }
     }
@@ -64,14 +81,7 @@ fn caml_episodes_keep_their_snapshot() {
     let probe = new_map.iter().max_by_key(|t| t.len).unwrap();
     for history in [HistoryMode::Window, HistoryMode::Episode] {
         for candle_autograd in [false, true] {
-            let cfg = CamlTrainConfig {
-                model: CamlConfig { encoder: small_encoder(history), seed: 4 },
-                adapt_steps: 3,
-                seed: 5,
-                candle_autograd,
-                ..CamlTrainConfig::default()
-            };
-            let mut scorer = CamlScorer::new(Caml::seeded(&cfg.model).unwrap(), data.clone(), 1, cfg).unwrap();
+            let mut scorer = caml_scorer(&data, history, candle_autograd);
             check_snapshot(&mut scorer, &new_map[..4], probe);
         }
     }
@@ -137,18 +147,9 @@ fn episodes_scored_together_match_episodes_scored_alone() {
     let new_map = synthetic_dataset(1, 6, (12, 30), NB, 79).trajectories;
     for history in [HistoryMode::Window, HistoryMode::Episode] {
         for candle_autograd in [false, true] {
-            let model = MatchingNetwork::seeded(&small_pretrain(history).model).unwrap();
-            let cfg = ScorerConfig { epochs: 2, queries_per_class: 2, seed: 9, candle_autograd, ..ScorerConfig::default() };
-            let mut scorer = MnScorer::new(model, data.clone(), 1, cfg).unwrap();
+            let mut scorer = mn_scorer(&data, history, candle_autograd);
             check_batched(&mut scorer, &new_map[..4], &new_map[2..]);
-            let cfg = CamlTrainConfig {
-                model: CamlConfig { encoder: small_encoder(history), seed: 4 },
-                adapt_steps: 3,
-                seed: 5,
-                candle_autograd,
-                ..CamlTrainConfig::default()
-            };
-            let mut scorer = CamlScorer::new(Caml::seeded(&cfg.model).unwrap(), data.clone(), 1, cfg).unwrap();
+            let mut scorer = caml_scorer(&data, history, candle_autograd);
             check_batched(&mut scorer, &new_map[..4], &new_map[2..]);
         }
     }
