@@ -52,6 +52,7 @@ fn every_subcommand_documents_an_example() {
         vec!["collect"],
         vec!["pretrain"],
         vec!["train"],
+        vec!["runs"],
         vec!["eval"],
         vec!["replay"],
         vec!["report"],
@@ -94,6 +95,14 @@ fn collect_pretrain_train_report_eval_replay() {
     ok(&["train", "--config", s(&config), "--shard", "0/2"]);
     let partial = ok(&["report", "--config", s(&config)]);
     assert!(partial.contains("1 of 2 runs not finished"), "{partial}");
+    // A scheduler's listing: run k is shard k/N, and it says which are finished.
+    let listing = ok(&["runs", "--config", s(&config)]);
+    let rows: Vec<Vec<&str>> = listing.lines().map(|l| l.split('\t').collect()).collect();
+    assert_eq!(rows[0], ["index", "map", "method", "seed", "dir", "finished"], "{listing}");
+    let er_dir = out.join("t_map_1/er/seed_0");
+    assert_eq!(rows[1], ["0", "t_map_1", "er", "0", s(&er_dir), "1"], "{listing}");
+    assert_eq!(&rows[2][..4], ["1", "t_map_1", "er_mnr", "0"], "{listing}");
+    assert_eq!((rows[2][5], rows.len()), ("0", 3), "{listing}");
     ok(&["train", "--config", s(&config), "--shard", "1/2"]);
     let report = ok(&["report", "--config", s(&config)]);
     assert!(report.contains("ER+MNR") && !report.contains("not finished"), "{report}");
@@ -174,6 +183,7 @@ fn bad_input_is_one_clear_error_line() {
     assert!(fails(&["pretrain", "--data", s(&d.join("missing")), "--out", s(&d)]).contains("missing.ron"));
     let err = fails(&["train", "--config", s(&bad_map)]);
     assert!(err.contains("bad.ron") && err.lines().count() <= 2, "{err}");
+    assert!(fails(&["runs", "--config", s(&bad_map)]).contains("bad.ron"));
     assert!(fails(&["train", "--config", "assets/experiments/examples/t_map_1.ron", "--shard", "3/2"]).contains("3/2"));
     assert!(fails(&["replay", "--run", s(&d), "--map", "t_map_1"]).contains("agent.ron"));
     assert!(fails(&["eval", "--run", s(&d), "--map", "t_map_1"]).contains("agent.ron"));

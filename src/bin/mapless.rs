@@ -105,6 +105,16 @@ enum Command {
         #[arg(long)]
         resume: bool,
     },
+    /// The runs of an experiment config, one tab-separated line each after a header: index (run k
+    /// is `--shard k/N` of N runs), map, method, seed, run directory, finished (0 or 1). For
+    /// schedulers (`python -m mapless.cluster`).
+    ///
+    /// Example: mapless runs --config assets/experiments/examples/t_map_1.ron
+    Runs {
+        /// Experiment config (RON).
+        #[arg(long)]
+        config: PathBuf,
+    },
     /// Tables of an experiment's finished runs (merging all shards).
     ///
     /// Example: mapless report --config assets/experiments/examples/t_map_1.ron
@@ -424,6 +434,29 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
                     100.0 * s.eval.success_rate,
                     s.wall_seconds
                 );
+            }
+        }
+        Command::Runs { config } => {
+            use std::fmt::Write as _;
+            use std::io::Write as _;
+            let experiment = ExperimentConfig::load(&config)?;
+            let mut table = String::from("index\tmap\tmethod\tseed\tdir\tfinished\n");
+            for (index, spec) in experiment.runs().iter().enumerate() {
+                let finished = mapless::run::finished_run(&spec.dir)?.is_some();
+                let _ = writeln!(
+                    table,
+                    "{index}\t{}\t{}\t{}\t{}\t{}",
+                    mapless::config::map_label(&spec.map),
+                    mapless::config::method_slug(spec.method),
+                    spec.seed,
+                    spec.dir.display(),
+                    u8::from(finished)
+                );
+            }
+            // A reader that stops early (`| head`) is not an error.
+            match std::io::stdout().lock().write_all(table.as_bytes()) {
+                Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => return Err(e.into()),
+                _ => {}
             }
         }
         Command::Report { config, against } => {
