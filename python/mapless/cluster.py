@@ -122,7 +122,8 @@ def start_ray(ray, address, num_cpus):
         raise ClusterError("--num-cpus is for a local Ray: a cluster at --address has its own CPUs")
     kwargs = dict(logging_level=logging.WARNING, log_to_driver=False)
     if address is None:
-        kwargs.update(num_cpus=num_cpus or os.cpu_count(), include_dashboard=False)
+        # "local": a new Ray of our own, never one found running (or a stale record of one) on this machine
+        kwargs.update(address="local", num_cpus=num_cpus or os.cpu_count(), include_dashboard=False)
     else:
         kwargs.update(address=address)
     try:
@@ -281,6 +282,7 @@ def run(args):
         while refs:
             ready, _ = ray.wait(list(refs), num_returns=1)
             r = refs.pop(ready[0])
+            cpus = int(ray.cluster_resources().get("CPU", cpus))  # nodes may join (or leave) as it runs
             try:
                 tar_bytes = ray.get(ready[0])
                 if tar_bytes is not None:

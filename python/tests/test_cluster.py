@@ -26,12 +26,17 @@ LONG = """(name: "cluster_resume", maps: ["t_map_1"], methods: [Er], seeds: [0, 
 
 
 @pytest.fixture(scope="module")
-def binary():
-    pytest.importorskip("ray", reason="the Ray runner's tests need ray (pip install './python[cluster]')")
+def mapless_binary():
     try:
         return cluster.find_binary(None, REPO)
     except cluster.ClusterError as e:
         pytest.skip(str(e))
+
+
+@pytest.fixture(scope="module")
+def binary(mapless_binary):
+    pytest.importorskip("ray", reason="the Ray runner's tests need ray (pip install './python[cluster]')")
+    return mapless_binary
 
 
 def make_root(path, config_text=None):
@@ -75,10 +80,10 @@ def run_files(root, output):
 
 
 @pytest.fixture(scope="module")
-def reference(binary, tmp_path_factory):
+def reference(mapless_binary, tmp_path_factory):
     """The smoke config's runs made by `mapless train --jobs 2`, the single-machine way."""
     root = make_root(tmp_path_factory.mktemp("reference"))
-    proc = mapless_cli(binary, root, "train", "--config", SMOKE, "--jobs", "2")
+    proc = mapless_cli(mapless_binary, root, "train", "--config", SMOKE, "--jobs", "2")
     assert proc.returncode == 0, proc.stderr
     return run_files(root, "results/cluster_smoke")
 
