@@ -119,6 +119,12 @@ fn collect_pretrain_train_report_eval_replay() {
     assert!(text.contains("over 3 episodes") && text.contains("the map's own world"), "{text}");
     let text = ok(&["eval", "--run", s(&run), "--map", "t_map_2", "--episodes", "3", "--world", "gazebo"]);
     assert!(text.contains("gazebo world"), "{text}");
+    // The expert on the same resets, written to a file as well.
+    let expert = d.join("expert.ron");
+    let text = ok(&["eval", "--expert", "--map", "t_map_2", "--episodes", "3", "--world", "gazebo", "--out", s(&expert)]);
+    assert!(text.contains("the A* + DWA expert") && text.contains("SPL") && text.contains("gazebo world"), "{text}");
+    assert!(std::fs::read_to_string(&expert).unwrap().contains("spl: Some("));
+    assert!(fails(&["eval", "--map", "t_map_2"]).contains("--run"), "neither a run nor --expert");
     // A run trained in the gazebo world is evaluated in it by default.
     let gazebo_run = d.join("gazebo_run");
     std::fs::create_dir_all(gazebo_run.join("policy")).unwrap();

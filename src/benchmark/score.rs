@@ -7,7 +7,6 @@ use std::sync::Arc;
 
 use navsim::rollout::{drive, drive_agent, EpisodeRecord};
 use navsim::{Env, EnvConfig, Map, Outcome};
-use planners::astar::{plan, PlanConfig};
 use planners::grid::{GridConfig, OccupancyGrid};
 use planners::{Expert, GreedyAgent, GreedyConfig};
 use ppo::PpoAgent;
@@ -112,11 +111,7 @@ fn references(items: &[TestItem], world: Option<&navsim::world::WorldSection>) -
                 .iter()
                 .map(|item| {
                     env.reset(Some(item.episode_seed))?;
-                    let (start, goal) = (env.pose().position(), env.goal());
-                    Ok(match plan(&grid, start, goal, &PlanConfig::default()) {
-                        Ok(path) => (path.length, false),
-                        Err(_) => (goal.distance(start), true),
-                    })
+                    Ok(crate::rollout::shortest_path(&grid, &env))
                 })
                 .collect()
         })
@@ -137,7 +132,7 @@ fn row(controller: &str, train_seed: Option<u64>, item: &TestItem, reference: (f
         None => (ItemOutcome::Infeasible, 0, 0.0),
     };
     let (l, straight) = reference;
-    let spl = if outcome == ItemOutcome::Arrived { l / driven.max(l).max(f32::MIN_POSITIVE) } else { 0.0 };
+    let spl = crate::rollout::spl(outcome == ItemOutcome::Arrived, l, driven);
     ScoreRow {
         controller: controller.into(),
         train_seed,
@@ -217,6 +212,8 @@ fn score_policy(
     config: &EnvConfig,
 ) -> Result<Vec<ScoreRow>> {
     let agent = PpoAgent::load(run.spec.dir.join("policy"))?;
+    // the policy's own observation options (its checkpoint records them)
+    let config = &config.clone().with_observation(crate::rollout::observation_of(&agent, &run.spec.dir.display().to_string())?);
     let mut policy = PolicyController::mean(&agent, config)?;
     let name = method_slug(run.spec.method);
     let mut rows = Vec::with_capacity(items.len());
@@ -242,16 +239,7 @@ fn score_expert(items: &[TestItem], refs: &[(f32, bool)], config: &EnvConfig) ->
         }
         let (_, agent) = expert.as_mut().expect("just built");
         let mut env = reset_envs(std::slice::from_ref(item), config)?.pop().expect("one item");
-        let episode = match drive_agent(&mut env, agent) {
-            Ok(e) => Some(e),
-            Err(
-                planners::Error::StartBlocked { .. }
-                | planners::Error::GoalBlocked { .. }
-                | planners::Error::Unreachable { .. }
-                | planners::Error::OutOfGrid { .. },
-            ) => None,
-            Err(e) => return Err(e.into()),
-        };
+        let episode = crate::rollout::expert_episode(&mut env, agent)?;
         rows.push(row(EXPERT, None, item, *r, episode.as_ref()));
     }
     Ok(rows)

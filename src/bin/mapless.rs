@@ -138,13 +138,19 @@ enum Command {
     /// Example: mapless replay --run results/t_map_1/t_map_1/er_mnr/seed_0 --seed 30000 --out episode.gif
     Replay(ReplayArgs),
     /// Evaluate a finished run's policy on a map, in the world the run trained in (its
-    /// `config.ron`) unless `--world` says otherwise.
+    /// `config.ron`) unless `--world` says otherwise; or, with `--expert`, the A* + DWA expert on
+    /// the same resets. Prints success, collisions (and those with the mover), time-outs and SPL.
     ///
     /// Example: mapless eval --run results/t_map_1/t_map_1/er_mnr/seed_0 --map gt_map_1 --episodes 100
     Eval {
         /// Run directory (holds `policy/`).
+        #[arg(long, required_unless_present = "expert", conflicts_with = "expert")]
+        run: Option<PathBuf>,
+        /// Evaluate the A* + DWA expert instead of a policy, on the same resets (the same map,
+        /// episodes, seed and world give a policy's evaluation the same starts, goals and mover
+        /// phases).
         #[arg(long)]
-        run: PathBuf,
+        expert: bool,
         /// Map name or RON file.
         #[arg(long)]
         map: String,
@@ -157,9 +163,12 @@ enum Command {
         /// Seed of the first episode.
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// World profile [default: the run's own, from its config.ron].
+        /// World profile [default: the run's own, from its config.ron; the map's own for --expert].
         #[arg(long, value_parser = ["ideal", "gazebo"])]
         world: Option<String>,
+        /// Also write the evaluation (rates, SPL, per-episode outcomes) to this RON file.
+        #[arg(long, value_name = "FILE.ron")]
+        out: Option<PathBuf>,
     },
 }
 
@@ -491,22 +500,37 @@ fn run(cli: Cli) -> Result<(), Box<dyn std::error::Error>> {
                 out.join("report_time_to_solve.png").display()
             );
         }
-        Command::Eval { run, map, episodes, stochastic, seed, world } => {
-            let agent = ppo::PpoAgent::load(run.join("policy"))?;
-            let world = match world {
-                Some(w) => world_section(Some(&w)),
-                None => run_world(&run)?,
+        Command::Eval { run, expert: _, map, episodes, stochastic, seed, world, out } => {
+            let agent = run.as_ref().map(|run| ppo::PpoAgent::load(run.join("policy"))).transpose()?;
+            let world = match (world, &run) {
+                (Some(w), _) => world_section(Some(&w)),
+                (None, Some(run)) => run_world(run)?,
+                (None, None) => None,
             };
-            let eval = mapless::train::evaluate_in(&agent, &map, world.as_ref(), episodes, stochastic, seed)?;
+            let maps = [map];
+            let (eval, who) = match &agent {
+                Some(agent) => {
+                    let eval = mapless::train::evaluate_on_maps(agent, &maps, world.as_ref(), episodes, stochastic, seed)?;
+                    (eval, if stochastic { "stochastic" } else { "deterministic" })
+                }
+                None => (mapless::train::evaluate_expert_on_maps(&maps, world.as_ref(), episodes, seed)?, "the A* + DWA expert"),
+            };
             let world_name = world.as_ref().map_or("the map's own world".to_string(), |w| format!("{:?} world", w.preset).to_lowercase());
             println!(
-                "{}: success {:.1} %, collision {:.1} %, timeout {:.1} % over {episodes} episodes (seed {seed}, {}, {world_name})",
+                "{}: success {:.1} %, collision {:.1} % (with the mover {:.1} %), timeout {:.1} %, SPL {:.3} over {episodes} episodes (seed {seed}, {who}, {world_name})",
                 eval.map,
                 100.0 * eval.success_rate,
                 100.0 * eval.collision_rate,
+                100.0 * eval.mover_collision_rate,
                 100.0 * eval.timeout_rate,
-                if stochastic { "stochastic" } else { "deterministic" }
+                eval.spl.unwrap_or(f64::NAN)
             );
+            if eval.infeasible_rate > 0.0 {
+                println!("  the planner could not start in {:.1} % of the episodes (failures)", 100.0 * eval.infeasible_rate);
+            }
+            if let Some(path) = out {
+                mapless::output::write(&path, mapless::output::to_ron(&eval).as_bytes()).map_err(|e| format!("{}: {e}", path.display()))?;
+            }
         }
     }
     Ok(())

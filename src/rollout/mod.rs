@@ -128,6 +128,42 @@ pub fn expert_for(map: &Map) -> Result<Expert> {
     Ok(Expert::for_map(map, ExpertConfig::default())?)
 }
 
+/// One expert episode on a reset env, or `None` when its planner cannot start (the start or goal
+/// blocked on its grid, or no plan): such an episode counts as a failure, neither collision nor
+/// time-out.
+pub fn expert_episode(env: &mut Env, expert: &mut Expert) -> Result<Option<EpisodeRecord>> {
+    match drive_agent(env, expert) {
+        Ok(e) => Ok(Some(e)),
+        Err(
+            planners::Error::StartBlocked { .. }
+            | planners::Error::GoalBlocked { .. }
+            | planners::Error::Unreachable { .. }
+            | planners::Error::OutOfGrid { .. },
+        ) => Ok(None),
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// ℓ of SPL (Anderson et al. 2018): the A* geodesic on `grid` (the map's static obstacles) from the
+/// reset env's actual start, after the world's start-pose noise, to its goal. `true` when A* found
+/// no path and ℓ fell back to the straight line: a lower bound, so SPL is if anything too low.
+pub fn shortest_path(grid: &planners::grid::OccupancyGrid, env: &Env) -> (f32, bool) {
+    let (start, goal) = (env.pose().position(), env.goal());
+    match planners::astar::plan(grid, start, goal, &planners::astar::PlanConfig::default()) {
+        Ok(path) => (path.length, false),
+        Err(_) => (goal.distance(start), true),
+    }
+}
+
+/// SPL of one episode: ℓ / max(p, ℓ) if it arrived, else 0, with p the length driven.
+pub fn spl(arrived: bool, shortest: f32, driven: f32) -> f32 {
+    if arrived {
+        shortest / driven.max(shortest).max(f32::MIN_POSITIVE)
+    } else {
+        0.0
+    }
+}
+
 /// Turns toward the goal and drives at full speed: on maps whose straight line is blocked it
 /// collides, which makes the "colliding path" of Fig. 6.
 pub struct StraightToGoal;
