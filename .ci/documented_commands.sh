@@ -23,6 +23,7 @@ commands=(
     "cargo run --release --example shaping_ceiling -- --smoke --out /tmp/c"
     "cargo run --release --example shaping_weight -- --smoke --out /tmp/w"
     "cargo run --release --example potential_quality -- --smoke --out /tmp/q"
+    "cargo run --release --example mover_observation -- --smoke --out /tmp/m"
     "cargo run --release --bin mapless -- benchmark --smoke"
     "cargo run --release --example static_maps -- --quick"
     "cargo run --release --example dynamic_map -- --quick"

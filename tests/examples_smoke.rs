@@ -181,6 +181,36 @@ fn shaping_ceiling_smoke_trains_the_primary_arms_and_decides_every_claim() {
 }
 
 #[test]
+fn mover_observation_smoke_tabulates_end_states_beside_the_expert_and_keeps_its_ledgers() {
+    let out = std::env::temp_dir().join(format!("mapless-mover-smoke-{}", std::process::id()));
+    let text = run_with("mover_observation", &out, &["--claims"]);
+    let md = std::fs::read_to_string(out.join("arms.md")).unwrap();
+    assert!(md.starts_with("**A smoke run"), "{md}");
+    // The paper's observation first, then the mover slot; the expert on the same 10 resets.
+    let paper = md.find("| dyn_paper | 1 |").unwrap_or_else(|| panic!("{md}\n{text}"));
+    let movers = md.find("| dyn_movers_1 | 1 |").unwrap_or_else(|| panic!("{md}"));
+    assert!(paper < movers && md.contains("| the A* + DWA expert (same 10 resets) |"), "{md}");
+    assert!(md.contains("| M3 | dynamic_map_v2 | movers_1 > paper | 1 / 1 |") && md.contains("**not supported**"), "{md}");
+    let ends = std::fs::read_to_string(out.join("ends.csv")).unwrap();
+    assert!(ends.starts_with("arm,map,seed,success,mover_collision,wall_collision,timeout,spl,policy_sha256\n"), "{ends}");
+    assert_eq!(ends.lines().count(), 3, "{ends}");
+    // With the ledgers, a second call trains nothing and writes the same rows; a run whose
+    // directory is gone counts from them.
+    let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    let ledger = out.join("ledger").join("runs.csv");
+    std::fs::create_dir_all(ledger.parent().unwrap()).unwrap();
+    let ledger_arg = ledger.to_str().unwrap();
+    run_with("mover_observation", &out, &["--analyse", "--ledger", ledger_arg]);
+    assert_eq!(std::fs::read_to_string(&ledger).unwrap(), runs);
+    assert_eq!(std::fs::read_to_string(ledger.with_file_name("ends.csv")).unwrap(), ends);
+    std::fs::remove_dir_all(out.join("mover_v1_dyn_movers_1/dynamic_map_v2/er/seed_5000")).unwrap();
+    let resumed = run_with("mover_observation", &out, &["--ledger", ledger_arg]);
+    assert!(resumed.contains("dyn_movers_1 (mover_v1_dyn_movers_1): 0 runs in"), "{resumed}");
+    assert_eq!(std::fs::read_to_string(out.join("ends.csv")).unwrap(), ends);
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
 fn shaping_weight_smoke_tabulates_success_per_weight_and_keeps_its_ledger() {
     let out = std::env::temp_dir().join(format!("mapless-weight-smoke-{}", std::process::id()));
     let text = run("shaping_weight", &out);

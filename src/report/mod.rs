@@ -5,6 +5,7 @@ pub mod ceiling;
 pub mod claims;
 pub mod end_states;
 pub mod figures;
+pub mod mover;
 pub mod stats;
 pub mod transfer;
 pub mod weight;
