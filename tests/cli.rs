@@ -144,8 +144,11 @@ fn collect_pretrain_train_report_eval_replay() {
     }
     let gif = d.join("ep.gif");
     let text = ok(&["replay", "--run", s(&run), "--seed", "3", "--out", s(&gif)]);
-    assert!(text.contains("t_map_1, seed 3"), "{text}");
+    assert!(text.contains("t_map_1, seed 3") && !text.contains("closest to a mover"), "{text}");
     assert_eq!(&std::fs::read(&gif).unwrap()[..6], b"GIF89a");
+    // On a map with a mover, how the episode met it (to find one where the policy waits).
+    let text = ok(&["replay", "--run", s(&run), "--map", "dynamic_map_v2", "--seed", "3", "--out", s(&gif)]);
+    assert!(text.contains("closest to a mover: ") && text.contains("(centres) at step "), "{text}");
     std::fs::remove_dir_all(&d).ok();
 }
 

@@ -216,6 +216,10 @@ struct ReplayArgs {
     /// Milliseconds per frame (a step is 0.5 s of simulated time).
     #[arg(long, default_value_t = 150)]
     frame_ms: u32,
+    /// World profile [default: the run's own, from its config.ron, as `eval`; the map's own for a
+    /// bare checkpoint directory].
+    #[arg(long, value_parser = ["ideal", "gazebo"])]
+    world: Option<String>,
 }
 
 #[derive(Subcommand)]
@@ -651,14 +655,43 @@ fn replay(args: ReplayArgs) -> Result<(), Box<dyn std::error::Error>> {
         }
     };
     let agent = ppo::PpoAgent::load(&policy)?;
-    let episode = mapless::rollout::policy_episode(&agent, &map, args.seed, args.stochastic)?;
+    let world = match &args.world {
+        Some(w) => world_section(Some(w)),
+        None if args.run.join("config.ron").exists() => run_world(&args.run)?,
+        None => None,
+    };
+    let episode = mapless::rollout::policy_episode_in(&agent, &map, world.as_ref(), args.seed, args.stochastic)?;
     let map = mapless::config::load_map(&map)?;
-    let config = navsim::EnvConfig::for_map(&map);
+    let config = mapless::config::env_config(&map, world.as_ref());
     let frames = episode.frames();
     let title = format!("{}, seed {}: {:?} after {} steps", map.name(), args.seed, episode.outcome, episode.steps());
     navsim::render::episode_gif(&args.out, &map, &config.laser, &frames, args.frame_ms, &title)?;
     println!("{title} -> {}", args.out.display());
+    if let Some(approach) = closest_approach(&map, &frames) {
+        println!("{approach}");
+    }
     Ok(())
+}
+
+/// How the episode met the moving obstacles, to find one where the policy waits or dodges: the
+/// closest centre distance to a mover and its step, and the robot's lowest speed while a mover was
+/// within 1.5 m. `None` on a map without movers.
+fn closest_approach(map: &navsim::Map, frames: &[navsim::render::Frame]) -> Option<String> {
+    let movers: Vec<navsim::geometry::Mover> = map.spec().moving_obstacles.iter().map(|m| m.mover()).collect();
+    if movers.is_empty() || frames.len() < 2 {
+        return None;
+    }
+    let distance = |f: &navsim::render::Frame| {
+        movers.iter().map(|m| m.position_at(f.obstacle_clock).distance(f.pose.position())).fold(f32::INFINITY, f32::min)
+    };
+    let (step, closest) = frames.iter().map(distance).enumerate().min_by(|a, b| a.1.total_cmp(&b.1))?;
+    let near_speeds = frames
+        .windows(2)
+        .filter(|w| distance(&w[0]) < 1.5)
+        .map(|w| w[0].pose.position().distance(w[1].pose.position()) / (w[1].time - w[0].time).max(f32::MIN_POSITIVE));
+    let slowest = near_speeds.fold(f32::INFINITY, f32::min);
+    let slowest = if slowest.is_finite() { format!("{slowest:.2} m/s") } else { "– (never within 1.5 m)".into() };
+    Some(format!("  closest to a mover: {closest:.2} m (centres) at step {step}; slowest while one was within 1.5 m: {slowest}"))
 }
 
 fn main() -> ExitCode {

@@ -196,9 +196,21 @@ where
 /// One episode of the trained policy on `map`, reset with `seed`: the policy mean, or with
 /// `stochastic` actions sampled from a ChaCha8 stream seeded with `seed`.
 pub fn policy_episode(agent: &PpoAgent, map: &str, seed: u64, stochastic: bool) -> Result<EpisodeRecord> {
+    policy_episode_in(agent, map, None, seed, stochastic)
+}
+
+/// [`policy_episode`] in `world` instead of the map's own world profile (`None`: the map's), as
+/// an evaluation in that world resets it.
+pub fn policy_episode_in(
+    agent: &PpoAgent,
+    map: &str,
+    world: Option<&navsim::world::WorldSection>,
+    seed: u64,
+    stochastic: bool,
+) -> Result<EpisodeRecord> {
     let loaded = Arc::new(load_map(map)?);
     // the policy's own observation options (its checkpoint records them)
-    let config = EnvConfig::for_map(&loaded).with_observation(observation_of(agent, map)?);
+    let config = crate::config::env_config(&loaded, world).with_observation(observation_of(agent, map)?);
     let mut env = Env::new(loaded, config.clone())?;
     env.reset(Some(seed))?;
     check_policy_fits(agent, &config, env.map().origin())?;
