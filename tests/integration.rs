@@ -8,6 +8,7 @@ mod cost_to_go;
 mod examples_smoke;
 mod maps_v2;
 mod module_graph;
+mod mover_learning;
 mod observation;
 mod oracle;
 mod resume;
