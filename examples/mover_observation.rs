@@ -4,7 +4,7 @@
 //! registration's claims M1–M3 and N1–N3, and the issue's 85 % target.
 //!
 //! ```text
-//! cargo run --release --example mover_observation -- --claims --ledger docs/results/mover_v1/runs.csv [--shard i/n]
+//! cargo run --release --example mover_observation -- --claims --ledger docs/results/mover_v1/runs.csv [--arms dyn_] [--shard i/n]
 //! cargo run --release --example mover_observation -- --analyse --claims --ledger docs/results/mover_v1/runs.csv
 //! cargo run --release --example mover_observation -- --smoke --out /tmp/m   # seconds: two arms, tiny networks (the tests)
 //! ```
@@ -33,9 +33,13 @@ struct Args {
     /// Where the arms' configs are.
     #[arg(long, default_value = "assets/experiments/mover")]
     configs: PathBuf,
-    /// The arms are the configs whose file names start with this.
+    /// The study's configs are the files whose names start with this (the arms' labels are the rest).
     #[arg(long, default_value = "mover_v1_")]
     prefix: String,
+    /// Only train and tabulate the arms whose labels start with this (`dyn_`, `t1_`, `explore_`);
+    /// the ledgers keep every arm's rows.
+    #[arg(long, default_value = "")]
+    arms: String,
     /// Where the analysis goes (default `results/mover_observation`).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -81,6 +85,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     // 1. The arms, from their configs (names checked against what they do).
     let mut arms = mover::load_arms(&args.configs, &args.prefix)?;
+    arms.retain(|a| a.label.starts_with(&args.arms));
+    if arms.is_empty() {
+        return Err(format!("{}: no arm of {}*.ron is labelled {}…", args.configs.display(), args.prefix, args.arms).into());
+    }
     if args.smoke {
         arms.retain(|a| a.registered() && a.map == "dynamic_map_v2" && ["paper", "movers_1"].contains(&a.observation.as_str()));
     }
