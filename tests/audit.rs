@@ -67,8 +67,9 @@ fn results_state_the_pre_data_seed_the_code_uses() {
     assert_eq!(stated, seed.to_string(), "RESULTS.md says the Pre-data set uses seed {stated}, the code uses {seed}");
 }
 
-/// Every committed experiment config (the protocol's claims and ablations among them) loads and
-/// validates, so a typo is found before a multi-hour run, not after.
+/// Every committed experiment config (the protocol's claims and ablations among them), and every
+/// benchmark definition beside them, loads and validates, so a typo is found before a multi-hour
+/// run, not after.
 #[test]
 fn every_committed_experiment_config_loads() {
     let root = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/assets/experiments"));
@@ -81,8 +82,16 @@ fn every_committed_experiment_config_loads() {
             if path.is_dir() && path.file_name().is_some_and(|f| f != "cost_to_go") {
                 dirs.push(path);
             } else if path.extension().is_some_and(|e| e == "ron") {
-                let config = mapless::config::ExperimentConfig::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-                assert!(!config.runs().is_empty(), "{}", path.display());
+                let text = std::fs::read_to_string(&path).unwrap();
+                if text.contains("\n    generator_version:") {
+                    // a study's benchmark definition (`mapless benchmark FILE`, e.g. mover/mover_v1_gen_*)
+                    let origin = path.display().to_string();
+                    let def = mapless::benchmark::BenchmarkDef::load(&origin).unwrap_or_else(|e| panic!("{origin}: {e}"));
+                    def.validate(&origin).unwrap_or_else(|e| panic!("{origin}: {e}"));
+                } else {
+                    let config = mapless::config::ExperimentConfig::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                    assert!(!config.runs().is_empty(), "{}", path.display());
+                }
                 n += 1;
             }
         }
