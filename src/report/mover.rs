@@ -30,21 +30,8 @@ pub const MAP_KEYS: [(&str, &str); 3] = [("dyn", "dynamic_map_v2"), ("t1", "t_ma
 /// The name of an observation as arm names spell it: `paper`, or its options joined by `+`
 /// (`past_scans_3`, `scan_difference`, `movers_1`).
 pub fn observation_slug(o: &navsim::ObservationConfig) -> String {
-    let mut parts = Vec::new();
-    if o.past_scans > 0 {
-        parts.push(format!("past_scans_{}", o.past_scans));
-    }
-    if o.scan_difference {
-        parts.push("scan_difference".to_string());
-    }
-    if o.movers > 0 {
-        parts.push(format!("movers_{}", o.movers));
-    }
-    if parts.is_empty() {
-        "paper".into()
-    } else {
-        parts.join("+")
-    }
+    // navsim's own name of the layout (`past_scans 3 + movers 1`), without spaces
+    o.describe().replace(" + ", "+").replace(' ', "_")
 }
 
 /// One arm: an ER experiment config on one map with one observation, named
@@ -135,23 +122,10 @@ fn rest_label(explore: bool, rest: &str) -> String {
 /// The arms in `dir` whose file names start with `prefix`, sorted by name. The gen-v1 benchmark
 /// definitions of the same study (`{prefix}gen_*`) are run by `mapless benchmark` and skipped.
 pub fn load_arms(dir: &Path, prefix: &str) -> Result<Vec<MoverArm>> {
-    let io = |e: std::io::Error| Error::Config { file: dir.display().to_string(), message: e.to_string() };
-    let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(io)?
-        .map(|e| e.map(|e| e.path()))
-        .collect::<std::io::Result<Vec<_>>>()
-        .map_err(io)?
-        .into_iter()
-        .filter(|p| {
-            p.extension().is_some_and(|e| e == "ron")
-                && p.file_stem().and_then(|s| s.to_str()).is_some_and(|s| s.starts_with(prefix) && !s.starts_with(&format!("{prefix}gen_")))
-        })
-        .collect();
-    paths.sort();
-    if paths.is_empty() {
-        return Err(Error::Config { file: dir.display().to_string(), message: format!("no config named {prefix}*.ron") });
-    }
-    paths.into_iter().map(|p| MoverArm::from_config(&p, prefix, ExperimentConfig::load(&p)?)).collect()
+    let benchmark = format!("{prefix}gen_");
+    let paths = crate::report::weight::config_paths(dir, prefix)?;
+    let arms = paths.into_iter().filter(|p| !p.file_stem().and_then(|s| s.to_str()).is_some_and(|s| s.starts_with(&benchmark)));
+    arms.map(|p| MoverArm::from_config(&p, prefix, ExperimentConfig::load(&p)?)).collect()
 }
 
 /// How one run's final evaluation ended (its `eval.ron`: the policy mean on the fixed resets),

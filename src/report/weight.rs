@@ -196,6 +196,11 @@ fn family(maps: &[String]) -> Option<String> {
 
 /// Every `*.ron` config in `dir` whose name starts with `prefix`, as arms, in name order.
 pub fn load_arms(dir: &Path, prefix: &str) -> Result<Vec<WeightArm>> {
+    config_paths(dir, prefix)?.into_iter().map(|p| WeightArm::from_config(&p, ExperimentConfig::load(&p)?)).collect()
+}
+
+/// The `*.ron` files in `dir` whose names start with `prefix`, in name order; an error if none.
+pub(crate) fn config_paths(dir: &Path, prefix: &str) -> Result<Vec<std::path::PathBuf>> {
     let io = |e: std::io::Error| Error::Config { file: dir.display().to_string(), message: e.to_string() };
     let mut paths: Vec<_> = std::fs::read_dir(dir)
         .map_err(io)?
@@ -211,7 +216,7 @@ pub fn load_arms(dir: &Path, prefix: &str) -> Result<Vec<WeightArm>> {
     if paths.is_empty() {
         return Err(Error::Config { file: dir.display().to_string(), message: format!("no config named {prefix}*.ron") });
     }
-    paths.into_iter().map(|p| WeightArm::from_config(&p, ExperimentConfig::load(&p)?)).collect()
+    Ok(paths)
 }
 
 /// One arm's S on one map set: its runs' S values.
