@@ -64,6 +64,63 @@ struct Args {
     /// merged tables are written back.
     #[arg(long)]
     ledger: Option<PathBuf>,
+    /// gen-v1's hard level, one folder per observation as `mapless benchmark … --publish DIR/ARM`
+    /// writes it (`docs/results/mover_v1/gen`): adds each arm's test success and its difference
+    /// from the paper's observation over the same maps (the benchmark's crossed bootstrap), reported
+    /// without a verdict.
+    #[arg(long, value_name = "DIR")]
+    gen: Option<PathBuf>,
+}
+
+/// The provenance's inputs: (what, path).
+type Inputs = Vec<(String, PathBuf)>;
+
+/// gen-v1's hard level per observation (`DIR/ARM/{benchmark.ron, scores.csv}`), beside the paper
+/// observation's arm and the expert, with the inputs for the provenance.
+fn gen_markdown(dir: &std::path::Path) -> Result<(String, Inputs), Box<dyn std::error::Error>> {
+    use mapless::benchmark::{score, summary, BenchmarkDef};
+    let mut arms = Vec::new();
+    for name in ["paper", "past_scans_3", "scan_difference", "movers_1"] {
+        let (def_path, scores_path) = (dir.join(name).join("benchmark.ron"), dir.join(name).join("scores.csv"));
+        if scores_path.exists() {
+            let def = BenchmarkDef::load(&def_path.display().to_string())?;
+            arms.push((name, def, score::read_scores_csv(&scores_path)?, scores_path));
+        }
+    }
+    let Some(base) = arms.iter().position(|a| a.0 == "paper") else {
+        return Err(format!("{}: no `paper/scores.csv`, the arm the others are compared with", dir.display()).into());
+    };
+    let (_, def, base_scores, base_path) = &arms[base];
+    let levels: Vec<&str> = def.levels.iter().map(|l| l.name.as_str()).collect();
+    let pct = |i: &rlstats::Interval| format!("{:.1} % [{:.1}, {:.1}]", 100.0 * i.point, 100.0 * i.lo, 100.0 * i.hi);
+    let points = |i: &rlstats::Interval| format!("{:+.1} [{:+.1}, {:+.1}]", 100.0 * i.point, 100.0 * i.lo, 100.0 * i.hi);
+    let mut md = format!(
+        "\n**gen-v1's hard level** (levels {levels:?}, the generated test maps; reported, no verdict): ER's test success per \
+         observation, each arm its own `mapless benchmark` run over the same maps; 95 % crossed-bootstrap CIs over training seeds \
+         and test maps ({} resamples, seed {}), the difference paired by map.\n\n\
+         | observation | seeds × maps | test success [95 % CI] | minus the paper observation's, points [95 % CI] |\n|---|---|---|---|\n",
+        def.score.resamples,
+        summary::BOOTSTRAP_SEED
+    );
+    for (name, def, scores, path) in &arms {
+        let [arm, _, difference] = summary::success_against(
+            (&path.display().to_string(), scores),
+            (&base_path.display().to_string(), base_scores),
+            "er",
+            &levels,
+            def.score.resamples,
+        )?;
+        let m = summary::matrix(scores, "er", &levels, summary::Metric::Success);
+        let diff = if *name == "paper" { "–".to_string() } else { points(&difference) };
+        md.push_str(&format!("| {name} | {} × {} | {} | {diff} |\n", m.len(), m[0].len(), pct(&arm)));
+    }
+    if let Some(expert) =
+        summary::cells(def, base_scores)?.into_iter().find(|c| c.controller == score::EXPERT && levels.contains(&c.level.as_str()))
+    {
+        md.push_str(&format!("| the A* + DWA expert (same maps and resets) | 1 × {} | {} | |\n", expert.items, pct(&expert.success)));
+    }
+    let inputs = arms.iter().map(|a| ("gen-v1 scores".to_string(), a.3.clone())).collect();
+    Ok((md, inputs))
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -178,6 +235,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         md.push_str(&mover::claims_markdown(&mover::decide_claims(&runs, &settings)?));
         md.push_str(&mover::reported_differences_markdown(&runs, &settings)?);
     }
+    let mut inputs: Inputs = arms.iter().map(|a| ("config".to_string(), a.path.clone())).collect();
+    if let Some(dir) = &args.gen {
+        let (gen_md, gen_inputs) = gen_markdown(dir)?;
+        md.push_str(&gen_md);
+        inputs.extend(gen_inputs);
+    }
 
     std::fs::create_dir_all(&out)?;
     let write = |path: PathBuf, text: &str| mapless::output::write(&path, text.as_bytes()).map_err(|e| format!("{}: {e}", path.display()));
@@ -201,7 +264,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
         }
     }
-    let inputs: Vec<(String, PathBuf)> = arms.iter().map(|a| ("config".to_string(), a.path.clone())).collect();
     write(out.join("provenance.md"), &mapless::provenance::provenance_markdown(&inputs)?)?;
     println!("\n{md}");
     println!("wrote {}/{{arms.md, runs.csv, ends.csv, provenance.md}} in {:.0} s", out.display(), started.elapsed().as_secs_f64());

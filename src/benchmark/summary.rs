@@ -187,6 +187,60 @@ fn seed_rates(def: &BenchmarkDef, scores: &[ScoreRow], method: RewardKind) -> (V
     (m.iter().map(|r| r.iter().sum::<f64>() / r.len() as f64).collect(), m)
 }
 
+/// One arm of a study that runs a benchmark once per arm (the arms differ in what the policy
+/// observes, so each is its own `mapless benchmark` run over the same generated maps), beside a
+/// baseline arm: `controller`'s success on the generated `levels`, the arm's and the baseline's
+/// with their crossed-bootstrap CIs (training seeds × test maps), and their difference over the
+/// same maps, as [`comparisons`] computes it within one run. Items are paired by (level, reset
+/// seed); `arm` and `baseline` name the files in errors.
+pub fn success_against(
+    (arm, arm_scores): (&str, &[ScoreRow]),
+    (baseline, baseline_scores): (&str, &[ScoreRow]),
+    controller: &str,
+    levels: &[&str],
+    resamples: usize,
+) -> Result<[Interval; 3]> {
+    // (the items, level and reset seed, in order; the seeds × items matrix)
+    type Paired = (Vec<(String, u64)>, Vec<Vec<f64>>);
+    let paired = |file: &str, scores: &[ScoreRow]| -> Result<Paired> {
+        let mut rows: Vec<&ScoreRow> = scores.iter().filter(|r| r.controller == controller && levels.contains(&r.level.as_str())).collect();
+        rows.sort_by(|a, b| (a.train_seed, &a.level, a.episode_seed).cmp(&(b.train_seed, &b.level, b.episode_seed)));
+        let mut keys: Option<Vec<(String, u64)>> = None;
+        let mut m = Vec::new();
+        for same_seed in rows.chunk_by(|a, b| a.train_seed == b.train_seed) {
+            let these: Vec<(String, u64)> = same_seed.iter().map(|r| (r.level.clone(), r.episode_seed)).collect();
+            match &keys {
+                Some(k) if *k != these => {
+                    return Err(Error::Config {
+                        file: file.into(),
+                        message: format!(
+                            "training seed {:?} of `{controller}` was scored on other test items than the first seed",
+                            same_seed[0].train_seed
+                        ),
+                    })
+                }
+                _ => keys = Some(these),
+            }
+            m.push(same_seed.iter().map(|r| Metric::Success.of(r)).collect());
+        }
+        match keys {
+            Some(k) => Ok((k, m)),
+            None => Err(Error::Config { file: file.into(), message: format!("no `{controller}` rows on the levels {levels:?}") }),
+        }
+    };
+    let (arm_items, a) = paired(arm, arm_scores)?;
+    let (baseline_items, b) = paired(baseline, baseline_scores)?;
+    if arm_items != baseline_items {
+        return Err(Error::Config {
+            file: arm.into(),
+            message: format!("its test items (level, reset seed) differ from those of {baseline}: not the same maps"),
+        });
+    }
+    let ci =
+        |m: &[Vec<f64>], other: Option<&[Vec<f64>]>| crossed_bootstrap_ci(m, other, resamples, 0.95, BOOTSTRAP_SEED).map_err(stats_err);
+    Ok([ci(&a, None)?, ci(&b, None)?, ci(&a, Some(&b))?])
+}
+
 /// The benchmark's pre-registered comparisons ([`BenchmarkDef::comparisons`]; gen-v1's are G1
 /// ER+MNR > ER and G2 ER+MNR > ER+CAML) whose methods were both run.
 pub fn comparisons(def: &BenchmarkDef, scores: &[ScoreRow]) -> Result<Vec<Comparison>> {
@@ -656,6 +710,24 @@ mod tests {
                 spl: if i < k { 1.0 } else { 0.0 },
             })
             .collect()
+    }
+
+    #[test]
+    fn two_runs_of_one_benchmark_are_compared_over_the_same_items() {
+        // The arm: 9 and 10 of 10 for two seeds; the baseline: 1 and 2. Shuffled rows pair alike.
+        let arm: Vec<ScoreRow> = [(0, 9), (1, 10)].iter().flat_map(|&(s, k)| rows("er", s, k)).rev().collect();
+        let baseline: Vec<ScoreRow> = [(0, 1), (1, 2)].iter().flat_map(|&(s, k)| rows("er", s, k)).collect();
+        let [a, b, d] = success_against(("a.csv", &arm), ("b.csv", &baseline), "er", &["easy"], 2000).unwrap();
+        assert!((a.point - 0.95).abs() < 1e-12 && (b.point - 0.15).abs() < 1e-12 && (d.point - 0.8).abs() < 1e-12, "{a:?} {b:?} {d:?}");
+        // Paired by map, the difference's CI stays above 0 although each arm's own CI is wide.
+        assert!(d.lo > 0.0 && d.lo < 0.8 && 0.8 < d.hi, "{d:?}");
+        // Other maps (reset seeds) are refused, naming the file; so is a missing controller.
+        let mut other = baseline.clone();
+        other.iter_mut().for_each(|r| r.episode_seed += 100);
+        let e = success_against(("a.csv", &arm), ("b.csv", &other), "er", &["easy"], 2000).unwrap_err().to_string();
+        assert!(e.contains("a.csv") && e.contains("b.csv"), "{e}");
+        let e = success_against(("a.csv", &arm), ("b.csv", &baseline), "er_mnr", &["easy"], 2000).unwrap_err().to_string();
+        assert!(e.contains("a.csv") && e.contains("er_mnr"), "{e}");
     }
 
     #[test]
