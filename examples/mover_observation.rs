@@ -78,7 +78,8 @@ type Inputs = Vec<(String, PathBuf)>;
 /// gen-v1's hard level per observation (`DIR/ARM/{benchmark.ron, scores.csv}`), beside the paper
 /// observation's arm and the expert, with the inputs for the provenance.
 fn gen_markdown(dir: &std::path::Path) -> Result<(String, Inputs), Box<dyn std::error::Error>> {
-    use mapless::benchmark::{score, summary, BenchmarkDef};
+    use mapless::benchmark::summary::{self, SuccessMatrix};
+    use mapless::benchmark::{score, BenchmarkDef};
     let mut arms = Vec::new();
     for name in ["paper", "past_scans_3", "scan_difference", "movers_1"] {
         let (def_path, scores_path) = (dir.join(name).join("benchmark.ron"), dir.join(name).join("scores.csv"));
@@ -92,32 +93,27 @@ fn gen_markdown(dir: &std::path::Path) -> Result<(String, Inputs), Box<dyn std::
     };
     let (_, def, base_scores, base_path) = &arms[base];
     let levels: Vec<&str> = def.levels.iter().map(|l| l.name.as_str()).collect();
+    let resamples = def.score.resamples;
+    let baseline = SuccessMatrix::read(&base_path.display().to_string(), base_scores, "er", &levels)?;
     let pct = |i: &rlstats::Interval| format!("{:.1} % [{:.1}, {:.1}]", 100.0 * i.point, 100.0 * i.lo, 100.0 * i.hi);
     let points = |i: &rlstats::Interval| format!("{:+.1} [{:+.1}, {:+.1}]", 100.0 * i.point, 100.0 * i.lo, 100.0 * i.hi);
     let mut md = format!(
         "\n**gen-v1's hard level** (levels {levels:?}, the generated test maps; reported, no verdict): ER's test success per \
          observation, each arm its own `mapless benchmark` run over the same maps; 95 % crossed-bootstrap CIs over training seeds \
-         and test maps ({} resamples, seed {}), the difference paired by map.\n\n\
+         and test maps ({resamples} resamples, seed {}), the difference paired by map.\n\n\
          | observation | seeds × maps | test success [95 % CI] | minus the paper observation's, points [95 % CI] |\n|---|---|---|---|\n",
-        def.score.resamples,
         summary::BOOTSTRAP_SEED
     );
-    for (name, def, scores, path) in &arms {
-        let [arm, _, difference] = summary::success_against(
-            (&path.display().to_string(), scores),
-            (&base_path.display().to_string(), base_scores),
-            "er",
-            &levels,
-            def.score.resamples,
-        )?;
-        let m = summary::matrix(scores, "er", &levels, summary::Metric::Success);
-        let diff = if *name == "paper" { "–".to_string() } else { points(&difference) };
-        md.push_str(&format!("| {name} | {} × {} | {} | {diff} |\n", m.len(), m[0].len(), pct(&arm)));
+    for (name, _, scores, path) in &arms {
+        let m = if *name == "paper" { baseline.clone() } else { SuccessMatrix::read(&path.display().to_string(), scores, "er", &levels)? };
+        let diff = if *name == "paper" { "–".to_string() } else { points(&m.minus(&baseline, resamples)?) };
+        md.push_str(&format!("| {name} | {} × {} | {} | {diff} |\n", m.rows.len(), m.items.len(), pct(&m.ci(resamples)?)));
     }
-    if let Some(expert) =
-        summary::cells(def, base_scores)?.into_iter().find(|c| c.controller == score::EXPERT && levels.contains(&c.level.as_str()))
-    {
-        md.push_str(&format!("| the A* + DWA expert (same maps and resets) | 1 × {} | {} | |\n", expert.items, pct(&expert.success)));
+    // the expert, if the benchmark scored it
+    if base_scores.iter().any(|r| r.controller == score::EXPERT) {
+        let expert = SuccessMatrix::read(&base_path.display().to_string(), base_scores, score::EXPERT, &levels)?;
+        let ci = pct(&expert.ci(resamples)?);
+        md.push_str(&format!("| the A* + DWA expert (same maps and resets) | 1 × {} | {ci} | |\n", expert.items.len()));
     }
     let inputs = arms.iter().map(|a| ("gen-v1 scores".to_string(), a.3.clone())).collect();
     Ok((md, inputs))

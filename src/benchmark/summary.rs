@@ -187,58 +187,58 @@ fn seed_rates(def: &BenchmarkDef, scores: &[ScoreRow], method: RewardKind) -> (V
     (m.iter().map(|r| r.iter().sum::<f64>() / r.len() as f64).collect(), m)
 }
 
-/// One arm of a study that runs a benchmark once per arm (the arms differ in what the policy
-/// observes, so each is its own `mapless benchmark` run over the same generated maps), beside a
-/// baseline arm: `controller`'s success on the generated `levels`, the arm's and the baseline's
-/// with their crossed-bootstrap CIs (training seeds × test maps), and their difference over the
-/// same maps, as [`comparisons`] computes it within one run. Items are paired by (level, reset
-/// seed); `arm` and `baseline` name the files in errors.
-pub fn success_against(
-    (arm, arm_scores): (&str, &[ScoreRow]),
-    (baseline, baseline_scores): (&str, &[ScoreRow]),
-    controller: &str,
-    levels: &[&str],
-    resamples: usize,
-) -> Result<[Interval; 3]> {
-    // (the items, level and reset seed, in order; the seeds × items matrix)
-    type Paired = (Vec<(String, u64)>, Vec<Vec<f64>>);
-    let paired = |file: &str, scores: &[ScoreRow]| -> Result<Paired> {
-        let mut rows: Vec<&ScoreRow> = scores.iter().filter(|r| r.controller == controller && levels.contains(&r.level.as_str())).collect();
-        rows.sort_by(|a, b| (a.train_seed, &a.level, a.episode_seed).cmp(&(b.train_seed, &b.level, b.episode_seed)));
-        let mut keys: Option<Vec<(String, u64)>> = None;
-        let mut m = Vec::new();
-        for same_seed in rows.chunk_by(|a, b| a.train_seed == b.train_seed) {
-            let these: Vec<(String, u64)> = same_seed.iter().map(|r| (r.level.clone(), r.episode_seed)).collect();
-            match &keys {
-                Some(k) if *k != these => {
-                    return Err(Error::Config {
-                        file: file.into(),
-                        message: format!(
-                            "training seed {:?} of `{controller}` was scored on other test items than the first seed",
-                            same_seed[0].train_seed
-                        ),
-                    })
-                }
-                _ => keys = Some(these),
+/// One controller's successes on the generated levels of one `mapless benchmark` run, with the
+/// items they were scored on: for a study that runs the benchmark once per arm (the arms differ in
+/// what the policy observes) over the same generated maps, and compares the runs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SuccessMatrix {
+    /// The scores file it was read from (named in errors).
+    pub file: String,
+    /// The items, (level, reset seed), in the columns' order.
+    pub items: Vec<(String, u64)>,
+    /// One row per training seed (one for a baseline), one 0/1 column per item.
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl SuccessMatrix {
+    /// `controller`'s rows of `scores` on `levels`, one row per training seed, the columns sorted
+    /// by (level, reset seed); every seed must have been scored on the same items.
+    pub fn read(file: &str, scores: &[ScoreRow], controller: &str, levels: &[&str]) -> Result<SuccessMatrix> {
+        let bad = |message: String| Error::Config { file: file.into(), message };
+        let mut these: Vec<&ScoreRow> =
+            scores.iter().filter(|r| r.controller == controller && levels.contains(&r.level.as_str())).collect();
+        these.sort_by(|a, b| (a.train_seed, &a.level, a.episode_seed).cmp(&(b.train_seed, &b.level, b.episode_seed)));
+        let mut items: Option<Vec<(String, u64)>> = None;
+        let mut rows = Vec::new();
+        for same_seed in these.chunk_by(|a, b| a.train_seed == b.train_seed) {
+            let keys: Vec<(String, u64)> = same_seed.iter().map(|r| (r.level.clone(), r.episode_seed)).collect();
+            if items.as_ref().is_some_and(|first| *first != keys) {
+                let seed = same_seed[0].train_seed;
+                return Err(bad(format!("training seed {seed:?} of `{controller}` was scored on other test items than the first seed")));
             }
-            m.push(same_seed.iter().map(|r| Metric::Success.of(r)).collect());
+            items = Some(keys);
+            rows.push(same_seed.iter().map(|r| Metric::Success.of(r)).collect());
         }
-        match keys {
-            Some(k) => Ok((k, m)),
-            None => Err(Error::Config { file: file.into(), message: format!("no `{controller}` rows on the levels {levels:?}") }),
-        }
-    };
-    let (arm_items, a) = paired(arm, arm_scores)?;
-    let (baseline_items, b) = paired(baseline, baseline_scores)?;
-    if arm_items != baseline_items {
-        return Err(Error::Config {
-            file: arm.into(),
-            message: format!("its test items (level, reset seed) differ from those of {baseline}: not the same maps"),
-        });
+        let items = items.ok_or_else(|| bad(format!("no `{controller}` rows on the levels {levels:?}")))?;
+        Ok(SuccessMatrix { file: file.into(), items, rows })
     }
-    let ci =
-        |m: &[Vec<f64>], other: Option<&[Vec<f64>]>| crossed_bootstrap_ci(m, other, resamples, 0.95, BOOTSTRAP_SEED).map_err(stats_err);
-    Ok([ci(&a, None)?, ci(&b, None)?, ci(&a, Some(&b))?])
+
+    /// The mean success with its crossed-bootstrap CI (training seeds × items), as the report's cells.
+    pub fn ci(&self, resamples: usize) -> Result<Interval> {
+        crossed_bootstrap_ci(&self.rows, None, resamples, 0.95, BOOTSTRAP_SEED).map_err(stats_err)
+    }
+
+    /// This run's mean success minus `baseline`'s over the same items, with the crossed-bootstrap
+    /// CI of the difference, as [`comparisons`] computes it within one run.
+    pub fn minus(&self, baseline: &SuccessMatrix, resamples: usize) -> Result<Interval> {
+        if self.items != baseline.items {
+            return Err(Error::Config {
+                file: self.file.clone(),
+                message: format!("its test items (level, reset seed) differ from those of {}: not the same maps", baseline.file),
+            });
+        }
+        crossed_bootstrap_ci(&self.rows, Some(&baseline.rows), resamples, 0.95, BOOTSTRAP_SEED).map_err(stats_err)
+    }
 }
 
 /// The benchmark's pre-registered comparisons ([`BenchmarkDef::comparisons`]; gen-v1's are G1
@@ -717,16 +717,23 @@ mod tests {
         // The arm: 9 and 10 of 10 for two seeds; the baseline: 1 and 2. Shuffled rows pair alike.
         let arm: Vec<ScoreRow> = [(0, 9), (1, 10)].iter().flat_map(|&(s, k)| rows("er", s, k)).rev().collect();
         let baseline: Vec<ScoreRow> = [(0, 1), (1, 2)].iter().flat_map(|&(s, k)| rows("er", s, k)).collect();
-        let [a, b, d] = success_against(("a.csv", &arm), ("b.csv", &baseline), "er", &["easy"], 2000).unwrap();
-        assert!((a.point - 0.95).abs() < 1e-12 && (b.point - 0.15).abs() < 1e-12 && (d.point - 0.8).abs() < 1e-12, "{a:?} {b:?} {d:?}");
+        let (a, b) = (
+            SuccessMatrix::read("a.csv", &arm, "er", &["easy"]).unwrap(),
+            SuccessMatrix::read("b.csv", &baseline, "er", &["easy"]).unwrap(),
+        );
+        let (ci_a, ci_b, d) = (a.ci(2000).unwrap(), b.ci(2000).unwrap(), a.minus(&b, 2000).unwrap());
+        assert!(
+            (ci_a.point - 0.95).abs() < 1e-12 && (ci_b.point - 0.15).abs() < 1e-12 && (d.point - 0.8).abs() < 1e-12,
+            "{ci_a:?} {ci_b:?} {d:?}"
+        );
         // Paired by map, the difference's CI stays above 0 although each arm's own CI is wide.
         assert!(d.lo > 0.0 && d.lo < 0.8 && 0.8 < d.hi, "{d:?}");
         // Other maps (reset seeds) are refused, naming the file; so is a missing controller.
         let mut other = baseline.clone();
         other.iter_mut().for_each(|r| r.episode_seed += 100);
-        let e = success_against(("a.csv", &arm), ("b.csv", &other), "er", &["easy"], 2000).unwrap_err().to_string();
+        let e = a.minus(&SuccessMatrix::read("b.csv", &other, "er", &["easy"]).unwrap(), 2000).unwrap_err().to_string();
         assert!(e.contains("a.csv") && e.contains("b.csv"), "{e}");
-        let e = success_against(("a.csv", &arm), ("b.csv", &baseline), "er_mnr", &["easy"], 2000).unwrap_err().to_string();
+        let e = SuccessMatrix::read("a.csv", &arm, "er_mnr", &["easy"]).unwrap_err().to_string();
         assert!(e.contains("a.csv") && e.contains("er_mnr"), "{e}");
     }
 
