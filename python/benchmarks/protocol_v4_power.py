@@ -5,7 +5,7 @@
         [--ledger docs/results/protocol_v3/runs.csv --alias "S: ER=ER" --only-maps t_map_1_v2 dynamic_map_v2]
 
 Each pilot run's statistic is its ledger row's `s` (v3's S: the mean deterministic success over the
-marks 25k, 50k, 100k and 200k). A map set is a map, or a trap family (`trap_v1_*` maps pooled).
+marks 25k, 50k, 100k and 200k). A map set is a map, or a map family (`trap_v1_*` or `pocket_v1_*` maps pooled).
 For each comparison "A > B" on each map set, the script resamples n runs per arm with replacement
 from the pilot values (a pilot bootstrap, as v3's power analysis), applies v3's test (one-sided
 Mann-Whitney, normal approximation with tie and continuity corrections) at α = 0.05 and at the
@@ -27,9 +27,12 @@ N_GRID = (8, 12, 16, 20, 24, 32, 40, 48, 56, 64, 72, 80)
 
 
 def map_set(name):
-    """A trap family's maps pooled (trap_v1_0 -> trap_v1), any other map on its own."""
+    """A family's maps pooled (trap_v1_0 -> trap_v1, pocket_v1_2 -> pocket_v1), any other map on its own.
+
+    A family is named STEM_vK and its maps STEM_vK_I; t_map_2_v2 is a map, not a family."""
     family, _, index = name.rpartition("_")
-    return family if family.startswith("trap_v") and index.isdigit() else name
+    stem, _, version = family.rpartition("_")
+    return family if stem and version[:1] == "v" and version[1:].isdigit() and index.isdigit() else name
 
 
 def read_ledger(path, values, aliases, only_maps=None):

@@ -110,7 +110,7 @@ pub struct WeightArm {
     pub potential: PotentialArm,
     /// The weight.
     pub weight: Weight,
-    /// "trap_v1" (or another `trap_vN`) when every map is one of that family, else the map labels joined by "+".
+    /// The family (`trap_v1`, `pocket_v1`) when every map is one of it, else the map labels joined by "+".
     pub map_set: String,
     /// The config's maps, by label.
     pub maps: Vec<String>,
@@ -185,11 +185,14 @@ impl WeightArm {
     }
 }
 
-/// The generated family every one of `maps` belongs to (`trap_v1` for `trap_v1_0`, `trap_v1_1`), if any.
+/// The family every one of `maps` belongs to (`trap_v1` for `trap_v1_0`, `trap_v1_1`; `pocket_v1` for
+/// `pocket_v1_0`, …), if any: a family is named `STEM_vK` and its maps `STEM_vK_I`, so `t_map_2_v2` is a map.
 fn family(maps: &[String]) -> Option<String> {
+    let is_family =
+        |f: &str| f.rsplit_once("_v").is_some_and(|(stem, k)| !stem.is_empty() && !k.is_empty() && k.bytes().all(|b| b.is_ascii_digit()));
     let families: Vec<&str> = maps
         .iter()
-        .map(|m| m.rsplit_once('_').filter(|(f, n)| f.starts_with("trap_v") && n.parse::<u32>().is_ok()).map(|(f, _)| f))
+        .map(|m| m.rsplit_once('_').filter(|(f, n)| is_family(f) && n.parse::<u32>().is_ok()).map(|(f, _)| f))
         .collect::<Option<_>>()?;
     families.windows(2).all(|w| w[0] == w[1]).then(|| families[0].to_string())
 }
@@ -744,6 +747,16 @@ mod tests {
         let text = format!(r#"(name: "{name}", maps: ["t_map_2_v2"], methods: [{method}], seeds: [1], train: ({train}))"#);
         let config = ExperimentConfig::from_ron_str(&text, "w.ron")?;
         WeightArm::from_config(Path::new("w.ron"), config)
+    }
+
+    #[test]
+    fn a_family_pools_its_maps_and_a_v2_map_is_not_a_family() {
+        let f = |maps: &[&str]| family(&maps.iter().map(|m| m.to_string()).collect::<Vec<_>>());
+        assert_eq!(f(&["trap_v1_0", "trap_v1_1"]).as_deref(), Some("trap_v1"));
+        assert_eq!(f(&["pocket_v1_0", "pocket_v1_1", "pocket_v1_2"]).as_deref(), Some("pocket_v1"));
+        assert_eq!(f(&["t_map_2_v2"]), None);
+        assert_eq!(f(&["t_map_2"]), None);
+        assert_eq!(f(&["trap_v1_0", "pocket_v1_1"]), None);
     }
 
     fn run(label: &str, seed: u64, s: f64) -> MarkedRun {

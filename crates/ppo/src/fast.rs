@@ -21,19 +21,44 @@ impl Dense {
     fn apply(&self, x: &[f32], y: &mut Vec<f32>, activation: Option<Activation>) {
         y.clear();
         y.extend_from_slice(&self.b);
-        for (i, &xi) in x.iter().enumerate() {
-            if xi == 0.0 {
-                continue; // ReLU zeros: half the work of a hidden layer (any zero input adds nothing)
-            }
-            let row = &self.wt[i * self.out..(i + 1) * self.out];
-            for (yj, &w) in y.iter_mut().zip(row) {
-                *yj += xi * w;
-            }
-        }
+        accumulate(&self.wt, self.out, x, y);
         if let Some(a) = activation {
             a.apply_in_place(y);
         }
     }
+}
+
+/// y += Σ_i x_i · Wᵀ[i], row by row: each output is b + x₀w₀ + x₁w₁ + … in that order, every
+/// product rounded before its sum (no FMA), so every lane width gives the same bits.
+fn accumulate(wt: &[f32], out: usize, x: &[f32], y: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked on the line above.
+        unsafe { accumulate_avx2(wt, out, x, y) };
+        return;
+    }
+    accumulate_portable(wt, out, x, y);
+}
+
+#[inline(always)]
+fn accumulate_portable(wt: &[f32], out: usize, x: &[f32], y: &mut [f32]) {
+    for (i, &xi) in x.iter().enumerate() {
+        if xi == 0.0 {
+            continue; // ReLU zeros: half the work of a hidden layer (any zero input adds nothing)
+        }
+        let row = &wt[i * out..(i + 1) * out];
+        for (yj, &w) in y.iter_mut().zip(row) {
+            *yj += xi * w;
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+// SAFETY (for callers): only called after `is_x86_feature_detected!("avx2")`. The same loop in
+// 8-wide registers: Rust never fuses the multiply and the add, so the bits are the portable loop's.
+unsafe fn accumulate_avx2(wt: &[f32], out: usize, x: &[f32], y: &mut [f32]) {
+    accumulate_portable(wt, out, x, y);
 }
 
 /// Plain-loop copy of the actor-critic weights.

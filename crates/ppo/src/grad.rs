@@ -110,14 +110,15 @@ fn matmul(m: usize, n: usize, k: usize, c: &mut [f32], a: &[f32], a_rs: usize, a
     }
 }
 
-/// Forward of one MLP; `acts[0]` is the input, `acts[l + 1]` the output of layer l (activated
-/// except the last).
-fn mlp_forward(layers: &[LayerOff], activation: Activation, p: &[f32], b: usize, acts: &mut [Vec<f32>]) {
+/// Forward of one MLP from `input` (b rows); `acts[l]` is the output of layer l (activated
+/// except the last). The input is read in place: actor and critic share the minibatch's rows.
+#[inline(always)]
+fn mlp_forward(layers: &[LayerOff], activation: Activation, p: &[f32], b: usize, input: &[f32], acts: &mut [Vec<f32>]) {
     let n = layers.len();
     for (l, lay) in layers.iter().enumerate() {
         let (inp, out) = (lay.inp, lay.out);
-        let (done, rest) = acts.split_at_mut(l + 1);
-        let (x, y) = (&done[l], &mut rest[0]);
+        let (done, rest) = acts.split_at_mut(l);
+        let (x, y) = (if l == 0 { input } else { &done[l - 1][..] }, &mut rest[0]);
         y.resize(b * out, 0.0);
         // Y = X Wᵀ (W is [out][inp]: Wᵀ has row stride 1, column stride inp), then + bias, activation.
         matmul(b, out, inp, y, x, inp, 1, &p[lay.w..lay.w + out * inp], 1, inp);
@@ -136,11 +137,13 @@ fn mlp_forward(layers: &[LayerOff], activation: Activation, p: &[f32], b: usize,
 
 /// Backward of one MLP from d(output) in `dy`; writes the gradients into `g` (same layout as `p`).
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn mlp_backward(
     layers: &[LayerOff],
     activation: Activation,
     p: &[f32],
     b: usize,
+    input: &[f32],
     acts: &[Vec<f32>],
     dy: &mut Vec<f32>,
     dx: &mut Vec<f32>,
@@ -148,7 +151,7 @@ fn mlp_backward(
 ) {
     for (l, lay) in layers.iter().enumerate().rev() {
         let (inp, out) = (lay.inp, lay.out);
-        let x = &acts[l];
+        let x = if l == 0 { input } else { &acts[l - 1][..] };
         {
             let (gw, gb) = g[lay.w..lay.b + out].split_at_mut(inp * out);
             // dW = dYᵀ X, db = Σ_rows dY.
@@ -173,6 +176,7 @@ fn mlp_backward(
     }
 }
 
+#[inline(always)]
 fn loss_and_grad_impl(dims: &ModelDims, p: &[f32], mb: &Batch, c: Coefs, g: &mut [f32], s: &mut Scratch) -> MbOut {
     let (actor, critic, ls_off) = layout(dims);
     let (od, ad) = (dims.obs_dim, dims.act_dim);
@@ -180,14 +184,13 @@ fn loss_and_grad_impl(dims: &ModelDims, p: &[f32], mb: &Batch, c: Coefs, g: &mut
     let bf = b as f32;
     g.iter_mut().for_each(|x| *x = 0.0);
     for (acts, net) in [(&mut s.actor_acts, &actor), (&mut s.critic_acts, &critic)] {
-        acts.resize(net.len() + 1, Vec::new());
-        acts[0].clear();
-        acts[0].extend_from_slice(&mb.obs[..b * od]);
+        acts.resize(net.len(), Vec::new());
     }
-    mlp_forward(&actor, dims.activation, p, b, &mut s.actor_acts);
-    mlp_forward(&critic, dims.activation, p, b, &mut s.critic_acts);
-    let mean = &s.actor_acts[actor.len()];
-    let value = &s.critic_acts[critic.len()];
+    let input = &mb.obs[..b * od];
+    mlp_forward(&actor, dims.activation, p, b, input, &mut s.actor_acts);
+    mlp_forward(&critic, dims.activation, p, b, input, &mut s.critic_acts);
+    let mean = &s.actor_acts[actor.len() - 1];
+    let value = &s.critic_acts[critic.len() - 1];
     let log_std = &p[ls_off..ls_off + ad];
     let inv_std: Vec<f32> = log_std.iter().map(|l| (-l).exp()).collect();
     let ls_sum: f32 = log_std.iter().sum();
@@ -259,10 +262,10 @@ fn loss_and_grad_impl(dims: &ModelDims, p: &[f32], mb: &Batch, c: Coefs, g: &mut
     }
     s.dy.clear();
     s.dy.extend_from_slice(&s.d_mean);
-    mlp_backward(&actor, dims.activation, p, b, &s.actor_acts, &mut s.dy, &mut s.dx, g);
+    mlp_backward(&actor, dims.activation, p, b, input, &s.actor_acts, &mut s.dy, &mut s.dx, g);
     s.dy.clear();
     s.dy.extend_from_slice(&s.d_value);
-    mlp_backward(&critic, dims.activation, p, b, &s.critic_acts, &mut s.dy, &mut s.dx, g);
+    mlp_backward(&critic, dims.activation, p, b, input, &s.critic_acts, &mut s.dy, &mut s.dx, g);
     MbOut {
         loss: policy_loss - c.ent_coef * entropy + c.vf_coef * value_loss,
         policy_loss,
@@ -275,5 +278,19 @@ fn loss_and_grad_impl(dims: &ModelDims, p: &[f32], mb: &Batch, c: Coefs, g: &mut
 
 /// PPO minibatch loss and its gradient w.r.t. the flat parameters `p`, written into `g`.
 pub(crate) fn loss_and_grad(dims: &ModelDims, p: &[f32], mb: &Batch, c: Coefs, g: &mut [f32], s: &mut Scratch) -> MbOut {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked on the line above.
+        return unsafe { loss_and_grad_avx2(dims, p, mb, c, g, s) };
+    }
+    loss_and_grad_impl(dims, p, mb, c, g, s)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+// SAFETY (for callers): only called after `is_x86_feature_detected!("avx2")`. The same code with
+// its elementwise loops (bias, activation derivative, bias gradient) in 8-wide registers; sums
+// over rows stay sequential and Rust never fuses a multiply and an add, so the bits are the same.
+unsafe fn loss_and_grad_avx2(dims: &ModelDims, p: &[f32], mb: &Batch, c: Coefs, g: &mut [f32], s: &mut Scratch) -> MbOut {
     loss_and_grad_impl(dims, p, mb, c, g, s)
 }

@@ -41,11 +41,42 @@ impl Adam {
         let bc2 = 1.0 - self.beta2.powi(self.t as i32);
         let step = lr / bc1;
         let bc2_sqrt = bc2.sqrt();
-        let (b1, b2, eps) = (self.beta1, self.beta2, self.eps);
-        for (((p, &g), m), v) in params.iter_mut().zip(grads).zip(&mut self.m).zip(&mut self.v) {
-            *m = b1 * *m + (1.0 - b1) * g;
-            *v = b2 * *v + (1.0 - b2) * g * g;
-            *p -= step * *m / ((*v).sqrt() / bc2_sqrt + eps);
+        let k = AdamStep { b1: self.beta1, b2: self.beta2, eps: self.eps, step, bc2_sqrt };
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, checked on the line above.
+            unsafe { adam_avx2(k, params, grads, &mut self.m, &mut self.v) };
+            return;
         }
+        adam_portable(k, params, grads, &mut self.m, &mut self.v);
     }
+}
+
+/// One step's constants.
+#[derive(Clone, Copy)]
+struct AdamStep {
+    b1: f32,
+    b2: f32,
+    eps: f32,
+    step: f32,
+    bc2_sqrt: f32,
+}
+
+/// The update of every parameter: elementwise, each value's operations in one order (products
+/// rounded before their sums: Rust never fuses them), so every lane width gives the same bits.
+#[inline(always)]
+fn adam_portable(k: AdamStep, params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [f32]) {
+    let AdamStep { b1, b2, eps, step, bc2_sqrt } = k;
+    for (((p, &g), m), v) in params.iter_mut().zip(grads).zip(m).zip(v) {
+        *m = b1 * *m + (1.0 - b1) * g;
+        *v = b2 * *v + (1.0 - b2) * g * g;
+        *p -= step * *m / ((*v).sqrt() / bc2_sqrt + eps);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+// SAFETY (for callers): only called after `is_x86_feature_detected!("avx2")`.
+unsafe fn adam_avx2(k: AdamStep, params: &mut [f32], grads: &[f32], m: &mut [f32], v: &mut [f32]) {
+    adam_portable(k, params, grads, m, v);
 }
