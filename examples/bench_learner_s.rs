@@ -6,19 +6,23 @@
 //! ```
 //!
 //! Each repeat trains the config's first map and method for its budget (seed = the config's first
-//! seed + repeat) and then runs one evaluation of the final policy as the config's `eval` says
-//! (a protocol run does eight: the final policy twice and six marks). The floor counts only the
+//! seed + repeat) and then evaluates the final policy eight times as the config's `eval` says (a
+//! protocol run's eight: the final policy in both modes and the six marks' policies, all on the
+//! same resets), once planning every SPL reference afresh and once keeping them
+//! (`ReferencePaths`), as `run_one` does. The floor counts only the
 //! products the update cannot avoid: per sample and epoch the forward of actor and critic
 //! (2·in·out per layer), dW of every layer and dX of every layer but the first (each 2·in·out).
-//! Its rate is the sustained single-core rate of `gemm` on a 512 × 512 × 512 product, measured in
-//! the same invocation. Medians are printed; compare only ratios within one invocation.
+//! Its rate is the sustained single-core rate of `gemm` on 512 × 512 × 512 products, measured
+//! before every repeat and after the last; the floor takes the fastest (the VM's speed drifts, and
+//! the fastest is what the core can do). Medians are printed; compare only ratios within one
+//! invocation.
 
 use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Parser;
 use mapless::config::{ExperimentConfig, RunSpec};
-use mapless::train::{evaluate_on_maps, train_run, Timings};
+use mapless::train::{evaluate_on_maps, evaluate_on_maps_with, train_run, ReferencePaths, Timings};
 
 /// Where one learner-S run's time goes, against the FLOP floor of its PPO update.
 #[derive(Parser)]
@@ -36,13 +40,13 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// The sustained single-thread rate of gemm in GFLOPS: the median of 7 products of 512³.
+/// The sustained single-thread rate of gemm in GFLOPS: the median of 31 products of 512³.
 fn gemm_gflops() -> f64 {
     let n = 512;
     let (a, b) = (vec![0.5f32; n * n], vec![0.25f32; n * n]);
     let mut c = vec![0.0f32; n * n];
     let mut rates = Vec::new();
-    for _ in 0..7 {
+    for _ in 0..31 {
         let t0 = Instant::now();
         // SAFETY: a, b and c are n×n row-major and distinct; c is written, never read (read_dst false).
         unsafe {
@@ -100,15 +104,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if method.needs_potential() {
         return Err(format!("{}: field `methods`: this benchmark runs ER only, not {}", args.config.display(), method.label()).into());
     }
-    let gflops = gemm_gflops();
     println!(
-        "{} ({map}, {}): {} repeats, RAYON_NUM_THREADS={:?}; gemm sustains {gflops:.1} GFLOPS on one core",
+        "{} ({map}, {}): {} repeats, RAYON_NUM_THREADS={:?}",
         args.config.display(),
         method.label(),
         args.repeats,
         std::env::var("RAYON_NUM_THREADS").ok()
     );
-    let (mut walls, mut evals, mut splits) = (Vec::new(), Vec::new(), Vec::new());
+    let mut rates = Vec::new();
+    let (mut walls, mut evals, mut evals_kept, mut splits) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut sample_epochs = 0.0;
     let mut env_steps = 0;
     let mut dims = None;
@@ -116,28 +120,34 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let seed = config.seeds.first().copied().unwrap_or(0) + r as u64;
         let dir = std::env::temp_dir().join(format!("mapless-bench-learner-s-{}", std::process::id()));
         let spec = RunSpec { map: map.clone(), method, seed, dir: dir.clone() };
+        rates.push(gemm_gflops());
         let t0 = Instant::now();
         let run = train_run(&spec, &settings, None, &mut |_| {})?;
         walls.push(t0.elapsed().as_secs_f64());
+        let (maps, world, eval) = (std::slice::from_ref(&map), settings.world.as_ref(), &settings.eval);
         let t1 = Instant::now();
-        let e = evaluate_on_maps(
-            &run.agent,
-            std::slice::from_ref(&map),
-            settings.world.as_ref(),
-            settings.eval.episodes,
-            settings.eval.stochastic,
-            settings.eval.seed,
-        )?;
-        evals.push(t1.elapsed().as_secs_f64());
+        for _ in 0..8 {
+            evaluate_on_maps(&run.agent, maps, world, eval.episodes, eval.stochastic, eval.seed)?;
+        }
+        let t2 = Instant::now();
+        let mut references = ReferencePaths::default();
+        let mut e = None;
+        for _ in 0..8 {
+            e = Some(evaluate_on_maps_with(&run.agent, maps, world, eval.episodes, eval.stochastic, eval.seed, &mut references)?);
+        }
+        let e = e.expect("eight evaluations");
+        evals.push((t2 - t1).as_secs_f64());
+        evals_kept.push(t2.elapsed().as_secs_f64());
         sample_epochs = run.updates.iter().map(|u| (u.samples * u.epochs) as f64).sum();
         env_steps = run.env_steps;
         dims = Some(run.agent.dims().clone());
         splits.push(run.timings);
         println!(
-            "  seed {seed}: {:.2} s training, {:.2} s evaluating {} episodes ({:.0} % success), {} env steps, {} updates",
+            "  seed {seed}: {:.2} s training, 8 evaluations of {} episodes in {:.2} s ({:.2} s keeping the references; {:.0} % success), {} env steps, {} updates",
             walls[r],
-            evals[r],
             e.episodes,
+            evals[r],
+            evals_kept[r],
             100.0 * e.success_rate,
             run.env_steps,
             run.updates.len()
@@ -145,12 +155,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let _ = std::fs::remove_dir_all(&dir);
     }
     let dims = dims.ok_or("--repeats must be at least 1")?;
+    rates.push(gemm_gflops());
+    let gflops = rates.iter().copied().fold(0.0, f64::max);
+    let slowest = rates.iter().copied().fold(f64::INFINITY, f64::min);
+    println!("gemm sustained {slowest:.1}–{gflops:.1} GFLOPS on one core over the invocation ({} measurements)", rates.len());
     let part = |f: fn(&Timings) -> f64| median(splits.iter().map(f).collect());
     let (update_flops, forward_flops) = flops_per_sample(dims.obs_dim, &dims.hidden, dims.act_dim);
     let floor_flops = update_flops * sample_epochs;
     let floor_s = floor_flops / (gflops * 1e9);
     let ppo = part(|t| t.ppo_update);
-    println!("\nmedian of {} runs (s): training {:.2} | evaluation of 100 episodes {:.2}", args.repeats, median(walls), median(evals));
+    println!(
+        "\nmedian of {} runs (s): training {:.2} | 8 evaluations {:.2}, keeping the references {:.2}",
+        args.repeats,
+        median(walls),
+        median(evals),
+        median(evals_kept)
+    );
     println!(
         "  sim {:.2} | policy (act) {:.2} | potential {:.2} | bookkeeping {:.2} | PPO update {:.2} | potential update {:.2}",
         part(|t| t.sim),

@@ -21,7 +21,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::config::{ExperimentConfig, RunSpec, TrainConfig};
 use crate::error::{io_err, Error, Result};
-use crate::train::{build_potential, evaluate_on_maps, train_run_checkpointed, Checkpoints, Evaluation, IterationLog, TrainedRun};
+use crate::train::{
+    build_potential, evaluate_on_maps_with, train_run_checkpointed, Checkpoints, Evaluation, IterationLog, ReferencePaths, TrainedRun,
+};
 
 /// The command line the paper's experiment examples share (`static_maps`, `dynamic_map`). The
 /// defaults are the examples' protocol of docs/PROTOCOL.md: the v2 maps, the gazebo world, 20 seeds
@@ -300,12 +302,17 @@ struct MarkRow {
 }
 
 /// Evaluates every policy saved at a mark (`train.eval`'s episodes, seed and mode) on `maps`.
-fn marks_csv(marks: &[crate::train::PolicyMark], maps: &[String], settings: &TrainConfig) -> Result<String> {
+fn marks_csv(
+    marks: &[crate::train::PolicyMark],
+    maps: &[String],
+    settings: &TrainConfig,
+    references: &mut ReferencePaths,
+) -> Result<String> {
     let mut rows = Vec::with_capacity(marks.len());
     for m in marks {
         let agent = ppo::PpoAgent::load(&m.dir)?;
-        let e =
-            evaluate_on_maps(&agent, maps, settings.world.as_ref(), settings.eval.episodes, settings.eval.stochastic, settings.eval.seed)?;
+        let (world, eval) = (settings.world.as_ref(), &settings.eval);
+        let e = evaluate_on_maps_with(&agent, maps, world, eval.episodes, eval.stochastic, eval.seed, references)?;
         rows.push(MarkRow {
             mark: m.mark,
             env_steps: m.env_steps,
@@ -397,14 +404,17 @@ pub fn run_one(
     }
     // A run trained on a map pool is evaluated on its pool, one map after another.
     let eval_maps = if settings.train_maps.is_empty() { std::slice::from_ref(&spec.map) } else { &settings.train_maps[..] };
-    let evaluate_with = |stochastic: bool| {
-        evaluate_on_maps(&run.agent, eval_maps, settings.world.as_ref(), settings.eval.episodes, stochastic, settings.eval.seed)
+    // Every evaluation of the run uses the same resets: A* plans each start once.
+    let mut references = ReferencePaths::default();
+    let evaluate_with = |stochastic: bool, references: &mut ReferencePaths| {
+        let (world, eval) = (settings.world.as_ref(), &settings.eval);
+        evaluate_on_maps_with(&run.agent, eval_maps, world, eval.episodes, stochastic, eval.seed, references)
     };
-    let eval = evaluate_with(settings.eval.stochastic)?;
+    let eval = evaluate_with(settings.eval.stochastic, &mut references)?;
     if !run.marks.is_empty() {
-        write_text(&spec.dir.join("marks.csv"), &marks_csv(&run.marks, eval_maps, settings)?)?;
+        write_text(&spec.dir.join("marks.csv"), &marks_csv(&run.marks, eval_maps, settings, &mut references)?)?;
     }
-    let eval_stochastic = if settings.eval.stochastic { eval.clone() } else { evaluate_with(true)? };
+    let eval_stochastic = if settings.eval.stochastic { eval.clone() } else { evaluate_with(true, &mut references)? };
     write_text(&spec.dir.join("eval.ron"), &to_ron(&eval))?;
     write_text(&spec.dir.join("eval_stochastic.ron"), &to_ron(&eval_stochastic))?;
     let summary = RunSummary {

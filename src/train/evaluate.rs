@@ -1,5 +1,6 @@
 //! Evaluation of a trained policy: episodes without learning, and their outcome rates.
 
+use std::collections::HashMap;
 use std::sync::Arc;
 
 use navsim::rollout::drive_one;
@@ -104,12 +105,28 @@ pub fn evaluate_on_maps(
     stochastic: bool,
     seed: u64,
 ) -> Result<Evaluation> {
+    evaluate_on_maps_with(agent, maps, world, episodes, stochastic, seed, &mut ReferencePaths::default())
+}
+
+/// [`evaluate_on_maps`] with the SPL references of earlier evaluations on the same resets: a run
+/// evaluates its final policy in both modes and the policy of every mark on the same resets, and
+/// A* from each start then runs once instead of at every evaluation. The result is the same.
+pub fn evaluate_on_maps_with(
+    agent: &PpoAgent,
+    maps: &[String],
+    world: Option<&WorldSection>,
+    episodes: usize,
+    stochastic: bool,
+    seed: u64,
+    references: &mut ReferencePaths,
+) -> Result<Evaluation> {
     let maps = load_maps(maps)?;
     // the policy's own observation options (its checkpoint records them)
     let observation = crate::rollout::observation_of(agent, maps[0].origin())?;
     let config = env_config(&maps[0], world).with_observation(observation);
     let mut policy = if stochastic { PolicyController::sampled(agent, &config, seed)? } else { PolicyController::mean(agent, &config)? };
-    let evaluation = evaluate_episodes(&maps, world, observation, episodes, seed, |env, _| Ok(Some(drive_one(env, &mut policy)?)))?;
+    let evaluation =
+        evaluate_episodes(&maps, world, observation, episodes, seed, references, |env, _| Ok(Some(drive_one(env, &mut policy)?)))?;
     Ok(Evaluation { stochastic, ..evaluation })
 }
 
@@ -120,7 +137,7 @@ pub fn evaluate_expert_on_maps(maps: &[String], world: Option<&WorldSection>, ep
     let maps = load_maps(maps)?;
     let mut experts: Vec<Option<planners::Expert>> = (0..maps.len()).map(|_| None).collect();
     let observation = navsim::ObservationConfig::default();
-    evaluate_episodes(&maps, world, observation, episodes, seed, |env, map_index| {
+    evaluate_episodes(&maps, world, observation, episodes, seed, &mut ReferencePaths::default(), |env, map_index| {
         // one expert per map: its grid is inflated once
         let expert = match &mut experts[map_index] {
             Some(expert) => expert,
@@ -145,12 +162,12 @@ fn evaluate_episodes(
     observation: navsim::ObservationConfig,
     episodes: usize,
     seed: u64,
+    references: &mut ReferencePaths,
     mut drive: impl FnMut(&mut Env, usize) -> Result<Option<navsim::rollout::EpisodeRecord>>,
 ) -> Result<Evaluation> {
     let first = &maps[0];
     let mut env = Env::new(first.clone(), env_config(first, world).with_observation(observation))?;
-    // ℓ's grid per map, inflated once (the oracle's and the expert's default grid)
-    let mut grids: Vec<Option<OccupancyGrid>> = (0..maps.len()).map(|_| None).collect();
+    references.keep_only(maps);
     let mut outcomes = Vec::with_capacity(episodes);
     let mut paths = Vec::with_capacity(episodes);
     let mut success_steps = Vec::new();
@@ -163,11 +180,7 @@ fn evaluate_episodes(
             env = Env::new(map.clone(), env_config(map, world).with_observation(observation))?;
         }
         env.reset(Some(episode_seed))?;
-        let grid = match &mut grids[map_index] {
-            Some(grid) => grid,
-            slot => slot.insert(OccupancyGrid::from_map(map, &GridConfig::default())?),
-        };
-        let (shortest, is_straight) = crate::rollout::shortest_path(grid, &env);
+        let (shortest, is_straight) = references.of(map_index, episode_seed, &env)?;
         straight += usize::from(is_straight);
         let Some(episode) = drive(&mut env, map_index)? else {
             infeasible += 1;
@@ -207,6 +220,58 @@ fn evaluate_episodes(
     })
 }
 
+/// The SPL references ℓ of evaluation episodes (A* on the map's static obstacles from each
+/// episode's start, [`crate::rollout::shortest_path`]) and their maps' grids, kept across
+/// evaluations on the same resets. An entry is used only for the same map (compared whole) and the
+/// very same start and goal, so a reference is never one of another episode.
+#[derive(Default)]
+pub struct ReferencePaths {
+    maps: Vec<Arc<navsim::Map>>,
+    /// ℓ's grid per map, inflated once (the oracle's and the expert's default grid).
+    grids: Vec<Option<OccupancyGrid>>,
+    /// (map index, reset seed) → the episode's reference.
+    entries: HashMap<(usize, u64), Reference>,
+}
+
+/// One episode's SPL reference.
+#[derive(Clone, Copy)]
+struct Reference {
+    /// Start and goal, bit for bit: the entry is used only for the very same ones.
+    start_goal: [u32; 4],
+    /// ℓ, and whether it is the straight line (A* found no path).
+    length: (f32, bool),
+}
+
+impl ReferencePaths {
+    /// Forgets everything unless it is for exactly these maps, in this order.
+    fn keep_only(&mut self, maps: &[Arc<navsim::Map>]) {
+        let same = self.maps.len() == maps.len() && self.maps.iter().zip(maps).all(|(a, b)| Arc::ptr_eq(a, b) || **a == **b);
+        if !same {
+            self.maps = maps.to_vec();
+            self.grids = (0..maps.len()).map(|_| None).collect();
+            self.entries.clear();
+        }
+    }
+
+    /// ℓ of the episode `env` was just reset into (map `map_index`, seed `seed`).
+    fn of(&mut self, map_index: usize, seed: u64, env: &Env) -> Result<(f32, bool)> {
+        let (start, goal) = (env.pose().position(), env.goal());
+        let key = [start.x.to_bits(), start.y.to_bits(), goal.x.to_bits(), goal.y.to_bits()];
+        if let Some(entry) = self.entries.get(&(map_index, seed)) {
+            if entry.start_goal == key {
+                return Ok(entry.length);
+            }
+        }
+        let grid = match &mut self.grids[map_index] {
+            Some(grid) => grid,
+            slot => slot.insert(OccupancyGrid::from_map(&self.maps[map_index], &GridConfig::default())?),
+        };
+        let length = crate::rollout::shortest_path(grid, env);
+        self.entries.insert((map_index, seed), Reference { start_goal: key, length });
+        Ok(length)
+    }
+}
+
 fn is_zero(x: &f64) -> bool {
     *x == 0.0
 }
@@ -231,6 +296,37 @@ mod tests {
         assert!(spl > 0.5 && spl <= e.success_rate + 1e-9, "SPL {spl} is at most the success rate {}", e.success_rate);
         // The same resets give the same episodes.
         assert_eq!(evaluate_expert_on_maps(&maps, None, 12, 10_000).unwrap(), e);
+    }
+
+    #[test]
+    fn references_kept_across_evaluations_give_the_same_evaluation() {
+        let maps = ["t_map_2_v2".to_string()];
+        let config = env_config(&load_map(&maps[0]).unwrap(), None);
+        let (obs_len, space) = (crate::rollout::inputs::policy_input_len(&config), crate::train::action_space(&config).unwrap());
+        let agent = PpoAgent::new(obs_len, space, ppo::PpoConfig::default()).unwrap();
+        // Debug text: `mean_success_steps` is NaN when nothing arrives, and NaN ≠ NaN.
+        let same = |a: &Evaluation, b: &Evaluation| assert_eq!(format!("{a:?}"), format!("{b:?}"));
+        let mut refs = ReferencePaths::default();
+        for stochastic in [false, true] {
+            let alone = evaluate_on_maps(&agent, &maps, None, 5, stochastic, 40).unwrap();
+            same(&evaluate_on_maps_with(&agent, &maps, None, 5, stochastic, 40, &mut refs).unwrap(), &alone);
+        }
+        assert_eq!(refs.entries.len(), 5, "the second evaluation planned no start again");
+        let gazebo = Some(WorldSection { preset: navsim::world::WorldPreset::Gazebo, ..WorldSection::default() });
+        let mut env = Env::new(refs.maps[0].clone(), env_config(&refs.maps[0], gazebo.as_ref())).unwrap();
+        let grid = OccupancyGrid::from_map(&refs.maps[0], &GridConfig::default()).unwrap();
+        for seed in 40..45 {
+            // Gazebo moves the start of the same seed: looked up, the entry does not match, and A* runs.
+            env.reset(Some(seed)).unwrap();
+            assert_eq!(refs.of(0, seed, &env).unwrap(), crate::rollout::shortest_path(&grid, &env));
+        }
+        // Another map is planned afresh.
+        let other = ["t_map_1_v2".to_string()];
+        same(
+            &evaluate_on_maps_with(&agent, &other, None, 5, false, 40, &mut refs).unwrap(),
+            &evaluate_on_maps(&agent, &other, None, 5, false, 40).unwrap(),
+        );
+        assert_eq!(refs.maps[0].name(), "t_map_1_v2");
     }
 
     #[test]

@@ -39,7 +39,9 @@ use shaping::{RewardFunction, RewardKind, RewardTerms};
 
 pub use checkpoint::{Checkpoints, TrainerState, LATEST, TRAINER_STATE};
 pub use cost_to_go::{labelled_states, CostToGoEpisode, CostToGoPlan, CostToGoPotential};
-pub use evaluate::{evaluate, evaluate_both, evaluate_expert_on_maps, evaluate_in, evaluate_on_maps, Evaluation};
+pub use evaluate::{
+    evaluate, evaluate_both, evaluate_expert_on_maps, evaluate_in, evaluate_on_maps, evaluate_on_maps_with, Evaluation, ReferencePaths,
+};
 pub use oracle::{GeodesicOracle, OracleEpisode};
 pub use potential::{build_potential, demonstrations_map, BoxedPotential, SavablePotential};
 pub use state_potential::{StateEpisode, StatePotential};
