@@ -1,5 +1,6 @@
 //! Issue 38's benchmark: where one learner-S run's time goes, against the FLOP floor of its PPO
-//! update, on one core.
+//! update, on one core, for any arm (ER, the oracle, the cost-to-go, the frozen or fine-tuned MN:
+//! the config's first method, its potential built as `mapless train` builds it).
 //!
 //! ```text
 //! RAYON_NUM_THREADS=1 cargo run --release --example bench_learner_s [-- --config assets/experiments/protocol_v4/v4_t2_er.ron --repeats 5]
@@ -22,7 +23,7 @@ use std::time::Instant;
 
 use clap::Parser;
 use mapless::config::{ExperimentConfig, RunSpec};
-use mapless::train::{evaluate_on_maps, evaluate_on_maps_with, train_run, ReferencePaths, Timings};
+use mapless::train::{build_potential, evaluate_on_maps, evaluate_on_maps_with, train_run, ReferencePaths, Timings};
 
 /// Where one learner-S run's time goes, against the FLOP floor of its PPO update.
 #[derive(Parser)]
@@ -101,9 +102,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let config = ExperimentConfig::load(&args.config)?;
     let settings = config.train.clone();
     let (map, method) = (config.maps[0].clone(), config.methods[0]);
-    if method.needs_potential() {
-        return Err(format!("{}: field `methods`: this benchmark runs ER only, not {}", args.config.display(), method.label()).into());
-    }
+    // The Pre-data set, for the arms whose potential is a network (the MN, CAML), as `mapless train` loads it.
+    let pre_data = if method.needs_network() { Some(mapless::run::cache::load_mn_data(&config.data.pre_dataset)?) } else { None };
     println!(
         "{} ({map}, {}): {} repeats, RAYON_NUM_THREADS={:?}",
         args.config.display(),
@@ -122,7 +122,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let spec = RunSpec { map: map.clone(), method, seed, dir: dir.clone() };
         rates.push(gemm_gflops());
         let t0 = Instant::now();
-        let run = train_run(&spec, &settings, None, &mut |_| {})?;
+        let potential = build_potential(&spec, &settings, pre_data.as_ref())?;
+        let run = train_run(&spec, &settings, potential, &mut |_| {})?;
         walls.push(t0.elapsed().as_secs_f64());
         let (maps, world, eval) = (std::slice::from_ref(&map), settings.world.as_ref(), &settings.eval);
         let t1 = Instant::now();

@@ -179,6 +179,8 @@ pub struct CostToGo {
     config: CostToGoConfig,
     /// `(weight [out × in] row-major, bias [out])` per layer.
     layers: Vec<(Vec<f32>, Vec<f32>)>,
+    /// Each layer's weight transposed (`[in × out]`), for [`accumulate`].
+    transposed: Vec<Vec<f32>>,
 }
 
 impl CostToGo {
@@ -188,8 +190,15 @@ impl CostToGo {
             .layers
             .iter()
             .map(|l| Ok((l.weight().flatten_all()?.to_vec1::<f32>()?, l.bias().expect("every layer has a bias").to_vec1::<f32>()?)))
-            .collect::<Result<_>>()?;
-        Ok(CostToGo { config: net.config.clone(), layers })
+            .collect::<Result<Vec<(Vec<f32>, Vec<f32>)>>>()?;
+        let transposed = layers
+            .iter()
+            .map(|(w, b)| {
+                let (n_out, n_in) = (b.len(), w.len() / b.len());
+                (0..n_in * n_out).map(|k| w[(k % n_out) * n_in + k / n_out]).collect()
+            })
+            .collect();
+        Ok(CostToGo { config: net.config.clone(), layers, transposed })
     }
 
     /// Loads a checkpoint (see [`CostToGoNet::load`]).
@@ -209,11 +218,14 @@ impl CostToGo {
         }
         let mut x = features.to_vec();
         let last = self.layers.len() - 1;
-        for (i, (w, b)) in self.layers.iter().enumerate() {
-            let n_in = x.len();
-            let y: Vec<f32> =
-                b.iter().zip(w.chunks_exact(n_in)).map(|(bias, row)| bias + row.iter().zip(&x).map(|(a, v)| a * v).sum::<f32>()).collect();
-            x = if i < last { y.into_iter().map(f32::tanh).collect() } else { y };
+        for (i, ((_, b), wt)) in self.layers.iter().zip(&self.transposed).enumerate() {
+            // Each output is bias + (((−0 + w₀x₀) + w₁x₁) + …), the order of `Iterator::sum`; the
+            // outputs' sums run side by side instead of one after another (each a chain of dependent
+            // additions), so the bits are the one-at-a-time sums'.
+            let mut sums = vec![-0.0f32; b.len()];
+            accumulate(wt, &x, &mut sums);
+            let y = b.iter().zip(sums).map(|(bias, sum)| bias + sum);
+            x = if i < last { y.map(f32::tanh).collect() } else { y.collect() };
         }
         Ok(softplus(x[0]))
     }
@@ -225,5 +237,73 @@ impl CostToGo {
         write_features(&self.config, scan, goal_distance, goal_bearing, &mut features)?;
         let d = goal_distance.max(0.0);
         Ok(if d < MIN_DISTANCE { d } else { d * self.log_detour(&features)?.exp() })
+    }
+}
+
+/// `sums[j] += Σ_i x[i]·wt[i][j]`, i in order, each product rounded before its sum (no FMA), in
+/// eight lanes where the CPU has AVX2: the same operations per output as a sequential dot product.
+fn accumulate(wt: &[f32], x: &[f32], sums: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked on the line above.
+        unsafe { accumulate_avx2(wt, x, sums) };
+        return;
+    }
+    accumulate_portable(wt, x, sums);
+}
+
+#[inline(always)]
+fn accumulate_portable(wt: &[f32], x: &[f32], sums: &mut [f32]) {
+    let n_out = sums.len();
+    for (&xi, row) in x.iter().zip(wt.chunks_exact(n_out)) {
+        for (s, &w) in sums.iter_mut().zip(row) {
+            *s += w * xi;
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+// SAFETY (for callers): only called after `is_x86_feature_detected!("avx2")`.
+unsafe fn accumulate_avx2(wt: &[f32], x: &[f32], sums: &mut [f32]) {
+    accumulate_portable(wt, x, sums);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The scorer before its sums ran side by side: one output's dot product after another.
+    fn one_at_a_time(c: &CostToGo, features: &[f32]) -> f32 {
+        let mut x = features.to_vec();
+        let last = c.layers.len() - 1;
+        for (i, (w, b)) in c.layers.iter().enumerate() {
+            let n_in = x.len();
+            let y: Vec<f32> =
+                b.iter().zip(w.chunks_exact(n_in)).map(|(bias, row)| bias + row.iter().zip(&x).map(|(a, v)| a * v).sum::<f32>()).collect();
+            x = if i < last { y.into_iter().map(f32::tanh).collect() } else { y };
+        }
+        softplus(x[0])
+    }
+
+    #[test]
+    fn the_side_by_side_sums_give_the_one_at_a_time_bits() {
+        let config = CostToGoConfig::default();
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for seed in 0..4 {
+            let (net, _) = CostToGoNet::seeded(&config, seed).unwrap();
+            let c = CostToGo::from_net(&net).unwrap();
+            for k in 0..200 {
+                // zeros (signed), and values across the features' range
+                let features: Vec<f32> = (0..config.input_len())
+                    .map(|i| match (k + i) % 7 {
+                        0 => 0.0,
+                        1 => -0.0,
+                        _ => rng.random_range(-3.0f32..3.0),
+                    })
+                    .collect();
+                assert_eq!(c.log_detour(&features).unwrap().to_bits(), one_at_a_time(&c, &features).to_bits(), "seed {seed}, draw {k}");
+            }
+        }
     }
 }
