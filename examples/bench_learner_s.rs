@@ -49,30 +49,7 @@ fn gemm_gflops() -> f64 {
     let mut rates = Vec::new();
     for _ in 0..31 {
         let t0 = Instant::now();
-        // SAFETY: a, b and c are n×n row-major and distinct; c is written, never read (read_dst false).
-        unsafe {
-            gemm::gemm(
-                n,
-                n,
-                n,
-                c.as_mut_ptr(),
-                1,
-                n as isize,
-                false,
-                a.as_ptr(),
-                1,
-                n as isize,
-                b.as_ptr(),
-                1,
-                n as isize,
-                0.0,
-                1.0,
-                false,
-                false,
-                false,
-                gemm::Parallelism::None,
-            )
-        };
+        ppo::matmul(n, n, n, &mut c, &a, n, 1, &b, n, 1);
         rates.push(2.0 * (n * n * n) as f64 / t0.elapsed().as_secs_f64() / 1e9);
     }
     std::hint::black_box(&c);

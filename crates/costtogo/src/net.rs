@@ -177,10 +177,8 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 #[derive(Debug, Clone)]
 pub struct CostToGo {
     config: CostToGoConfig,
-    /// `(weight [out × in] row-major, bias [out])` per layer.
+    /// `(weight transposed [in × out] row-major, bias [out])` per layer: the layout [`accumulate`] reads.
     layers: Vec<(Vec<f32>, Vec<f32>)>,
-    /// Each layer's weight transposed (`[in × out]`), for [`accumulate`].
-    transposed: Vec<Vec<f32>>,
 }
 
 impl CostToGo {
@@ -189,16 +187,9 @@ impl CostToGo {
         let layers = net
             .layers
             .iter()
-            .map(|l| Ok((l.weight().flatten_all()?.to_vec1::<f32>()?, l.bias().expect("every layer has a bias").to_vec1::<f32>()?)))
-            .collect::<Result<Vec<(Vec<f32>, Vec<f32>)>>>()?;
-        let transposed = layers
-            .iter()
-            .map(|(w, b)| {
-                let (n_out, n_in) = (b.len(), w.len() / b.len());
-                (0..n_in * n_out).map(|k| w[(k % n_out) * n_in + k / n_out]).collect()
-            })
-            .collect();
-        Ok(CostToGo { config: net.config.clone(), layers, transposed })
+            .map(|l| Ok((l.weight().t()?.flatten_all()?.to_vec1::<f32>()?, l.bias().expect("every layer has a bias").to_vec1::<f32>()?)))
+            .collect::<Result<_>>()?;
+        Ok(CostToGo { config: net.config.clone(), layers })
     }
 
     /// Loads a checkpoint (see [`CostToGoNet::load`]).
@@ -218,7 +209,7 @@ impl CostToGo {
         }
         let mut x = features.to_vec();
         let last = self.layers.len() - 1;
-        for (i, ((_, b), wt)) in self.layers.iter().zip(&self.transposed).enumerate() {
+        for (i, (wt, b)) in self.layers.iter().enumerate() {
             // Each output is bias + (((−0 + w₀x₀) + w₁x₁) + …), the order of `Iterator::sum`; the
             // outputs' sums run side by side instead of one after another (each a chain of dependent
             // additions), so the bits are the one-at-a-time sums'.
@@ -273,11 +264,17 @@ unsafe fn accumulate_avx2(wt: &[f32], x: &[f32], sums: &mut [f32]) {
 mod tests {
     use super::*;
 
-    /// The scorer before its sums ran side by side: one output's dot product after another.
-    fn one_at_a_time(c: &CostToGo, features: &[f32]) -> f32 {
+    /// The scorer before its sums ran side by side: one output's dot product after another, on the
+    /// network's own `[out × in]` weights.
+    fn one_at_a_time(net: &CostToGoNet, features: &[f32]) -> f32 {
+        let layers: Vec<(Vec<f32>, Vec<f32>)> = net
+            .layers
+            .iter()
+            .map(|l| (l.weight().flatten_all().unwrap().to_vec1().unwrap(), l.bias().unwrap().to_vec1().unwrap()))
+            .collect();
         let mut x = features.to_vec();
-        let last = c.layers.len() - 1;
-        for (i, (w, b)) in c.layers.iter().enumerate() {
+        let last = layers.len() - 1;
+        for (i, (w, b)) in layers.iter().enumerate() {
             let n_in = x.len();
             let y: Vec<f32> =
                 b.iter().zip(w.chunks_exact(n_in)).map(|(bias, row)| bias + row.iter().zip(&x).map(|(a, v)| a * v).sum::<f32>()).collect();
@@ -302,7 +299,7 @@ mod tests {
                         _ => rng.random_range(-3.0f32..3.0),
                     })
                     .collect();
-                assert_eq!(c.log_detour(&features).unwrap().to_bits(), one_at_a_time(&c, &features).to_bits(), "seed {seed}, draw {k}");
+                assert_eq!(c.log_detour(&features).unwrap().to_bits(), one_at_a_time(&net, &features).to_bits(), "seed {seed}, draw {k}");
             }
         }
     }

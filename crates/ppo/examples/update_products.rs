@@ -12,7 +12,8 @@
 
 use std::time::Instant;
 
-/// One product as `grad.rs` calls `gemm`: C (m×n, row-major) = A·B, A and B given by strides.
+/// One product as `grad.rs` calls [`ppo::matmul`]: C (m×n, row-major) = A·B, A and B given by
+/// (row, column) strides.
 struct Call {
     what: String,
     m: usize,
@@ -28,31 +29,7 @@ fn time(call: &Call, reps: usize) -> f64 {
     let mut times = Vec::with_capacity(reps);
     for _ in 0..reps {
         let t0 = Instant::now();
-        // SAFETY: A is m×k and B k×n inside their vectors for the strides given (row-major or its
-        // transpose), C is m×n row-major and distinct; C is written, never read (read_dst false).
-        unsafe {
-            gemm::gemm(
-                call.m,
-                call.n,
-                call.k,
-                c.as_mut_ptr(),
-                1,
-                call.n as isize,
-                false,
-                a.as_ptr(),
-                call.a.1 as isize,
-                call.a.0 as isize,
-                b.as_ptr(),
-                call.b.1 as isize,
-                call.b.0 as isize,
-                0.0,
-                1.0,
-                false,
-                false,
-                false,
-                gemm::Parallelism::None,
-            )
-        };
+        ppo::matmul(call.m, call.n, call.k, &mut c, &a, call.a.0, call.a.1, &b, call.b.0, call.b.1);
         times.push(t0.elapsed().as_secs_f64());
     }
     std::hint::black_box(&c);

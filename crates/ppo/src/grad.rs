@@ -70,9 +70,10 @@ pub(crate) struct Scratch {
 }
 
 /// C (m×n, row-major, contiguous) = A·B, where A is m×k and B is k×n given by (row, column) strides.
-/// A safe wrapper around the `gemm` crate (the kernels candle uses), single-threaded.
+/// A safe wrapper around the `gemm` crate (the kernels candle uses), single-threaded: the products
+/// of the update, and what the benchmarks time them with. Panics if a matrix does not fit its slice.
 #[allow(clippy::too_many_arguments)]
-fn matmul(m: usize, n: usize, k: usize, c: &mut [f32], a: &[f32], a_rs: usize, a_cs: usize, b: &[f32], b_rs: usize, b_cs: usize) {
+pub fn matmul(m: usize, n: usize, k: usize, c: &mut [f32], a: &[f32], a_rs: usize, a_cs: usize, b: &[f32], b_rs: usize, b_cs: usize) {
     if m == 0 || n == 0 {
         return;
     }

@@ -22,5 +22,6 @@ pub use buffer::{Batch, BufferStep, RolloutBuffer};
 pub use config::{KlStop, LogStdInit, LrSchedule, PpoConfig};
 pub use env::{train, BatchEnv, BatchStep, TrainConfig, TrainProgress, TrainSummary, WithPrevAction};
 pub use error::{Error, Result};
+pub use grad::matmul;
 pub use model::{Activation, ActorCritic, ModelDims};
 pub use space::{ActionSpace, ActionUnits};
