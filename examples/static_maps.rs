@@ -163,16 +163,37 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     fig9(t1, &train, &data, &pre.mn, &pre.caml, &run_dir(t1, RewardKind::ErMnr, 0), &run_dir(t1, RewardKind::ErCaml, 0), &figures)?;
 
     // 5. Table 3: t_map_1 policies on the GT-MAPs, no updates; the protocol's one evaluation.
+    // Independent evaluations, each seeded by its own seed: both cores, the same numbers in the same order.
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(o.jobs).build()?;
+    let table3_methods = [RewardKind::ErMnr, RewardKind::ErCaml];
+    let mut cases: Vec<(&str, RewardKind, u64)> = Vec::new();
+    for gt in &o.gt_maps {
+        for method in table3_methods {
+            cases.extend(seeds.iter().map(|&seed| (gt.as_str(), method, seed)));
+        }
+    }
+    let table3_clock = Instant::now();
+    let evaluated: Vec<mapless::Result<_>> = pool.install(|| {
+        use rayon::prelude::*;
+        cases
+            .par_iter()
+            .map(|&(gt, method, seed)| {
+                let agent = ppo::PpoAgent::load(run_dir(t1, method, seed).join("policy"))?;
+                evaluate_both(&agent, gt, o.world.as_ref(), episodes, 10_000 + seed * 1000)
+            })
+            .collect()
+    });
+    let table3_seconds = table3_clock.elapsed().as_secs_f64();
+    let mut evaluated = evaluated.into_iter();
     let mut t3 = Vec::new();
     let mut rows3 = Vec::new();
     // per (GT map, method): the per-seed stochastic-policy success rates, for C4
     let mut transfer_rates: Vec<(String, RewardKind, Vec<f64>)> = Vec::new();
     for gt in o.gt_maps.iter().map(String::as_str) {
-        for method in [RewardKind::ErMnr, RewardKind::ErCaml] {
+        for method in table3_methods {
             let (mut det, mut sto) = (Vec::new(), Vec::new());
             for &seed in &seeds {
-                let agent = ppo::PpoAgent::load(run_dir(t1, method, seed).join("policy"))?;
-                let (s, d) = evaluate_both(&agent, gt, o.world.as_ref(), episodes, 10_000 + seed * 1000)?;
+                let (s, d) = evaluated.next().expect("one evaluation per (map, method, seed)")?;
                 let cells =
                     [gt.to_string(), method.label().into(), seed.to_string(), d.success_rate.to_string(), s.success_rate.to_string()];
                 t3.push([&cells[..], &[episodes.to_string()]].concat());
@@ -194,11 +215,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     md3.push_str(&format!("\n{episodes} episodes per seed and mode, the same reset seeds for both modes.\n"));
     mapless::output::write(tables.join("table3.md"), md3.as_bytes())?;
-    println!("\nTable 3 (t_map_1 policies on the GT-MAPs):\n{md3}");
+    println!("\nTable 3 (t_map_1 policies on the GT-MAPs; {} evaluations in {table3_seconds:.0} s, jobs {}):\n{md3}", cases.len(), o.jobs);
 
     // 6. Fig. 13: ER+MNR on gt_map_2 from the t_map_1 model versus from scratch.
     // Independent runs: both cores, like the main sweep.
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(o.jobs).build()?;
     // C5 of docs/PROTOCOL.md: half the seeds, as for MNR.
     let jobs: Vec<(u64, bool)> = mnr_seeds.iter().flat_map(|&s| [(s, true), (s, false)]).collect();
     let done: Vec<Result<RunSummary, mapless::Error>> = pool.install(|| {
