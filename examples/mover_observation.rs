@@ -192,11 +192,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for arm in &arms {
         let (local, _) = ceiling::labelled_runs(&arm.label, arm.config.methods[0], &arm.config)?;
         let ours: Vec<MarkedRun> = ledger.iter().filter(|r| r.arm == arm.label).cloned().collect();
-        let these = ceiling::merge_ledger(local, &ours)?;
+        let mut these = ceiling::merge_ledger(local, &ours)?;
+        // The config's run order, whichever runs are on disk: the bootstrap's resampling order.
+        ceiling::in_run_order(&mut these, &ceiling::run_order(&arm.config));
         missing += arm.config.runs().len().saturating_sub(these.len());
         runs.extend(these);
         let our_ends: Vec<RunEnd> = ledger_ends.iter().filter(|r| r.arm == arm.label).cloned().collect();
-        ends.extend(mover::merge_ends(mover::local_ends(arm)?, &our_ends, ends_path.as_deref().unwrap_or(&out))?);
+        let mut these_ends = mover::merge_ends(mover::local_ends(arm)?, &our_ends, ends_path.as_deref().unwrap_or(&out))?;
+        ceiling::in_run_order_by(&mut these_ends, &ceiling::run_order(&arm.config), |e| (e.map.as_str(), e.seed));
+        ends.extend(these_ends);
     }
     let others: Vec<MarkedRun> = ledger.iter().filter(|r| !arms.iter().any(|a| a.label == r.arm)).cloned().collect();
 

@@ -243,7 +243,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let (local, _) = ceiling::arm_runs(arm, config)?;
         let here = local.len();
         let ours: Vec<MarkedRun> = ledger.iter().filter(|r| r.arm == arm.label && arm.maps.contains(&r.map.as_str())).cloned().collect();
-        let these = ceiling::merge_ledger(local, &ours)?;
+        let mut these = ceiling::merge_ledger(local, &ours)?;
+        // The config's run order, whichever runs are on disk: the bootstrap's resampling order.
+        ceiling::in_run_order(&mut these, &ceiling::run_order(config));
         let expected = config.runs().iter().filter(|r| r.method == arm.method).count();
         let left = expected.saturating_sub(these.len());
         println!(

@@ -172,7 +172,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for arm in &arms {
         let (local, _) = ceiling::labelled_runs(&arm.label, arm.config.methods[0], &arm.config)?;
         let ours: Vec<MarkedRun> = ledger.iter().filter(|r| r.arm == arm.label && arm.maps.contains(&r.map)).cloned().collect();
-        let these = ceiling::merge_ledger(local, &ours)?;
+        let mut these = ceiling::merge_ledger(local, &ours)?;
+        // The config's run order, whichever runs are on disk: the bootstrap's resampling order.
+        ceiling::in_run_order(&mut these, &ceiling::run_order(&arm.config));
         missing += arm.config.runs().len().saturating_sub(these.len());
         runs.extend(these);
     }

@@ -434,6 +434,34 @@ pub fn merge_ledger(local: Vec<MarkedRun>, ledger: &[MarkedRun]) -> Result<Vec<M
     Ok(runs)
 }
 
+/// Each run of `config` as (map label, seed), in [`ExperimentConfig::runs`]' order: the order
+/// [`in_run_order`] puts an arm's runs in.
+pub fn run_order(config: &ExperimentConfig) -> Vec<(String, u64)> {
+    config.runs().iter().map(|r| (map_label(&r.map).to_string(), r.seed)).collect()
+}
+
+/// Puts one arm's `runs` in its config's run order (`order`, from [`run_order`]), runs `order`
+/// lacks after them in their own order (stable). [`merge_ledger`] lists local runs first and then
+/// the ledger's rows in the ledger's order, so without this the runs that happen to be on disk
+/// would set the order the bootstrap resamples, and a CI's last digit with it: a clean checkout,
+/// which has only the ledger, must reproduce the published tables.
+pub fn in_run_order(runs: &mut [MarkedRun], order: &[(String, u64)]) {
+    in_run_order_by(runs, order, |r| (r.map.as_str(), r.seed));
+}
+
+/// [`in_run_order`] for any per-run record, `key` giving its map label and seed.
+pub fn in_run_order_by<T: Clone>(runs: &mut [T], order: &[(String, u64)], key: impl Fn(&T) -> (&str, u64)) {
+    let mut position: std::collections::HashMap<(&str, u64), usize> = std::collections::HashMap::new();
+    for (k, (map, seed)) in order.iter().enumerate() {
+        position.entry((map.as_str(), *seed)).or_insert(k);
+    }
+    let keys: Vec<usize> = runs.iter().map(|r| position.get(&key(r)).copied().unwrap_or(usize::MAX)).collect();
+    let mut idx: Vec<usize> = (0..runs.len()).collect();
+    idx.sort_by_key(|&k| keys[k]);
+    let sorted: Vec<T> = idx.iter().map(|&k| runs[k].clone()).collect();
+    runs.clone_from_slice(&sorted);
+}
+
 /// Puts `runs` in the ledger's row order, runs the ledger lacks after them in their own order
 /// (stable), so that writing a ledger back adds rows at its end instead of reshuffling it.
 pub fn in_ledger_order(runs: &mut [MarkedRun], ledger: &[MarkedRun]) {
@@ -1117,6 +1145,14 @@ mod tests {
         // A local run that equals its ledger row counts once; a ledger-only row is added.
         let merged = merge_ledger(vec![runs[0].clone()], &back).unwrap();
         assert_eq!(merged.len(), 2);
+        // Whichever runs are local, the config's run order comes back.
+        let order = vec![(runs[1].map.clone(), runs[1].seed), (runs[0].map.clone(), runs[0].seed)];
+        for local in [vec![], vec![runs[0].clone()], vec![runs[1].clone()], runs.clone()] {
+            let mut merged = merge_ledger(local, &back).unwrap();
+            in_run_order(&mut merged, &order);
+            let got: Vec<(&str, u64)> = merged.iter().map(|r| (r.map.as_str(), r.seed)).collect();
+            assert_eq!(got, order.iter().map(|(m, s)| (m.as_str(), *s)).collect::<Vec<_>>());
+        }
         // A local run that does not reproduce its row is an error naming the ledger and the run.
         let mut other = runs[0].clone();
         other.policy_sha256 = format!("{:064}", 7);
