@@ -9,8 +9,12 @@ the largest h is chosen if h ≥ 0.25, ties to the shallower; otherwise none is.
 """
 
 import argparse
-import csv
+import os
 import random
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from protocol_v4_power import ledger_rows  # noqa: E402  (one ledger reader)
 
 DEPTHS_M = (1.0, 1.3, 1.6, 1.9)
 ARMS = ("ER", "oracle w 1")
@@ -28,20 +32,15 @@ def depth_index(map_name):
 def read_pilot(path):
     """{(arm, depth index): [S, ...]} from the ledger's pocket_v2 rows of the two arms."""
     values = {}
-    try:
-        f = open(path, newline="")
-    except OSError as e:
-        raise SystemExit(f"{path}: {e.strerror}")
-    with f:
-        for row in csv.DictReader(f):
-            d = depth_index(row.get("map", ""))
-            if d is None or row.get("arm") not in ARMS:
-                continue
-            try:
-                s = float(row["s"])
-            except (KeyError, TypeError, ValueError):
-                raise SystemExit(f"{path}: field s: `{row.get('s')}` is not a number (arm {row.get('arm')}, map {row.get('map')}, seed {row.get('seed')})")
-            values.setdefault((row["arm"], d), []).append(s)
+    for row in ledger_rows(path):
+        d = depth_index(row.get("map", ""))
+        if d is None or row.get("arm") not in ARMS:
+            continue
+        try:
+            s = float(row["s"])
+        except (KeyError, TypeError, ValueError):
+            raise SystemExit(f"{path}: field s: `{row.get('s')}` is not a number (arm {row.get('arm')}, map {row.get('map')}, seed {row.get('seed')})")
+        values.setdefault((row["arm"], d), []).append(s)
     return values
 
 

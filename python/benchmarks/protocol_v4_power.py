@@ -35,22 +35,27 @@ def map_set(name):
     return family if stem and version[:1] == "v" and version[1:].isdigit() and index.isdigit() else name
 
 
-def read_ledger(path, values, aliases, only_maps=None):
-    """Adds the ledger's S per (arm, map set) to `values`; arms renamed by `aliases`."""
+def ledger_rows(path):
+    """The rows of a ledger CSV; a missing or unreadable file stops with its name."""
     try:
         f = open(path, newline="")
     except OSError as e:
         raise SystemExit(f"{path}: {e.strerror}")
     with f:
-        for row in csv.DictReader(f):
-            if only_maps is not None and row.get("map") not in only_maps:
-                continue
-            try:
-                s = float(row["s"])
-            except (KeyError, TypeError, ValueError):
-                raise SystemExit(f"{path}: field s: `{row.get('s')}` is not a number (arm {row.get('arm')}, seed {row.get('seed')})")
-            arm = aliases.get(row["arm"], row["arm"])
-            values.setdefault((arm, map_set(row["map"])), []).append(s)
+        return list(csv.DictReader(f))
+
+
+def read_ledger(path, values, aliases, only_maps=None):
+    """Adds the ledger's S per (arm, map set) to `values`; arms renamed by `aliases`."""
+    for row in ledger_rows(path):
+        if only_maps is not None and row.get("map") not in only_maps:
+            continue
+        try:
+            s = float(row["s"])
+        except (KeyError, TypeError, ValueError):
+            raise SystemExit(f"{path}: field s: `{row.get('s')}` is not a number (arm {row.get('arm')}, seed {row.get('seed')})")
+        arm = aliases.get(row["arm"], row["arm"])
+        values.setdefault((arm, map_set(row["map"])), []).append(s)
     return values
 
 
