@@ -16,7 +16,6 @@ use std::sync::Arc;
 
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use mnreward::Dataset;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::config::{ExperimentConfig, RunSpec, TrainConfig};
@@ -496,26 +495,62 @@ pub fn run_experiment_specs(config: &ExperimentConfig, runs: &[RunSpec], resume:
         .build()
         .map_err(|e| Error::Config { file: config.name.clone(), message: format!("cannot start {} worker threads: {e}", config.jobs) })?;
     let style = ProgressStyle::with_template("{prefix:>28} [{bar:30}] {pos}/{len} it {msg}").unwrap().progress_chars("=> ");
-    let results: Vec<Result<RunSummary>> = pool.install(|| {
-        runs.par_iter()
-            .map(|spec| {
-                let bar = multi.add(ProgressBar::new(config.train.max_iterations as u64));
-                bar.set_style(style.clone());
-                bar.set_prefix(format!("{} {} s{}", crate::config::map_label(&spec.map), spec.method, spec.seed));
-                let result = run_one(spec, &config.train, pre_data.as_deref(), resume, &mut |log| {
-                    bar.set_position(log.iteration as u64);
-                    if let Some(rate) = log.success_rate {
-                        bar.set_message(format!("success {:.0} %", rate * 100.0));
-                    }
-                });
-                bar.finish_and_clear();
-                overall.inc(1);
-                result
-            })
-            .collect()
-    });
+    let train_one = |spec: &RunSpec| {
+        let bar = multi.add(ProgressBar::new(config.train.max_iterations as u64));
+        bar.set_style(style.clone());
+        bar.set_prefix(format!("{} {} s{}", crate::config::map_label(&spec.map), spec.method, spec.seed));
+        let result = run_one(spec, &config.train, pre_data.as_deref(), resume, &mut |log| {
+            bar.set_position(log.iteration as u64);
+            if let Some(rate) = log.success_rate {
+                bar.set_message(format!("success {:.0} %", rate * 100.0));
+            }
+        });
+        bar.finish_and_clear();
+        overall.inc(1);
+        result
+    };
+    let results = pool.install(|| in_longest_first_queue(runs, config.jobs, train_one));
     overall.finish();
     results.into_iter().collect()
+}
+
+/// The order [`in_longest_first_queue`] starts runs in: those with a network the run fine-tunes
+/// (CAML, then the MN) first, then the other potentials, then ER; ties keep `runs`' order. Longest
+/// first, so that the sweep does not end on one core with a long run while the other idles.
+pub fn start_order(runs: &[RunSpec]) -> Vec<usize> {
+    let cost_rank = |spec: &RunSpec| match spec.method {
+        shaping::RewardKind::ErCaml => 0,
+        m if m.needs_network() => 1,
+        m if m.needs_potential() => 2,
+        _ => 3,
+    };
+    let mut order: Vec<usize> = (0..runs.len()).collect();
+    order.sort_by_key(|&i| cost_rank(&runs[i]));
+    order
+}
+
+/// `f` of every run, on `jobs` workers of the current rayon pool that each take the next run of
+/// [`start_order`] when they finish one; the results in `runs`' order. Runs are independent and
+/// seeded by their specs, so which worker trains which run changes no number. (A plain
+/// `par_iter` hands each worker chunks it stops splitting: a sweep could end with one core
+/// training its chunk's last CAML runs while the other idled.)
+fn in_longest_first_queue<T: Send>(runs: &[RunSpec], jobs: usize, f: impl Fn(&RunSpec) -> T + Sync) -> Vec<T> {
+    let order = start_order(runs);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let done: std::sync::Mutex<Vec<(usize, T)>> = std::sync::Mutex::new(Vec::with_capacity(runs.len()));
+    rayon::scope(|scope| {
+        for _ in 0..jobs.clamp(1, runs.len().max(1)) {
+            scope.spawn(|_| loop {
+                let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(&i) = order.get(k) else { break };
+                let result = f(&runs[i]);
+                done.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push((i, result));
+            });
+        }
+    });
+    let mut done = done.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner);
+    done.sort_by_key(|&(i, _)| i);
+    done.into_iter().map(|(_, result)| result).collect()
 }
 
 /// The finished runs of an experiment (whichever machines or shards wrote them), and the number
@@ -535,6 +570,45 @@ pub fn collect_finished(config: &ExperimentConfig) -> Result<(Vec<RunSummary>, u
 #[cfg(test)]
 mod tests {
     use super::*;
+    use shaping::RewardKind;
+
+    #[test]
+    fn the_queue_starts_long_runs_first_and_returns_every_result_in_run_order() {
+        let config = ExperimentConfig::from_ron_str(
+            r#"(name: "q", maps: ["t_map_1", "t_map_2"], methods: [Er, ErMnr, ErOracle, ErCaml, Mnr], seeds: [0, 1, 2])"#,
+            "t",
+        )
+        .unwrap();
+        let runs = config.runs();
+        let order = start_order(&runs);
+        let methods: Vec<RewardKind> = order.iter().map(|&i| runs[i].method).collect();
+        let first_er = methods.iter().position(|&m| m == RewardKind::Er).unwrap();
+        assert!(methods[..first_er].iter().all(|&m| m != RewardKind::Er) && methods[first_er..].iter().all(|&m| m == RewardKind::Er));
+        assert!(methods[..6].iter().all(|&m| m == RewardKind::ErCaml), "CAML first: {methods:?}");
+        assert!(methods[6..18].iter().all(|m| m.needs_network()) && methods[18..24].iter().all(|&m| m == RewardKind::ErOracle));
+        // ties keep the config's order
+        let cam: Vec<usize> = order[..6].to_vec();
+        assert!(cam.windows(2).all(|w| w[0] < w[1]));
+        for jobs in [1, 2, 3, 50] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs.min(4)).build().unwrap();
+            let started = std::sync::Mutex::new(Vec::new());
+            let out = pool.install(|| {
+                in_longest_first_queue(&runs, jobs, |spec| {
+                    started.lock().unwrap().push(spec.dir.clone());
+                    spec.dir.clone()
+                })
+            });
+            assert_eq!(out, runs.iter().map(|r| r.dir.clone()).collect::<Vec<_>>(), "jobs {jobs}: results not in run order");
+            let mut started = started.into_inner().unwrap();
+            if jobs == 1 {
+                assert_eq!(started, order.iter().map(|&i| runs[i].dir.clone()).collect::<Vec<_>>(), "one worker follows start_order");
+            }
+            started.sort();
+            started.dedup();
+            assert_eq!(started.len(), runs.len(), "jobs {jobs}: every run exactly once");
+        }
+        assert!(in_longest_first_queue(&[], 2, |spec: &RunSpec| spec.seed).is_empty());
+    }
 
     #[test]
     fn shards_partition_the_runs() {
