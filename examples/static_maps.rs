@@ -27,7 +27,7 @@ use mapless::report::stats::{fmt_rate_ci, km_panels, km_series, rate_ci, select,
 use mapless::report::{fmt_iterations, fmt_rate, table_rows};
 use mapless::rollout::{agent_episode, expert_for, mn_trajectory, phi_along, policy_episode};
 use mapless::run::cache::{ensure_mn_data, ensure_pretrained};
-use mapless::run::{run_experiment, run_one, ExampleArgs, RunSummary, Scale};
+use mapless::run::{on_workers, run_experiment, run_one, ExampleArgs, RunSummary, Scale};
 use mapless::train::evaluate_both;
 use mnreward::{Caml, CamlScorer, MatchingNetwork, MnScorer};
 use navsim::render::MapFigure;
@@ -221,26 +221,24 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // Independent runs: both cores, like the main sweep.
     // C5 of docs/PROTOCOL.md: half the seeds, as for MNR.
     let jobs: Vec<(u64, bool)> = mnr_seeds.iter().flat_map(|&s| [(s, true), (s, false)]).collect();
+    let in_order: Vec<usize> = (0..jobs.len()).collect();
     let done: Vec<Result<RunSummary, mapless::Error>> = pool.install(|| {
-        use rayon::prelude::*;
-        jobs.par_iter()
-            .map(|&(seed, from_t_map_1)| {
-                let source = run_dir(t1, RewardKind::ErMnr, seed);
-                let mut settings = train.clone();
-                let kind = if from_t_map_1 { "from_t_map_1" } else { "from_scratch" };
-                if from_t_map_1 {
-                    settings.init_policy = Some(source.join("policy"));
-                    settings.mn.checkpoint = source.join("potential.safetensors");
-                }
-                let spec = RunSpec {
-                    map: o.gt_maps[1].clone(),
-                    method: RewardKind::ErMnr,
-                    seed,
-                    dir: o.out.join("fig13").join(kind).join(format!("seed_{seed}")),
-                };
-                run_one(&spec, &settings, Some(&data), true, &mut |_| {})
-            })
-            .collect()
+        on_workers(&jobs, &in_order, o.jobs, |&(seed, from_t_map_1)| {
+            let source = run_dir(t1, RewardKind::ErMnr, seed);
+            let mut settings = train.clone();
+            let kind = if from_t_map_1 { "from_t_map_1" } else { "from_scratch" };
+            if from_t_map_1 {
+                settings.init_policy = Some(source.join("policy"));
+                settings.mn.checkpoint = source.join("potential.safetensors");
+            }
+            let spec = RunSpec {
+                map: o.gt_maps[1].clone(),
+                method: RewardKind::ErMnr,
+                seed,
+                dir: o.out.join("fig13").join(kind).join(format!("seed_{seed}")),
+            };
+            run_one(&spec, &settings, Some(&data), true, &mut |_| {})
+        })
     });
     let done: Vec<RunSummary> = done.into_iter().collect::<Result<_, _>>()?;
     let transfer: Vec<RunSummary> = done.iter().step_by(2).cloned().collect();

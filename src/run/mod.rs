@@ -529,21 +529,26 @@ pub fn start_order(runs: &[RunSpec]) -> Vec<usize> {
     order
 }
 
-/// `f` of every run, on `jobs` workers of the current rayon pool that each take the next run of
-/// [`start_order`] when they finish one; the results in `runs`' order. Runs are independent and
-/// seeded by their specs, so which worker trains which run changes no number. (A plain
-/// `par_iter` hands each worker chunks it stops splitting: a sweep could end with one core
-/// training its chunk's last CAML runs while the other idled.)
+/// `f` of every run, on `jobs` workers, longest first ([`start_order`]); the results in `runs`'
+/// order. (A plain `par_iter` hands each worker chunks it stops splitting: a sweep could end with
+/// one core training its chunk's last CAML runs while the other idled.)
 fn in_longest_first_queue<T: Send>(runs: &[RunSpec], jobs: usize, f: impl Fn(&RunSpec) -> T + Sync) -> Vec<T> {
-    let order = start_order(runs);
+    on_workers(runs, &start_order(runs), jobs, f)
+}
+
+/// `f` of every item, on `jobs` workers of the current rayon pool that each take the next item of
+/// `order` (indices into `items`) when they finish one; the results in `items`' order. For
+/// independent jobs seeded by their own items (training runs, evaluations), where which worker
+/// takes which item changes no number.
+pub fn on_workers<I: Sync, T: Send>(items: &[I], order: &[usize], jobs: usize, f: impl Fn(&I) -> T + Sync) -> Vec<T> {
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let done: std::sync::Mutex<Vec<(usize, T)>> = std::sync::Mutex::new(Vec::with_capacity(runs.len()));
+    let done: std::sync::Mutex<Vec<(usize, T)>> = std::sync::Mutex::new(Vec::with_capacity(order.len()));
     rayon::scope(|scope| {
-        for _ in 0..jobs.clamp(1, runs.len().max(1)) {
+        for _ in 0..jobs.clamp(1, order.len().max(1)) {
             scope.spawn(|_| loop {
                 let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 let Some(&i) = order.get(k) else { break };
-                let result = f(&runs[i]);
+                let result = f(&items[i]);
                 done.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push((i, result));
             });
         }
