@@ -248,3 +248,85 @@ fn an_env_step_budget_binds_and_a_finished_run_keeps_its_settings() {
     let e = mapless::run::run_one(&spec, &other, None, false, &mut |_| {}).unwrap_err().to_string();
     assert!(e.contains("config.ron") && e.contains("other settings"), "{e}");
 }
+
+/// The MN scorer with its whole-episode path hidden: the trainer then scores φ at every step.
+struct Stepwise(MnScorer);
+
+impl mnreward::OnlinePotential for Stepwise {
+    fn num_envs(&self) -> usize {
+        self.0.num_envs()
+    }
+    fn reset_env(&mut self, env: usize) -> mnreward::Result<()> {
+        self.0.reset_env(env)
+    }
+    fn step(&mut self, scans: &[f32], extras: &[f32]) -> mnreward::Result<Vec<f32>> {
+        self.0.step(scans, extras)
+    }
+    fn add_trajectory(&mut self, trajectory: mnreward::Trajectory) -> mnreward::Result<()> {
+        self.0.add_trajectory(trajectory)
+    }
+    fn update(&mut self) -> mnreward::Result<()> {
+        self.0.update()
+    }
+    fn version(&self) -> u64 {
+        self.0.version()
+    }
+    fn begin_episode(&self) -> mnreward::Result<mnreward::EpisodePotential> {
+        self.0.begin_episode()
+    }
+    fn step_episode(&self, episode: &mut mnreward::EpisodePotential, scan: &[f32], extra: &[f32]) -> mnreward::Result<f32> {
+        self.0.step_episode(episode, scan, extra)
+    }
+}
+
+impl mapless::train::SavablePotential for Stepwise {
+    fn save(&self, path: &std::path::Path) -> mnreward::Result<()> {
+        self.0.model().save(path)
+    }
+    fn save_state(&self, dir: &std::path::Path) -> mnreward::Result<()> {
+        self.0.save_state(dir)
+    }
+    fn restore_state(&mut self, dir: &std::path::Path) -> mnreward::Result<()> {
+        self.0.restore_state(dir)
+    }
+}
+
+/// φ scored when an episode ends (the MN's whole-episode path, learner E's one env) gives the
+/// same bits as φ scored at every step: every stored φ and reward, every update's losses, and the
+/// policy, through episodes that fine-tune the network.
+#[test]
+fn phi_scored_at_the_episode_end_gives_the_bits_of_phi_scored_per_step() {
+    let mut settings = small_settings();
+    settings.max_iterations = 12;
+    let mut probe = mn_potential(1);
+    assert!(probe.score_fresh_episode(&[], &[]).unwrap().is_some(), "the MN on the kernels scores whole episodes");
+    let stepwise: BoxedPotential = {
+        let model = MatchingNetwork::seeded(&MnConfig::default()).unwrap();
+        let pre = synthetic_dataset(2, 20, (10, 30), 90, 1);
+        let cfg = ScorerConfig { epochs: 1, queries_per_class: 2, episodes_per_batch: 1, ..ScorerConfig::default() };
+        Box::new(Stepwise(MnScorer::new(model, pre, 1, cfg).unwrap()))
+    };
+    let waited = train_run(&spec(RewardKind::ErMnr), &settings, Some(mn_potential(1)), &mut |_| {}).unwrap();
+    let stepped = train_run(&spec(RewardKind::ErMnr), &settings, Some(stepwise), &mut |_| {}).unwrap();
+    let records = |r: &mapless::train::TrainedRun| {
+        r.iterations
+            .iter()
+            .flat_map(|l| {
+                l.step_records.iter().map(|s| (s.phi_prev.to_bits(), s.phi_next.to_bits(), s.potential_version, s.learner_reward.to_bits()))
+            })
+            .collect::<Vec<_>>()
+    };
+    let (a, b) = (records(&waited), records(&stepped));
+    assert!(a.len() > 12 && a.iter().all(|r| !f32::from_bits(r.0).is_nan()));
+    assert_eq!(a, b, "stored φ and rewards");
+    let episodes = |r: &mapless::train::TrainedRun| {
+        r.iterations.iter().map(|l| (l.steps, l.episode_return.to_bits(), l.phi_mean.to_bits(), l.potential_updated)).collect::<Vec<_>>()
+    };
+    assert_eq!(episodes(&waited), episodes(&stepped));
+    assert!(waited.iterations.iter().any(|l| l.potential_updated), "the network was fine-tuned in between");
+    let losses =
+        |r: &mapless::train::TrainedRun| r.updates.iter().map(|u| (u.policy_loss.to_bits(), u.value_loss.to_bits())).collect::<Vec<_>>();
+    assert_eq!(losses(&waited), losses(&stepped));
+    let params = |r: &mapless::train::TrainedRun| r.agent.params().iter().map(|p| p.to_bits()).collect::<Vec<_>>();
+    assert_eq!(params(&waited), params(&stepped), "the policy");
+}

@@ -79,6 +79,12 @@ pub(crate) struct Collector<'a> {
     /// Version of the potential network that scores this batch.
     pub version: u64,
     pub extras: Vec<EpisodeExtras>,
+    /// One env whose scorer computes a whole episode's φ at once
+    /// ([`mnreward::OnlinePotential::score_fresh_episode`]): its states and steps wait here, and
+    /// φ and the rewards are computed when the episode ends (`None`: per step). The policy never
+    /// sees a reward while it acts, and the network only changes between batches, so the rewards
+    /// are the same bits.
+    pending: Option<Vec<PendingEpisode>>,
     /// See [`CollectorParts::script`]; `steps` counts the lockstep steps taken.
     script: Option<&'a [Action]>,
     steps: usize,
@@ -95,7 +101,13 @@ impl<'a> Collector<'a> {
         let clock = Instant::now();
         let flats: Vec<Vec<f32>> = envs.iter().map(|e| e.observation().to_flat()).collect();
         let state_episodes = state_potential.map(|o| envs.iter().map(|e| o.begin(e)).collect::<Result<Vec<_>>>()).transpose()?;
+        let whole_episodes = match potential.as_deref_mut() {
+            Some(p) if envs.len() == 1 && p.num_envs() == 1 => p.score_fresh_episode(&[], &[])?.is_some(),
+            _ => false,
+        };
+        let pending = whole_episodes.then(|| vec![PendingEpisode { states: flats.clone(), steps: Vec::new() }]);
         let phi = match (potential.as_deref_mut(), &state_episodes) {
+            (Some(_), _) if pending.is_some() => vec![f32::NAN; envs.len()],
             (Some(p), _) => {
                 (0..envs.len()).try_for_each(|i| p.reset_env(i))?;
                 potential_step(p, &flats, env_config.laser.beams)?
@@ -110,7 +122,9 @@ impl<'a> Collector<'a> {
             .enumerate()
             .map(|(i, &p)| {
                 let scale = episode_scale(&envs[i], state_episodes.as_ref().map(|e| &e[i]));
-                EpisodeExtras { phis: vec![p], episode_scale: Some(scale), ..EpisodeExtras::default() }
+                // a waiting episode's φ(s_0) comes with the rest of its φ
+                let phis = if pending.is_some() { Vec::new() } else { vec![p] };
+                EpisodeExtras { phis, episode_scale: Some(scale), ..EpisodeExtras::default() }
             })
             .collect();
         let width = policy_input_len(env_config);
@@ -129,6 +143,7 @@ impl<'a> Collector<'a> {
             phi,
             version,
             extras,
+            pending,
             script,
             steps: 0,
             policy: PolicyStep::new(width),
@@ -149,6 +164,60 @@ impl<'a> Collector<'a> {
         };
         learner.store(self.buffer, i, step, &self.flats[i], sampled, phi, &mut self.extras[i])
     }
+
+    /// Scores waiting env `i`'s episode so far in one call and stores its steps, in order, as
+    /// [`Collector::observe`] would have one at a time.
+    fn store_pending(&mut self, i: usize) -> Result<()> {
+        let Some(pending) = self.pending.as_mut() else { return Ok(()) };
+        let episode = std::mem::take(&mut pending[i]);
+        if episode.steps.is_empty() {
+            return Ok(());
+        }
+        let clock = Instant::now();
+        let (scans, extras) = split_inputs(&episode.states, self.env_config.laser.beams);
+        let potential = self.potential.as_deref_mut().expect("a waiting episode has a potential");
+        let phis = potential.score_fresh_episode(&scans, &extras)?.expect("checked when the batch started");
+        let scored = Instant::now();
+        self.timings.potential += (scored - clock).as_secs_f64();
+        self.extras[i].phis.push(phis[0]);
+        let learner = Learner {
+            agent: self.agent,
+            reward: self.reward,
+            env_config: self.env_config,
+            reward_scale: self.reward_scale,
+            record_steps: self.record_steps,
+        };
+        for (k, waiting) in episode.steps.iter().enumerate() {
+            let sampled = Sampled { obs: &waiting.obs, raw_action: &waiting.raw_action, log_prob: waiting.log_prob, value: waiting.value };
+            let phi = Some((phis[k], phis[k + 1], self.version));
+            learner.store(self.buffer, i, &waiting.step, &episode.states[k + 1], sampled, phi, &mut self.extras[i])?;
+        }
+        self.phi[i] = phis[phis.len() - 1];
+        self.timings.bookkeeping += scored.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// Stores what still waits (an episode cut off without ending); a no-op per step.
+    pub fn finish(&mut self) -> Result<()> {
+        let waiting = self.pending.as_ref().map_or(0, Vec::len);
+        (0..waiting).try_for_each(|i| self.store_pending(i))
+    }
+}
+
+/// One env's episode waiting for its φ: its states s_0, s_1, … (flat observations) and its steps.
+#[derive(Default)]
+struct PendingEpisode {
+    states: Vec<Vec<f32>>,
+    steps: Vec<PendingStep>,
+}
+
+/// A step and the policy's sample it was taken from, owned until the episode is scored.
+struct PendingStep {
+    step: Step,
+    obs: Vec<f32>,
+    raw_action: [f32; 2],
+    log_prob: f32,
+    value: f32,
 }
 
 /// The policy's inputs and samples of the lockstep step in flight (both collectors).
@@ -299,6 +368,27 @@ impl Controller for Collector<'_> {
         let clock = Instant::now();
         for (i, step) in steps {
             self.flats[*i] = step.observation.to_flat();
+        }
+        if let Some(pending) = self.pending.as_mut() {
+            let mut ended = Vec::new();
+            for (k, (i, step)) in steps.iter().enumerate() {
+                let sampled = self.policy.sampled(k);
+                let raw_action = [sampled.raw_action[0], sampled.raw_action[1]];
+                let waiting = PendingStep {
+                    step: (*step).clone(),
+                    obs: sampled.obs.to_vec(),
+                    raw_action,
+                    log_prob: sampled.log_prob,
+                    value: sampled.value,
+                };
+                pending[*i].steps.push(waiting);
+                pending[*i].states.push(self.flats[*i].clone());
+                if step.terminated || step.truncated {
+                    ended.push(*i);
+                }
+            }
+            self.timings.bookkeeping += clock.elapsed().as_secs_f64();
+            return ended.into_iter().try_for_each(|i| self.store_pending(i));
         }
         // φ(s_t) from the same snapshot as φ(s_{t−1}); finished envs just repeat their last state.
         let phi_next = match (self.potential.as_deref_mut(), &self.state_episodes) {

@@ -498,6 +498,7 @@ impl<'a> Trainer<'a> {
         };
         let mut collector = Collector::start(&self.envs, parts)?;
         let rollout = drive(&mut self.envs, &mut collector)?;
+        collector.finish()?;
         let extras = std::mem::take(&mut collector.extras);
         drop(collector);
         self.timings.sim += rollout.sim_seconds;

@@ -494,6 +494,19 @@ impl OnlinePotential for CamlScorer {
         Ok(phi)
     }
 
+    fn score_fresh_episode(&mut self, scans: &[f32], extras: &[f32]) -> Result<Option<Vec<f32>>> {
+        if self.workspace.is_none() {
+            return Ok(None);
+        }
+        let Some(emb) = self.online.embed_fresh_episode(self.fast.encoder(), scans, extras)? else { return Ok(None) };
+        if self.fast_flat.is_none() {
+            self.fast_flat = Some(self.fast.flat()?);
+        }
+        let phi: Vec<f32> = self.fast_flat.as_ref().expect("set above").logits(&emb).into_iter().map(sigmoid_f32).collect();
+        crate::error::check_finite("φ (the network's weights overflow)", &phi)?;
+        Ok(Some(phi))
+    }
+
     fn add_trajectory(&mut self, trajectory: Trajectory) -> Result<()> {
         let c = &self.meta.cfg.encoder;
         trajectory.validate(c.n_beams, c.n_extra)?;

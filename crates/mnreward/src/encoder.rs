@@ -23,7 +23,7 @@ use candle_nn::VarBuilder;
 
 use crate::config::{EncoderConfig, HistoryMode};
 use crate::data::{Sample, Trajectory};
-use crate::error::{Error, Result};
+use crate::error::{shape_err, Error, Result};
 use crate::kernels::{normalise, FlatEncoder, Packed, Workspace};
 use crate::nn::{fast_tanh, param, read_params, uniform_fan_in, Params};
 
@@ -649,6 +649,51 @@ impl OnlineEncoder {
             }
         }
         Ok(emb)
+    }
+
+    /// Embeddings (`T × hidden`) of the windows ending at each of `T` states of one fresh episode
+    /// (`scans`: T × n_beams, `extras`: T × n_extra), under the weights this encoder holds: the bits
+    /// [`OnlineEncoder::step`] gives for a one-env encoder reset and stepped through the same states.
+    /// `None` where that needs stepping (candle, or episode mode). Leaves every env's state as it was.
+    ///
+    /// Why: stepped, every LSTM step of every window reads all of `W_hh` for one row; here the `T`
+    /// windows run their recurrences together, one read per time step for all of them. Each state
+    /// is projected alone, as a step projects it, and each window output is the same sequential
+    /// FMA chain whatever rows lie beside it ([`FlatEncoder::recur_windows`]).
+    pub fn embed_fresh_episode(&mut self, enc: &Encoder, scans: &[f32], extras: &[f32]) -> Result<Option<Vec<f32>>> {
+        let c = enc.config();
+        if self.candle || c.history != HistoryMode::Window {
+            return Ok(None);
+        }
+        let (nb, ne, w, g) = (c.n_beams, c.n_extra, c.window, 4 * c.lstm_hidden);
+        let t = scans.len() / nb.max(1);
+        if scans.len() != t * nb || extras.len() != t * ne {
+            return Err(shape_err(
+                "episode states (T × n_beams, T × n_extra)",
+                format!("{t} × {nb}, {t} × {ne}"),
+                format!("{} + {} values", scans.len(), extras.len()),
+            ));
+        }
+        if self.weights.is_none() {
+            self.load_weights(enc)?;
+        }
+        let Some(OnlineWeights::Kernels(flat, ws)) = self.weights.as_mut() else { return Ok(None) };
+        if t == 0 {
+            return Ok(Some(Vec::new()));
+        }
+        // The window ending at state j is rows j..j + w of the projections left-padded by w − 1
+        // copies of the first state's, as the ring of a fresh env holds them.
+        let mut padded = vec![0f32; (w - 1 + t) * g];
+        for j in 0..t {
+            flat.project(&scans[j * nb..(j + 1) * nb], &extras[j * ne..(j + 1) * ne], 1, ws)?;
+            padded[(w - 1 + j) * g..(w + j) * g].copy_from_slice(&ws.z[..g]);
+        }
+        let (first, rest) = padded.split_at_mut((w - 1) * g);
+        for row in first.chunks_exact_mut(g) {
+            row.copy_from_slice(&rest[..g]);
+        }
+        let windows: Vec<Option<(&[f32], usize)>> = (0..t).map(|j| Some((&padded[j * g..(j + w) * g], 0))).collect();
+        Ok(Some(flat.recur_windows(&windows, w, ws)))
     }
 
     fn window_embed(&mut self, enc: &Encoder) -> Result<Vec<f32>> {

@@ -28,6 +28,15 @@ pub trait OnlinePotential {
     /// Feeds the current state of every env (`scans`: num_envs × n_beams, `extras`: num_envs × n_extra) and
     /// returns φ per env for its history up to and including this state.
     fn step(&mut self, scans: &[f32], extras: &[f32]) -> Result<Vec<f32>>;
+    /// φ after each of `T` states of one fresh episode (`scans`: T × n_beams, `extras`: T ×
+    /// n_extra) under the current weights and support set: the bits [`OnlinePotential::step`]
+    /// returns for a one-env scorer reset and stepped through the same states, computed together
+    /// (a trainer that needs no reward before the episode ends can wait for it). `None` where the
+    /// scorer has no such path, the default; with no states, `Some` of nothing says it has one.
+    /// Changes no env's state.
+    fn score_fresh_episode(&mut self, _scans: &[f32], _extras: &[f32]) -> Result<Option<Vec<f32>>> {
+        Ok(None)
+    }
     /// Adds a finished, labelled trajectory of the new map to L′ (used by the next update/support refresh).
     fn add_trajectory(&mut self, trajectory: Trajectory) -> Result<()>;
     /// Learns from L′: MN fine-tuning for a few epochs, or CAML adaptation; then refreshes cached state. φ of
@@ -299,6 +308,13 @@ impl OnlinePotential for MnScorer {
     fn step(&mut self, scans: &[f32], extras: &[f32]) -> Result<Vec<f32>> {
         let emb = self.online.step(self.model.encoder(), scans, extras)?;
         self.phi_from_rows(&emb)
+    }
+
+    fn score_fresh_episode(&mut self, scans: &[f32], extras: &[f32]) -> Result<Option<Vec<f32>>> {
+        match self.online.embed_fresh_episode(self.model.encoder(), scans, extras)? {
+            Some(emb) => Ok(Some(self.phi_from_rows(&emb)?)),
+            None => Ok(None),
+        }
     }
 
     fn add_trajectory(&mut self, trajectory: Trajectory) -> Result<()> {

@@ -154,3 +154,67 @@ fn episodes_scored_together_match_episodes_scored_alone() {
         }
     }
 }
+
+/// `score_fresh_episode` against the live path of the scorer's one env reset and stepped, bit for
+/// bit, for every episode length up to past twice the window (so every register tile of the
+/// batched recurrence is met); `None` where the scorer steps (candle, or episode mode); and a live
+/// episode scored around it is not disturbed.
+fn check_fresh_episodes(scorer: &mut dyn OnlinePotential, ts: &[Trajectory], batched: bool) {
+    for t in ts {
+        for len in 1..=t.len {
+            let got = scorer.score_fresh_episode(&t.scans[..len * NB], &t.extras[..2 * len]).unwrap();
+            if !batched {
+                assert!(got.is_none(), "only the kernels in window mode score whole episodes");
+                continue;
+            }
+            let got: Vec<u32> = got.unwrap().into_iter().map(f32::to_bits).collect();
+            let prefix = Trajectory { len, ..t.clone() };
+            assert_eq!(got, live_phis(scorer, &prefix), "an episode of {len} states");
+        }
+    }
+    let (probe, other) = (&ts[0], &ts[ts.len() - 1]);
+    let whole = live_phis(scorer, probe);
+    scorer.reset_env(0).unwrap();
+    let step = |s: &mut dyn OnlinePotential, k: usize| {
+        s.step(&probe.scans[k * NB..(k + 1) * NB], &probe.extras[2 * k..2 * k + 2]).unwrap()[0].to_bits()
+    };
+    let half = probe.len / 2;
+    let mut interrupted: Vec<u32> = (0..half).map(|k| step(scorer, k)).collect();
+    scorer.score_fresh_episode(&other.scans, &other.extras).unwrap();
+    interrupted.extend((half..probe.len).map(|k| step(scorer, k)));
+    assert_eq!(interrupted, whole, "the live episode goes on as if nothing had been scored beside it");
+    assert_eq!(scorer.score_fresh_episode(&[], &[]).unwrap().map(|v| v.len()), batched.then_some(0));
+    if batched {
+        let err = scorer.score_fresh_episode(&[0.5; NB + 1], &[1.0, 0.0]).unwrap_err().to_string();
+        assert!(err.contains("episode states"), "{err}");
+    }
+}
+
+#[test]
+fn a_fresh_episode_is_scored_with_the_bits_of_stepping_it() {
+    let data = small_data();
+    let new_map = synthetic_dataset(1, 6, (8, 30), NB, 79).trajectories;
+    let mut ts: Vec<Trajectory> = new_map.clone();
+    ts.sort_by_key(|t| std::cmp::Reverse(t.len));
+    assert!(ts[0].len > 2 * small_encoder(HistoryMode::Window).window + 4);
+    for history in [HistoryMode::Window, HistoryMode::Episode] {
+        for candle_autograd in [false, true] {
+            let batched = history == HistoryMode::Window && !candle_autograd;
+            let mut mn = mn_scorer(&data, history, candle_autograd);
+            check_fresh_episodes(&mut mn, &ts[..2], batched);
+            // and after fine-tuning has changed the weights
+            for l in &new_map[..4] {
+                mn.add_trajectory(l.clone()).unwrap();
+            }
+            mn.update().unwrap();
+            check_fresh_episodes(&mut mn, &ts[..1], batched);
+            let mut caml = caml_scorer(&data, history, candle_autograd);
+            check_fresh_episodes(&mut caml, &ts[..1], batched);
+            for l in &new_map[..4] {
+                caml.add_trajectory(l.clone()).unwrap();
+            }
+            caml.update().unwrap();
+            check_fresh_episodes(&mut caml, &ts[..1], batched);
+        }
+    }
+}
