@@ -514,7 +514,7 @@ pub fn run_experiment_specs(config: &ExperimentConfig, runs: &[RunSpec], resume:
     results.into_iter().collect()
 }
 
-/// The order [`in_longest_first_queue`] starts runs in: those with a network the run fine-tunes
+/// The order [`run_experiment`] starts runs in: those with a network the run fine-tunes
 /// (CAML, then the MN) first, then the other potentials, then ER; ties keep `runs`' order. Longest
 /// first, so that the sweep does not end on one core with a long run while the other idles.
 pub fn start_order(runs: &[RunSpec]) -> Vec<usize> {

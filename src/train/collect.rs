@@ -155,14 +155,18 @@ impl<'a> Collector<'a> {
         let sampled = self.policy.sampled(k);
         let shaped = self.potential.is_some() || self.state_episodes.is_some();
         let phi = shaped.then_some((self.phi[i], phi_next, self.version));
-        let learner = Learner {
+        self.learner().store(self.buffer, i, step, &self.flats[i], sampled, phi, &mut self.extras[i])
+    }
+
+    /// What turns this batch's steps into stored transitions.
+    fn learner(&self) -> Learner<'a> {
+        Learner {
             agent: self.agent,
             reward: self.reward,
             env_config: self.env_config,
             reward_scale: self.reward_scale,
             record_steps: self.record_steps,
-        };
-        learner.store(self.buffer, i, step, &self.flats[i], sampled, phi, &mut self.extras[i])
+        }
     }
 
     /// Scores waiting env `i`'s episode so far in one call and stores its steps, in order, as
@@ -180,13 +184,7 @@ impl<'a> Collector<'a> {
         let scored = Instant::now();
         self.timings.potential += (scored - clock).as_secs_f64();
         self.extras[i].phis.push(phis[0]);
-        let learner = Learner {
-            agent: self.agent,
-            reward: self.reward,
-            env_config: self.env_config,
-            reward_scale: self.reward_scale,
-            record_steps: self.record_steps,
-        };
+        let learner = self.learner();
         for (k, waiting) in episode.steps.iter().enumerate() {
             let sampled = Sampled { obs: &waiting.obs, raw_action: &waiting.raw_action, log_prob: waiting.log_prob, value: waiting.value };
             let phi = Some((phis[k], phis[k + 1], self.version));

@@ -659,7 +659,7 @@ impl OnlineEncoder {
     /// Why: stepped, every LSTM step of every window reads all of `W_hh` for one row; here the `T`
     /// windows run their recurrences together, one read per time step for all of them. Each state
     /// is projected alone, as a step projects it, and each window output is the same sequential
-    /// FMA chain whatever rows lie beside it ([`FlatEncoder::recur_windows`]).
+    /// FMA chain whatever rows lie beside it (the kernels' `recur_windows`).
     pub fn embed_fresh_episode(&mut self, enc: &Encoder, scans: &[f32], extras: &[f32]) -> Result<Option<Vec<f32>>> {
         let c = enc.config();
         if self.candle || c.history != HistoryMode::Window {

@@ -200,21 +200,17 @@ fn a_fresh_episode_is_scored_with_the_bits_of_stepping_it() {
     for history in [HistoryMode::Window, HistoryMode::Episode] {
         for candle_autograd in [false, true] {
             let batched = history == HistoryMode::Window && !candle_autograd;
-            let mut mn = mn_scorer(&data, history, candle_autograd);
-            check_fresh_episodes(&mut mn, &ts[..2], batched);
-            // and after fine-tuning has changed the weights
-            for l in &new_map[..4] {
-                mn.add_trajectory(l.clone()).unwrap();
+            let scorers: [Box<dyn OnlinePotential>; 2] =
+                [Box::new(mn_scorer(&data, history, candle_autograd)), Box::new(caml_scorer(&data, history, candle_autograd))];
+            for mut scorer in scorers {
+                check_fresh_episodes(scorer.as_mut(), &ts[..2], batched);
+                // and after fine-tuning (MN) or adaptation (CAML) has changed the weights
+                for l in &new_map[..4] {
+                    scorer.add_trajectory(l.clone()).unwrap();
+                }
+                scorer.update().unwrap();
+                check_fresh_episodes(scorer.as_mut(), &ts[..2], batched);
             }
-            mn.update().unwrap();
-            check_fresh_episodes(&mut mn, &ts[..1], batched);
-            let mut caml = caml_scorer(&data, history, candle_autograd);
-            check_fresh_episodes(&mut caml, &ts[..1], batched);
-            for l in &new_map[..4] {
-                caml.add_trajectory(l.clone()).unwrap();
-            }
-            caml.update().unwrap();
-            check_fresh_episodes(&mut caml, &ts[..1], batched);
         }
     }
 }
