@@ -509,7 +509,9 @@ pub fn run_experiment_specs(config: &ExperimentConfig, runs: &[RunSpec], resume:
         overall.inc(1);
         result
     };
-    let results = pool.install(|| in_longest_first_queue(runs, config.jobs, train_one));
+    // A queue, longest first: a plain `par_iter` hands each worker chunks it stops splitting, so a
+    // sweep could end with one core training its chunk's last CAML runs while the other idled.
+    let results = pool.install(|| on_workers(runs, &start_order(runs), config.jobs, train_one));
     overall.finish();
     results.into_iter().collect()
 }
@@ -527,13 +529,6 @@ pub fn start_order(runs: &[RunSpec]) -> Vec<usize> {
     let mut order: Vec<usize> = (0..runs.len()).collect();
     order.sort_by_key(|&i| cost_rank(&runs[i]));
     order
-}
-
-/// `f` of every run, on `jobs` workers, longest first ([`start_order`]); the results in `runs`'
-/// order. (A plain `par_iter` hands each worker chunks it stops splitting: a sweep could end with
-/// one core training its chunk's last CAML runs while the other idled.)
-fn in_longest_first_queue<T: Send>(runs: &[RunSpec], jobs: usize, f: impl Fn(&RunSpec) -> T + Sync) -> Vec<T> {
-    on_workers(runs, &start_order(runs), jobs, f)
 }
 
 /// `f` of every item, on `jobs` workers of the current rayon pool that each take the next item of
@@ -598,7 +593,7 @@ mod tests {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(jobs.min(4)).build().unwrap();
             let started = std::sync::Mutex::new(Vec::new());
             let out = pool.install(|| {
-                in_longest_first_queue(&runs, jobs, |spec| {
+                on_workers(&runs, &start_order(&runs), jobs, |spec| {
                     started.lock().unwrap().push(spec.dir.clone());
                     spec.dir.clone()
                 })
@@ -612,7 +607,7 @@ mod tests {
             started.dedup();
             assert_eq!(started.len(), runs.len(), "jobs {jobs}: every run exactly once");
         }
-        assert!(in_longest_first_queue(&[], 2, |spec: &RunSpec| spec.seed).is_empty());
+        assert!(on_workers(&[], &start_order(&[]), 2, |spec: &RunSpec| spec.seed).is_empty());
     }
 
     #[test]
