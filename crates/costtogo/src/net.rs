@@ -215,8 +215,10 @@ impl CostToGo {
             // additions), so the bits are the one-at-a-time sums'.
             let mut sums = vec![-0.0f32; b.len()];
             accumulate(wt, &x, &mut sums);
-            let y = b.iter().zip(sums).map(|(bias, sum)| bias + sum);
-            x = if i < last { y.map(f32::tanh).collect() } else { y.collect() };
+            x = b.iter().zip(sums).map(|(bias, sum)| bias + sum).collect();
+            if i < last {
+                exact_tanh::tanh_lanes(&mut x); // glibc's tanhf bit for bit, 16 or 8 lanes at a time
+            }
         }
         Ok(softplus(x[0]))
     }

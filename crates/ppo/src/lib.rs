@@ -15,7 +15,8 @@ pub mod normalize;
 pub mod optim;
 pub mod pendulum;
 pub mod space;
-pub mod tanh;
+/// tanh bit for bit glibc's `tanhf`, in lanes: the hidden layers' activation.
+pub use exact_tanh as tanh;
 
 pub use agent::{ActOutput, PpoAgent, UpdateStats};
 pub use buffer::{Batch, BufferStep, RolloutBuffer};

@@ -5,12 +5,23 @@
 //! hidden layers, ten epochs, and the rollouts). The platform's `tanhf` is a scalar call with
 //! data-dependent branches, about 20 ns a value on the reference machine: half of an ER run's wall
 //! time. Any other approximation would change every policy the protocols have published, so this
-//! module computes the same function the same way: fdlibm's `tanhf` on top of fdlibm's `expm1f`
+//! crate computes the same function the same way: fdlibm's `tanhf` on top of fdlibm's `expm1f`
 //! (the float versions glibc 2.36 ships on x86_64, compiled without FMA).
 //! - [`tanh`] is the reference: a line-for-line port, with the branches.
 //! - [`tanh_lanes`] applies it to a slice with every branch turned into a select, in blocks of
 //!   three passes so that eight lanes run at once and many lanes overlap (sixteen with AVX-512,
 //!   eight with AVX2, when the CPU has them): 4.2–4.8× faster than `tanhf` here.
+//!
+//! ```
+//! let mut xs = [0.5f32, -3.0, 0.0, 40.0];
+//! exact_tanh::tanh_lanes(&mut xs);
+//! assert_eq!(xs[0].to_bits(), exact_tanh::tanh(0.5).to_bits());
+//! assert_eq!(xs[1], -exact_tanh::tanh(3.0)); // odd
+//! assert_eq!((xs[2], xs[3]), (0.0, 1.0));
+//! ```
+//!
+//! Its own crate because two networks use it: `ppo`'s (re-exported as `ppo::tanh`) and the
+//! cost-to-go's scorer in `costtogo`, and neither depends on the other.
 //!
 //! The unit tests check the two against each other and against `f32::tanh` on a sweep of 13
 //! million bit patterns; `cargo run --release -p ppo --example tanh_exhaustive` checks all 2³²
@@ -23,6 +34,8 @@
 //! > Developed at SunPro, a Sun Microsystems, Inc. business.
 //! > Permission to use, copy, modify, and distribute this software is freely granted, provided
 //! > that this notice is preserved.
+
+#![warn(missing_docs)]
 
 const LN2_HI: f32 = f32::from_bits(0x3f31_7180); // 6.9313812256e-1
 const LN2_LO: f32 = f32::from_bits(0x3717_f7d1); // 9.0580006145e-6
