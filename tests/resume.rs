@@ -228,3 +228,34 @@ mod corrupted_trainer_state {
         }
     }
 }
+
+#[test]
+fn a_run_trained_again_keeps_nothing_a_killed_write_left() {
+    let root = tmp("interrupted_write");
+    let config = root.join("er.ron");
+    let text = format!(
+        r#"(name: "interrupted_write", maps: ["t_map_1"], methods: [Er], seeds: [1], jobs: 1, output: "{}",
+            train: (max_iterations: 4, stop_when_solved: false, ppo: (hidden: [16], epochs: 1), eval: (episodes: 1)))"#,
+        root.join("out").display()
+    );
+    std::fs::write(&config, text).unwrap();
+    let experiment = ExperimentConfig::load(&config).unwrap();
+    let spec = experiment.runs().remove(0);
+    // What a trainer killed between an atomic write's temp file and its rename leaves (the cluster's
+    // killed-driver test met one beside the run's summary.ron), and two files that only look alike.
+    let stray = [spec.dir.join(".tmpW2P4Sw"), spec.dir.join("policy/.tmpa1B2c3")];
+    let kept = [spec.dir.join(".tmpnotes.txt"), spec.dir.join("tmpW2P4Sw")];
+    for f in stray.iter().chain(&kept) {
+        std::fs::create_dir_all(f.parent().unwrap()).unwrap();
+        std::fs::write(f, "(\n    spec: (").unwrap();
+    }
+    mapless::run::run_one(&spec, &experiment.train, None, false, &mut |_| {}).unwrap();
+    assert!(spec.dir.join("summary.ron").exists());
+    for f in &stray {
+        assert!(!f.exists(), "{} is left beside the finished run", f.display());
+    }
+    for f in &kept {
+        assert!(f.exists(), "{} is not a temp file of ours and must stay", f.display());
+    }
+    std::fs::remove_dir_all(&root).ok();
+}

@@ -219,6 +219,29 @@ fn write_text(path: &Path, text: &str) -> Result<()> {
     crate::output::write(path, text.as_bytes()).map_err(io_err(path))
 }
 
+/// Removes what a run killed in the middle of a write left in its directory: the temporary files of
+/// the atomic writes (tempfile's `.tmp` and six letters or digits), which a kill stops before their
+/// rename. Without this a run killed and trained again keeps a half-made file beside the whole ones.
+fn remove_interrupted_writes(dir: &Path) -> Result<()> {
+    for entry in std::fs::read_dir(dir).map_err(io_err(dir))? {
+        let entry = entry.map_err(io_err(dir))?;
+        let path = entry.path();
+        let kind = entry.file_type().map_err(io_err(&path))?; // a symlink is neither: never followed
+        if kind.is_dir() {
+            remove_interrupted_writes(&path)?;
+        } else if kind.is_file() && is_interrupted_write(&entry.file_name()) {
+            std::fs::remove_file(&path).map_err(io_err(&path))?;
+        }
+    }
+    Ok(())
+}
+
+/// Whether `name` is a temporary file of an atomic write (`tempfile::NamedTempFile::new_in`'s names).
+fn is_interrupted_write(name: &std::ffi::OsStr) -> bool {
+    let rest = name.to_str().and_then(|n| n.strip_prefix(".tmp"));
+    rest.is_some_and(|r| r.len() == 6 && r.bytes().all(|b| b.is_ascii_alphanumeric()))
+}
+
 fn to_ron<T: Serialize>(value: &T) -> String {
     ron::ser::to_string_pretty(value, ron::ser::PrettyConfig::default()).expect("plain data serialises")
 }
@@ -377,6 +400,7 @@ pub fn run_one(
         return Ok(done);
     }
     std::fs::create_dir_all(&spec.dir).map_err(io_err(&spec.dir))?;
+    remove_interrupted_writes(&spec.dir)?;
     let checkpoints = run_checkpoints(spec, settings, resume);
     if checkpoints.latest()?.is_some() {
         if resume {
@@ -428,11 +452,13 @@ pub fn run_one(
         eval,
         eval_stochastic: Some(eval_stochastic),
     };
-    write_text(&spec.dir.join("summary.ron"), &to_ron(&summary))?;
-    // Finished: policy/, potential.safetensors and the CSVs hold the final state.
+    // Finished: policy/, potential.safetensors and the CSVs hold the final state. The checkpoints go
+    // before summary.ron marks the run finished: a kill between the two then leaves an unfinished run
+    // that is trained again, never a finished one with its checkpoints beside it.
     if checkpoints.dir.exists() {
         std::fs::remove_dir_all(&checkpoints.dir).map_err(io_err(&checkpoints.dir))?;
     }
+    write_text(&spec.dir.join("summary.ron"), &to_ron(&summary))?;
     tracing::info!(
         map = %spec.map, method = %spec.method, seed = spec.seed,
         max_success_rate = summary.max_success_rate, training_iterations = ?summary.training_iterations,
