@@ -2,19 +2,11 @@
 //! disk, then renamed over the target, so a crash never leaves a half-written file and never
 //! destroys the previous version.
 
-use std::io::Write;
 use std::path::Path;
 
 /// Writes `bytes` to `path` atomically (fsync before the rename), creating parent directories.
 pub fn write(path: impl AsRef<Path>, bytes: &[u8]) -> std::io::Result<()> {
-    let path = path.as_ref();
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or_else(|| Path::new("."));
-    std::fs::create_dir_all(dir)?;
-    let mut tmp = tempfile::NamedTempFile::new_in(dir)?;
-    tmp.write_all(bytes)?;
-    tmp.as_file().sync_all()?;
-    tmp.persist(path).map_err(|e| e.error)?;
-    Ok(())
+    atomic_output::write_bytes(path.as_ref(), bytes)
 }
 
 /// CSV text: a header row and one row per record, quoted where a cell needs it (the `csv` crate).

@@ -243,8 +243,10 @@ fn a_run_trained_again_keeps_nothing_a_killed_write_left() {
     let spec = experiment.runs().remove(0);
     // What a trainer killed between an atomic write's temp file and its rename leaves (the cluster's
     // killed-driver test met one beside the run's summary.ron), and two files that only look alike.
-    let stray = [spec.dir.join(".tmpW2P4Sw"), spec.dir.join("policy/.tmpa1B2c3")];
-    let kept = [spec.dir.join(".tmpnotes.txt"), spec.dir.join("tmpW2P4Sw")];
+    // The last of the strays is named as the writers named them before atomic_output.
+    let stray =
+        [spec.dir.join(".summary.tmp-W2P4Sw.ron"), spec.dir.join("policy/.weights.tmp-a1B2c3.safetensors"), spec.dir.join(".tmpW2P4Sw")];
+    let kept = [spec.dir.join(".tmpnotes.txt"), spec.dir.join("tmpW2P4Sw"), spec.dir.join(".notes.tmp-.txt")];
     for f in stray.iter().chain(&kept) {
         std::fs::create_dir_all(f.parent().unwrap()).unwrap();
         std::fs::write(f, "(\n    spec: (").unwrap();

@@ -220,8 +220,8 @@ fn write_text(path: &Path, text: &str) -> Result<()> {
 }
 
 /// Removes what a run killed in the middle of a write left in its directory: the temporary files of
-/// the atomic writes (tempfile's `.tmp` and six letters or digits), which a kill stops before their
-/// rename. Without this a run killed and trained again keeps a half-made file beside the whole ones.
+/// the atomic writes, which a kill stops before their rename. Without this a run killed and trained
+/// again keeps a half-made file beside the whole ones.
 fn remove_interrupted_writes(dir: &Path) -> Result<()> {
     for entry in std::fs::read_dir(dir).map_err(io_err(dir))? {
         let entry = entry.map_err(io_err(dir))?;
@@ -236,10 +236,12 @@ fn remove_interrupted_writes(dir: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Whether `name` is a temporary file of an atomic write (`tempfile::NamedTempFile::new_in`'s names).
+/// Whether `name` is a temporary file of an atomic write: `atomic_output`'s names, or the `.tmp` and
+/// six letters or digits of `tempfile::NamedTempFile::new_in`, which the writers used before it (a
+/// protocol's runs are resumed by later binaries).
 fn is_interrupted_write(name: &std::ffi::OsStr) -> bool {
-    let rest = name.to_str().and_then(|n| n.strip_prefix(".tmp"));
-    rest.is_some_and(|r| r.len() == 6 && r.bytes().all(|b| b.is_ascii_alphanumeric()))
+    let old = name.to_str().and_then(|n| n.strip_prefix(".tmp"));
+    atomic_output::is_temp_file_name(name) || old.is_some_and(|r| r.len() == 6 && r.bytes().all(|b| b.is_ascii_alphanumeric()))
 }
 
 fn to_ron<T: Serialize>(value: &T) -> String {

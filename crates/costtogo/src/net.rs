@@ -2,7 +2,6 @@
 //! the checkpoint (safetensors weights, the RON config beside them).
 
 use std::collections::HashMap;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use candle_core::{DType, Device, Tensor, Var};
@@ -162,13 +161,7 @@ fn softplus_tensor(x: &Tensor) -> candle_core::Result<Tensor> {
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let io = |e| Error::Io { file: path.to_path_buf(), source: e };
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
-    tmp.write_all(bytes).map_err(io)?;
-    tmp.as_file().sync_all().map_err(io)?;
-    tmp.persist(path).map_err(|e| io(e.error))?;
-    Ok(())
+    atomic_output::write_bytes(path, bytes).map_err(|e| Error::Io { file: path.to_path_buf(), source: e })
 }
 
 /// The network for scoring: its weights as plain vectors, one observation at a time, no

@@ -2,7 +2,6 @@
 //! directory, fsync, rename).
 
 use std::hash::Hasher;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use candle_core::{Device, Tensor, Var};
@@ -27,13 +26,7 @@ pub fn fnv1a(bytes: &[u8]) -> u64 {
 /// Writes `bytes` to `path` atomically and durably: a temp file in the same directory, fsync, rename.
 /// A crash leaves either the old file or the new one, never a torn one.
 pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let io = |e| Error::Io { file: path.to_path_buf(), source: e };
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(io)?;
-    tmp.write_all(bytes).map_err(io)?;
-    tmp.as_file().sync_all().map_err(io)?;
-    tmp.persist(path).map_err(|e| io(e.error))?;
-    Ok(())
+    atomic_output::write_bytes(path, bytes).map_err(|e| Error::Io { file: path.to_path_buf(), source: e })
 }
 
 /// The safetensors file of `tensors`, in memory (the bytes candle's `save` writes).

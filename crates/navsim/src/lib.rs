@@ -54,7 +54,7 @@
 
 #![warn(missing_docs)]
 
-pub mod atomic_file;
+pub use atomic_output as atomic_file;
 pub mod builtin;
 mod env;
 mod error;

@@ -5,7 +5,6 @@
 
 use std::collections::HashMap;
 use std::hash::Hasher;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use candle_core::{DType, Device, Tensor};
@@ -68,12 +67,7 @@ fn ck(file: &Path, msg: impl std::fmt::Display) -> Error {
 /// Writes `bytes` to `path` atomically and durably: a temp file in the same directory, fsync, rename.
 /// A crash leaves either the old file or the new one, never a torn one.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(|e| ck(path, e))?;
-    tmp.write_all(bytes).map_err(|e| ck(path, e))?;
-    tmp.as_file().sync_all().map_err(|e| ck(path, e))?;
-    tmp.persist(path).map_err(|e| ck(path, e.error))?;
-    Ok(())
+    atomic_output::write_bytes(path, bytes).map_err(|e| ck(path, e))
 }
 
 impl PpoAgent {

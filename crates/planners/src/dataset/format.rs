@@ -1,7 +1,6 @@
 //! The files of a saved Pre-data set, all in one place: the manifest schema, the tensor names
 //! and layout, the checksum, saving (atomic) and loading (checked).
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use navsim::Outcome;
@@ -58,21 +57,7 @@ pub fn tensors_checksum(bytes: &[u8]) -> String {
 /// directory, fsynced, then renamed over `path`, so a crash leaves either the old file or the
 /// new one, never half of one. Creates the parent directories.
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let io = |source: std::io::Error| Error::Io { file: path.to_path_buf(), source };
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).map_err(io)?;
-    let name = path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-    let prefix = format!(".{name}.");
-    let mut builder = tempfile::Builder::new();
-    builder.prefix(&prefix).suffix(".tmp");
-    // tempfile creates owner-only files; ask for what `File::create` gives (umask applies).
-    #[cfg(unix)]
-    builder.permissions(std::os::unix::fs::PermissionsExt::from_mode(0o666));
-    let mut tmp = builder.tempfile_in(dir).map_err(io)?;
-    tmp.write_all(bytes).map_err(io)?;
-    tmp.as_file().sync_all().map_err(io)?;
-    tmp.persist(path).map_err(|e| io(e.error))?;
-    Ok(())
+    atomic_output::write_bytes(path, bytes).map_err(|source| Error::Io { file: path.to_path_buf(), source })
 }
 
 /// The manifest and tensor paths for a prefix: `PREFIX.ron`, `PREFIX.safetensors`.
