@@ -144,6 +144,39 @@ unsafe fn tile_avx2<const R: usize, const H: usize>(wt: &[f32], inp: usize, out:
     }
 }
 
+/// Outputs `c..out` (fewer than 8) of `R` rows, each row's sums in one register whose lanes past
+/// `out` are masked off: the policy's and the value's heads (2 and 1 outputs), whose sums otherwise
+/// went through memory at every input.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+// SAFETY (for callers): AVX2 present; `out − c < 8`, `xs` is `R × inp`, `ys` is `R × out`, `wt` is
+// `inp × out`; the masked loads and stores touch only lanes `c..out` of a row.
+unsafe fn tile_masked_avx2<const R: usize>(wt: &[f32], inp: usize, out: usize, c: usize, xs: &[f32], ys: &mut [f32]) {
+    use std::arch::x86_64::*;
+    let k = out - c;
+    debug_assert!(k < 8 && xs.len() == R * inp && ys.len() == R * out && wt.len() == inp * out);
+    let lanes: [i32; 8] = std::array::from_fn(|j| if j < k { -1 } else { 0 });
+    let mask = _mm256_loadu_si256(lanes.as_ptr().cast());
+    let mut sums = [_mm256_setzero_ps(); R];
+    for (r, s) in sums.iter_mut().enumerate() {
+        *s = _mm256_maskload_ps(ys.as_ptr().add(r * out + c), mask);
+    }
+    for i in 0..inp {
+        let w = _mm256_maskload_ps(wt.as_ptr().add(i * out + c), mask);
+        for (r, s) in sums.iter_mut().enumerate() {
+            let xi = *xs.get_unchecked(r * inp + i);
+            if xi == 0.0 {
+                continue; // as the one-row loop skips it
+            }
+            *s = _mm256_add_ps(*s, _mm256_mul_ps(_mm256_set1_ps(xi), w));
+        }
+    }
+    for (r, &s) in sums.iter().enumerate() {
+        _mm256_maskstore_ps(ys.as_mut_ptr().add(r * out + c), mask, s);
+    }
+}
+
 /// Plain-loop copy of the actor-critic weights.
 #[derive(Clone, Debug)]
 pub struct FastActorCritic {
@@ -235,39 +268,6 @@ pub fn gaussian_log_prob(u: &[f32], mean: &[f32], log_std: &[f32]) -> f32 {
 pub fn gaussian_entropy(log_std: &[f32]) -> f32 {
     const HALF_LN_2PIE: f32 = 1.418_938_5;
     log_std.iter().map(|ls| ls + HALF_LN_2PIE).sum()
-}
-
-/// Outputs `c..out` (fewer than 8) of `R` rows, each row's sums in one register whose lanes past
-/// `out` are masked off: the policy's and the value's heads (2 and 1 outputs), whose sums otherwise
-/// went through memory at every input.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-// SAFETY (for callers): AVX2 present; `out − c < 8`, `xs` is `R × inp`, `ys` is `R × out`, `wt` is
-// `inp × out`; the masked loads and stores touch only lanes `c..out` of a row.
-unsafe fn tile_masked_avx2<const R: usize>(wt: &[f32], inp: usize, out: usize, c: usize, xs: &[f32], ys: &mut [f32]) {
-    use std::arch::x86_64::*;
-    let k = out - c;
-    debug_assert!(k < 8 && xs.len() == R * inp && ys.len() == R * out && wt.len() == inp * out);
-    let lanes: [i32; 8] = std::array::from_fn(|j| if j < k { -1 } else { 0 });
-    let mask = _mm256_loadu_si256(lanes.as_ptr().cast());
-    let mut sums = [_mm256_setzero_ps(); R];
-    for (r, s) in sums.iter_mut().enumerate() {
-        *s = _mm256_maskload_ps(ys.as_ptr().add(r * out + c), mask);
-    }
-    for i in 0..inp {
-        let w = _mm256_maskload_ps(wt.as_ptr().add(i * out + c), mask);
-        for (r, s) in sums.iter_mut().enumerate() {
-            let xi = *xs.get_unchecked(r * inp + i);
-            if xi == 0.0 {
-                continue; // as the one-row loop skips it
-            }
-            *s = _mm256_add_ps(*s, _mm256_mul_ps(_mm256_set1_ps(xi), w));
-        }
-    }
-    for (r, &s) in sums.iter().enumerate() {
-        _mm256_maskstore_ps(ys.as_mut_ptr().add(r * out + c), mask, s);
-    }
 }
 
 #[cfg(test)]
